@@ -1,0 +1,1 @@
+"""Runs trials and games, makes reports, and owns the ``casecoord`` command line."""

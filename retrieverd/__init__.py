@@ -1,0 +1,1 @@
+"""The retriever/coordinator daemon; built in a later issue."""
