@@ -116,7 +116,7 @@
       tm1: {x: 1350, y: 1500, theta: -30}
       tm2: {x: 1600, y: 200, theta: 0}
   scope:
-    ball: {tau_x: 600, tau_y: 500}
+    ball: {tau_x: 600, tau_y: 550}
   solution:
     tm1:
       - get_ball
@@ -136,7 +136,7 @@
       tm1: {x: 1750, y: 1500, theta: -150}
       tm2: {x: 900, y: 600, theta: 0}
   scope:
-    ball: {tau_x: 600, tau_y: 500}
+    ball: {tau_x: 600, tau_y: 550}
   solution:
     tm1:
       - get_ball
@@ -156,7 +156,7 @@
       tm1: {x: 1350, y: 1400, theta: 0}
       tm2: {x: 1300, y: 300, theta: 0}
   scope:
-    ball: {tau_x: 600, tau_y: 500}
+    ball: {tau_x: 600, tau_y: 550}
   solution:
     tm1:
       - get_ball
@@ -260,7 +260,7 @@
       tm1: {x: 2450, y: 1550, theta: -120}
       tm2: {x: 1600, y: 300, theta: 45}
   scope:
-    ball: {tau_x: 600, tau_y: 500}
+    ball: {tau_x: 600, tau_y: 550}
   solution:
     tm1:
       - get_ball
@@ -280,7 +280,7 @@
       tm1: {x: 2500, y: 1500, theta: -150}
       tm2: {x: 1400, y: 1000, theta: 0}
   scope:
-    ball: {tau_x: 600, tau_y: 500}
+    ball: {tau_x: 600, tau_y: 550}
   solution:
     tm1:
       - get_ball
@@ -300,7 +300,7 @@
       tm1: {x: 1350, y: 1450, theta: 0}
       tm2: {x: 1500, y: 400, theta: 0}
   scope:
-    ball: {tau_x: 600, tau_y: 500}
+    ball: {tau_x: 600, tau_y: 550}
   solution:
     tm1:
       - get_ball

@@ -112,7 +112,7 @@
       tm1: {x: -2500, y: 1300, theta: 0}
       tm2: {x: -900, y: 900, theta: 180}
   scope:
-    ball: {tau_x: 600, tau_y: 500}
+    ball: {tau_x: 600, tau_y: 550}
   solution:
     tm1:
       - get_ball
@@ -132,7 +132,7 @@
       tm1: {x: -2450, y: 1500, theta: -45}
       tm2: {x: -1600, y: 300, theta: 90}
   scope:
-    ball: {tau_x: 600, tau_y: 500}
+    ball: {tau_x: 600, tau_y: 550}
   solution:
     tm1:
       - get_ball
@@ -259,7 +259,7 @@
       tm1: {x: -1700, y: 1500, theta: -30}
       tm2: {x: -1000, y: 0, theta: 90}
   scope:
-    ball: {tau_x: 600, tau_y: 500}
+    ball: {tau_x: 600, tau_y: 550}
   solution:
     tm1:
       - get_ball
@@ -279,7 +279,7 @@
       tm1: {x: -1750, y: 1400, theta: 0}
       tm2: {x: -900, y: 900, theta: 0}
   scope:
-    ball: {tau_x: 600, tau_y: 500}
+    ball: {tau_x: 600, tau_y: 550}
   solution:
     tm1:
       - get_ball

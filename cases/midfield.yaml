@@ -114,7 +114,7 @@
       tm1: {x: -975, y: 1400, theta: 0}
       tm2: {x: 500, y: 1400, theta: 180}
   scope:
-    ball: {tau_x: 600, tau_y: 500}
+    ball: {tau_x: 600, tau_y: 550}
   solution:
     tm1:
       - get_ball
@@ -135,7 +135,7 @@
       tm1: {x: -900, y: 1550, theta: -45}
       tm2: {x: 200, y: -300, theta: 90}
   scope:
-    ball: {tau_x: 600, tau_y: 500}
+    ball: {tau_x: 600, tau_y: 550}
   solution:
     tm1:
       - get_ball
@@ -284,7 +284,7 @@
       tm1: {x: -200, y: 1500, theta: -30}
       tm2: {x: 900, y: 500, theta: 180}
   scope:
-    ball: {tau_x: 600, tau_y: 500}
+    ball: {tau_x: 600, tau_y: 550}
   solution:
     tm1:
       - get_ball
@@ -304,7 +304,7 @@
       tm1: {x: -200, y: 1400, theta: 0}
       tm2: {x: 700, y: 900, theta: 90}
   scope:
-    ball: {tau_x: 600, tau_y: 500}
+    ball: {tau_x: 600, tau_y: 550}
   solution:
     tm1:
       - get_ball
@@ -413,7 +413,7 @@
       tm1: {x: 575, y: 1500, theta: -20}
       tm2: {x: 1700, y: 700, theta: 180}
   scope:
-    ball: {tau_x: 600, tau_y: 500}
+    ball: {tau_x: 600, tau_y: 550}
   solution:
     tm1:
       - get_ball
@@ -433,7 +433,7 @@
       tm1: {x: 975, y: 1500, theta: -150}
       tm2: {x: 200, y: 700, theta: 0}
   scope:
-    ball: {tau_x: 600, tau_y: 500}
+    ball: {tau_x: 600, tau_y: 550}
   solution:
     tm1:
       - get_ball

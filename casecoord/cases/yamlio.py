@@ -105,10 +105,7 @@ def locate(data: Any, marks: dict[Path_, Mark], loc: tuple[Any, ...]) -> tuple[P
     path: Path_ = ()
     node = data
     for part in loc:
-        if isinstance(node, dict) and part in node:
-            node = node[part]
-            path = (*path, part)
-        elif isinstance(node, list) and isinstance(part, int) and 0 <= part < len(node):
+        if (isinstance(node, dict) and part in node) or (isinstance(node, list) and isinstance(part, int) and 0 <= part < len(node)):
             node = node[part]
             path = (*path, part)
     return path, marks.get(path, marks.get((), Mark(1, 1)))

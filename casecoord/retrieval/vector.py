@@ -1,9 +1,9 @@
 """Vectorised retrieval over the whole library with numpy.
 
-Arrays are built once per library. Cases are sorted into groups of equal (roles, opponents) count, each a
-contiguous slice of the global arrays, so one query costs a fixed number of numpy calls per group plus work
-proportional to the ball candidates. The arithmetic is done in the same order as the reference implementation,
-so both give bit-identical costs and the same ranking.
+Arrays are built once per library: for each robot count R a layout holds every case with at most R roles, in
+groups of equal opponent count, so one query costs a fixed number of numpy calls per group plus work
+proportional to its ball candidates. The arithmetic follows the reference implementation operation by
+operation, so both give bit-identical costs and the same ranking.
 """
 
 from __future__ import annotations
@@ -19,27 +19,54 @@ from casecoord.retrieval.common import Candidate, Query, permutations, similarit
 
 @dataclass(slots=True)
 class _Group:
-    n: int  # roles
+    """Cases with the same number of opponents, roles padded to the query's robot count; case index last."""
+
     k: int  # case opponents
-    start: int  # slice of the global arrays
+    start: int  # slice of the layout's arrays
     stop: int
-    role_x: np.ndarray  # (M, n)
+    role_x: np.ndarray  # (R, M); padding roles are masked out by ``slot``
     role_y: np.ndarray
-    opp_x: np.ndarray  # (M, k)
+    slot: np.ndarray  # (R, 1, M) 1.0 for a real role, 0.0 for padding
+    opp_x: np.ndarray  # (k, M) case opponents and their scopes
     opp_y: np.ndarray
     opp_tx: np.ndarray
     opp_ty: np.ndarray
     lane_row: np.ndarray  # (L,) group-local case row of each lane
-    lane_sx: np.ndarray
+    lane_sx: np.ndarray  # (L,)
     lane_sy: np.ndarray
     lane_ex: np.ndarray
     lane_ey: np.ndarray
     lane_fixed: np.ndarray  # (L,) bool: the end is a goal point, not adapted
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True)
+class _Layout:
+    """Every case with at most R roles, for queries with R robots.
+
+    A case with n < R roles gets R - n padding roles at distance 0 from every robot, so one set of full
+    permutations of the R robots serves all cases: the first minimal full permutation starts with the first
+    minimal selection of n robots, and adding 0.0 leaves the cost bit-identical.
+    """
+
+    case: np.ndarray  # library entry of each row
+    n: np.ndarray
+    id_rank: np.ndarray
+    ball_x: np.ndarray
+    ball_y: np.ndarray
+    tau_x: np.ndarray
+    tau_y: np.ndarray
+    groups: list[_Group]
+
+
+_DENSE = 256  # groups up to this size are evaluated whole: cheaper than gathering their candidates
+
+
+@dataclass(slots=True)
 class Ranking:
-    """The ranked candidates of one query as arrays (best first); :meth:`candidates` makes objects."""
+    """The candidates of one query as arrays in evaluation order, and ``order``, best first.
+
+    :meth:`candidates` turns the first ones into :class:`Candidate` objects.
+    """
 
     retriever: Retriever
     query: Query
@@ -47,30 +74,30 @@ class Ranking:
     n: np.ndarray
     cost: np.ndarray
     q: np.ndarray
-    perm: np.ndarray  # (C, 4) robot index per role, -1 padded
-    opp: np.ndarray  # (C, 4) problem opponent per case opponent, -1 padded
+    perm: np.ndarray  # (C, R) robot index for each role slot
+    opp: np.ndarray | None  # (C, 4) problem opponent per case opponent, -1 padded; None without opponents
+    order: np.ndarray
 
     def __len__(self) -> int:
-        return len(self.entry)
+        return len(self.order)
 
     def candidates(self, top: int | None = None) -> list[Candidate]:
-        lib = self.retriever.library
+        entries = self.retriever.library.entries
         robots = self.query.robots
         bx, by = self.query.ball
         out = []
-        end = len(self.entry) if top is None else min(top, len(self.entry))
-        for i in range(end):
-            e = lib.entries[int(self.entry[i])]
-            case = e.case
+        for i in self.order[:top].tolist():
+            case = entries[int(self.entry[i])].case
             n = int(self.n[i])
-            k = len(case.problem.opponents)
             q = float(self.q[i])
+            perm = self.perm[i].tolist()
+            opp = () if self.opp is None else tuple(self.opp[i, : len(case.problem.opponents)].tolist())
             out.append(
                 Candidate(
                     case.id, n, float(self.cost[i]), q, similarity(q),
-                    tuple((case.roles[j], robots[int(self.perm[i, j])].id) for j in range(n)),
+                    tuple((case.roles[j], robots[perm[j]].id) for j in range(n)),
                     (bx - case.problem.ball.x, by - case.problem.ball.y),
-                    tuple(int(self.opp[i, j]) for j in range(k)),
+                    opp,
                 )
             )
         return out
@@ -85,130 +112,151 @@ class Retriever:
         geometry = library.config.field
         self._hl, self._hw = geometry.half_length, geometry.half_width
         entries = library.entries
-        order = sorted(
-            range(len(entries)),
-            key=lambda i: (len(entries[i].case.roles), len(entries[i].case.problem.opponents), i),
-        )
-        self._order = np.array(order, dtype=np.intp)
-        cases = [entries[i].case for i in order]
-        self._ball_x = np.array([c.problem.ball.x for c in cases], dtype=float)
-        self._ball_y = np.array([c.problem.ball.y for c in cases], dtype=float)
-        self._tau_x = np.array([c.scope.ball.tau_x for c in cases], dtype=float)
-        self._tau_y = np.array([c.scope.ball.tau_y for c in cases], dtype=float)
-        ids = [entries[i].id for i in order]
-        rank_of = {cid: r for r, cid in enumerate(sorted(ids))}
-        self._id_rank = np.array([rank_of[cid] for cid in ids], dtype=np.intp)
-        self._groups: list[_Group] = []
-        start = 0
-        while start < len(cases):
-            n, k = len(cases[start].roles), len(cases[start].problem.opponents)
-            stop = start
-            while stop < len(cases) and (len(cases[stop].roles), len(cases[stop].problem.opponents)) == (n, k):
-                stop += 1
-            self._groups.append(self._group(n, k, start, stop, [entries[i] for i in order[start:stop]]))
-            start = stop
-
-    @staticmethod
-    def _group(n: int, k: int, start: int, stop: int, entries: list) -> _Group:
-        def arr(rows: list, width: int) -> np.ndarray:
-            return np.array(rows, dtype=float).reshape(len(entries), width)
-
+        size = len(entries)
         cases = [e.case for e in entries]
-        lanes = [(row, lane) for row, e in enumerate(entries) for lane in e.play.lanes]
-        return _Group(
-            n, k, start, stop,
-            arr([[c.problem.teammates[r].x for r in c.roles] for c in cases], n),
-            arr([[c.problem.teammates[r].y for r in c.roles] for c in cases], n),
-            arr([[o.x for o in c.problem.opponents] for c in cases], k),
-            arr([[o.y for o in c.problem.opponents] for c in cases], k),
-            arr([[t.tau_x for t in c.scope.opponents] for c in cases], k),
-            arr([[t.tau_y for t in c.scope.opponents] for c in cases], k),
-            np.array([row for row, _ in lanes], dtype=np.intp),
-            np.array([lane.start[0] for _, lane in lanes], dtype=float),
-            np.array([lane.start[1] for _, lane in lanes], dtype=float),
-            np.array([lane.end[0] for _, lane in lanes], dtype=float),
-            np.array([lane.end[1] for _, lane in lanes], dtype=float),
-            np.array([lane.end_fixed for _, lane in lanes], dtype=bool),
-        )
+        n = np.array([len(c.roles) for c in cases], dtype=np.intp)
+        k = np.array([len(c.problem.opponents) for c in cases], dtype=np.intp)
+        roles = np.zeros((2, 4, size))  # x/y, role, case
+        opp = np.ones((4, 4, size))  # x/y/tau_x/tau_y, opponent, case
+        for i, c in enumerate(cases):
+            for j, r in enumerate(c.roles):
+                roles[:, j, i] = (c.problem.teammates[r].x, c.problem.teammates[r].y)
+            for j, (o, t) in enumerate(zip(c.problem.opponents, c.scope.opponents, strict=True)):
+                opp[:, j, i] = (o.x, o.y, t.tau_x, t.tau_y)
+        ball = np.array(
+            [(c.problem.ball.x, c.problem.ball.y, c.scope.ball.tau_x, c.scope.ball.tau_y) for c in cases]
+        ).reshape(size, 4).T
+        rank_of = {cid: r for r, cid in enumerate(sorted(e.id for e in entries))}
+        id_rank = np.array([rank_of[e.id] for e in entries], dtype=np.intp)
+        lanes = [(i, lane) for i, e in enumerate(entries) for lane in e.play.lanes]
+        lane_case = np.array([i for i, _ in lanes], dtype=np.intp)
+        lane_xy = np.array([(*ln.start, *ln.end) for _, ln in lanes], dtype=float).reshape(len(lanes), 4).T
+        lane_fixed = np.array([ln.end_fixed for _, ln in lanes], dtype=bool)
+
+        def c(a: np.ndarray) -> np.ndarray:
+            return np.ascontiguousarray(a)
+
+        self._layouts: dict[int, _Layout] = {}
+        for robots in range(1, 5):
+            rows = np.flatnonzero(n <= robots)
+            rows = rows[np.lexsort((rows, k[rows]))]  # by opponent count, then library order
+            row_of = np.full(size, -1, dtype=np.intp)
+            row_of[rows] = np.arange(rows.size)
+            slot = (np.arange(robots)[:, None] < n[rows][None, :]).astype(float)[:, None, :]
+            groups = []
+            for kk in np.unique(k[rows]).tolist():
+                at = np.flatnonzero(k[rows] == kk)
+                g0, g1 = int(at[0]), int(at[-1]) + 1
+                sel = rows[g0:g1]
+                lsel = np.flatnonzero((row_of[lane_case] >= g0) & (row_of[lane_case] < g1))
+                groups.append(_Group(
+                    kk, g0, g1,
+                    c(roles[0, :robots][:, sel]), c(roles[1, :robots][:, sel]), c(slot[:, :, g0:g1]),
+                    *(c(opp[f, :kk][:, sel]) for f in range(4)),
+                    row_of[lane_case[lsel]] - g0,
+                    *(c(lane_xy[f, lsel]) for f in range(4)),
+                    lane_fixed[lsel],
+                ))
+            self._layouts[robots] = _Layout(
+                rows, n[rows], id_rank[rows], *(c(ball[f, rows]) for f in range(4)), groups
+            )
 
     def rank(self, query: Query) -> Ranking:
         cfg = self.config
+        total = cfg.cost == "total"
         hl, hw = self._hl, self._hw
-        bx, by = query.ball
         n_robots = len(query.robots)
-        rx = np.array([r.x for r in query.robots])
-        ry = np.array([r.y for r in query.robots])
+        lay = self._layouts[n_robots]
+        bx, by = query.ball
+        rx = np.array([r.x for r in query.robots])[:, None]  # (R, 1)
+        ry = np.array([r.y for r in query.robots])[:, None]
         n_opp = len(query.opponents)
         ox = np.array([o[0] for o in query.opponents])
         oy = np.array([o[1] for o in query.opponents])
+        perms = permutations(n_robots, n_robots)
 
-        u = (bx - self._ball_x) / self._tau_x
-        v = (by - self._ball_y) / self._tau_y
+        u = (bx - lay.ball_x) / lay.tau_x
+        v = (by - lay.ball_y) / lay.tau_y
         q_all = u * u + v * v
 
         parts: list[tuple] = []
-        for g in self._groups:
-            if g.n > n_robots or g.k > n_opp:
+        for g in lay.groups:
+            if g.k > n_opp:
                 continue
-            rows = np.flatnonzero(q_all[g.start : g.stop] < 1.0)
-            if rows.size == 0:
-                continue
-            glob = rows + g.start
-            offx = bx - self._ball_x[glob]
-            offy = by - self._ball_y[glob]
+            q_group = q_all[g.start : g.stop]
+            if g.stop - g.start <= _DENSE:
+                # small group: evaluate every case (views, no gathers) and filter at the end
+                rows: np.ndarray | slice = slice(None)
+                glob: np.ndarray | slice = slice(g.start, g.stop)
+                m = g.stop - g.start
+                valid = q_group < 1.0
+                if not valid.any():
+                    continue
+            else:
+                rows = np.nonzero(q_group < 1.0)[0]
+                if rows.size == 0:
+                    continue
+                glob = rows + g.start
+                m = rows.size
+                valid = None
+            offx = bx - lay.ball_x[glob]  # (m,)
+            offy = by - lay.ball_y[glob]
             q = q_all[glob]
 
             # robots to roles
-            ax = np.clip(g.role_x[rows] + offx[:, None], -hl, hl)
-            ay = np.clip(g.role_y[rows] + offy[:, None], -hw, hw)
-            dx = ax[:, :, None] - rx
-            dy = ay[:, :, None] - ry
-            dist = np.sqrt(dx * dx + dy * dy)  # (m, n, R)
-            perms = permutations(n_robots, g.n)
-            acc = dist[:, 0, perms[:, 0]]
-            for j in range(1, g.n):
-                col = dist[:, j, perms[:, j]]
-                acc = acc + col if cfg.cost == "total" else np.maximum(acc, col)
-            best = acc.argmin(axis=1)
-            cost = acc[np.arange(rows.size), best]
+            ax = np.minimum(np.maximum(g.role_x[:, rows] + offx, -hl), hl)  # (R roles, m)
+            ay = np.minimum(np.maximum(g.role_y[:, rows] + offy, -hw), hw)
+            dx = ax[:, None, :] - rx  # (R roles, R robots, m)
+            dy = ay[:, None, :] - ry
+            dist = np.sqrt(dx * dx + dy * dy) * g.slot[:, :, rows]
+            acc = dist[0, perms[:, 0]]  # (P, m)
+            for j in range(1, n_robots):
+                col = dist[j, perms[:, j]]
+                acc = acc + col if total else np.maximum(acc, col)
+            best = acc.argmin(axis=0)
+            cost = acc[best, np.arange(m)]
             keep = cost <= cfg.max_cost
+            if valid is not None:
+                keep &= valid
 
             # opponents to case opponents
-            opp_best = np.zeros(rows.size, dtype=np.intp)
+            opp_rows = None
             if g.k:
-                cx = np.clip(g.opp_x[rows] + offx[:, None], -hl, hl)
-                cy = np.clip(g.opp_y[rows] + offy[:, None], -hw, hw)
-                ou = (ox - cx[:, :, None]) / g.opp_tx[rows][:, :, None]
-                ov = (oy - cy[:, :, None]) / g.opp_ty[rows][:, :, None]
-                qo = ou * ou + ov * ov  # (m, k, P)
+                cx = np.minimum(np.maximum(g.opp_x[:, rows] + offx, -hl), hl)  # (k, m)
+                cy = np.minimum(np.maximum(g.opp_y[:, rows] + offy, -hw), hw)
+                ou = (ox[None, :, None] - cx[:, None, :]) / g.opp_tx[:, rows][:, None, :]  # (k, P, m)
+                ov = (oy[None, :, None] - cy[:, None, :]) / g.opp_ty[:, rows][:, None, :]
+                qo = ou * ou + ov * ov
                 qo = np.where(qo < 1.0, qo, np.inf)
                 operms = permutations(n_opp, g.k)
-                tot = 0.0 + qo[:, 0, operms[:, 0]]
+                tot = 0.0 + qo[0, operms[:, 0]]  # (Pk, m)
                 for j in range(1, g.k):
-                    tot = tot + qo[:, j, operms[:, j]]
-                opp_best = tot.argmin(axis=1)
-                q_opp = tot[np.arange(rows.size), opp_best]
+                    tot = tot + qo[j, operms[:, j]]
+                opp_best = tot.argmin(axis=0)
+                q_opp = tot[opp_best, np.arange(m)]
                 keep &= np.isfinite(q_opp)
                 q = q + q_opp
+                opp_rows = np.full((m, 4), -1, dtype=np.intp)
+                opp_rows[:, : g.k] = operms[opp_best]
 
             # free lanes
             if n_opp and g.lane_row.size:
                 slot = np.full(g.stop - g.start, -1, dtype=np.intp)
-                slot[rows[keep]] = np.flatnonzero(keep)
+                slot[np.arange(g.stop - g.start)[rows][keep]] = np.flatnonzero(keep)
                 lane_slot = slot[g.lane_row]
                 sel = np.flatnonzero(lane_slot >= 0)
                 if sel.size:
                     ls = lane_slot[sel]
                     loffx, loffy = offx[ls], offy[ls]
-                    sx = np.clip(g.lane_sx[sel] + loffx, -hl, hl)
-                    sy = np.clip(g.lane_sy[sel] + loffy, -hw, hw)
+                    sx = np.minimum(np.maximum(g.lane_sx[sel] + loffx, -hl), hl)
+                    sy = np.minimum(np.maximum(g.lane_sy[sel] + loffy, -hw), hw)
                     fixed = g.lane_fixed[sel]
-                    ex = np.where(fixed, g.lane_ex[sel], np.clip(g.lane_ex[sel] + loffx, -hl, hl))
-                    ey = np.where(fixed, g.lane_ey[sel], np.clip(g.lane_ey[sel] + loffy, -hw, hw))
-                    vx = (ex - sx)[:, None]
+                    ex = np.where(fixed, g.lane_ex[sel], np.minimum(np.maximum(g.lane_ex[sel] + loffx, -hl), hl))
+                    ey = np.where(fixed, g.lane_ey[sel], np.minimum(np.maximum(g.lane_ey[sel] + loffy, -hw), hw))
+                    vx = (ex - sx)[:, None]  # (l, 1)
                     vy = (ey - sy)[:, None]
                     length2 = vx * vx + vy * vy
-                    px = ox - sx[:, None]
+                    px = ox - sx[:, None]  # (l, P)
                     py = oy - sy[:, None]
                     with np.errstate(divide="ignore", invalid="ignore"):
                         t = (px * vx + py * vy) / length2
@@ -221,32 +269,30 @@ class Retriever:
                     blocked = ((t > 0.0) & (t <= 1.0) & (clearance < 0.0)).any(axis=1)
                     keep[ls[blocked]] = False
 
-            if not keep.any():
-                continue
-            perm_rows = perms[best[keep]]
-            opp_rows = operms[opp_best[keep]] if g.k else np.empty((int(keep.sum()), 0), dtype=np.intp)
-            parts.append((glob[keep], g.n, cost[keep], q[keep], perm_rows, opp_rows))
+            kept = np.nonzero(keep)[0]
+            if kept.size:
+                at = kept + g.start if valid is not None else glob[kept]
+                parts.append((at, cost[kept], q[kept], best[kept], None if opp_rows is None else opp_rows[kept]))
 
-        if not parts:
-            empty = np.empty(0, dtype=np.intp)
-            return Ranking(self, query, empty, empty, np.empty(0), np.empty(0),
-                           np.empty((0, 4), np.intp), np.empty((0, 4), np.intp))
-        glob = np.concatenate([p[0] for p in parts])
-        n_arr = np.concatenate([np.full(p[0].size, p[1], dtype=np.intp) for p in parts])
-        cost = np.concatenate([p[2] for p in parts])
-        q = np.concatenate([p[3] for p in parts])
-        perm = np.full((glob.size, 4), -1, dtype=np.intp)
-        opp = np.full((glob.size, 4), -1, dtype=np.intp)
-        at = 0
-        for p in parts:
-            m = p[0].size
-            perm[at : at + m, : p[4].shape[1]] = p[4]
-            opp[at : at + m, : p[5].shape[1]] = p[5]
-            at += m
-        order = np.lexsort((self._id_rank[glob], q, cost, -n_arr))
-        return Ranking(
-            self, query, self._order[glob[order]], n_arr[order], cost[order], q[order], perm[order], opp[order]
-        )
+        if len(parts) == 1:
+            glob, cost, q, best, opp = parts[0]
+        elif parts:
+            glob = np.concatenate([p[0] for p in parts])
+            cost = np.concatenate([p[1] for p in parts])
+            q = np.concatenate([p[2] for p in parts])
+            best = np.concatenate([p[3] for p in parts])
+            opp = None
+            if any(p[4] is not None for p in parts):
+                opp = np.concatenate(
+                    [p[4] if p[4] is not None else np.full((p[0].size, 4), -1, dtype=np.intp) for p in parts]
+                )
+        else:
+            glob = best = np.empty(0, dtype=np.intp)
+            cost = q = np.empty(0)
+            opp = None
+        n_arr = lay.n[glob]
+        order = np.lexsort((lay.id_rank[glob], q, cost, -n_arr)) if glob.size > 1 else np.arange(glob.size)
+        return Ranking(self, query, lay.case[glob], n_arr, cost, q, perms[best], opp, order)
 
     def retrieve(self, query: Query, top: int | None = None) -> list[Candidate]:
         """The ranked candidates (all, or the first ``top``); same answer as the reference implementation."""
