@@ -135,10 +135,10 @@
     ball: {x: 1550, y: 0}
     teammates:
       tm1: {x: 1350, y: 0, theta: 0}
-      tm2: {x: 1900, y: 800, theta: -90}
+      tm2: {x: 1900, y: 900, theta: -90}
     opponents:
       - {x: 2600, y: -330}
-      - {x: 1800, y: -200}
+      - {x: 1900, y: 0}
   scope:
     ball: {tau_x: 600, tau_y: 500}
     opponents:
@@ -148,10 +148,11 @@
     tm1:
       - get_ball
       - pass: {to: tm2}
-      - go_to: {x: 2200, y: -600, theta: 45}
+      - go_to: {x: 1800, y: -500, theta: 0}
+      - go_to: {x: 2300, y: -450, theta: 45}
       - receive: {from: tm2}
       - shoot: {target: left}
     tm2:
-      - go_to: {x: 1900, y: 700, theta: -90}
+      - go_to: {x: 1900, y: 800, theta: -90}
       - receive: {from: tm1}
       - pass: {to: tm1}

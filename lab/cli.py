@@ -1,1 +1,301 @@
-def main(): pass
+"""The ``casecoord`` command line."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections import Counter
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from casecoord.cases import CaseFile, Library, LibraryError, load_library
+from casecoord.cases.model import action_to_file, describe_action
+from casecoord.cases.schema import file_schema
+from casecoord.config import ConfigError, config_dir, load_field_config, load_retrieval_config
+from casecoord.retrieval import Query, Retriever, Robot, adapted_actions, adapted_positions, evaluate
+
+DEFAULT_LIBRARY = "cases"
+
+
+class CliError(Exception):
+    """A problem to report to the user as one clear message (exit status 1)."""
+
+
+def _load(args: argparse.Namespace, paths: Sequence[str] | None = None) -> Library:
+    cfg_dir = Path(args.config) if args.config else config_dir()
+    field_file = cfg_dir / "field.toml"
+    retrieval_file = cfg_dir / "retrieval.toml"
+    field = load_field_config(field_file if field_file.exists() else None)
+    retrieval = load_retrieval_config(retrieval_file if retrieval_file.exists() else None)
+    return load_library(paths or args.library or [DEFAULT_LIBRARY], field, retrieval)
+
+
+def _summary(lib: Library) -> str:
+    defined = sum(not e.mirrored for e in lib.entries)
+    sizes = Counter(len(e.case.roles) for e in lib.entries)
+    with_opp = sum(bool(e.case.problem.opponents) for e in lib.entries)
+    by_size = ", ".join(f"{n} robot{'s' if n > 1 else ''}: {sizes[n]}" for n in sorted(sizes))
+    return (
+        f"{len(lib)} cases ({defined} defined, {len(lib) - defined} mirrored twins) in {len(lib.files)} files\n"
+        f"  by team size: {by_size}; with opponents: {with_opp}\n"
+        f"digest sha256:{lib.digest}"
+    )
+
+
+# --- cases ----------------------------------------------------------------------------------------------
+
+
+def cmd_validate(args: argparse.Namespace) -> int:
+    lib = _load(args, args.paths)
+    print(f"OK: {_summary(lib)}")
+    return 0
+
+
+def cmd_list(args: argparse.Namespace) -> int:
+    lib = _load(args)
+    geometry = lib.config.field
+    if args.json:
+        rows = [
+            {
+                "id": e.id,
+                "roles": len(e.case.roles),
+                "opponents": len(e.case.problem.opponents),
+                "mirrored": e.mirrored,
+                "file": e.file,
+                "line": e.line,
+                "region": geometry.region(e.case.problem.ball.x, e.case.problem.ball.y),
+                "ball": [e.case.problem.ball.x, e.case.problem.ball.y],
+                "tags": e.case.tags,
+                "description": e.case.description,
+            }
+            for e in lib.entries
+        ]
+        print(json.dumps(rows, indent=2))
+        return 0
+    width = max(len(e.id) for e in lib.entries)
+    print(f"{'id':<{width}}  roles  opp  {'ball region':<16}  description")
+    for e in lib.entries:
+        region = geometry.region(e.case.problem.ball.x, e.case.problem.ball.y)
+        print(f"{e.id:<{width}}  {len(e.case.roles):>5}  {len(e.case.problem.opponents):>3}  {region:<16}  "
+              f"{e.case.description}")
+    print(_summary(lib))
+    return 0
+
+
+def cmd_schema(args: argparse.Namespace) -> int:
+    print(json.dumps(file_schema(), indent=2))
+    return 0
+
+
+def _get(lib: Library, case_id: str) -> Any:
+    try:
+        return lib.get(case_id)
+    except KeyError as exc:
+        raise CliError(exc.args[0]) from None
+
+
+def cmd_show(args: argparse.Namespace) -> int:
+    lib = _load(args)
+    e = _get(lib, args.id)
+    c = e.case
+    origin = f" (mirrored twin of {e.base_id})" if e.mirrored else ""
+    print(f"{c.id}{origin}\n  {c.description}")
+    print(f"  file: {e.file}:{e.line}    tags: {', '.join(c.tags) or '-'}")
+    b, t = c.problem.ball, c.scope.ball
+    print(f"  ball ({b.x:g}, {b.y:g}), scope tau ({t.tau_x:g}, {t.tau_y:g}), region "
+          f"{lib.config.field.region(b.x, b.y)}")
+    for role in c.roles:
+        p = c.problem.teammates[role]
+        print(f"  {role} starts at ({p.x:g}, {p.y:g}) facing {p.theta:g}°")
+    for i, (o, ot) in enumerate(zip(c.problem.opponents, c.scope.opponents, strict=True)):
+        print(f"  opponent {i} at ({o.x:g}, {o.y:g}), scope tau ({ot.tau_x:g}, {ot.tau_y:g})")
+    print("  solution:")
+    for role in c.roles:
+        print(f"    {role}: " + "; ".join(describe_action(a) for a in c.solution[role]))
+    print("  play (canonical order):")
+    for n, s in enumerate(e.play.steps, 1):
+        ball = f"  ball -> ({s.ball_to[0]:.0f}, {s.ball_to[1]:.0f})" if s.ball_to else ""
+        print(f"    {n:>2}. {s.role} {describe_action(s.action):<34} at ({s.end[0]:.0f}, {s.end[1]:.0f}){ball}")
+    if args.yaml:
+        data = c.model_dump(mode="json", by_alias=True)
+        data["solution"] = {r: [action_to_file(a) for a in acts] for r, acts in c.solution.items()}
+        import yaml
+
+        print(yaml.safe_dump(data, sort_keys=False))
+    if args.png:
+        from casecoord.render import render_case
+
+        print(f"  picture: {render_case(e, lib.config.field, args.png)}")
+    return 0
+
+
+def cmd_render(args: argparse.Namespace) -> int:
+    from casecoord.render import render_case
+
+    lib = _load(args)
+    entries = [_get(lib, i) for i in args.ids] if args.ids else list(lib.entries)
+    out = Path(args.out)
+    for e in entries:
+        path = render_case(e, lib.config.field, out / f"{e.id}.png")
+        print(path)
+    print(f"{len(entries)} picture(s) in {out}/")
+    return 0
+
+
+# --- retrieve -------------------------------------------------------------------------------------------
+
+
+def _query(args: argparse.Namespace) -> Query:
+    if not args.robot:
+        raise CliError("give at least one --robot ID X Y THETA")
+    robots = []
+    for r in args.robot:
+        rid, *nums = r
+        try:
+            x, y, theta = map(float, nums)
+        except ValueError:
+            raise CliError(f"--robot {' '.join(r)}: X, Y and THETA must be numbers") from None
+        robots.append(Robot(rid, x, y, theta))
+    try:
+        return Query.make(args.ball, robots, args.opponent or [])
+    except ValueError as exc:
+        raise CliError(str(exc)) from None
+
+
+def cmd_retrieve(args: argparse.Namespace) -> int:
+    lib = _load(args)
+    updates = {k: v for k, v in (("cost", args.cost), ("max_cost", args.max_cost)) if v is not None}
+    config = lib.retrieval.model_copy(update=updates)
+    query = _query(args)
+    candidates = Retriever(lib, config).retrieve(query)
+    shown = candidates[: args.top]
+    geometry = lib.config.field
+    why = None
+    if args.why_not:
+        entry = _get(lib, args.why_not)
+        verdict = evaluate(entry, query, lib, config)
+        rank = next((i for i, c in enumerate(candidates, 1) if c.case_id == entry.id), None)
+        why = {"id": entry.id, "stage": verdict.stage, "detail": verdict.detail, "rank": rank}
+
+    if args.json:
+        out: dict[str, Any] = {
+            "candidates": [
+                {
+                    "id": c.case_id,
+                    "roles": c.n_roles,
+                    "similarity": c.similarity,
+                    "cost": c.cost,
+                    "assignment": dict(c.assignment),
+                    "offset": list(c.offset),
+                    "adapted": {r: list(p) for r, p in adapted_positions(lib.get(c.case_id), c.offset,
+                                                                          geometry).items()},
+                    "actions": {r: [action_to_file(a) for a in acts] for r, acts in
+                                adapted_actions(lib.get(c.case_id), c.offset, geometry).items()},
+                }
+                for c in shown
+            ],
+            "matched": len(candidates),
+            "digest": lib.digest,
+        }
+        if why:
+            out["why_not"] = why
+        print(json.dumps(out, indent=2))
+        return 0
+
+    robots = ", ".join(f"{r.id} ({r.x:g}, {r.y:g}, {r.theta:g}°)" for r in query.robots)
+    print(f"ball ({query.ball[0]:g}, {query.ball[1]:g}); robots {robots}")
+    if query.opponents:
+        print("opponents " + ", ".join(f"({x:g}, {y:g})" for x, y in query.opponents))
+    print(f"library: {len(lib)} cases, digest {lib.digest[:16]}; cost {config.cost}, max {config.max_cost:g} mm")
+    print(f"{len(candidates)} candidate(s)" + (f", showing {len(shown)}" if len(shown) < len(candidates) else ""))
+    pos = {r.id: r for r in query.robots}
+    for i, c in enumerate(shown, 1):
+        e = lib.get(c.case_id)
+        print(f"\n#{i} {c.case_id}  ({c.n_roles} robot{'s' if c.n_roles > 1 else ''})  "
+              f"similarity {c.similarity:.3f}  cost {c.cost:.0f} mm")
+        print(f"   {e.case.description}")
+        print(f"   ball offset ({c.offset[0]:+.0f}, {c.offset[1]:+.0f}) from the case ball "
+              f"({e.case.problem.ball.x:g}, {e.case.problem.ball.y:g})")
+        adapted = adapted_positions(e, c.offset, geometry)
+        actions = adapted_actions(e, c.offset, geometry)
+        for role, rid in c.assignment:
+            x, y, th = adapted[role]
+            r = pos[rid]
+            walk = ((x - r.x) ** 2 + (y - r.y) ** 2) ** 0.5
+            print(f"   {role} <- robot {rid}: walk {walk:.0f} mm to ({x:.0f}, {y:.0f}) facing {th:g}°; then "
+                  + ", ".join(describe_action(a) for a in actions[role]))
+        if c.opponent_match:
+            print("   opponents matched: " + ", ".join(
+                f"case opponent {j} = opponent {p}" for j, p in enumerate(c.opponent_match)))
+    if why:
+        print(f"\nwhy not {why['id']}: " + (
+            f"it is candidate #{why['rank']}" if why["rank"] else f"rejected by the {why['stage']} filter: "
+            f"{why['detail']}"))
+    return 0
+
+
+# --- parser ---------------------------------------------------------------------------------------------
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="casecoord", description="Case-based multi-robot coordination for robot soccer."
+    )
+    parser.add_argument("--config", metavar="DIR",
+                        help="configuration directory (default: $CASECOORD_CONFIG or ./config)")
+    parser.add_argument("--library", metavar="PATH", action="append",
+                        help=f"case file or directory; repeatable (default: {DEFAULT_LIBRARY}/)")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    cases = sub.add_parser("cases", help="the case library")
+    csub = cases.add_subparsers(dest="cases_command", required=True)
+    p = csub.add_parser("validate", help="check case files; every error as file:line:column: field: message")
+    p.add_argument("paths", nargs="*", metavar="PATH", help="case files or directories (default: the library)")
+    p.set_defaults(func=cmd_validate)
+    p = csub.add_parser("list", help="table of the cases")
+    p.add_argument("--json", action="store_true", help="a JSON list of objects instead")
+    p.set_defaults(func=cmd_list)
+    p = csub.add_parser("schema", help="JSON Schema of the case file format (for editors)")
+    p.set_defaults(func=cmd_schema)
+    p = csub.add_parser("show", help="one case as text (and optionally its picture)")
+    p.add_argument("id")
+    p.add_argument("--png", metavar="FILE", help="also draw it to this PNG")
+    p.add_argument("--yaml", action="store_true", help="also print it in the file format (normalised)")
+    p.set_defaults(func=cmd_show)
+    p = csub.add_parser("render", help="one PNG per case")
+    p.add_argument("ids", nargs="*", metavar="ID", help="case ids (default: all)")
+    p.add_argument("--out", default="out/cases", metavar="DIR", help="output directory (default: out/cases)")
+    p.set_defaults(func=cmd_render)
+
+    p = sub.add_parser("retrieve", help="rank the cases for a situation, with explanations")
+    p.add_argument("--ball", nargs=2, type=float, required=True, metavar=("X", "Y"))
+    p.add_argument("--robot", nargs=4, action="append", metavar=("ID", "X", "Y", "THETA"),
+                   help="an available robot (THETA in degrees); repeat for each")
+    p.add_argument("--opponent", nargs=2, type=float, action="append", metavar=("X", "Y"))
+    p.add_argument("--top", type=int, default=5, metavar="K", help="show the first K candidates (default 5)")
+    p.add_argument("--why-not", metavar="ID", help="explain which filter rejected this case and by how much")
+    p.add_argument("--cost", choices=["total", "max"], help="assignment cost (default from retrieval.toml)")
+    p.add_argument("--max-cost", type=float, metavar="MM", help="cost threshold (default from retrieval.toml)")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_retrieve)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except LibraryError as exc:
+        print(exc.report(), file=sys.stderr)
+        return 1
+    except (CliError, ConfigError) as exc:
+        print(f"casecoord: {exc}", file=sys.stderr)
+        return 1
+    except BrokenPipeError:
+        return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -98,16 +98,16 @@ def load_yaml(text: str) -> tuple[Any, dict[Path_, Mark], list[YamlProblem]]:
 
 
 def locate(data: Any, marks: dict[Path_, Mark], loc: tuple[Any, ...]) -> tuple[Path_, Mark]:
-    """Follow a validation error's location through the raw data; skips union tags that are not in the data.
-
-    Returns the deepest existing path and its mark.
-    """
+    """Follow a validation error's location through the raw data: the deepest existing path and its mark."""
     path: Path_ = ()
     node = data
     for part in loc:
-        if (isinstance(node, dict) and part in node) or (isinstance(node, list) and isinstance(part, int) and 0 <= part < len(node)):
-            node = node[part]
-            path = (*path, part)
+        in_dict = isinstance(node, dict) and part in node
+        in_list = isinstance(node, list) and isinstance(part, int) and 0 <= part < len(node)
+        if not (in_dict or in_list):
+            break
+        node = node[part]
+        path = (*path, part)
     return path, marks.get(path, marks.get((), Mark(1, 1)))
 
 

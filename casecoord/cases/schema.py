@@ -1,0 +1,50 @@
+"""JSON Schema of the case *file* format (actions as one-key mappings), for editor validation."""
+
+from __future__ import annotations
+
+import copy
+from typing import Any
+
+from casecoord.cases.model import ACTION_MODELS, CaseFile
+
+
+def _drop_discriminators(node: Any) -> None:
+    if isinstance(node, dict):
+        node.pop("discriminator", None)
+        for value in node.values():
+            _drop_discriminators(value)
+    elif isinstance(node, list):
+        for value in node:
+            _drop_discriminators(value)
+
+
+def file_schema() -> dict[str, Any]:
+    """The schema of a case file: one case, or a list of cases."""
+    schema = copy.deepcopy(CaseFile.json_schema())
+    defs = schema["$defs"]
+    for name, model in ACTION_MODELS.items():
+        title = model.__name__
+        internal = defs[title]
+        props = {k: v for k, v in internal.get("properties", {}).items() if k != "kind"}
+        required = [r for r in internal.get("required", []) if r != "kind"]
+        params: dict[str, Any] = {"type": "object", "properties": props, "additionalProperties": False}
+        if required:
+            params["required"] = required
+        if name == "wait":
+            params["oneOf"] = [{"required": ["seconds"]}, {"required": ["until"]}]
+        if not props:
+            params = {"anyOf": [{"type": "null"}, params]}
+        as_mapping = {
+            "type": "object",
+            "properties": {name: params},
+            "required": [name],
+            "additionalProperties": False,
+        }
+        entry: dict[str, Any] = {"title": title, "description": (model.__doc__ or "").strip()}
+        entry["anyOf"] = [as_mapping, {"const": name}] if not props else [as_mapping]
+        defs[title] = entry
+    _drop_discriminators(schema)
+    schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"
+    schema["title"] = "casecoord case file"
+    schema["description"] = "One case or a list of cases (see README: case file format)."
+    return schema
