@@ -10,7 +10,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from casecoord.cases import CaseFile, Library, LibraryError, load_library
+from casecoord.cases import Library, LibraryError, load_library
 from casecoord.cases.model import action_to_file, describe_action
 from casecoord.cases.schema import file_schema
 from casecoord.config import ConfigError, config_dir, load_field_config, load_retrieval_config

@@ -142,8 +142,20 @@ def _message(err: Any) -> str:
 class _Loaded(NamedTuple):
     case: Case
     play: Play
+    file: str
     mark: Mark
     id_mark: Mark
+
+
+def _check(case: Case, config: FieldConfig, retrieval: RetrievalConfig) -> tuple[Case, Play | None, list]:
+    """Normalise a parsed case and run every semantic check: (case, play or None, [(path, message)])."""
+    case = normalised(case)
+    problems, plannable = check_structure(case, config.field)
+    play = None
+    if plannable:
+        play, more = plan(case, config.field, config.plays, retrieval)
+        problems += more
+    return case, play, problems
 
 
 def _read_file(
@@ -177,21 +189,58 @@ def _read_file(
     loaded: list[_Loaded] = []
     for prefix, item in items:
         try:
-            case = normalised(Case.model_validate(item))
+            parsed = Case.model_validate(item)
         except ValidationError as exc:
             errors.extend(err(prefix, tuple(e["loc"]), _message(e)) for e in exc.errors())
             continue
-        problems, plannable = check_structure(case, config.field)
-        play = None
-        if plannable:
-            play, more = plan(case, config.field, config.plays, retrieval)
-            problems += more
+        case, play, problems = _check(parsed, config, retrieval)
         if problems or play is None:
             errors.extend(err(prefix, loc, msg) for loc, msg in problems)
             continue
         case_mark = marks.get(prefix, Mark(1, 1))
-        loaded.append(_Loaded(case, play, case_mark, marks.get((*prefix, "id"), case_mark)))
+        loaded.append(_Loaded(case, play, name, case_mark, marks.get((*prefix, "id"), case_mark)))
     return loaded, errors
+
+
+def _assemble(
+    loaded: Iterable[_Loaded], errors: list[CaseError], files: Sequence[str], config: FieldConfig,
+    retrieval: RetrievalConfig,
+) -> Library:
+    """Reject duplicate ids, add the mirrored twins, and build the library, or raise with every error."""
+    entries: list[CaseEntry] = []
+    seen: dict[str, _Loaded] = {}
+    for item in loaded:
+        case, play, file, mark, id_mark = item
+        if case.id in seen:
+            first = seen[case.id]
+            errors.append(
+                CaseError(
+                    file, id_mark.line, id_mark.column, "id",
+                    f"duplicate case id {case.id!r}, first defined at {first.file}:{first.id_mark.line}",
+                )
+            )
+            continue
+        seen[case.id] = item
+        entries.append(CaseEntry(case, file, mark.line, False, play))
+        if case.mirror:
+            twin = mirrored(case)
+            if twin.model_dump() == case.model_copy(update={"id": twin.id, "mirror": False}).model_dump():
+                errors.append(
+                    CaseError(
+                        file, id_mark.line, id_mark.column, "mirror",
+                        f"case {case.id!r} is symmetric in y, so its mirrored twin would duplicate it; "
+                        "set 'mirror: false'",
+                    )
+                )
+                continue
+            twin_play, _ = plan(twin, config.field, config.plays, retrieval)
+            assert twin_play is not None, "a mirrored valid case is valid"
+            entries.append(CaseEntry(twin, file, mark.line, True, twin_play))
+    if not errors and not entries:
+        errors.append(CaseError("(library)", 1, 1, "(library)", "the library holds no cases"))
+    if errors:
+        raise LibraryError(errors)
+    return Library(tuple(entries), tuple(files), config, retrieval)
 
 
 def load_library(
@@ -203,39 +252,35 @@ def load_library(
     config = config or FieldConfig()
     retrieval = retrieval or RetrievalConfig()
     files, errors = case_files(paths)
-    entries: list[CaseEntry] = []
-    seen: dict[str, tuple[str, Mark]] = {}
+    loaded: list[_Loaded] = []
     for path in files:
-        loaded, file_errors = _read_file(path, config, retrieval)
-        errors.extend(file_errors)
-        for case, play, mark, id_mark in loaded:
-            if case.id in seen:
-                first_file, first = seen[case.id]
-                errors.append(
-                    CaseError(
-                        str(path), id_mark.line, id_mark.column, "id",
-                        f"duplicate case id {case.id!r}, first defined at {first_file}:{first.line}",
-                    )
-                )
-                continue
-            seen[case.id] = (str(path), id_mark)
-            entries.append(CaseEntry(case, str(path), mark.line, False, play))
-            if case.mirror:
-                twin = mirrored(case)
-                if twin.model_dump() == case.model_copy(update={"id": twin.id, "mirror": False}).model_dump():
-                    errors.append(
-                        CaseError(
-                            str(path), id_mark.line, id_mark.column, "mirror",
-                            f"case {case.id!r} is symmetric in y, so its mirrored twin would duplicate it; "
-                            "set 'mirror: false'",
-                        )
-                    )
-                    continue
-                twin_play, _ = plan(twin, config.field, config.plays, retrieval)
-                assert twin_play is not None
-                entries.append(CaseEntry(twin, str(path), mark.line, True, twin_play))
-    if not errors and not entries:
-        errors.append(CaseError("(library)", 1, 1, "(library)", "the library holds no cases"))
-    if errors:
-        raise LibraryError(errors)
-    return Library(tuple(entries), tuple(str(f) for f in files), config, retrieval)
+        file_loaded, file_errors = _read_file(path, config, retrieval)
+        loaded += file_loaded
+        errors += file_errors
+    return _assemble(loaded, errors, [str(f) for f in files], config, retrieval)
+
+
+def library_from_cases(
+    cases: Iterable[Case | dict],
+    config: FieldConfig | None = None,
+    retrieval: RetrievalConfig | None = None,
+    source: str = "(memory)",
+) -> Library:
+    """A library from case models or dicts (synthetic libraries, tests); errors name the case's index as line."""
+    config = config or FieldConfig()
+    retrieval = retrieval or RetrievalConfig()
+    errors: list[CaseError] = []
+    loaded: list[_Loaded] = []
+    for i, item in enumerate(cases):
+        where = Mark(i + 1, 1)
+        try:
+            parsed = item if isinstance(item, Case) else Case.model_validate(item)
+        except ValidationError as exc:
+            errors += [CaseError(source, i + 1, 1, format_path(tuple(e["loc"])), _message(e)) for e in exc.errors()]
+            continue
+        case, play, problems = _check(parsed, config, retrieval)
+        if problems or play is None:
+            errors += [CaseError(source, i + 1, 1, format_path(loc), msg) for loc, msg in problems]
+            continue
+        loaded.append(_Loaded(case, play, source, where, where))
+    return _assemble(loaded, errors, [source], config, retrieval)

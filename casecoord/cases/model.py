@@ -289,7 +289,10 @@ def normalised(case: Case) -> Case:
 
 
 def mirrored(case: Case) -> Case:
-    """The y-mirrored twin: y -> -y, theta -> -theta, left <-> right; id gets the ``~m`` suffix."""
+    """The y-mirrored twin: y -> -y, theta -> -theta, left <-> right; id gets (or loses) the ``~m`` suffix."""
+    base = case.id.removesuffix(MIRROR_SUFFIX)
     data = _transform(case, 1.0, -1.0, lambda th: -th, swap_sides=True)
     data["mirror"] = False
-    return Case.model_validate(data).model_copy(update={"id": case.id + MIRROR_SUFFIX})
+    data["id"] = base
+    twin_id = base if case.id.endswith(MIRROR_SUFFIX) else base + MIRROR_SUFFIX
+    return Case.model_validate(data).model_copy(update={"id": twin_id})
