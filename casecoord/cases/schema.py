@@ -8,14 +8,17 @@ from typing import Any
 from casecoord.cases.model import ACTION_MODELS, CaseFile
 
 
-def _drop_discriminators(node: Any) -> None:
+def _tidy(node: Any) -> None:
+    """Drop the internal ``kind`` discriminators; role-keyed mappings admit no other keys (as the loader)."""
     if isinstance(node, dict):
         node.pop("discriminator", None)
+        if "patternProperties" in node:
+            node.setdefault("additionalProperties", False)
         for value in node.values():
-            _drop_discriminators(value)
+            _tidy(value)
     elif isinstance(node, list):
         for value in node:
-            _drop_discriminators(value)
+            _tidy(value)
 
 
 def file_schema() -> dict[str, Any]:
@@ -43,7 +46,7 @@ def file_schema() -> dict[str, Any]:
         entry: dict[str, Any] = {"title": title, "description": (model.__doc__ or "").strip()}
         entry["anyOf"] = [as_mapping, {"const": name}] if not props else [as_mapping]
         defs[title] = entry
-    _drop_discriminators(schema)
+    _tidy(schema)
     schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"
     schema["title"] = "casecoord case file"
     schema["description"] = "One case or a list of cases (see README: case file format)."

@@ -258,15 +258,15 @@ class Retriever:
                     length2 = vx * vx + vy * vy
                     px = ox - sx[:, None]  # (l, P)
                     py = oy - sy[:, None]
-                    with np.errstate(divide="ignore", invalid="ignore"):
+                    with np.errstate(divide="ignore", invalid="ignore"):  # a zero-length lane gives NaN: ignored
                         t = (px * vx + py * vy) / length2
-                    perp_x = px - t * vx
-                    perp_y = py - t * vy
-                    along = t * np.sqrt(length2)
-                    clearance = np.sqrt(perp_x * perp_x + perp_y * perp_y) - (
-                        cfg.lane_half_width + cfg.lane_widening * along
-                    )
-                    blocked = ((t > 0.0) & (t <= 1.0) & (clearance < 0.0)).any(axis=1)
+                        perp_x = px - t * vx
+                        perp_y = py - t * vy
+                        along = t * np.sqrt(length2)
+                        clearance = np.sqrt(perp_x * perp_x + perp_y * perp_y) - (
+                            cfg.lane_half_width + cfg.lane_widening * along
+                        )
+                        blocked = ((t > 0.0) & (t <= 1.0) & (clearance < 0.0)).any(axis=1)
                     keep[ls[blocked]] = False
 
             kept = np.nonzero(keep)[0]
