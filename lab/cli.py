@@ -189,10 +189,10 @@ def cmd_retrieve(args: argparse.Namespace) -> int:
                     "cost": c.cost,
                     "assignment": dict(c.assignment),
                     "offset": list(c.offset),
-                    "adapted": {r: list(p) for r, p in adapted_positions(lib.get(c.case_id), c.offset,
+                    "adapted": {r: list(p) for r, p in adapted_positions(lib.get(c.case_id), query.ball,
                                                                           geometry).items()},
                     "actions": {r: [action_to_file(a) for a in acts] for r, acts in
-                                adapted_actions(lib.get(c.case_id), c.offset, geometry).items()},
+                                adapted_actions(lib.get(c.case_id), query.ball, geometry).items()},
                 }
                 for c in shown
             ],
@@ -218,8 +218,8 @@ def cmd_retrieve(args: argparse.Namespace) -> int:
         print(f"   {e.case.description}")
         print(f"   ball offset ({c.offset[0]:+.0f}, {c.offset[1]:+.0f}) from the case ball "
               f"({e.case.problem.ball.x:g}, {e.case.problem.ball.y:g})")
-        adapted = adapted_positions(e, c.offset, geometry)
-        actions = adapted_actions(e, c.offset, geometry)
+        adapted = adapted_positions(e, query.ball, geometry)
+        actions = adapted_actions(e, query.ball, geometry)
         for role, rid in c.assignment:
             x, y, th = adapted[role]
             r = pos[rid]

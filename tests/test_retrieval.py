@@ -59,10 +59,10 @@ def test_adaptation_moves_positions_and_targets_and_clamps_to_the_field():
     lib = library_from_cases([case("edge", (2000, 1200), [(1800, 1200), (2500, 1650)], sol)])
     [c] = both(lib, Query.make((2300, 1400), [("a", 1800, 1200, 0), ("b", 2500, 1650, 0)]))
     assert c.offset == (300.0, 200.0)
-    pos = adapted_positions(lib.get("edge"), c.offset, lib.config.field)
+    pos = adapted_positions(lib.get("edge"), (2300, 1400), lib.config.field)
     assert pos["tm1"] == (2100.0, 1400.0, 0.0)
     assert pos["tm2"] == (2700.0, 1800.0, 0.0)  # (2800, 1850) clamped to the corner
-    goto = adapted_actions(lib.get("edge"), c.offset, lib.config.field)["tm2"][0]
+    goto = adapted_actions(lib.get("edge"), (2300, 1400), lib.config.field)["tm2"][0]
     assert (goto.x, goto.y) == (2700.0, 1800.0)
     assert c.cost == pytest.approx(math.hypot(300, 200) + math.hypot(200, 150))
 

@@ -4,8 +4,8 @@ Rules (SPEC §3):
 
 * ball: ``q = ((xb - xc) / tau_x)^2 + ((yb - yc) / tau_y)^2``; a case is a candidate iff ``q < 1``
   (``sim_B = exp(-q) > exp(-1)``).
-* adaptation: every case position moves by the ball offset ``B_problem - B_case`` (shot targets stay on the
-  goal), clamped to the field.
+* adaptation: every case position moves by the ball offset ``B_problem - B_case`` (computed as
+  ``B_problem + (P_case - B_case)``; shot targets stay on the goal), clamped to the field.
 * assignment: robots are matched one-to-one to the case roles by the least cost (sum or maximum of walking
   distances), first minimum in the order of ``itertools.permutations``; cases above ``max_cost`` drop out.
 * opponents: each case opponent (adapted) must be matched to a distinct problem opponent inside its ellipse
@@ -21,6 +21,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cache
+from typing import NamedTuple
 
 import numpy as np
 
@@ -64,8 +65,9 @@ class Query:
         )
 
 
-@dataclass(frozen=True, slots=True)
-class Candidate:
+class Candidate(NamedTuple):
+    """One ranked case: its cost, similarity (``exp(-q)``) and the robot for each role, for this query."""
+
     case_id: str
     n_roles: int
     cost: float
@@ -89,34 +91,47 @@ def permutations(n_items: int, k: int) -> np.ndarray:
     return np.array(perms, dtype=np.intp).reshape(len(perms), k)
 
 
+@cache
+def permutation_lists(n_items: int) -> list[list[int]]:
+    """The full permutations of n items as Python lists (for building results)."""
+    return permutations(n_items, n_items).tolist()
+
+
 def clamp(x: float, y: float, geometry: FieldGeometry) -> XY:
     hl, hw = geometry.half_length, geometry.half_width
     return (min(max(x, -hl), hl), min(max(y, -hw), hw))
 
 
-def adapt_point(x: float, y: float, offset: XY, geometry: FieldGeometry) -> XY:
-    return clamp(x + offset[0], y + offset[1], geometry)
+def adapt_point(x: float, y: float, case_ball: XY, ball: XY, geometry: FieldGeometry) -> XY:
+    """A case point placed relative to the problem's ball: ``ball + (point - case ball)``, clamped to the field."""
+    return clamp(ball[0] + (x - case_ball[0]), ball[1] + (y - case_ball[1]), geometry)
 
 
-def adapted_positions(entry: CaseEntry, offset: XY, geometry: FieldGeometry) -> dict[str, tuple[float, ...]]:
-    """Each role's initial pose after adaptation (x, y, theta in degrees)."""
-    out: dict[str, tuple[float, ...]] = {}
-    for role, pose in entry.case.problem.teammates.items():
-        out[role] = (*adapt_point(pose.x, pose.y, offset, geometry), pose.theta)
-    return out
+def _case_ball(entry: CaseEntry) -> XY:
+    return (entry.case.problem.ball.x, entry.case.problem.ball.y)
 
 
-def adapted_actions(entry: CaseEntry, offset: XY, geometry: FieldGeometry) -> dict[str, list]:
-    """Each role's actions with go_to and dribble targets moved by the ball offset."""
+def adapted_positions(entry: CaseEntry, ball: XY, geometry: FieldGeometry) -> dict[str, tuple[float, ...]]:
+    """Each role's initial pose (x, y, theta in degrees) when the case is applied with the ball at ``ball``."""
+    cb = _case_ball(entry)
+    return {
+        role: (*adapt_point(pose.x, pose.y, cb, ball, geometry), pose.theta)
+        for role, pose in entry.case.problem.teammates.items()
+    }
+
+
+def adapted_actions(entry: CaseEntry, ball: XY, geometry: FieldGeometry) -> dict[str, list]:
+    """Each role's actions with go_to and dribble targets moved with the ball to ``ball``."""
+    cb = _case_ball(entry)
     out: dict[str, list] = {}
     for role, actions in entry.case.solution.items():
         moved = []
         for a in actions:
             if isinstance(a, GoTo):
-                x, y = adapt_point(a.x, a.y, offset, geometry)
+                x, y = adapt_point(a.x, a.y, cb, ball, geometry)
                 a = a.model_copy(update={"x": x, "y": y})
             elif isinstance(a, Dribble):
-                a = a.model_copy(update={"to": adapt_point(*a.to, offset, geometry)})
+                a = a.model_copy(update={"to": adapt_point(*a.to, cb, ball, geometry)})
             moved.append(a)
         out[role] = moved
     return out

@@ -45,7 +45,8 @@ def evaluate(entry: CaseEntry, query: Query, library: Library, config: Retrieval
             f"ball is {math.sqrt(qb):.2f} scope radii from the case ball "
             f"({case.problem.ball.x:g}, {case.problem.ball.y:g}); inside the scope means < 1",
         )
-    offset = (query.ball[0] - case.problem.ball.x, query.ball[1] - case.problem.ball.y)
+    cb = (case.problem.ball.x, case.problem.ball.y)
+    offset = (query.ball[0] - cb[0], query.ball[1] - cb[1])
 
     q_opp = 0.0
     match: tuple[int, ...] = ()
@@ -55,7 +56,7 @@ def evaluate(entry: CaseEntry, query: Query, library: Library, config: Retrieval
             return Verdict(case.id, "opponents", f"case has {k} opponents, the problem {len(query.opponents)}")
         qo = []
         for opp, tau in zip(case.problem.opponents, case.scope.opponents, strict=True):
-            cx, cy = adapt_point(opp.x, opp.y, offset, geometry)
+            cx, cy = adapt_point(opp.x, opp.y, cb, query.ball, geometry)
             row = []
             for ox, oy in query.opponents:
                 u = (ox - cx) / tau.tau_x
@@ -80,7 +81,8 @@ def evaluate(entry: CaseEntry, query: Query, library: Library, config: Retrieval
         q_opp = best
 
     roles = [
-        adapt_point(case.problem.teammates[r].x, case.problem.teammates[r].y, offset, geometry) for r in case.roles
+        adapt_point(case.problem.teammates[r].x, case.problem.teammates[r].y, cb, query.ball, geometry)
+        for r in case.roles
     ]
     dist = [
         [math.sqrt((rx - robot.x) * (rx - robot.x) + (ry - robot.y) * (ry - robot.y)) for robot in query.robots]
@@ -110,8 +112,8 @@ def evaluate(entry: CaseEntry, query: Query, library: Library, config: Retrieval
 
     if query.opponents:
         for lane in entry.play.lanes:
-            start = adapt_point(*lane.start, offset, geometry)
-            end = lane.end if lane.end_fixed else adapt_point(*lane.end, offset, geometry)
+            start = adapt_point(*lane.start, cb, query.ball, geometry)
+            end = lane.end if lane.end_fixed else adapt_point(*lane.end, cb, query.ball, geometry)
             for i, opp in enumerate(query.opponents):
                 c = lane_clearance(start, end, opp, config.lane_half_width, config.lane_widening)
                 if c is not None and c < 0.0:

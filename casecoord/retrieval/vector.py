@@ -8,34 +8,33 @@ operation, so both give bit-identical costs and the same ranking.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from casecoord.cases.library import Library
 from casecoord.config import RetrievalConfig
-from casecoord.retrieval.common import Candidate, Query, permutations, similarity
+from casecoord.retrieval.common import Candidate, Query, permutation_lists, permutations
 
 
 @dataclass(slots=True)
 class _Group:
-    """Cases with the same number of opponents, roles padded to the query's robot count; case index last."""
+    """Cases with the same number of opponents, roles padded to the query's robot count.
+
+    Points are stored relative to their case's ball, x and y on the first axis, the case index last.
+    """
 
     k: int  # case opponents
     start: int  # slice of the layout's arrays
     stop: int
-    role_x: np.ndarray  # (R, M); padding roles are masked out by ``slot``
-    role_y: np.ndarray
+    rel: np.ndarray  # (2, R, M) role positions; padding roles are masked out by ``slot``
     slot: np.ndarray  # (R, 1, M) 1.0 for a real role, 0.0 for padding
-    opp_x: np.ndarray  # (k, M) case opponents and their scopes
-    opp_y: np.ndarray
-    opp_tx: np.ndarray
-    opp_ty: np.ndarray
+    opp_rel: np.ndarray  # (2, k, M) case opponents
+    opp_tau: np.ndarray  # (2, k, M)
     lane_row: np.ndarray  # (L,) group-local case row of each lane
-    lane_sx: np.ndarray  # (L,)
-    lane_sy: np.ndarray
-    lane_ex: np.ndarray
-    lane_ey: np.ndarray
+    lane_start: np.ndarray  # (2, L) relative to the case ball
+    lane_end: np.ndarray  # (2, L) relative, or absolute where ``lane_fixed``
     lane_fixed: np.ndarray  # (L,) bool: the end is a goal point, not adapted
 
 
@@ -49,6 +48,7 @@ class _Layout:
     """
 
     case: np.ndarray  # library entry of each row
+    case_list: list[int]
     n: np.ndarray
     id_rank: np.ndarray
     ball_x: np.ndarray
@@ -70,36 +70,39 @@ class Ranking:
 
     retriever: Retriever
     query: Query
-    entry: np.ndarray  # index into the library's entries
-    n: np.ndarray
+    layout: _Layout
+    rows: np.ndarray  # layout row of each candidate
+    best: np.ndarray  # index of its robot permutation
     cost: np.ndarray
     q: np.ndarray
-    perm: np.ndarray  # (C, R) robot index for each role slot
     opp: np.ndarray | None  # (C, 4) problem opponent per case opponent, -1 padded; None without opponents
     order: np.ndarray
 
     def __len__(self) -> int:
         return len(self.order)
 
+    @property
+    def entry(self) -> np.ndarray:
+        """Index into the library's entries, in evaluation order."""
+        return self.layout.case[self.rows]
+
     def candidates(self, top: int | None = None) -> list[Candidate]:
-        entries = self.retriever.library.entries
-        robots = self.query.robots
+        meta = self.retriever._meta
+        case_of = self.layout.case_list
+        perms = permutation_lists(len(self.query.robots))
+        ids = [r.id for r in self.query.robots]
         bx, by = self.query.ball
+        rows, best, cost, q = self.rows.tolist(), self.best.tolist(), self.cost.tolist(), self.q.tolist()
+        opp = None if self.opp is None else self.opp.tolist()
         out = []
-        for i in self.order[:top].tolist():
-            case = entries[int(self.entry[i])].case
-            n = int(self.n[i])
-            q = float(self.q[i])
-            perm = self.perm[i].tolist()
-            opp = () if self.opp is None else tuple(self.opp[i, : len(case.problem.opponents)].tolist())
-            out.append(
-                Candidate(
-                    case.id, n, float(self.cost[i]), q, similarity(q),
-                    tuple((case.roles[j], robots[perm[j]].id) for j in range(n)),
-                    (bx - case.problem.ball.x, by - case.problem.ball.y),
-                    opp,
-                )
-            )
+        for i in self.order.tolist()[:top]:
+            cid, roles, cbx, cby, k = meta[case_of[rows[i]]]
+            qi = q[i]
+            out.append(Candidate(
+                cid, len(roles), cost[i], qi, math.exp(-qi),
+                tuple(zip(roles, [ids[p] for p in perms[best[i]]], strict=False)),
+                (bx - cbx, by - cby), () if opp is None else tuple(opp[i][:k]),
+            ))
         return out
 
 
@@ -109,29 +112,39 @@ class Retriever:
     def __init__(self, library: Library, config: RetrievalConfig | None = None) -> None:
         self.library = library
         self.config = config or library.retrieval
+        self._meta = [
+            (e.id, tuple(e.case.roles), e.case.problem.ball.x, e.case.problem.ball.y, len(e.case.problem.opponents))
+            for e in library.entries
+        ]
         geometry = library.config.field
-        self._hl, self._hw = geometry.half_length, geometry.half_width
+        self._lo = np.array([-geometry.half_length, -geometry.half_width])[:, None, None]
+        self._hi = -self._lo
         entries = library.entries
         size = len(entries)
         cases = [e.case for e in entries]
         n = np.array([len(c.roles) for c in cases], dtype=np.intp)
         k = np.array([len(c.problem.opponents) for c in cases], dtype=np.intp)
-        roles = np.zeros((2, 4, size))  # x/y, role, case
-        opp = np.ones((4, 4, size))  # x/y/tau_x/tau_y, opponent, case
-        for i, c in enumerate(cases):
-            for j, r in enumerate(c.roles):
-                roles[:, j, i] = (c.problem.teammates[r].x, c.problem.teammates[r].y)
-            for j, (o, t) in enumerate(zip(c.problem.opponents, c.scope.opponents, strict=True)):
-                opp[:, j, i] = (o.x, o.y, t.tau_x, t.tau_y)
         ball = np.array(
             [(c.problem.ball.x, c.problem.ball.y, c.scope.ball.tau_x, c.scope.ball.tau_y) for c in cases]
         ).reshape(size, 4).T
+        rel = np.zeros((2, 4, size))  # x/y, role, case
+        opp = np.ones((4, 4, size))  # x/y relative, tau_x/tau_y; opponent; case
+        for i, c in enumerate(cases):
+            bx, by = c.problem.ball.x, c.problem.ball.y
+            for j, r in enumerate(c.roles):
+                rel[:, j, i] = (c.problem.teammates[r].x - bx, c.problem.teammates[r].y - by)
+            for j, (o, t) in enumerate(zip(c.problem.opponents, c.scope.opponents, strict=True)):
+                opp[:, j, i] = (o.x - bx, o.y - by, t.tau_x, t.tau_y)
         rank_of = {cid: r for r, cid in enumerate(sorted(e.id for e in entries))}
         id_rank = np.array([rank_of[e.id] for e in entries], dtype=np.intp)
         lanes = [(i, lane) for i, e in enumerate(entries) for lane in e.play.lanes]
         lane_case = np.array([i for i, _ in lanes], dtype=np.intp)
-        lane_xy = np.array([(*ln.start, *ln.end) for _, ln in lanes], dtype=float).reshape(len(lanes), 4).T
         lane_fixed = np.array([ln.end_fixed for _, ln in lanes], dtype=bool)
+        lane_xy = np.array([
+            (ln.start[0] - b.x, ln.start[1] - b.y,
+             ln.end[0] - (0.0 if ln.end_fixed else b.x), ln.end[1] - (0.0 if ln.end_fixed else b.y))
+            for i, ln in lanes for b in (cases[i].problem.ball,)
+        ], dtype=float).reshape(len(lanes), 4).T
 
         def c(a: np.ndarray) -> np.ndarray:
             return np.ascontiguousarray(a)
@@ -150,29 +163,25 @@ class Retriever:
                 sel = rows[g0:g1]
                 lsel = np.flatnonzero((row_of[lane_case] >= g0) & (row_of[lane_case] < g1))
                 groups.append(_Group(
-                    kk, g0, g1,
-                    c(roles[0, :robots][:, sel]), c(roles[1, :robots][:, sel]), c(slot[:, :, g0:g1]),
-                    *(c(opp[f, :kk][:, sel]) for f in range(4)),
-                    row_of[lane_case[lsel]] - g0,
-                    *(c(lane_xy[f, lsel]) for f in range(4)),
-                    lane_fixed[lsel],
+                    kk, g0, g1, c(rel[:, :robots][:, :, sel]), c(slot[:, :, g0:g1]),
+                    c(opp[:2, :kk][:, :, sel]), c(opp[2:, :kk][:, :, sel]),
+                    row_of[lane_case[lsel]] - g0, c(lane_xy[:2, lsel]), c(lane_xy[2:, lsel]), lane_fixed[lsel],
                 ))
             self._layouts[robots] = _Layout(
-                rows, n[rows], id_rank[rows], *(c(ball[f, rows]) for f in range(4)), groups
+                rows, rows.tolist(), n[rows], id_rank[rows], *(c(ball[f, rows]) for f in range(4)), groups
             )
 
     def rank(self, query: Query) -> Ranking:
         cfg = self.config
         total = cfg.cost == "total"
-        hl, hw = self._hl, self._hw
+        lo, hi = self._lo, self._hi  # (2, 1, 1)
         n_robots = len(query.robots)
         lay = self._layouts[n_robots]
         bx, by = query.ball
-        rx = np.array([r.x for r in query.robots])[:, None]  # (R, 1)
-        ry = np.array([r.y for r in query.robots])[:, None]
+        ball = np.array(query.ball)[:, None, None]  # (2, 1, 1)
+        robots = np.array([(r.x, r.y) for r in query.robots]).T[:, None, :, None]  # (2, 1, R, 1)
         n_opp = len(query.opponents)
-        ox = np.array([o[0] for o in query.opponents])
-        oy = np.array([o[1] for o in query.opponents])
+        opps = np.array(query.opponents).reshape(n_opp, 2).T[:, None, :, None]  # (2, 1, P, 1)
         perms = permutations(n_robots, n_robots)
 
         u = (bx - lay.ball_x) / lay.tau_x
@@ -188,33 +197,26 @@ class Retriever:
                 # small group: evaluate every case (views, no gathers) and filter at the end
                 rows: np.ndarray | slice = slice(None)
                 glob: np.ndarray | slice = slice(g.start, g.stop)
-                m = g.stop - g.start
                 valid = q_group < 1.0
-                if not valid.any():
-                    continue
             else:
                 rows = np.nonzero(q_group < 1.0)[0]
                 if rows.size == 0:
                     continue
                 glob = rows + g.start
-                m = rows.size
                 valid = None
-            offx = bx - lay.ball_x[glob]  # (m,)
-            offy = by - lay.ball_y[glob]
             q = q_all[glob]
 
             # robots to roles
-            ax = np.minimum(np.maximum(g.role_x[:, rows] + offx, -hl), hl)  # (R roles, m)
-            ay = np.minimum(np.maximum(g.role_y[:, rows] + offy, -hw), hw)
-            dx = ax[:, None, :] - rx  # (R roles, R robots, m)
-            dy = ay[:, None, :] - ry
-            dist = np.sqrt(dx * dx + dy * dy) * g.slot[:, :, rows]
+            adapted = np.minimum(np.maximum(ball + g.rel[:, :, rows], lo), hi)  # (2, R roles, m)
+            diff = adapted[:, :, None, :] - robots  # (2, R roles, R robots, m)
+            diff = diff * diff
+            dist = np.sqrt(diff[0] + diff[1]) * g.slot[:, :, rows]
             acc = dist[0, perms[:, 0]]  # (P, m)
             for j in range(1, n_robots):
                 col = dist[j, perms[:, j]]
                 acc = acc + col if total else np.maximum(acc, col)
             best = acc.argmin(axis=0)
-            cost = acc[best, np.arange(m)]
+            cost = acc.min(axis=0)
             keep = cost <= cfg.max_cost
             if valid is not None:
                 keep &= valid
@@ -222,21 +224,20 @@ class Retriever:
             # opponents to case opponents
             opp_rows = None
             if g.k:
-                cx = np.minimum(np.maximum(g.opp_x[:, rows] + offx, -hl), hl)  # (k, m)
-                cy = np.minimum(np.maximum(g.opp_y[:, rows] + offy, -hw), hw)
-                ou = (ox[None, :, None] - cx[:, None, :]) / g.opp_tx[:, rows][:, None, :]  # (k, P, m)
-                ov = (oy[None, :, None] - cy[:, None, :]) / g.opp_ty[:, rows][:, None, :]
-                qo = ou * ou + ov * ov
+                case_opp = np.minimum(np.maximum(ball + g.opp_rel[:, :, rows], lo), hi)  # (2, k, m)
+                w = (opps - case_opp[:, :, None, :]) / g.opp_tau[:, :, rows][:, :, None, :]  # (2, k, P, m)
+                w = w * w
+                qo = w[0] + w[1]
                 qo = np.where(qo < 1.0, qo, np.inf)
                 operms = permutations(n_opp, g.k)
                 tot = 0.0 + qo[0, operms[:, 0]]  # (Pk, m)
                 for j in range(1, g.k):
                     tot = tot + qo[j, operms[:, j]]
                 opp_best = tot.argmin(axis=0)
-                q_opp = tot[opp_best, np.arange(m)]
+                q_opp = tot.min(axis=0)
                 keep &= np.isfinite(q_opp)
                 q = q + q_opp
-                opp_rows = np.full((m, 4), -1, dtype=np.intp)
+                opp_rows = np.full((q.size, 4), -1, dtype=np.intp)
                 opp_rows[:, : g.k] = operms[opp_best]
 
             # free lanes
@@ -246,28 +247,23 @@ class Retriever:
                 lane_slot = slot[g.lane_row]
                 sel = np.flatnonzero(lane_slot >= 0)
                 if sel.size:
-                    ls = lane_slot[sel]
-                    loffx, loffy = offx[ls], offy[ls]
-                    sx = np.minimum(np.maximum(g.lane_sx[sel] + loffx, -hl), hl)
-                    sy = np.minimum(np.maximum(g.lane_sy[sel] + loffy, -hw), hw)
-                    fixed = g.lane_fixed[sel]
-                    ex = np.where(fixed, g.lane_ex[sel], np.minimum(np.maximum(g.lane_ex[sel] + loffx, -hl), hl))
-                    ey = np.where(fixed, g.lane_ey[sel], np.minimum(np.maximum(g.lane_ey[sel] + loffy, -hw), hw))
-                    vx = (ex - sx)[:, None]  # (l, 1)
-                    vy = (ey - sy)[:, None]
-                    length2 = vx * vx + vy * vy
-                    px = ox - sx[:, None]  # (l, P)
-                    py = oy - sy[:, None]
+                    lb = ball[:, :, 0]  # (2, 1)
+                    start = np.minimum(np.maximum(lb + g.lane_start[:, sel], lo[:, :, 0]), hi[:, :, 0])  # (2, l)
+                    moved = np.minimum(np.maximum(lb + g.lane_end[:, sel], lo[:, :, 0]), hi[:, :, 0])
+                    end = np.where(g.lane_fixed[sel], g.lane_end[:, sel], moved)
+                    vec = (end - start)[:, :, None]  # (2, l, 1)
+                    length2 = vec[0] * vec[0] + vec[1] * vec[1]
+                    rel = opps[:, 0, :, 0][:, None, :] - start[:, :, None]  # (2, l, P)
                     with np.errstate(divide="ignore", invalid="ignore"):  # a zero-length lane gives NaN: ignored
-                        t = (px * vx + py * vy) / length2
-                        perp_x = px - t * vx
-                        perp_y = py - t * vy
+                        t = (rel[0] * vec[0] + rel[1] * vec[1]) / length2
+                        perp_x = rel[0] - t * vec[0]
+                        perp_y = rel[1] - t * vec[1]
                         along = t * np.sqrt(length2)
                         clearance = np.sqrt(perp_x * perp_x + perp_y * perp_y) - (
                             cfg.lane_half_width + cfg.lane_widening * along
                         )
                         blocked = ((t > 0.0) & (t <= 1.0) & (clearance < 0.0)).any(axis=1)
-                    keep[ls[blocked]] = False
+                    keep[lane_slot[sel][blocked]] = False
 
             kept = np.nonzero(keep)[0]
             if kept.size:
@@ -290,9 +286,8 @@ class Retriever:
             glob = best = np.empty(0, dtype=np.intp)
             cost = q = np.empty(0)
             opp = None
-        n_arr = lay.n[glob]
-        order = np.lexsort((lay.id_rank[glob], q, cost, -n_arr)) if glob.size > 1 else np.arange(glob.size)
-        return Ranking(self, query, lay.case[glob], n_arr, cost, q, perms[best], opp, order)
+        order = np.lexsort((lay.id_rank[glob], q, cost, -lay.n[glob])) if glob.size > 1 else np.arange(glob.size)
+        return Ranking(self, query, lay, glob, best, cost, q, opp, order)
 
     def retrieve(self, query: Query, top: int | None = None) -> list[Candidate]:
         """The ranked candidates (all, or the first ``top``); same answer as the reference implementation."""
