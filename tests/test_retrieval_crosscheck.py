@@ -46,12 +46,17 @@ def same(a, b):
 
 @pytest.mark.parametrize("name", ["shipped", "synthetic"])
 @pytest.mark.parametrize("cost", ["total", "max"])
-@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(query=queries())
-def test_vectorised_equals_reference(shipped, name, cost, query):
+@pytest.mark.parametrize("dense", [256, 0], ids=["whole-groups", "x-window"])
+@settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(query=queries(), top=st.integers(1, 4))
+def test_vectorised_equals_reference(shipped, name, cost, dense, query, top):
     lib = library(name, shipped)
     config = RetrievalConfig(cost=cost, max_cost=3000.0)
-    same(Retriever(lib, config).retrieve(query), reference_retrieve(lib, query, config=config))
+    retriever = Retriever(lib, config, dense=dense)
+    expected = reference_retrieve(lib, query, config=config)
+    same(retriever.retrieve(query), expected)
+    same(retriever.retrieve(query, top=top), expected[:top])  # the partial ordering of the best few
+    assert len(retriever.rank(query, top=top)) == len(expected)
 
 
 def test_random_problems_do_find_candidates(shipped):
@@ -61,7 +66,7 @@ def test_random_problems_do_find_candidates(shipped):
     rng = random.Random(3)
     lib = library("synthetic", shipped)
     retriever = Retriever(lib)
-    found = with_opp = 0
+    found = with_opp = many = 0
     for _ in range(300):
         bx, by = rng.uniform(-2500, 2500), rng.uniform(-1600, 1600)
         robots = [(str(i), bx + rng.gauss(0, 800), by + rng.gauss(0, 800), 0) for i in range(rng.randint(1, 4))]
@@ -69,4 +74,5 @@ def test_random_problems_do_find_candidates(shipped):
         ranked = retriever.retrieve(Query.make((bx, by), robots, opps))
         found += bool(ranked)
         with_opp += any(c.opponent_match for c in ranked)
-    assert found > 100 and with_opp > 5
+        many += len(ranked) > 8
+    assert found > 100 and with_opp > 5 and many > 20

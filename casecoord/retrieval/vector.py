@@ -1,9 +1,10 @@
 """Vectorised retrieval over the whole library with numpy.
 
 Arrays are built once per library: for each robot count R a layout holds every case with at most R roles, in
-groups of equal opponent count, so one query costs a fixed number of numpy calls per group plus work
-proportional to its ball candidates. The arithmetic follows the reference implementation operation by
-operation, so both give bit-identical costs and the same ranking.
+groups of equal opponent count, each group sorted by the x of its case ball. A query evaluates a small group
+whole; in a large one it binary-searches the window of cases whose ball is within reach in x and gathers only
+the ball candidates, so the cost grows gently with library size. The arithmetic follows the reference
+implementation operation by operation, so both give bit-identical costs and the same ranking.
 """
 
 from __future__ import annotations
@@ -17,6 +18,8 @@ from casecoord.cases.library import Library
 from casecoord.config import RetrievalConfig
 from casecoord.retrieval.common import Candidate, Query, permutation_lists, permutations
 
+_DENSE = 256  # groups up to this size are evaluated whole: cheaper than gathering their candidates
+
 
 @dataclass(slots=True)
 class _Group:
@@ -28,6 +31,7 @@ class _Group:
     k: int  # case opponents
     start: int  # slice of the layout's arrays
     stop: int
+    max_tau_x: float
     rel: np.ndarray  # (2, R, M) role positions; padding roles are masked out by ``slot``
     slot: np.ndarray  # (R, 1, M) 1.0 for a real role, 0.0 for padding
     opp_rel: np.ndarray  # (2, k, M) case opponents
@@ -58,14 +62,11 @@ class _Layout:
     groups: list[_Group]
 
 
-_DENSE = 256  # groups up to this size are evaluated whole: cheaper than gathering their candidates
-
-
 @dataclass(slots=True)
 class Ranking:
-    """The candidates of one query as arrays in evaluation order, and ``order``, best first.
+    """The candidates of one query as arrays in evaluation order; ``order`` lists the best first.
 
-    :meth:`candidates` turns the first ones into :class:`Candidate` objects.
+    ``order`` covers every candidate, or only the best ``top`` when :meth:`Retriever.rank` was given one.
     """
 
     retriever: Retriever
@@ -79,7 +80,8 @@ class Ranking:
     order: np.ndarray
 
     def __len__(self) -> int:
-        return len(self.order)
+        """The number of candidates (ordered or not)."""
+        return len(self.rows)
 
     @property
     def entry(self) -> np.ndarray:
@@ -87,15 +89,18 @@ class Ranking:
         return self.layout.case[self.rows]
 
     def candidates(self, top: int | None = None) -> list[Candidate]:
+        """The first ``top`` candidates of ``order`` (all of it by default) as objects."""
         meta = self.retriever._meta
         case_of = self.layout.case_list
         perms = permutation_lists(len(self.query.robots))
         ids = [r.id for r in self.query.robots]
         bx, by = self.query.ball
-        rows, best, cost, q = self.rows.tolist(), self.best.tolist(), self.cost.tolist(), self.q.tolist()
-        opp = None if self.opp is None else self.opp.tolist()
+        order = self.order[:top]
+        rows, best = self.rows[order].tolist(), self.best[order].tolist()
+        cost, q = self.cost[order].tolist(), self.q[order].tolist()
+        opp = None if self.opp is None else self.opp[order].tolist()
         out = []
-        for i in self.order.tolist()[:top]:
+        for i in range(len(rows)):
             cid, roles, cbx, cby, k = meta[case_of[rows[i]]]
             qi = q[i]
             out.append(Candidate(
@@ -106,20 +111,27 @@ class Ranking:
         return out
 
 
+def _pick(a: np.ndarray, rows: np.ndarray | slice) -> np.ndarray:
+    """Cases ``rows`` (last axis) of a group array: a view for a slice, a gather otherwise."""
+    return a[..., rows] if isinstance(rows, slice) else np.take(a, rows, axis=-1)
+
+
 class Retriever:
     """Retrieval over a loaded library; build once, query many times."""
 
-    def __init__(self, library: Library, config: RetrievalConfig | None = None) -> None:
+    def __init__(self, library: Library, config: RetrievalConfig | None = None, dense: int = _DENSE) -> None:
+        """``dense``: groups of up to this many cases are evaluated whole (a tuning knob; answers do not change)."""
         self.library = library
         self.config = config or library.retrieval
+        self._dense = dense
+        entries = library.entries
         self._meta = [
             (e.id, tuple(e.case.roles), e.case.problem.ball.x, e.case.problem.ball.y, len(e.case.problem.opponents))
-            for e in library.entries
+            for e in entries
         ]
         geometry = library.config.field
         self._lo = np.array([-geometry.half_length, -geometry.half_width])[:, None, None]
         self._hi = -self._lo
-        entries = library.entries
         size = len(entries)
         cases = [e.case for e in entries]
         n = np.array([len(c.roles) for c in cases], dtype=np.intp)
@@ -152,7 +164,7 @@ class Retriever:
         self._layouts: dict[int, _Layout] = {}
         for robots in range(1, 5):
             rows = np.flatnonzero(n <= robots)
-            rows = rows[np.lexsort((rows, k[rows]))]  # by opponent count, then library order
+            rows = rows[np.lexsort((rows, ball[0, rows], k[rows]))]  # by opponent count, then ball x
             row_of = np.full(size, -1, dtype=np.intp)
             row_of[rows] = np.arange(rows.size)
             slot = (np.arange(robots)[:, None] < n[rows][None, :]).astype(float)[:, None, :]
@@ -163,7 +175,7 @@ class Retriever:
                 sel = rows[g0:g1]
                 lsel = np.flatnonzero((row_of[lane_case] >= g0) & (row_of[lane_case] < g1))
                 groups.append(_Group(
-                    kk, g0, g1, c(rel[:, :robots][:, :, sel]), c(slot[:, :, g0:g1]),
+                    kk, g0, g1, float(ball[2, sel].max()), c(rel[:, :robots][:, :, sel]), c(slot[:, :, g0:g1]),
                     c(opp[:2, :kk][:, :, sel]), c(opp[2:, :kk][:, :, sel]),
                     row_of[lane_case[lsel]] - g0, c(lane_xy[:2, lsel]), c(lane_xy[2:, lsel]), lane_fixed[lsel],
                 ))
@@ -171,7 +183,8 @@ class Retriever:
                 rows, rows.tolist(), n[rows], id_rank[rows], *(c(ball[f, rows]) for f in range(4)), groups
             )
 
-    def rank(self, query: Query) -> Ranking:
+    def rank(self, query: Query, top: int | None = None) -> Ranking:
+        """Every candidate of ``query``; ``order`` holds all of them best first, or only the best ``top``."""
         cfg = self.config
         total = cfg.cost == "total"
         lo, hi = self._lo, self._hi  # (2, 1, 1)
@@ -184,33 +197,36 @@ class Retriever:
         opps = np.array(query.opponents).reshape(n_opp, 2).T[:, None, :, None]  # (2, 1, P, 1)
         perms = permutations(n_robots, n_robots)
 
-        u = (bx - lay.ball_x) / lay.tau_x
-        v = (by - lay.ball_y) / lay.tau_y
-        q_all = u * u + v * v
-
         parts: list[tuple] = []
         for g in lay.groups:
             if g.k > n_opp:
                 continue
-            q_group = q_all[g.start : g.stop]
-            if g.stop - g.start <= _DENSE:
+            if g.stop - g.start <= self._dense:
                 # small group: evaluate every case (views, no gathers) and filter at the end
-                rows: np.ndarray | slice = slice(None)
-                glob: np.ndarray | slice = slice(g.start, g.stop)
-                valid = q_group < 1.0
+                first, window = 0, slice(g.start, g.stop)
             else:
-                rows = np.nonzero(q_group < 1.0)[0]
-                if rows.size == 0:
+                # large group: only cases whose ball is within reach in x, then only the ball candidates
+                first, last = lay.ball_x[g.start : g.stop].searchsorted((bx - g.max_tau_x, bx + g.max_tau_x))
+                window = slice(g.start + first, g.start + last)
+            u = (bx - lay.ball_x[window]) / lay.tau_x[window]
+            v = (by - lay.ball_y[window]) / lay.tau_y[window]
+            q = u * u + v * v
+            if window.stop - window.start == g.stop - g.start:
+                rows: np.ndarray | slice = slice(None)  # group-local rows evaluated
+                valid = q < 1.0
+            else:
+                hit = np.nonzero(q < 1.0)[0]
+                if hit.size == 0:
                     continue
-                glob = rows + g.start
+                q = q[hit]
+                rows = hit + first
                 valid = None
-            q = q_all[glob]
 
             # robots to roles
-            adapted = np.minimum(np.maximum(ball + g.rel[:, :, rows], lo), hi)  # (2, R roles, m)
+            adapted = np.minimum(np.maximum(ball + _pick(g.rel, rows), lo), hi)  # (2, R roles, m)
             diff = adapted[:, :, None, :] - robots  # (2, R roles, R robots, m)
             diff = diff * diff
-            dist = np.sqrt(diff[0] + diff[1]) * g.slot[:, :, rows]
+            dist = np.sqrt(diff[0] + diff[1]) * _pick(g.slot, rows)
             acc = dist[0, perms[:, 0]]  # (P, m)
             for j in range(1, n_robots):
                 col = dist[j, perms[:, j]]
@@ -224,8 +240,8 @@ class Retriever:
             # opponents to case opponents
             opp_rows = None
             if g.k:
-                case_opp = np.minimum(np.maximum(ball + g.opp_rel[:, :, rows], lo), hi)  # (2, k, m)
-                w = (opps - case_opp[:, :, None, :]) / g.opp_tau[:, :, rows][:, :, None, :]  # (2, k, P, m)
+                case_opp = np.minimum(np.maximum(ball + _pick(g.opp_rel, rows), lo), hi)  # (2, k, m)
+                w = (opps - case_opp[:, :, None, :]) / _pick(g.opp_tau, rows)[:, :, None, :]  # (2, k, P, m)
                 w = w * w
                 qo = w[0] + w[1]
                 qo = np.where(qo < 1.0, qo, np.inf)
@@ -241,15 +257,16 @@ class Retriever:
                 opp_rows[:, : g.k] = operms[opp_best]
 
             # free lanes
+            local = np.arange(g.stop - g.start)[rows]  # group-local row of each evaluated case
             if n_opp and g.lane_row.size:
                 slot = np.full(g.stop - g.start, -1, dtype=np.intp)
-                slot[np.arange(g.stop - g.start)[rows][keep]] = np.flatnonzero(keep)
+                slot[local[keep]] = np.flatnonzero(keep)
                 lane_slot = slot[g.lane_row]
                 sel = np.flatnonzero(lane_slot >= 0)
                 if sel.size:
-                    lb = ball[:, :, 0]  # (2, 1)
-                    start = np.minimum(np.maximum(lb + g.lane_start[:, sel], lo[:, :, 0]), hi[:, :, 0])  # (2, l)
-                    moved = np.minimum(np.maximum(lb + g.lane_end[:, sel], lo[:, :, 0]), hi[:, :, 0])
+                    lb, llo, lhi = ball[:, :, 0], lo[:, :, 0], hi[:, :, 0]  # (2, 1)
+                    start = np.minimum(np.maximum(lb + g.lane_start[:, sel], llo), lhi)  # (2, l)
+                    moved = np.minimum(np.maximum(lb + g.lane_end[:, sel], llo), lhi)
                     end = np.where(g.lane_fixed[sel], g.lane_end[:, sel], moved)
                     vec = (end - start)[:, :, None]  # (2, l, 1)
                     length2 = vec[0] * vec[0] + vec[1] * vec[1]
@@ -267,8 +284,10 @@ class Retriever:
 
             kept = np.nonzero(keep)[0]
             if kept.size:
-                at = kept + g.start if valid is not None else glob[kept]
-                parts.append((at, cost[kept], q[kept], best[kept], None if opp_rows is None else opp_rows[kept]))
+                parts.append(
+                    (local[kept] + g.start, cost[kept], q[kept], best[kept],
+                     None if opp_rows is None else opp_rows[kept])
+                )
 
         if len(parts) == 1:
             glob, cost, q, best, opp = parts[0]
@@ -286,9 +305,23 @@ class Retriever:
             glob = best = np.empty(0, dtype=np.intp)
             cost = q = np.empty(0)
             opp = None
-        order = np.lexsort((lay.id_rank[glob], q, cost, -lay.n[glob])) if glob.size > 1 else np.arange(glob.size)
-        return Ranking(self, query, lay, glob, best, cost, q, opp, order)
+        return Ranking(self, query, lay, glob, best, cost, q, opp, self._order(lay, glob, cost, q, top))
+
+    @staticmethod
+    def _order(lay: _Layout, glob: np.ndarray, cost: np.ndarray, q: np.ndarray, top: int | None) -> np.ndarray:
+        """Indices of the candidates by (more roles, cost, q, id): all of them, or the first ``top``."""
+        if glob.size <= 1:
+            return np.arange(glob.size)
+        n = lay.n[glob]
+        if top is not None and glob.size > 2 * top:
+            # the best `top` all have the most roles (if enough do) and a cost within the top-th smallest
+            widest = np.nonzero(n == n.max())[0]
+            if widest.size >= top:
+                c = cost[widest]
+                near = widest[c <= np.partition(c, top - 1)[top - 1]]
+                return near[np.lexsort((lay.id_rank[glob[near]], q[near], cost[near]))][:top]
+        return np.lexsort((lay.id_rank[glob], q, cost, -n))
 
     def retrieve(self, query: Query, top: int | None = None) -> list[Candidate]:
         """The ranked candidates (all, or the first ``top``); same answer as the reference implementation."""
-        return self.rank(query).candidates(top)
+        return self.rank(query, top).candidates(top)
