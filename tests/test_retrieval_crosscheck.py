@@ -74,5 +74,5 @@ def test_random_problems_do_find_candidates(shipped):
         ranked = retriever.retrieve(Query.make((bx, by), robots, opps))
         found += bool(ranked)
         with_opp += any(c.opponent_match for c in ranked)
-        many += len(ranked) > 8
-    assert found > 100 and with_opp > 5 and many > 20
+        many += len(ranked) > 4  # enough for the partial ordering of top <= 2
+    assert found > 100 and with_opp > 5 and many > 40
