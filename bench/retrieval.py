@@ -12,6 +12,7 @@ first case.
 from __future__ import annotations
 
 import argparse
+import gc
 import itertools
 import json
 import math
@@ -47,13 +48,28 @@ def queries(n: int, robots: int, seed: int) -> list[Query]:
     return out
 
 
-def timed(fn: Callable[[Query], Any], qs: list[Query]) -> tuple[list[float], list[Any]]:
-    times, answers = [], []
-    for q in qs:
-        t0 = time.perf_counter()
-        answers.append(fn(q))
-        times.append(time.perf_counter() - t0)
+def timed(fn: Callable[[Query], Any], qs: list[Query], repeat: int = 1) -> tuple[list[float], list[Any]]:
+    """Time every query; with ``repeat`` > 1 each query's time is its fastest of that many passes (as
+    ``timeit`` does), which keeps other tenants of a shared machine out of the figures."""
+    times = [math.inf] * len(qs)
+    answers: list[Any] = []
+    gc.collect()
+    gc.disable()  # as timeit does: no collector pauses inside the timed calls
+    try:
+        _passes(fn, qs, repeat, times, answers)
+    finally:
+        gc.enable()
     return times, answers
+
+
+def _passes(fn: Callable[[Query], Any], qs: list[Query], repeat: int, times: list[float], answers: list) -> None:
+    for r in range(repeat):
+        for i, q in enumerate(qs):
+            t0 = time.perf_counter()
+            answer = fn(q)
+            times[i] = min(times[i], time.perf_counter() - t0)
+            if r == 0:
+                answers.append(answer)
 
 
 def stats(times: list[float]) -> dict[str, float]:
@@ -124,13 +140,13 @@ def cbrkit_retriever(lib: Library) -> Callable[[dict, dict], Any]:
 
 
 def bench_library(name: str, lib: Library, robots: int, n_queries: int, ref_queries: int, cbr_queries: int,
-                  seed: int) -> dict[str, Any]:
+                  seed: int, repeat: int) -> dict[str, Any]:
     t0 = time.perf_counter()
     retriever = Retriever(lib)
     build_s = time.perf_counter() - t0
     qs = queries(n_queries, robots, seed)
     retriever.retrieve(qs[0], top=10)  # warm the permutation cache
-    vec_t, vec_a = timed(lambda q: retriever.retrieve(q, top=10), qs)
+    vec_t, vec_a = timed(lambda q: retriever.retrieve(q, top=10), qs, repeat)
     row: dict[str, Any] = {"library": name, "cases": len(lib), "robots": robots, "build_s": build_s,
                            "vector": stats(vec_t)}
     row["matched_share"] = sum(bool(a) for a in vec_a) / len(vec_a)
@@ -179,19 +195,22 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--quick", action="store_true", help="small sizes and few queries (a smoke run)")
     parser.add_argument("--queries", type=int, default=2000, help="queries per library (vectorised)")
     parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--repeat", type=int, default=3,
+                        help="passes over the queries for the vectorised retriever; each query keeps its fastest")
     args = parser.parse_args(argv)
 
     sizes = [1000] if args.quick else [1000, 10_000, 100_000]
     n = 100 if args.quick else args.queries
     rows = []
     shipped = load_library([ROOT / "cases"])
-    rows.append(bench_library("shipped", shipped, 2, n, n, n // 4, args.seed))
+    rows.append(bench_library("shipped", shipped, 2, n, n, n // 4, args.seed, args.repeat))
     for robots in (2, 4):
         for size in sizes:
             lib = synthetic_library(size, roles=robots, seed=size + robots)
             ref_q = max(10, min(n, 2_000_000 // (size * robots)))
             cbr_q = max(5, min(n // 4, 200_000 // (size * robots)))
-            rows.append(bench_library(f"synthetic {robots}-robot", lib, robots, n, ref_q, cbr_q, args.seed))
+            rows.append(bench_library(f"synthetic {robots}-robot", lib, robots, n, ref_q, cbr_q, args.seed,
+                                      args.repeat))
             print(f"  measured {size} cases x {robots} robots", file=sys.stderr)
 
     print_table(rows)

@@ -31,6 +31,7 @@ class _Group:
     k: int  # case opponents
     start: int  # slice of the layout's arrays
     stop: int
+    local: np.ndarray  # arange(stop - start)
     max_tau_x: float
     rel: np.ndarray  # (2, R, M) role positions; padding roles are masked out by ``slot``
     slot: np.ndarray  # (R, 1, M) 1.0 for a real role, 0.0 for padding
@@ -96,11 +97,17 @@ class Ranking:
         ids = [r.id for r in self.query.robots]
         bx, by = self.query.ball
         order = self.order[:top]
-        rows, best = self.rows[order].tolist(), self.best[order].tolist()
-        cost, q = self.cost[order].tolist(), self.q[order].tolist()
-        opp = None if self.opp is None else self.opp[order].tolist()
+        if len(self.rows) <= 32:  # few candidates: whole lists are cheaper than gathers
+            take = order.tolist()
+            rows, best, cost, q = self.rows.tolist(), self.best.tolist(), self.cost.tolist(), self.q.tolist()
+            opp = None if self.opp is None else self.opp.tolist()
+        else:
+            take = range(len(order))
+            rows, best = self.rows[order].tolist(), self.best[order].tolist()
+            cost, q = self.cost[order].tolist(), self.q[order].tolist()
+            opp = None if self.opp is None else self.opp[order].tolist()
         out = []
-        for i in range(len(rows)):
+        for i in take:
             cid, roles, cbx, cby, k = meta[case_of[rows[i]]]
             qi = q[i]
             out.append(Candidate(
@@ -175,7 +182,8 @@ class Retriever:
                 sel = rows[g0:g1]
                 lsel = np.flatnonzero((row_of[lane_case] >= g0) & (row_of[lane_case] < g1))
                 groups.append(_Group(
-                    kk, g0, g1, float(ball[2, sel].max()), c(rel[:, :robots][:, :, sel]), c(slot[:, :, g0:g1]),
+                    kk, g0, g1, np.arange(g1 - g0), float(ball[2, sel].max()),
+                    c(rel[:, :robots][:, :, sel]), c(slot[:, :, g0:g1]),
                     c(opp[:2, :kk][:, :, sel]), c(opp[2:, :kk][:, :, sel]),
                     row_of[lane_case[lsel]] - g0, c(lane_xy[:2, lsel]), c(lane_xy[2:, lsel]), lane_fixed[lsel],
                 ))
@@ -194,7 +202,8 @@ class Retriever:
         ball = np.array(query.ball)[:, None, None]  # (2, 1, 1)
         robots = np.array([(r.x, r.y) for r in query.robots]).T[:, None, :, None]  # (2, 1, R, 1)
         n_opp = len(query.opponents)
-        opps = np.array(query.opponents).reshape(n_opp, 2).T[:, None, :, None]  # (2, 1, P, 1)
+        if n_opp:
+            opps = np.array(query.opponents).T[:, None, :, None]  # (2, 1, P, 1)
         perms = permutations(n_robots, n_robots)
 
         parts: list[tuple] = []
@@ -257,7 +266,7 @@ class Retriever:
                 opp_rows[:, : g.k] = operms[opp_best]
 
             # free lanes
-            local = np.arange(g.stop - g.start)[rows]  # group-local row of each evaluated case
+            local = g.local[rows]  # group-local row of each evaluated case
             if n_opp and g.lane_row.size:
                 slot = np.full(g.stop - g.start, -1, dtype=np.intp)
                 slot[local[keep]] = np.flatnonzero(keep)
