@@ -151,14 +151,14 @@ def bench_library(name: str, lib: Library, robots: int, n_queries: int, ref_quer
                            "vector": stats(vec_t)}
     row["matched_share"] = sum(bool(a) for a in vec_a) / len(vec_a)
 
-    ref_t, ref_a = timed(lambda q: reference_retrieve(lib, q, top=10), qs[:ref_queries])
+    ref_t, ref_a = timed(lambda q: reference_retrieve(lib, q, top=10), qs[:ref_queries], repeat)
     row["reference"] = stats(ref_t)
     row["reference"]["agree"] = sum(a == b for a, b in zip(vec_a, ref_a, strict=False))
     row["speedup_vs_reference"] = row["reference"]["median_us"] / row["vector"]["median_us"]
 
     if cbrkit is not None and cbr_queries:
         run = cbrkit_retriever(lib)
-        cbr_t, cbr_a = timed(run, qs[:cbr_queries])
+        cbr_t, cbr_a = timed(run, qs[:cbr_queries], repeat)
         row["cbrkit"] = stats(cbr_t)
         row["cbrkit"]["agree"] = sum(
             (a[0].case_id if a else None) == (b[0] if b else None) for a, b in zip(vec_a, cbr_a, strict=False)
@@ -196,7 +196,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--queries", type=int, default=2000, help="queries per library (vectorised)")
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--repeat", type=int, default=3,
-                        help="passes over the queries for the vectorised retriever; each query keeps its fastest")
+                        help="passes over the queries for every implementation; each query keeps its fastest")
     args = parser.parse_args(argv)
 
     sizes = [1000] if args.quick else [1000, 10_000, 100_000]
@@ -207,8 +207,8 @@ def main(argv: list[str] | None = None) -> int:
     for robots in (2, 4):
         for size in sizes:
             lib = synthetic_library(size, roles=robots, seed=size + robots)
-            ref_q = max(10, min(n, 2_000_000 // (size * robots)))
-            cbr_q = max(5, min(n // 4, 200_000 // (size * robots)))
+            ref_q = max(10, min(n, 1_000_000 // (size * robots)))
+            cbr_q = max(5, min(n // 4, 400_000 // (size * robots)))
             rows.append(bench_library(f"synthetic {robots}-robot", lib, robots, n, ref_q, cbr_q, args.seed,
                                       args.repeat))
             print(f"  measured {size} cases x {robots} robots", file=sys.stderr)
