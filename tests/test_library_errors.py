@@ -149,6 +149,11 @@ def test_duplicate_ids_across_files_name_both(write):
     assert f"first defined at {a}:1" in err.message
 
 
+def test_a_file_named_twice_is_read_once(write, tmp_path):
+    path = write(GOOD_CASE)
+    assert len(load_library([path, tmp_path, path])) == 2
+
+
 def test_a_bad_file_means_no_library_at_all(write):
     good = write(GOOD_CASE.replace("demo-pass", "other"), "good.yaml")
     bad = write(replace("tau_x: 500", "tau_x: 0"), "bad.yaml")

@@ -78,6 +78,9 @@ class Library:
         object.__setattr__(self, "by_id", {e.id: e for e in self.entries})
         object.__setattr__(self, "digest", library_digest(e.case for e in self.entries))
 
+    def __repr__(self) -> str:
+        return f"Library({len(self.entries)} cases from {len(self.files)} file(s), digest {self.digest[:16]})"
+
     def __len__(self) -> int:
         return len(self.entries)
 
@@ -114,7 +117,13 @@ def case_files(paths: Iterable[str | Path]) -> tuple[list[Path], list[CaseError]
             files.append(p)
         else:
             errors.append(CaseError(str(p), 1, 1, "(file)", "no such file or directory"))
-    return files, errors
+    seen: set[Path] = set()
+    unique = []
+    for f in files:  # a file named twice is read once
+        if f.resolve() not in seen:
+            seen.add(f.resolve())
+            unique.append(f)
+    return unique, errors
 
 
 _PATTERN_HINTS = {
