@@ -1,5 +1,6 @@
 """One malformed file per error kind: the library refuses to load and says file, line, column and field."""
 
+import itertools
 import re
 
 import pytest
@@ -168,6 +169,18 @@ def test_a_bad_file_means_no_library_at_all(write):
 def test_not_a_case_file(write, text, message):
     errors = errors_of(write(text))
     assert any(message in str(e) for e in errors), [str(e) for e in errors]
+
+
+def test_hostile_yaml_is_refused_quickly(write):
+    levels = "abcdefghi"
+    laughs = "a: &a [x, x, x, x, x, x, x, x, x]\n" + "".join(
+        f"{c}: &{c} [{', '.join(['*' + p] * 9)}]\n" for p, c in itertools.pairwise(levels))
+    err = only(errors_of(write(laughs)))
+    assert err.path == "(yaml)" and "aliases" in err.message
+    err = only(errors_of(write("[" * 5000 + "]" * 5000)))
+    assert err.path == "(yaml)" and "nested too deeply" in err.message
+    err = only(errors_of(write("&a [*a]\n")))
+    assert err.path == "(yaml)"
 
 
 def test_missing_path_and_empty_directory(tmp_path):

@@ -37,13 +37,20 @@ def _mark(node_mark: yaml.Mark | None) -> Mark:
     return Mark(node_mark.line + 1, node_mark.column + 1)
 
 
+MAX_NODES = 200_000  # far beyond any case file; stops alias bombs ("billion laughs") from expanding
+
+
 class _Builder:
     def __init__(self, loader: yaml.SafeLoader) -> None:
         self.loader = loader
         self.marks: dict[Path_, Mark] = {}
         self.problems: list[YamlProblem] = []
+        self.budget = MAX_NODES
 
     def build(self, node: Node, path: Path_, mark: Mark) -> Any:
+        self.budget -= 1
+        if self.budget < 0:
+            raise YamlSyntaxError(mark, f"more than {MAX_NODES} values (aliases expanding?): not a case file")
         self.marks.setdefault(path, mark)
         if isinstance(node, MappingNode):
             out: dict[Any, Any] = {}
@@ -93,6 +100,8 @@ def load_yaml(text: str) -> tuple[Any, dict[Path_, Mark], list[YamlProblem]]:
         raise YamlSyntaxError(_mark(mark), message or "invalid YAML") from None
     except yaml.YAMLError as exc:
         raise YamlSyntaxError(Mark(1, 1), str(exc)) from None
+    except RecursionError:
+        raise YamlSyntaxError(Mark(1, 1), "nested too deeply (or a recursive alias): not a case file") from None
     finally:
         loader.dispose()
 
