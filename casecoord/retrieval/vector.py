@@ -9,14 +9,13 @@ implementation operation by operation, so both give bit-identical costs and the 
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from casecoord.cases.library import Library
 from casecoord.config import RetrievalConfig
-from casecoord.retrieval.common import Candidate, Query, permutation_lists, permutations
+from casecoord.retrieval.common import Candidate, Query, permutation_lists, permutations, similarity
 
 _DENSE = 256  # groups up to this size are evaluated whole: cheaper than gathering their candidates
 
@@ -111,7 +110,7 @@ class Ranking:
             cid, roles, cbx, cby, k = meta[case_of[rows[i]]]
             qi = q[i]
             out.append(Candidate(
-                cid, len(roles), cost[i], qi, math.exp(-qi),
+                cid, len(roles), cost[i], qi, similarity(qi),
                 tuple(zip(roles, [ids[p] for p in perms[best[i]]], strict=False)),
                 (bx - cbx, by - cby), () if opp is None else tuple(opp[i][:k]),
             ))
