@@ -17,7 +17,7 @@
       - get_ball
       - kick: {type: forward}
     tm2:
-      - go_to: {x: -500, y: 400, theta: 180}
+      - go_to: {x: -500, y: 400, theta: 0}
       - get_ball
       - kick: {type: forward}
 
@@ -78,7 +78,7 @@
       - get_ball
       - kick: {type: forward}
     tm2:
-      - go_to: {x: -500, y: 900, theta: 180}
+      - go_to: {x: -500, y: 900, theta: 0}
       - get_ball
       - kick: {type: forward}
 
@@ -98,7 +98,7 @@
       - get_ball
       - pass: {to: tm2}
     tm2:
-      - go_to: {x: -1100, y: 1100, theta: 180}
+      - go_to: {x: -1100, y: 1100, theta: 0}
       - receive: {from: tm1}
       - kick: {type: forward}
 
@@ -118,7 +118,7 @@
       - get_ball
       - kick: {type: forward}
     tm2:
-      - go_to: {x: -500, y: 1100, theta: 180}
+      - go_to: {x: -500, y: 1100, theta: 0}
       - get_ball
       - kick: {type: forward}
 
@@ -178,7 +178,7 @@
       - get_ball
       - pass: {to: tm2}
     tm2:
-      - go_to: {x: -300, y: 600, theta: 180}
+      - go_to: {x: -300, y: 600, theta: 0}
       - receive: {from: tm1}
       - kick: {type: forward}
 

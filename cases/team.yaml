@@ -90,7 +90,7 @@
       - get_ball
       - kick: {type: forward}
     tm2:
-      - go_to: {x: -300, y: 300, theta: 180}
+      - go_to: {x: -300, y: 300, theta: 0}
       - get_ball
       - kick: {type: forward}
     tm3:
@@ -173,7 +173,7 @@
       - receive: {from: tm1}
       - pass: {to: tm3}
     tm3:
-      - go_to: {x: -200, y: 900, theta: 180}
+      - go_to: {x: -200, y: 900, theta: 0}
       - receive: {from: tm2}
       - kick: {type: forward}
     tm4:

@@ -97,6 +97,15 @@ def test_joint_actions_out_of_order(write):
     assert "can never happen: the ball is on its way from tm1 to tm2" in err.message
 
 
+def test_a_kick_towards_our_own_goal_is_refused(write):
+    text = replace("{x: 1000, y: 800, theta: -30}", "{x: 1000, y: 800, theta: 170}")
+    text = replace("shoot: {target: left}", "kick: {type: forward}", text)
+    err = only(errors_of(write(text)))
+    assert (err.line, err.column, err.path) == (18, 9, "[0].solution.tm2[2].kick")
+    assert "sends the ball towards our own goal (170°)" in err.message
+    assert load_library([write(text.replace("theta: 170", "theta: 60"))])  # up-field and to the side is fine
+
+
 def test_wait_needs_exactly_one_condition(write):
     file = write(replace("      - get_ball\n", "      - wait: {seconds: 1, until: ball_moving}\n      - get_ball\n"))
     err = only(errors_of(file))

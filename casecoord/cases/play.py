@@ -25,6 +25,7 @@ from casecoord.cases.model import (
     Shoot,
     Wait,
     describe_action,
+    wrap_degrees,
 )
 from casecoord.config import FieldGeometry, PlayLimits, RetrievalConfig
 
@@ -333,7 +334,14 @@ def plan(
                 problems.append((path, f"{role} would hold the ball {s:g} s; the holding limit is 3 s"))
             case Kick(type=t):
                 dist = limits.kick_forward_distance if t == "forward" else limits.kick_side_distance
-                direction = math.radians(heading[role] + {"forward": 0.0, "left": 90.0, "right": -90.0}[t])
+                degrees = wrap_degrees(heading[role] + {"forward": 0.0, "left": 90.0, "right": -90.0}[t])
+                if abs(degrees) > 100.0:
+                    problems.append(
+                        (path, f"kick {t} with {role} facing {heading[role]:.0f}° sends the ball towards our own "
+                         f"goal ({degrees:.0f}°); give {role} the heading to kick along (theta of its last go_to "
+                         "or of its start)")
+                    )
+                direction = math.radians(degrees)
                 ball_from = ball_pos
                 ball_to = (ball_pos[0] + dist * math.cos(direction), ball_pos[1] + dist * math.sin(direction))
             case Pass(to=to):
