@@ -7,7 +7,7 @@ import textwrap
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from casecoord.cases.model import Dribble, GoTo, Kick, Pass, Shoot
+from casecoord.cases.model import Dribble, GetBall, GoTo, Kick, Pass, Shoot
 from casecoord.config import FieldGeometry
 
 if TYPE_CHECKING:
@@ -99,9 +99,9 @@ def draw_case(ax: Axes, entry: CaseEntry, geometry: FieldGeometry) -> None:
     number = 0
     for step in entry.play.steps:
         a = step.action
-        if isinstance(a, GoTo | Dribble) and step.start != step.end:
+        if isinstance(a, GoTo | GetBall | Dribble) and step.start != step.end:
             number += 1
-            _arrow(ax, step.start, step.end, a.kind, number)
+            _arrow(ax, step.start, step.end, "dribble" if isinstance(a, Dribble) else "go_to", number)
         if isinstance(a, Pass | Shoot | Kick) and step.ball_from and step.ball_to:
             number += 1
             _arrow(ax, step.ball_from, step.ball_to, a.kind, number)
