@@ -59,9 +59,98 @@ class PlayLimits(_Strict):
     kick_side_distance: float = Field(1000.0, gt=0)
 
 
+class RobotConfig(_Strict):
+    """An AIBO-like robot: walk limits (mm/s, rad/s), accelerations and the body (a 300 x 180 mm box)."""
+
+    max_forward: float = Field(250.0, gt=0)
+    max_backward: float = Field(150.0, gt=0)
+    max_sideways: float = Field(150.0, gt=0)
+    max_turn: float = Field(1.5, gt=0)
+    accel: float = Field(600.0, gt=0)
+    turn_accel: float = Field(6.0, gt=0)
+    length: float = Field(300.0, gt=0)
+    width: float = Field(180.0, gt=0)
+
+
+class BallConfig(_Strict):
+    deceleration: float = Field(500.0, gt=0)  # constant rolling deceleration on carpet, mm/s^2
+    restitution: float = Field(0.4, ge=0, le=1)  # bounce off a robot body
+
+
+class GrabConfig(_Strict):
+    """Taking hold of the ball: its centre within ``reach`` of the chest and ``half_width`` of the axis."""
+
+    reach: float = Field(90.0, gt=0)
+    half_width: float = Field(60.0, gt=0)
+    max_ball_speed: float = Field(700.0, gt=0)  # a faster ball cannot be trapped
+    hold_limit: float = Field(3.0, gt=0)  # the rules' ball-holding limit; the ball is released after it
+
+
+class KickConfig(_Strict):
+    """Kick noise. Distances in mm, angles in degrees (standard deviations unless named otherwise)."""
+
+    # forward kick: a lognormal body plus a share of long kicks (mean ~2150, a third under 2000, max 4050)
+    forward_median: float = Field(2080.0, gt=0)
+    forward_sigma: float = Field(0.12, ge=0)
+    forward_long_share: float = Field(0.08, ge=0, le=1)
+    forward_long_min: float = Field(2500.0, gt=0)
+    forward_max: float = Field(4050.0, gt=0)
+    forward_direction_sd: float = Field(9.0, ge=0)  # ~90 % within +-550 mm at 2 m
+    side_median: float = Field(1000.0, gt=0)  # left/right kicks, 90 degrees to a side
+    side_sigma: float = Field(0.2, ge=0)
+    side_direction_sd: float = Field(12.0, ge=0)
+    pass_distance_sd: float = Field(0.10, ge=0)  # relative to the target distance
+    pass_direction_sd: float = Field(4.0, ge=0)
+    pass_max: float = Field(3500.0, gt=0)
+    shot_overshoot: float = Field(1.4, ge=1)  # a shot is kicked to travel this many times the distance
+    shot_direction_sd: float = Field(4.0, ge=0)
+    dribble_distance: float = Field(350.0, gt=0)  # one push of the ball
+    dribble_distance_sd: float = Field(0.15, ge=0)
+    dribble_direction_sd: float = Field(8.0, ge=0)
+
+
+class LocalisationConfig(_Strict):
+    """Believed pose = true pose + per-frame noise + occasional drift episodes (a bias that builds up, holds,
+    then recovers)."""
+
+    noise_xy: float = Field(30.0, ge=0)  # mm, per frame
+    noise_theta: float = Field(2.0, ge=0)  # degrees, per frame
+    drift_rate: float = Field(1 / 60, ge=0)  # episodes per robot per second
+    drift_xy: float = Field(450.0, ge=0)  # size of an episode's bias (standard deviation, mm)
+    drift_theta: float = Field(15.0, ge=0)  # degrees
+    drift_duration: float = Field(8.0, gt=0)  # seconds an episode lasts, the last third recovering
+
+
+class PerceptionConfig(_Strict):
+    fov_half: float = Field(100.0, gt=0, le=180)  # degrees either side of the heading (head scan)
+    max_range: float = Field(3500.0, gt=0)
+    ball_noise: float = Field(15.0, ge=0)  # mm at 0 m ...
+    ball_noise_per_m: float = Field(45.0, ge=0)  # ... plus this per metre of distance
+    see_robots: bool = True
+
+
+class RefereeConfig(_Strict):
+    pass_grace: float = Field(1.0, ge=0)  # a pass may be taken up to this long after the ball stopped
+    kicker_grace: float = Field(0.3, ge=0)  # contacts of the kicker right after its kick are not touches
+    reset_on_penalty_area: bool = True  # the paper's experiment 2: a kick to goal counts as scoring and resets
+
+
+class SimConfig(_Strict):
+    dt: float = Field(1 / 30, gt=0, le=0.1)
+    substeps: int = Field(1, ge=1, le=20)
+
+
 class FieldConfig(_Strict):
     field: FieldGeometry = FieldGeometry()
     plays: PlayLimits = PlayLimits()
+    robot: RobotConfig = RobotConfig()
+    ball: BallConfig = BallConfig()
+    grab: GrabConfig = GrabConfig()
+    kicks: KickConfig = KickConfig()
+    localisation: LocalisationConfig = LocalisationConfig()
+    perception: PerceptionConfig = PerceptionConfig()
+    referee: RefereeConfig = RefereeConfig()
+    sim: SimConfig = SimConfig()
 
 
 class RetrievalConfig(_Strict):
