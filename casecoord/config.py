@@ -84,6 +84,7 @@ class GrabConfig(_Strict):
     half_width: float = Field(60.0, gt=0)
     max_ball_speed: float = Field(700.0, gt=0)  # a faster ball cannot be trapped
     hold_limit: float = Field(3.0, gt=0)  # the rules' ball-holding limit; the ball is released after it
+    after_kick: float = Field(0.6, ge=0)  # a kick motion takes this long: no grabbing again before
 
 
 class KickConfig(_Strict):

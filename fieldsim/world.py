@@ -111,6 +111,8 @@ class World:
         if self.holder >= 0:
             return False
         g = self.config.grab
+        if i == self.last_kicker and self.t - self.last_kick_t < g.after_kick:
+            return False
         if math.hypot(self.bvx, self.bvy) > g.max_ball_speed:
             return False
         c, s = math.cos(self.th[i]), math.sin(self.th[i])

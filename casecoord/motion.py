@@ -1,0 +1,50 @@
+"""Walking controllers shared by the robots' skills and the simulator's scripted players (pure functions)."""
+
+from __future__ import annotations
+
+import math
+
+TAU = 2.0 * math.pi
+
+
+def wrap(angle: float) -> float:
+    """An angle in radians wrapped to [-pi, pi)."""
+    return (angle + math.pi) % TAU - math.pi
+
+
+def walk_to(
+    x: float, y: float, theta: float, tx: float, ty: float, ttheta: float | None = None,
+    speed: float = 250.0, turn: float = 1.5, near: float = 450.0,
+) -> tuple[float, float, float]:
+    """A walk command (forward, left, turn) in the robot's frame that brings a robot at (x, y, theta) to
+    (tx, ty), facing ``ttheta`` on arrival (None: keep facing the direction of travel).
+
+    Far away it turns towards the target and walks forward; within ``near`` it walks omnidirectionally
+    while turning to the final heading, so it arrives without circling.
+    """
+    dx, dy = tx - x, ty - y
+    dist = math.hypot(dx, dy)
+    c, s = math.cos(theta), math.sin(theta)
+    fx, fy = c * dx + s * dy, -s * dx + c * dy  # the target in the robot's frame
+    if dist > near:
+        bearing = math.atan2(fy, fx)
+        ahead = max(0.0, 1.0 - abs(bearing) / 1.2)  # turn on the spot first when it points away
+        return (speed * ahead, 0.3 * speed * math.sin(bearing), max(-turn, min(turn, 2.5 * bearing)))
+    face = wrap(ttheta - theta) if ttheta is not None else (math.atan2(fy, fx) if dist > 50 else 0.0)
+    gain = 2.0
+    return (max(-speed, min(speed, gain * fx)), max(-speed, min(speed, gain * fy)),
+            max(-turn, min(turn, 2.5 * face)))
+
+
+def at(x: float, y: float, theta: float, tx: float, ty: float, ttheta: float | None,
+       tol_xy: float = 80.0, tol_theta: float = 0.25) -> bool:
+    """Whether a robot is at a target position (and heading, when given) within tolerances."""
+    if math.hypot(tx - x, ty - y) > tol_xy:
+        return False
+    return ttheta is None or abs(wrap(ttheta - theta)) <= tol_theta
+
+
+def behind_ball(bx: float, by: float, aim_x: float, aim_y: float, distance: float) -> tuple[float, float, float]:
+    """The spot ``distance`` behind the ball on the line from ``aim`` through the ball, and the heading to aim."""
+    heading = math.atan2(aim_y - by, aim_x - bx)
+    return bx - distance * math.cos(heading), by - distance * math.sin(heading), heading
