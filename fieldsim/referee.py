@@ -121,7 +121,8 @@ class Referee:
         self._stopped_at = None
         self.counts[TEAM_NAMES[self._team_of_last]][cls] += 1
         out.append(Event(self.world.t, "shot", (kicker, *others), {
-            "class": cls, "kick": kick_type, "kicked_at": round(t_kick, 4), "why": why}))
+            "class": cls, "kick": kick_type, "kicked_at": round(t_kick, 4), "why": why,
+            "ball": [round(self.world.bx, 1), round(self.world.by, 1)]}))
 
     def _reset(self, out: list[Event]) -> None:
         self._pending = None

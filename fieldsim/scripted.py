@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import math
 
-from casecoord.motion import behind_ball, walk_to, wrap
+from casecoord.motion import walk_to, wrap
 from fieldsim.world import OPPONENT, OWN, World
 
 
@@ -23,21 +23,23 @@ class _Player:
     def _fetch(self, aim_x: float, aim_y: float) -> None:
         """Walk round behind the ball, facing ``aim``, and take hold of it."""
         w, i = self.world, self.i
-        if w.can_grab(i):
+        aim = math.atan2(aim_y - w.by, aim_x - w.bx)
+        if w.can_grab(i) and abs(wrap(aim - w.th[i])) < 1.0:  # take it only when roughly facing the aim
             w.grab(i)
             self.hold_started = w.t
             w.walk(i, 0, 0, 0)
             return
         off = w.half_l + w.ball_r + 20
-        sx, sy, heading = behind_ball(w.bx, w.by, aim_x, aim_y, off)
-        d_spot = math.hypot(sx - w.x[i], sy - w.y[i])
-        d_ball = math.hypot(w.bx - w.x[i], w.by - w.y[i])
-        if d_ball < d_spot and d_ball > off + 60:  # on the wrong side: go round at a distance
-            side = 1.0 if wrap(math.atan2(w.y[i] - w.by, w.x[i] - w.bx) - heading) > 0 else -1.0
-            rx, ry, _ = behind_ball(w.bx, w.by, aim_x, aim_y, 350)
-            sx = rx - side * 250 * math.sin(heading)
-            sy = ry + side * 250 * math.cos(heading)
-        self._go(sx, sy, heading)
+        ux, uy = math.cos(aim), math.sin(aim)
+        rx, ry = w.x[i] - w.bx, w.y[i] - w.by
+        along, across = rx * ux + ry * uy, -rx * uy + ry * ux
+        side = 1.0 if across >= 0 else -1.0
+        if along > -off + 40:  # not behind the ball yet: go round it, never through it
+            # step aside first, then back past the ball at that distance (no threshold to flip across)
+            a, b = (along, side * 420.0) if abs(across) < 300 else (-(off + 150.0), side * 380.0)
+            self._go(w.bx + a * ux - b * uy, w.by + a * uy + b * ux, aim)
+            return
+        self._go(w.bx - off * ux, w.by - off * uy, aim)
 
     def _aim_and_kick(self, aim_x: float, aim_y: float, shoot_within: float) -> None:
         """Holding the ball: turn towards ``aim``, then shoot (close) or kick forward (far)."""
@@ -45,7 +47,7 @@ class _Player:
         want = math.atan2(aim_y - w.y[i], aim_x - w.x[i])
         err = wrap(want - w.th[i])
         held = w.t - self.hold_started
-        if abs(err) > 0.2 and held < 1.5:
+        if abs(err) > 0.15 and held < 2.4:  # the holding limit is 3 s
             w.walk(i, 0, 0, max(-1.5, min(1.5, 3.0 * err)))
             return
         if math.hypot(aim_x - w.bx, aim_y - w.by) <= shoot_within:

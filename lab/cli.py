@@ -236,6 +236,36 @@ def cmd_retrieve(args: argparse.Namespace) -> int:
     return 0
 
 
+# --- sim ------------------------------------------------------------------------------------------------
+
+
+def cmd_sim(args: argparse.Namespace) -> int:
+    from lab.simrun import print_summary, run_scripted_game, write_log
+
+    cfg_dir = Path(args.config) if args.config else config_dir()
+    field_file = cfg_dir / "field.toml"
+    config = load_field_config(field_file if field_file.exists() else None)
+    if args.minutes <= 0:
+        raise CliError("--minutes must be positive")
+    want_trace = bool(args.replay or args.gif)
+    result = run_scripted_game(config, args.minutes, args.robots, args.opponents, args.seed,
+                               reset_on_out=not args.no_reset, record_every=6 if want_trace else None)
+    print_summary(result)
+    if args.json:
+        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.json).write_text(json.dumps(result.summary(), indent=2))
+        print(f"summary: {args.json}")
+    if args.log:
+        print(f"event log: {write_log(result, args.log)} ({len(result.referee.log)} events)")
+    if args.replay and result.recorder:
+        title = f"scripted game: {args.robots} robots, {args.opponents} opponents, seed {args.seed}"
+        path = result.recorder.write_html(args.replay, title, result.summary()["totals"])
+        print(f"replay: {path}")
+    if args.gif and result.recorder:
+        print(f"gif: {result.recorder.write_gif(args.gif, args.gif_start, args.gif_seconds)}")
+    return 0
+
+
 # --- parser ---------------------------------------------------------------------------------------------
 
 
@@ -280,6 +310,20 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--max-cost", type=float, metavar="MM", help="cost threshold (default from retrieval.toml)")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_retrieve)
+
+    p = sub.add_parser("sim", help="a scripted game on the simulated field (fieldsim), with a replay")
+    p.add_argument("--minutes", type=float, default=60.0, help="simulated minutes (default 60)")
+    p.add_argument("--robots", type=int, choices=[1, 2, 3, 4], default=2)
+    p.add_argument("--opponents", type=int, choices=[0, 1, 2], default=0, help="scripted goalie, then defender")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--no-reset", action="store_true", help="no reset after a ball out")
+    p.add_argument("--json", metavar="FILE", help="write the summary as JSON")
+    p.add_argument("--log", metavar="FILE", help="write the event log as JSON lines")
+    p.add_argument("--replay", metavar="FILE.html", help="write a self-contained HTML replay")
+    p.add_argument("--gif", metavar="FILE.gif", help="write an animated GIF of a window of the run")
+    p.add_argument("--gif-start", type=float, default=0.0, metavar="S")
+    p.add_argument("--gif-seconds", type=float, default=30.0, metavar="S")
+    p.set_defaults(func=cmd_sim)
     return parser
 
 

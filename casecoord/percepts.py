@@ -1,0 +1,147 @@
+"""The contract between a robot's brain and its body: what it perceives, and what it commands.
+
+The simulator fills :class:`Perception` and executes :class:`Command`; on a real robot its own perception and
+motion layers would do the same on the same messages. Everything a robot knows comes through here, so it acts
+on its beliefs (a noisy pose, a noisy ball), never on the truth.
+
+In process they are plain frozen dataclasses; on the wire they are msgpack with a version byte, validated on
+decoding (:func:`decode_perception`, :func:`decode_command` raise :class:`ContractError` with the reason).
+Units: mm, radians, seconds; positions are global field coordinates (we defend -x).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Annotated, Literal
+
+import msgpack
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+VERSION = 1
+ACTIONS = ("none", "grab", "kick", "release")
+KICKS = ("forward", "left", "right", "pass", "shot", "dribble")
+
+
+@dataclass(frozen=True, slots=True)
+class Perception:
+    robot: str
+    t: float  # sim (or wall) time of the frame
+    frame: int
+    x: float  # the robot's believed pose
+    y: float
+    theta: float
+    ball: tuple[float, float] | None  # last ball estimate, global, from the believed pose; None: never seen
+    ball_seen: bool  # seen in this frame
+    ball_age: float  # seconds since last seen (0 when seen now, inf when never)
+    holding: bool  # the ball is held by this robot (a chin/chest sensor)
+    teammates: tuple[tuple[str, float, float], ...] = ()  # (id, x, y) seen this frame
+    opponents: tuple[tuple[float, float], ...] = ()  # (x, y) seen this frame
+
+
+@dataclass(frozen=True, slots=True)
+class Command:
+    robot: str
+    frame: int  # the perception frame this answers (lockstep)
+    forward: float = 0.0  # walk, robot frame: mm/s, mm/s, rad/s
+    left: float = 0.0
+    turn: float = 0.0
+    action: str = "none"  # none | grab | kick | release
+    kick: str | None = None  # with action kick: forward | left | right | pass | shot | dribble
+    target: tuple[float, float] | None = None  # pass and shot aim point
+
+
+class ContractError(ValueError):
+    """A perception or command message that cannot be used; the message says why."""
+
+
+Finite = Annotated[float, Field(allow_inf_nan=False)]
+Id = Annotated[str, Field(min_length=1, max_length=32)]
+
+
+class _PerceptionWire(BaseModel):
+    model_config = ConfigDict(extra="forbid", strict=False)
+    robot: Id
+    t: Finite
+    frame: Annotated[int, Field(ge=0)]
+    x: Finite
+    y: Finite
+    theta: Finite
+    ball: tuple[Finite, Finite] | None
+    ball_seen: bool
+    ball_age: Annotated[float, Field(ge=0)]
+    holding: bool
+    teammates: list[tuple[Id, Finite, Finite]] = Field(default_factory=list, max_length=8)
+    opponents: list[tuple[Finite, Finite]] = Field(default_factory=list, max_length=8)
+
+
+class _CommandWire(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    robot: Id
+    frame: Annotated[int, Field(ge=0)]
+    forward: Finite = 0.0
+    left: Finite = 0.0
+    turn: Finite = 0.0
+    action: Literal["none", "grab", "kick", "release"] = "none"
+    kick: Literal["forward", "left", "right", "pass", "shot", "dribble"] | None = None
+    target: tuple[Finite, Finite] | None = None
+
+
+_PFIELDS = tuple(_PerceptionWire.model_fields)
+_CFIELDS = tuple(_CommandWire.model_fields)
+
+
+def _pack(kind: int, values: list) -> bytes:
+    return msgpack.packb([VERSION, kind, *values], use_bin_type=True)
+
+
+def _unpack(data: bytes, kind: int, name: str) -> list:
+    try:
+        items = msgpack.unpackb(data, raw=False, strict_map_key=True, max_buffer_size=4096)
+    except Exception as exc:
+        raise ContractError(f"{name}: not msgpack ({type(exc).__name__})") from None
+    if not isinstance(items, list) or len(items) < 2:
+        raise ContractError(f"{name}: expected a [version, kind, ...] array")
+    if items[0] != VERSION:
+        raise ContractError(f"{name}: unsupported version {items[0]!r} (this side speaks {VERSION})")
+    if items[1] != kind:
+        raise ContractError(f"{name}: wrong message kind {items[1]!r}")
+    return items[2:]
+
+
+def _validate(model: type[BaseModel], fields: tuple[str, ...], values: list, name: str) -> BaseModel:
+    if len(values) != len(fields):
+        raise ContractError(f"{name}: expected {len(fields)} fields, got {len(values)}")
+    try:
+        return model.model_validate(dict(zip(fields, values, strict=True)))
+    except ValidationError as exc:
+        first = exc.errors()[0]
+        where = ".".join(str(p) for p in first["loc"])
+        raise ContractError(f"{name}: {where}: {first['msg']}") from None
+
+
+def encode_perception(p: Perception) -> bytes:
+    age = p.ball_age if math.isfinite(p.ball_age) else 1e9
+    return _pack(0, [p.robot, p.t, p.frame, p.x, p.y, p.theta, list(p.ball) if p.ball else None, p.ball_seen,
+                     age, p.holding, [list(m) for m in p.teammates], [list(o) for o in p.opponents]])
+
+
+def decode_perception(data: bytes) -> Perception:
+    m = _validate(_PerceptionWire, _PFIELDS, _unpack(data, 0, "perception"), "perception")
+    age = math.inf if m.ball_age >= 1e9 else m.ball_age
+    return Perception(m.robot, m.t, m.frame, m.x, m.y, m.theta, m.ball, m.ball_seen, age, m.holding,
+                      tuple(tuple(t) for t in m.teammates), tuple(tuple(o) for o in m.opponents))
+
+
+def encode_command(c: Command) -> bytes:
+    return _pack(1, [c.robot, c.frame, c.forward, c.left, c.turn, c.action, c.kick,
+                     list(c.target) if c.target else None])
+
+
+def decode_command(data: bytes) -> Command:
+    m = _validate(_CommandWire, _CFIELDS, _unpack(data, 1, "command"), "command")
+    if m.action == "kick" and m.kick is None:
+        raise ContractError("command: a kick action needs a kick type")
+    if m.kick in ("pass", "shot") and m.target is None:
+        raise ContractError(f"command: a {m.kick} kick needs a target")
+    return Command(m.robot, m.frame, m.forward, m.left, m.turn, m.action, m.kick, m.target)

@@ -1,0 +1,110 @@
+"""What a simulated robot believes: a noisy, drifting pose (localisation) and what it sees (perception).
+
+Each robot has its own seeded random stream, so asking for perceptions never changes the physics, and the
+same seed gives the same beliefs.
+"""
+
+from __future__ import annotations
+
+import math
+import random
+
+from casecoord.config import LocalisationConfig, PerceptionConfig
+from casecoord.percepts import Perception
+from fieldsim.world import World
+
+
+class Localiser:
+    """Believed pose = true pose + per-frame noise + a drift episode's bias.
+
+    An episode starts with probability ``drift_rate * dt`` per frame; its bias grows over the first third of
+    ``drift_duration``, holds, and recovers over the last third (the robot re-localises).
+    """
+
+    def __init__(self, config: LocalisationConfig, rng: random.Random) -> None:
+        self.config = config
+        self.rng = rng
+        self.episode_start = -1.0
+        self.target = (0.0, 0.0, 0.0)
+        self.episodes = 0
+
+    def bias(self, t: float) -> tuple[float, float, float]:
+        if self.episode_start < 0:
+            return (0.0, 0.0, 0.0)
+        phase = (t - self.episode_start) / self.config.drift_duration
+        if phase >= 1.0:
+            self.episode_start = -1.0
+            return (0.0, 0.0, 0.0)
+        env = min(1.0, 3.0 * phase, 3.0 * (1.0 - phase))
+        bx, by, bth = self.target
+        return (bx * env, by * env, bth * env)
+
+    def believe(self, t: float, dt: float, x: float, y: float, theta: float) -> tuple[float, float, float]:
+        c, rng = self.config, self.rng
+        if self.episode_start < 0 and rng.random() < c.drift_rate * dt:
+            self.episode_start = t
+            self.episodes += 1
+            self.target = (rng.gauss(0.0, c.drift_xy), rng.gauss(0.0, c.drift_xy),
+                           math.radians(rng.gauss(0.0, c.drift_theta)))
+        bx, by, bth = self.bias(t)
+        th = theta + bth + math.radians(rng.gauss(0.0, c.noise_theta))
+        th = (th + math.pi) % (2 * math.pi) - math.pi
+        return (x + bx + rng.gauss(0.0, c.noise_xy), y + by + rng.gauss(0.0, c.noise_xy), th)
+
+
+class Senses:
+    """Localisation and perception of every robot of a world."""
+
+    def __init__(self, world: World, seed: int = 0, localisation: LocalisationConfig | None = None,
+                 perception: PerceptionConfig | None = None) -> None:
+        self.world = world
+        self.loc_config = localisation or world.config.localisation
+        self.config = perception or world.config.perception
+        n = len(world.ids)
+        self.localisers = [Localiser(self.loc_config, random.Random(f"{seed}:loc:{world.ids[i]}")) for i in range(n)]
+        self.rngs = [random.Random(f"{seed}:see:{world.ids[i]}") for i in range(n)]
+        self.last_ball: list[tuple[float, float] | None] = [None] * n
+        self.last_seen = [-math.inf] * n
+
+    def perceive(self, i: int) -> Perception:
+        """Robot i's perception of the current frame (call once per robot per frame)."""
+        w, c, rng = self.world, self.config, self.rngs[i]
+        px, py, pth = self.localisers[i].believe(w.t, w.config.sim.dt, w.x[i], w.y[i], w.th[i])
+        cp, sp = math.cos(pth), math.sin(pth)
+        holding = w.holder == i
+        seen = False
+        fov = math.radians(c.fov_half)
+        rel = self._relative(i, w.bx, w.by)
+        if holding or (rel[2] <= c.max_range and abs(rel[3]) <= fov):
+            sd = c.ball_noise + c.ball_noise_per_m * rel[2] / 1000.0
+            lx, ly = rel[0] + rng.gauss(0.0, sd), rel[1] + rng.gauss(0.0, sd)
+            self.last_ball[i] = (px + cp * lx - sp * ly, py + sp * lx + cp * ly)
+            self.last_seen[i] = w.t
+            seen = True
+        mates: list[tuple[str, float, float]] = []
+        opps: list[tuple[float, float]] = []
+        if c.see_robots:
+            for j in range(len(w.ids)):
+                if j == i:
+                    continue
+                r = self._relative(i, w.x[j], w.y[j])
+                if r[2] > c.max_range or abs(r[3]) > fov:
+                    continue
+                sd = 2 * c.ball_noise + c.ball_noise_per_m * r[2] / 1000.0
+                lx, ly = r[0] + rng.gauss(0.0, sd), r[1] + rng.gauss(0.0, sd)
+                gx, gy = px + cp * lx - sp * ly, py + sp * lx + cp * ly
+                if w.team[j] == w.team[i]:
+                    mates.append((w.ids[j], gx, gy))
+                else:
+                    opps.append((gx, gy))
+        age = 0.0 if seen else w.t - self.last_seen[i]
+        return Perception(w.ids[i], w.t, w.frame, px, py, pth, self.last_ball[i], seen, age, holding,
+                          tuple(mates), tuple(opps))
+
+    def _relative(self, i: int, x: float, y: float) -> tuple[float, float, float, float]:
+        """(x, y) in robot i's true frame: local x, local y, distance, bearing."""
+        w = self.world
+        dx, dy = x - w.x[i], y - w.y[i]
+        c, s = math.cos(w.th[i]), math.sin(w.th[i])
+        lx, ly = c * dx + s * dy, -s * dx + c * dy
+        return lx, ly, math.hypot(lx, ly), math.atan2(ly, lx)

@@ -1,0 +1,74 @@
+"""A whole simulated field: the world, the referee, every robot's senses, and the scripted opponents.
+
+Robots of the team are driven from outside through the perception/command contract
+(:mod:`casecoord.percepts`); opponent robots are scripted unless told otherwise.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+from casecoord.config import FieldConfig
+from casecoord.percepts import Command, Perception
+from fieldsim.referee import Referee
+from fieldsim.scripted import opponents_for
+from fieldsim.sensing import Senses
+from fieldsim.world import OPPONENT, OWN, Event, RobotSpec, World
+
+
+def paper_lineup(robots: int = 2, opponents: int = 0) -> list[RobotSpec]:
+    """The paper's experiment-2 start: our robots in their defence area; opponents (goalie first) at their end."""
+    ours = [RobotSpec(str(k + 1), OWN, -1900.0 + 150 * (k // 2), (-500.0, 500.0)[k % 2] * (1 + k // 2), 0.0)
+            for k in range(robots)]
+    theirs = [RobotSpec("g" if k == 0 else f"d{k}", OPPONENT, 2500.0 if k == 0 else 1100.0,
+                        0.0 if k == 0 else 400.0 * (k - 1), math.pi) for k in range(opponents)]
+    return ours + theirs
+
+
+class Simulation:
+    """One field. Call :meth:`perceive` for each controlled robot, :meth:`apply` its command, then :meth:`step`."""
+
+    def __init__(self, config: FieldConfig, robots: Sequence[RobotSpec], seed: int = 0,
+                 scripted_opponents: bool = True, reset_on_out: bool = True) -> None:
+        self.config = config
+        self.world = World(config, robots, seed)
+        self.world.place_ball(0.0, 0.0)
+        self.referee = Referee(self.world, reset_on_out=reset_on_out)
+        self.senses = Senses(self.world, seed)
+        self.opponents = opponents_for(self.world) if scripted_opponents else []
+        self._index = {rid: i for i, rid in enumerate(self.world.ids)}
+
+    @property
+    def t(self) -> float:
+        return self.world.t
+
+    def index(self, robot: str) -> int:
+        try:
+            return self._index[robot]
+        except KeyError:
+            raise KeyError(f"unknown robot {robot!r}; the field has {', '.join(self._index)}") from None
+
+    def perceive(self, robot: str) -> Perception:
+        return self.senses.perceive(self.index(robot))
+
+    def apply(self, command: Command) -> bool:
+        """Walk as commanded and do the action; returns whether the action happened (a grab or kick can fail)."""
+        i = self.index(command.robot)
+        w = self.world
+        w.walk(i, command.forward, command.left, command.turn)
+        if command.action == "grab":
+            return w.grab(i)
+        if command.action == "kick":
+            return w.kick(i, command.kick or "forward", command.target)
+        if command.action == "release":
+            return w.release(i)
+        return True
+
+    def step(self) -> list[Event]:
+        """Scripted opponents act, the world advances a frame, the referee rules; all of the frame's events."""
+        for o in self.opponents:
+            o.act()
+        events = self.world.step()
+        ruled = self.referee.observe(events)
+        return events + ruled if ruled else events
