@@ -96,8 +96,10 @@ def _pack(kind: int, values: list) -> bytes:
 
 
 def _unpack(data: bytes, kind: int, name: str) -> list:
+    if len(data) > 4096:
+        raise ContractError(f"{name}: {len(data)} bytes is too large")
     try:
-        items = msgpack.unpackb(data, raw=False, strict_map_key=True, max_buffer_size=4096)
+        items = msgpack.unpackb(data, raw=False, strict_map_key=True)
     except Exception as exc:
         raise ContractError(f"{name}: not msgpack ({type(exc).__name__})") from None
     if not isinstance(items, list) or len(items) < 2:
