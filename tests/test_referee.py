@@ -163,3 +163,22 @@ def test_same_seed_same_event_log(opponents):
     c, _ = game_log(12, opponents=opponents)
     assert a == b and a != c
     assert sum(ref.counts["own"][k] for k in ("pass", "to_goal", "free")) >= 5
+
+
+def test_a_scripted_hour_is_plausible(tmp_path):
+    """The fieldsim 'done' run: 60 simulated minutes of two scripted robots, with counts and a replay."""
+    from lab.simrun import run_scripted_game, write_log
+
+    result = run_scripted_game(CFG, minutes=60, robots=2, seed=5)
+    own = result.referee.counts["own"]
+    classified = sum(own[k] for k in ("pass", "to_goal", "free"))
+    kicks = sum(v for k, v in own.items() if k.startswith("kick_"))
+    assert classified == kicks  # every kick got exactly one class
+    assert 150 <= kicks <= 900  # a kick every 4 to 24 seconds
+    assert own["to_goal"] > 0.2 * kicks and own["free"] > 0.1 * kicks and own["pass"] >= 1
+    assert result.referee.totals["resets"] >= own["to_goal"]
+    assert 30 <= sum(result.drift_episodes.values()) <= 200
+    assert result.recorder is not None and len(result.recorder.frames) == 108000 // 6
+    log = write_log(result, tmp_path / "log.jsonl").read_text().splitlines()
+    assert len(log) == len(result.referee.log) > 1000
+    assert result.recorder.write_html(tmp_path / "replay.html").stat().st_size > 200_000
