@@ -189,3 +189,22 @@ def test_opponent_team_is_recorded():
     w = world(("a", 0, 0, 0, 0.0), RobotSpec("x", OPPONENT, 1000, 0, math.pi))
     assert w.team == [0, 1]
     assert w.snapshot()["robots"][1]["team"] == 1
+
+
+def test_substeps_give_the_same_physics():
+    def travel(substeps):
+        cfg = CFG.model_copy(update={"sim": CFG.sim.model_copy(update={"substeps": substeps})})
+        w = World(cfg, [RobotSpec("a", 0, -2000, 0, 0.0)], seed=0)
+        holding(w)
+        start = (w.bx, w.by)
+        w.kick(0, "pass", (0.0, 0.0))
+        w.walk(0, -150, 0, 0)
+        frames = 0
+        while w.ball_speed() > 0 or frames == 0:
+            w.step()
+            frames += 1
+        return math.hypot(w.bx - start[0], w.by - start[1]), frames, w.t
+
+    one, four = travel(1), travel(4)
+    assert four[0] == pytest.approx(one[0], rel=0.01)
+    assert four[2] == pytest.approx(four[1] * CFG.sim.dt) and abs(four[1] - one[1]) <= 1
