@@ -34,17 +34,3 @@ def walk_to(
     gain = 2.0
     return (max(-speed, min(speed, gain * fx)), max(-speed, min(speed, gain * fy)),
             max(-turn, min(turn, 2.5 * face)))
-
-
-def at(x: float, y: float, theta: float, tx: float, ty: float, ttheta: float | None,
-       tol_xy: float = 80.0, tol_theta: float = 0.25) -> bool:
-    """Whether a robot is at a target position (and heading, when given) within tolerances."""
-    if math.hypot(tx - x, ty - y) > tol_xy:
-        return False
-    return ttheta is None or abs(wrap(ttheta - theta)) <= tol_theta
-
-
-def behind_ball(bx: float, by: float, aim_x: float, aim_y: float, distance: float) -> tuple[float, float, float]:
-    """The spot ``distance`` behind the ball on the line from ``aim`` through the ball, and the heading to aim."""
-    heading = math.atan2(aim_y - by, aim_x - bx)
-    return bx - distance * math.cos(heading), by - distance * math.sin(heading), heading

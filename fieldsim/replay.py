@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import html
 import json
+import math
 from pathlib import Path
 from typing import Any
 
@@ -100,8 +101,6 @@ class Recorder:
 
 
 def _draw_row(ax: Any, row: list[float], world: World, geo: FieldGeometry, trail: list) -> None:
-    import math
-
     draw_field(ax, geo)
     if len(trail) > 1:
         ax.plot([p[0] for p in trail], [p[1] for p in trail], color=BALL, alpha=0.5, linewidth=1.5, zorder=4)
