@@ -161,6 +161,23 @@ class RetrievalConfig(_Strict):
     lane_widening: float = Field(0.12, ge=0)
 
 
+class CoordinationConfig(_Strict):
+    """Timeouts and tolerances of the case execution (robotd, retrieverd)."""
+
+    speed_share: float = Field(0.6, gt=0, le=1)  # average walking speed, as a share of the maximum, for deadlines
+    adapt_margin: float = Field(4.0, ge=0)  # s added to the estimated time to reach the initial position
+    action_margin: float = Field(4.0, ge=0)  # s added to each action's estimated duration
+    sync_wait: float = Field(10.0, gt=0)  # s a robot at its position waits for the go
+    end_wait: float = Field(8.0, gt=0)  # s a robot that finished waits for the end of the execution
+    coordinator_margin: float = Field(2.0, ge=0)  # the coordinator's deadlines are the robots' plus this
+    position_tolerance: float = Field(150.0, gt=0)  # mm: at the initial position
+    heading_tolerance: float = Field(0.4, gt=0)  # rad
+    scope_margin: float = Field(1.6, ge=1)  # the case is lost when the ball is this many scope radii away
+    retrieve_period: float = Field(0.5, gt=0)  # s between retrieval attempts
+    ball_still: float = Field(300.0, gt=0)  # mm/s: a case starts only when the ball is slower
+    teammate_timeout: float = Field(1.5, gt=0)  # s: older team states mean the teammate is not available
+
+
 class _RetrievalFile(_Strict):
     retrieval: RetrievalConfig = RetrievalConfig()
 

@@ -1,0 +1,311 @@
+"""The robot's default state machine (SPEC §4, the paper's Figure 2b), sans-IO.
+
+``WAIT_INFO`` (implicit behaviours) -> an assignment arrives -> ``ADAPT`` (walk to the initial position) ->
+ready -> ``WAIT_AT_POS`` -> go -> ``EXECUTE`` (the robot's own actions) -> done -> ``WAIT_END`` -> the end of
+the execution -> ``WAIT_INFO``. The robot aborts on a timeout (per state, from distances and speeds plus a
+margin), a lost message (no go, no end in time) or a lost case (the ball left the scope, possession lost, an
+opponent in the lane); an abort from the coordinator ends the execution at once.
+
+:meth:`RobotBrain.step` takes the frame's perception and received messages and returns the command for the
+body and the messages to send.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from casecoord.cases.library import Library
+from casecoord.cases.model import Dribble, GetBall, GoTo, Kick, Pass, Receive, Shoot, Wait
+from casecoord.config import CoordinationConfig, FieldConfig
+from casecoord.execution import PlannedAction, RolePlan, plan_case, walk_time
+from casecoord.messaging import Messenger, Outgoing
+from casecoord.percepts import Command, Perception
+from casecoord.protocol import Abort, Assign, Done, Go, Message, Ready, Status, TeamState
+from robotd import skills
+from robotd.implicit import Implicit
+
+WAIT_INFO, ADAPT, WAIT_AT_POS, EXECUTE, WAIT_END = "WAIT_INFO", "ADAPT", "WAIT_AT_POS", "EXECUTE", "WAIT_END"
+
+
+@dataclass
+class Execution:
+    exec_id: int
+    case_id: str
+    role: str
+    plan: RolePlan
+    ball: tuple[float, float]
+    tau: tuple[float, float]
+    started: float
+    go_seen: bool = False
+    index: int = 0
+    skill: skills.Skill | None = None
+    deadline: float = 0.0
+
+
+@dataclass
+class Outcome:
+    exec_id: int
+    case_id: str
+    outcome: str  # success | timeout | network | lost_case | refused
+    origin: str  # who decided it
+    t: float
+    detail: str = ""
+
+
+@dataclass
+class Transition:
+    t: float
+    robot: str
+    old: str
+    new: str
+    why: str
+
+
+@dataclass
+class RobotBrain:
+    me: str
+    library: Library
+    config: FieldConfig
+    coord: CoordinationConfig
+    messenger: Messenger
+    coordinator: str
+    behaviours: bool = True  # run the implicit behaviours in WAIT_INFO (False: stand still, as in the trials)
+    state: str = WAIT_INFO
+    execution: Execution | None = None
+    outcomes: list[Outcome] = field(default_factory=list)
+    transitions: list[Transition] = field(default_factory=list)
+    rejected: dict[str, int] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        self.body = skills.Body(self.config)
+        self.implicit = Implicit(self.me, self.config)
+        self.mates: dict[str, TeamState] = {}
+        self.next_team_state = 0.0
+        self.digest = bytes.fromhex(self.library.digest[:16])
+        self.finished: set[int] = set()  # executions this robot already ended (late messages are ignored)
+        self._out: list[Outgoing] = []
+        self._failed: tuple[str, str] | None = None
+
+    def _send(self, t: float, kind: type, dst: str | None, **fields: object) -> None:
+        self._out += self.messenger.send(t, kind, dst, **fields)
+
+    # --- the frame ------------------------------------------------------------------------------------
+
+    def step(self, p: Perception, inbox: list[Message]) -> tuple[Command, list[Outgoing]]:
+        t = p.t
+        self.body.update(p)
+        self._out = []
+        for m in inbox:
+            msg, acks = self.messenger.receive(t, m)
+            self._out += acks
+            if msg is not None:
+                self._on_message(t, msg)
+        self._check(t)
+        act = self._act(t)
+        if self.state == EXECUTE:
+            self._advance(t)
+        if t >= self.next_team_state:
+            self.next_team_state = t + self.messenger.config.team_state_period
+            ex = self.execution
+            self._send(t, TeamState, None, t=t, x=p.x, y=p.y, theta=p.theta, ball=p.ball, ball_age=p.ball_age,
+                       state=self.state, exec_id=ex.exec_id if ex else 0)
+        self._out += self.messenger.tick(t)
+        return act.command(self.me, p.frame), self._out
+
+    # --- messages ---------------------------------------------------------------------------------------
+
+    def _on_message(self, t: float, m: Message) -> None:
+        if isinstance(m, TeamState):
+            self.mates[m.sender] = m
+            return
+        ex = self.execution
+        if isinstance(m, Assign):
+            self._assigned(t, m, executing=False)
+            return
+        if isinstance(m, Status):
+            if m.exec_id in self.finished:
+                return
+            if ex is None or ex.exec_id != m.exec_id:
+                if m.phase in ("assigned", "executing") and self.state == WAIT_INFO:
+                    self._assigned(t, m.assignment(), executing=m.phase == "executing")
+                return
+            if m.phase == "executing" and self.state in (ADAPT, WAIT_AT_POS):
+                ex.go_seen = True
+                if self.state == WAIT_AT_POS:
+                    self._start_execute(t, "go (from the status)")
+            elif m.phase in ("ended", "aborted"):
+                self._end(t, "success" if m.phase == "ended" else "network", self.coordinator,
+                          f"caught up: the execution {m.phase}")
+            return
+        if ex is None or getattr(m, "exec_id", None) != ex.exec_id:
+            return
+        if isinstance(m, Go):
+            ex.go_seen = True
+            if self.state == WAIT_AT_POS:
+                self._start_execute(t, "go")
+        elif isinstance(m, Done) and m.all_done:
+            if self.state == WAIT_END:
+                self._end(t, "success", m.sender, "all robots finished")
+            elif self.state in (EXECUTE, WAIT_AT_POS, ADAPT):
+                self._end(t, "network", m.sender, "the execution ended without this robot")
+        elif isinstance(m, Abort):
+            self._end(t, m.reason, m.origin, f"aborted by {m.origin}")
+
+    def _refuse(self, t: float, m: Assign, why: str) -> None:
+        self.rejected[why] = self.rejected.get(why, 0) + 1
+        self.finished.add(m.exec_id)
+        self._send(t, Abort, self.coordinator, exec_id=m.exec_id, reason="refused", origin=self.me)
+
+    def _assigned(self, t: float, m: Assign, executing: bool) -> None:
+        if self.me not in m.robots or m.exec_id in self.finished:
+            return
+        if self.execution is not None:
+            if self.execution.exec_id == m.exec_id:
+                return
+            self._end(t, "network", self.me, "superseded by a newer assignment")
+        if m.digest != self.digest:
+            self._refuse(t, m, "digest")
+            return
+        try:
+            entry = self.library.get(m.case_id)
+        except KeyError:
+            self._refuse(t, m, "unknown_case")
+            return
+        role = entry.case.roles[m.robots.index(self.me)]
+        plan = plan_case(entry, m.ball, self.config, self.coord)[role]
+        tau = (entry.case.scope.ball.tau_x, entry.case.scope.ball.tau_y)
+        ex = Execution(m.exec_id, m.case_id, role, plan, m.ball, tau, t, go_seen=executing)
+        x, y, th = plan.start
+        d = self.body.distance(x, y)
+        ex.deadline = t + walk_time(d, math.pi, self.config, self.coord) + self.coord.adapt_margin
+        ex.skill = skills.GoTo(x, y, th, self.coord.position_tolerance, self.coord.heading_tolerance)
+        self.execution = ex
+        self._goto(t, ADAPT, f"assigned {m.case_id} as {role}")
+
+    # --- checks and progress ------------------------------------------------------------------------------
+
+    def _check(self, t: float) -> None:
+        ex = self.execution
+        if ex is None:
+            return
+        if self.state in (ADAPT, WAIT_AT_POS, EXECUTE) and t > ex.deadline:
+            why = {ADAPT: "too long to reach the initial position", WAIT_AT_POS: "no go from the coordinator",
+                   EXECUTE: f"action {ex.index} ({ex.plan.actions[min(ex.index, len(ex.plan.actions) - 1)].kind})"
+                            " took too long"}[self.state]
+            self._abort(t, "network" if self.state == WAIT_AT_POS else "timeout", why)
+        elif self.state == WAIT_END and t > ex.deadline:
+            self._end(t, "network", self.me, "no end of the execution from the coordinator")
+        elif self.state in (ADAPT, WAIT_AT_POS) and self.body.ball is not None and self.body.ball_age < 1.0:
+            u = (self.body.ball[0] - ex.ball[0]) / ex.tau[0]
+            v = (self.body.ball[1] - ex.ball[1]) / ex.tau[1]
+            if u * u + v * v > self.coord.scope_margin**2:
+                self._abort(t, "lost_case", "the ball left the case's scope")
+
+    def _act(self, t: float) -> skills.Act:
+        ex = self.execution
+        if self.state == WAIT_INFO or ex is None:
+            if not self.behaviours:
+                return skills.IDLE
+            mates = {rid: (s.x, s.y, s.theta) for rid, s in self.mates.items()
+                     if t - s.t <= self.coord.teammate_timeout and s.state == WAIT_INFO}
+            return self.implicit.act(self.body, mates)
+        if self.state == ADAPT:
+            act = ex.skill.step(self.body)
+            if ex.skill.status == "done":
+                self._reached(t)
+                return skills.IDLE
+            return act
+        if self.state == WAIT_AT_POS:
+            return ex.skill.step(self.body)
+        if self.state == EXECUTE:
+            act = ex.skill.step(self.body)
+            if ex.skill.status == "failed":
+                self._failed = ("lost_case", ex.skill.reason)
+            return act
+        return skills.IDLE  # WAIT_END
+
+    def _reached(self, t: float) -> None:
+        ex = self.execution
+        x, y, th = ex.plan.start
+        ex.skill = skills.Hold(x, y, th)
+        self._send(t, Ready, self.coordinator, exec_id=ex.exec_id)
+        ex.deadline = t + self.coord.sync_wait
+        self._goto(t, WAIT_AT_POS, "at the initial position")
+        if ex.go_seen:
+            self._start_execute(t, "go already given")
+
+    def _start_execute(self, t: float, why: str) -> None:
+        ex = self.execution
+        ex.index = -1
+        self._goto(t, EXECUTE, why)
+        self._next_action(t)
+
+    def _next_action(self, t: float) -> None:
+        ex = self.execution
+        ex.index += 1
+        if ex.index >= len(ex.plan.actions):
+            ex.skill = None
+            return
+        pa = ex.plan.actions[ex.index]
+        ex.skill = self._skill(pa, t)
+        ex.deadline = t + pa.duration + self.coord.action_margin
+
+    def _skill(self, pa: PlannedAction, t: float) -> skills.Skill:
+        a = pa.action
+        b = self.body
+        match a:
+            case GoTo():
+                th = math.radians(a.theta) if a.theta is not None else None
+                return skills.GoTo(a.x, a.y, th, self.coord.position_tolerance, self.coord.heading_tolerance)
+            case GetBall():
+                return skills.GetBall(pa.aim or (self.config.field.half_length, 0.0))
+            case Pass():
+                return skills.KickBall("pass", pa.target, lane_check=self.library.retrieval)
+            case Shoot():
+                return skills.KickBall("shot", pa.target, lane_check=self.library.retrieval)
+            case Kick(type=k):
+                return skills.KickBall(k)
+            case Receive():
+                return skills.Receive(pa.spot or (b.x, b.y), pa.aim or (self.config.field.half_length, 0.0))
+            case Dribble():
+                return skills.Dribble(pa.target)
+            case Wait(seconds=s, until=u):
+                return skills.Wait(s, u == "ball_moving", t, b.ball)
+        raise TypeError(a)
+
+    def _advance(self, t: float) -> None:
+        ex = self.execution
+        if self._failed:
+            reason, why = self._failed
+            self._failed = None
+            self._abort(t, reason, why)
+            return
+        while ex.skill is not None and ex.skill.status == "done":
+            self._next_action(t)
+        if ex.skill is None:
+            self._send(t, Done, self.coordinator, exec_id=ex.exec_id, all_done=False)
+            ex.deadline = t + self.coord.end_wait
+            self._goto(t, WAIT_END, "finished its actions")
+
+    # --- endings --------------------------------------------------------------------------------------
+
+    def _abort(self, t: float, reason: str, why: str) -> None:
+        ex = self.execution
+        self._send(t, Abort, self.coordinator, exec_id=ex.exec_id, reason=reason, origin=self.me)
+        self._end(t, reason, self.me, why)
+
+    def _end(self, t: float, outcome: str, origin: str, why: str) -> None:
+        ex = self.execution
+        if ex is None:
+            return
+        self.outcomes.append(Outcome(ex.exec_id, ex.case_id, outcome, origin, t, why))
+        self.finished.add(ex.exec_id)
+        self.execution = None
+        self._failed = None
+        self._goto(t, WAIT_INFO, f"{outcome}: {why}")
+
+    def _goto(self, t: float, state: str, why: str) -> None:
+        if state != self.state:
+            self.transitions.append(Transition(t, self.me, self.state, state, why))
+            self.state = state

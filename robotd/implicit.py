@@ -1,0 +1,101 @@
+"""The implicit, role-based behaviours (SPEC §4): what every robot does outside cases, and all the paper's
+baseline team does.
+
+Roles are decided by each robot from its own belief and its teammates' team states (no negotiation): the
+attacker is the robot with the least estimated time to reach the ball (the current attacker keeps the role
+unless another is clearly faster); the others support. The attacker takes the ball facing the opponent goal
+and shoots within range, clears from our defensive third, and otherwise kicks the ball up the field; a
+supporter waits ahead of the ball on the other side of the field, where the attacker's kicks go, so that it
+can pick them up; with three or more robots the last one stays back as a defender.
+"""
+
+from __future__ import annotations
+
+import math
+
+from casecoord.config import FieldConfig
+from casecoord.motion import wrap
+from robotd.skills import IDLE, Act, Body, GetBall, KickBall
+
+SHOOT_RANGE = 2300.0  # mm from the goal centre
+HYSTERESIS = 1.5  # s: another robot must be this much faster to take the attacker role
+
+
+def time_to_ball(x: float, y: float, theta: float, bx: float, by: float, config: FieldConfig) -> float:
+    """Estimated seconds to reach the ball: walking plus turning towards it."""
+    rc = config.robot
+    turn = abs(wrap(math.atan2(by - y, bx - x) - theta))
+    return math.hypot(bx - x, by - y) / rc.max_forward + turn / rc.max_turn
+
+
+class Implicit:
+    """One robot's implicit behaviour; call :meth:`act` every frame it is not in a case."""
+
+    def __init__(self, me: str, config: FieldConfig) -> None:
+        self.me = me
+        self.config = config
+        self.role = "supporter"
+        self.fetch: GetBall | None = None
+        self.kick: KickBall | None = None
+        self.attacker = me
+
+    def decide_role(self, body: Body, mates: dict[str, tuple[float, float, float]]) -> str:
+        """``mates``: fresh teammate poses (x, y, theta) by id. Every robot decides the same way."""
+        if body.ball is None:
+            return self.role
+        bx, by = body.ball
+        times = {self.me: time_to_ball(body.x, body.y, body.theta, bx, by, self.config)}
+        if body.holding:
+            times[self.me] = -1.0
+        for rid, (x, y, th) in mates.items():
+            times[rid] = time_to_ball(x, y, th, bx, by, self.config)
+        best = min(times, key=lambda r: (times[r], r))
+        if self.attacker not in times or times[best] < times[self.attacker] - HYSTERESIS:
+            self.attacker = best
+        order = sorted(times, key=lambda r: (times[r], r))
+        if self.attacker == self.me:
+            return "attacker"
+        if len(order) >= 3 and order[-1] == self.me:
+            return "defender"
+        return "supporter"
+
+    def act(self, body: Body, mates: dict[str, tuple[float, float, float]]) -> Act:
+        role = self.decide_role(body, mates)
+        if role != self.role:
+            self.fetch = self.kick = None
+        self.role = role
+        if body.ball is None or body.ball_age > 3.0:
+            return Act(0.0, 0.0, 1.2)  # search for the ball
+        geo = self.config.field
+        hl, hw = geo.half_length, geo.half_width
+        bx, by = body.ball
+        goal = (hl, 0.0)
+        if role == "attacker":
+            if body.holding or self.kick is not None:
+                if self.kick is None:
+                    dist_goal = math.hypot(hl - body.x, body.y)
+                    if dist_goal <= SHOOT_RANGE:
+                        aim_y = -geo.goal_width / 4 if body.y > 0 else geo.goal_width / 4  # the far post
+                        self.kick = KickBall("shot", (hl, aim_y))
+                    else:
+                        self.kick = KickBall("forward")
+                act = self.kick.step(body)
+                if self.kick.status != "running":
+                    self.kick = None
+                return act
+            # up the field: towards the goal, or along our side when deep in our half
+            aim = goal if bx > -hl / 3 else (bx + 2000.0, max(-hw + 600, min(hw - 600, by * 1.2)))
+            if self.fetch is None or math.dist(self.fetch.aim, aim) > 300:
+                self.fetch = GetBall(aim)
+            return self.fetch.step(body)
+        if role == "defender":
+            tx = max(-hl + 500, min(bx - 1500, -hl / 3))
+            ty = by * 0.4
+            return body.go(tx, ty, math.atan2(by - ty, bx - tx))
+        # supporter: ahead of the ball, on the other side, where an up-field kick tends to go
+        side = -1.0 if by > 0 else 1.0
+        tx = max(-hl + 700, min(hl - 800, bx + 1100))
+        ty = side * min(hw - 400, 500 + abs(by) * 0.3)
+        if math.hypot(tx - body.x, ty - body.y) < 120 and abs(wrap(math.atan2(by - ty, bx - tx) - body.theta)) < 0.3:
+            return IDLE
+        return body.go(tx, ty, math.atan2(by - ty, bx - tx))

@@ -1,0 +1,288 @@
+"""The skill layer: a case's actions (and the implicit behaviours' moves) turned into walk and kick commands,
+using only what the robot believes (its noisy pose and ball estimate).
+
+Close-range ball handling works from the ball's position relative to the robot, which localisation errors do
+not affect; positioning and aiming work in field coordinates through the believed pose, so localisation
+errors make robots slow to reach their positions and kicks miss their targets, as on real robots.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from casecoord.cases.play import lane_clearance
+from casecoord.config import FieldConfig, RetrievalConfig
+from casecoord.motion import walk_to, wrap
+from casecoord.percepts import Command, Perception
+
+XY = tuple[float, float]
+
+
+@dataclass(slots=True)
+class Act:
+    """One frame's output of a skill."""
+
+    forward: float = 0.0
+    left: float = 0.0
+    turn: float = 0.0
+    action: str = "none"
+    kick: str | None = None
+    target: XY | None = None  # robot frame
+
+    def command(self, robot: str, frame: int) -> Command:
+        return Command(robot, frame, self.forward, self.left, self.turn, self.action, self.kick, self.target)
+
+
+IDLE = Act()
+
+
+class Body:
+    """The robot as it believes itself to be, updated from each perception."""
+
+    def __init__(self, config: FieldConfig) -> None:
+        self.config = config
+        rc, g = config.robot, config.grab
+        self.speed = rc.max_forward
+        self.turn = rc.max_turn
+        self.chest = rc.length / 2
+        self.reach = g.reach
+        self.grab_half = g.half_width
+        self.t = 0.0
+        self.x = self.y = self.theta = 0.0
+        self.ball: XY | None = None
+        self.ball_age = math.inf
+        self.ball_seen = False
+        self.holding = False
+        self.hold_since = -1.0
+        self.opponents: tuple[XY, ...] = ()
+        self._track: list[tuple[float, float, float]] = []
+        self.ball_v: XY = (0.0, 0.0)
+
+    def update(self, p: Perception) -> None:
+        self.t, self.x, self.y, self.theta = p.t, p.x, p.y, p.theta
+        self.ball, self.ball_age, self.ball_seen = p.ball, p.ball_age, p.ball_seen
+        if p.holding and not self.holding:
+            self.hold_since = p.t
+        self.holding = p.holding
+        self.opponents = p.opponents
+        if p.ball_seen and p.ball is not None:
+            self._track.append((p.t, p.ball[0], p.ball[1]))
+            while self._track and self._track[0][0] < p.t - 0.3:
+                self._track.pop(0)
+            if len(self._track) >= 4:
+                t0, x0, y0 = self._track[0]
+                dt = p.t - t0
+                if dt > 0.1:
+                    self.ball_v = ((p.ball[0] - x0) / dt, (p.ball[1] - y0) / dt)
+        elif p.ball_age > 0.5:
+            self._track.clear()
+            self.ball_v = (0.0, 0.0)
+
+    @property
+    def ball_speed(self) -> float:
+        return math.hypot(*self.ball_v)
+
+    @property
+    def hold_time(self) -> float:
+        return self.t - self.hold_since if self.holding else 0.0
+
+    def rel(self, gx: float, gy: float) -> XY:
+        """A field point in the robot's frame (through the believed pose)."""
+        dx, dy = gx - self.x, gy - self.y
+        c, s = math.cos(self.theta), math.sin(self.theta)
+        return (c * dx + s * dy, -s * dx + c * dy)
+
+    def bearing(self, gx: float, gy: float) -> float:
+        lx, ly = self.rel(gx, gy)
+        return math.atan2(ly, lx)
+
+    def distance(self, gx: float, gy: float) -> float:
+        return math.hypot(gx - self.x, gy - self.y)
+
+    def go(self, tx: float, ty: float, ttheta: float | None, speed: float | None = None) -> Act:
+        f, left, turn = walk_to(self.x, self.y, self.theta, tx, ty, ttheta, speed=speed or self.speed,
+                                turn=self.turn)
+        return Act(f, left, turn)
+
+    def at(self, tx: float, ty: float, ttheta: float | None, tol: float, tol_theta: float) -> bool:
+        if self.distance(tx, ty) > tol:
+            return False
+        return ttheta is None or abs(wrap(ttheta - self.theta)) <= tol_theta
+
+
+class Skill:
+    """An action in progress: :meth:`step` gives this frame's act; ``status`` becomes done or failed."""
+
+    status = "running"
+    reason = ""
+
+    def step(self, body: Body) -> Act:  # pragma: no cover - interface
+        raise NotImplementedError
+
+    def fail(self, reason: str) -> Act:
+        self.status, self.reason = "failed", reason
+        return IDLE
+
+    def finish(self) -> Act:
+        self.status = "done"
+        return IDLE
+
+
+class GoTo(Skill):
+    def __init__(self, x: float, y: float, theta: float | None, tol: float = 150.0, tol_theta: float = 0.4) -> None:
+        self.x, self.y, self.theta, self.tol, self.tol_theta = x, y, theta, tol, tol_theta
+
+    def step(self, body: Body) -> Act:
+        theta = self.theta
+        if theta is None and body.ball is not None:
+            theta = math.atan2(body.ball[1] - self.y, body.ball[0] - self.x)
+        if body.at(self.x, self.y, theta, self.tol, self.tol_theta):
+            return self.finish()
+        return body.go(self.x, self.y, theta)
+
+
+class Hold(Skill):
+    """Stay at a spot facing a point (waiting at the initial position)."""
+
+    def __init__(self, x: float, y: float, theta: float) -> None:
+        self.x, self.y, self.theta = x, y, theta
+
+    def step(self, body: Body) -> Act:
+        if body.at(self.x, self.y, self.theta, 60.0, 0.15):
+            return IDLE
+        return body.go(self.x, self.y, self.theta, speed=120.0)
+
+
+class GetBall(Skill):
+    """Walk round behind the ball, facing ``aim``, and take hold of it."""
+
+    def __init__(self, aim: XY, search_after: float = 1.5) -> None:
+        self.aim = aim
+        self.search_after = search_after
+
+    def step(self, body: Body) -> Act:
+        if body.holding:
+            return self.finish()
+        if body.ball is None or body.ball_age > self.search_after:
+            return Act(0.0, 0.0, 1.2)  # look for it
+        bx, by = body.ball
+        aim = math.atan2(self.aim[1] - by, self.aim[0] - bx)
+        lx, ly = body.rel(bx, by)
+        facing = abs(wrap(aim - body.theta))
+        if body.chest - 10 <= lx <= body.chest + body.reach - 15 and abs(ly) <= body.grab_half - 15 and facing < 0.6:
+            return Act(action="grab")
+        off = body.chest + 60.0
+        ux, uy = math.cos(aim), math.sin(aim)
+        rx, ry = body.x - bx, body.y - by
+        along, across = rx * ux + ry * uy, -rx * uy + ry * ux
+        side = 1.0 if across >= 0 else -1.0
+        if along > -off + 40:  # not behind the ball: go round it, never through it
+            a, b = (along, side * 420.0) if abs(across) < 300 else (-(off + 150.0), side * 380.0)
+            return body.go(bx + a * ux - b * uy, by + a * uy + b * ux, aim)
+        if math.hypot(lx - off, ly) < 90 and facing < 0.4:  # lined up: creep onto the ball
+            return Act(90.0, max(-60.0, min(60.0, 1.5 * ly)), max(-0.6, min(0.6, 2.0 * wrap(aim - body.theta))))
+        return body.go(bx - off * ux, by - off * uy, aim)
+
+
+class KickBall(Skill):
+    """Holding the ball: turn towards ``target`` (when given) and kick it."""
+
+    def __init__(self, kind: str, target: XY | None = None, lane_check: RetrievalConfig | None = None) -> None:
+        self.kind, self.target, self.lane = kind, target, lane_check
+        self.kicked = False
+
+    def step(self, body: Body) -> Act:
+        if self.kicked:
+            return self.finish() if not body.holding else Act()
+        if not body.holding:
+            return self.fail("possession lost")
+        if self.target is None:
+            self.kicked = True
+            return Act(action="kick", kick=self.kind)
+        err = body.bearing(*self.target)
+        if abs(err) > 0.1 and body.hold_time < 2.3:
+            return Act(0.0, 0.0, max(-body.turn, min(body.turn, 3.0 * err)))
+        if self.lane is not None:
+            for opp in body.opponents:
+                c = lane_clearance((body.x, body.y), self.target, opp, self.lane.lane_half_width,
+                                   self.lane.lane_widening)
+                if c is not None and c < 0:
+                    return self.fail("an opponent is in the lane")
+        self.kicked = True
+        return Act(action="kick", kick=self.kind, target=body.rel(*self.target))
+
+
+class Receive(Skill):
+    """Wait at the spot facing the ball, intercept it as it comes, and take hold of it."""
+
+    def __init__(self, spot: XY, aim: XY) -> None:
+        self.spot, self.aim = spot, aim
+        self.fetch = GetBall(aim)
+
+    def step(self, body: Body) -> Act:
+        if body.holding:
+            return self.finish()
+        if body.ball is None:
+            return body.go(*self.spot, None)
+        bx, by = body.ball
+        dist = body.distance(bx, by)
+        vx, vy = body.ball_v
+        speed = math.hypot(vx, vy)
+        if speed > 250 and (body.x - bx) * vx + (body.y - by) * vy > 0 and dist > 500:
+            ux, uy = vx / speed, vy / speed
+            along = (body.x - bx) * ux + (body.y - by) * uy
+            px, py = bx + ux * along, by + uy * along  # where its path passes closest
+            return body.go(px, py, math.atan2(-uy, -ux))
+        if dist < 1300 or (speed < 150 and dist < 2600):
+            act = self.fetch.step(body)
+            if self.fetch.status == "done":
+                return self.finish()
+            return act
+        return body.go(self.spot[0], self.spot[1], math.atan2(by - self.spot[1], bx - self.spot[0]))
+
+
+class Dribble(Skill):
+    """Carry the ball to ``target``: walk with it held (up to the holding limit), push it on, pick it up."""
+
+    def __init__(self, target: XY) -> None:
+        self.target = target
+        self.fetch: GetBall | None = None
+
+    def step(self, body: Body) -> Act:
+        tx, ty = self.target
+        if body.holding:
+            self.fetch = None
+            if body.distance(tx, ty) < 180:
+                return self.finish()
+            if body.hold_time > 2.2:
+                err = body.bearing(tx, ty)
+                if abs(err) > 0.15:
+                    return Act(0.0, 0.0, max(-body.turn, min(body.turn, 3.0 * err)))
+                return Act(action="kick", kick="dribble")
+            act = body.go(tx, ty, None, speed=200.0)
+            act.left = 0.0
+            return act
+        if body.ball is not None and math.hypot(body.ball[0] - tx, body.ball[1] - ty) < 150:
+            return self.finish()
+        self.fetch = self.fetch or GetBall(self.target)
+        return self.fetch.step(body)
+
+
+class Wait(Skill):
+    def __init__(self, seconds: float | None, until_moving: bool, start: float, ball: XY | None) -> None:
+        self.until = start + seconds if seconds is not None else None
+        self.moving = until_moving
+        self.ball0 = ball
+
+    def step(self, body: Body) -> Act:
+        if self.until is not None:
+            return self.finish() if body.t >= self.until else IDLE
+        if body.ball_speed > 300:
+            return self.finish()
+        if self.ball0 is not None and body.ball is not None:
+            if math.hypot(body.ball[0] - self.ball0[0], body.ball[1] - self.ball0[1]) > 300:
+                return self.finish()
+        elif self.ball0 is None:
+            self.ball0 = body.ball
+        return IDLE
