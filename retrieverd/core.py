@@ -21,7 +21,8 @@ from casecoord.percepts import Perception
 from casecoord.protocol import Abort, Assign, Done, Go, Message, Ready, Status, TeamState
 from casecoord.retrieval import Query, Retriever, Robot
 
-INIT, SEARCH, RETRIEVE, SEND_INFO, WAIT_SYNC, EXECUTE = "INIT", "SEARCH", "RETRIEVE", "SEND_INFO", "WAIT_SYNC", "EXECUTE"
+INIT, SEARCH, RETRIEVE, SEND_INFO = "INIT", "SEARCH", "RETRIEVE", "SEND_INFO"
+WAIT_SYNC, EXECUTE = "WAIT_SYNC", "EXECUTE"
 
 
 @dataclass
