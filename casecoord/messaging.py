@@ -62,15 +62,15 @@ class Messenger:
         self._seen: dict[str, tuple[set[int], deque[int]]] = {}
         self.counts = {"sent": 0, "retransmitted": 0, "expired": 0, "duplicates": 0, "acks": 0}
 
-    def send(self, t: float, kind: type, dst: str | None = None, **fields: Any) -> list[Outgoing]:
-        """Build a ``kind`` message from this endpoint and send it to ``dst`` (None: all peers)."""
+    def send(self, now: float, kind: type, dst: str | None = None, **fields: Any) -> list[Outgoing]:
+        """Build a ``kind`` message from this endpoint and send it to ``dst`` (None: all peers) at ``now``."""
         self.seq += 1
         msg = kind(self.me, self.seq, **fields)
         self.counts["sent"] += 1
         if self.reliable and not isinstance(msg, _UNACKED):
             c = self.config
             for d in ([dst] if dst is not None else self.peers):
-                self.pending[(d, msg.seq)] = _Pending(msg, d, t + c.rto, c.rto, t + c.deadline)
+                self.pending[(d, msg.seq)] = _Pending(msg, d, now + c.rto, c.rto, now + c.deadline)
         return [Outgoing(dst, msg)]
 
     def receive(self, t: float, msg: Message) -> tuple[Message | None, list[Outgoing]]:

@@ -6,7 +6,8 @@ on its beliefs (a noisy pose, a noisy ball), never on the truth.
 
 In process they are plain frozen dataclasses; on the wire they are msgpack with a version byte, validated on
 decoding (:func:`decode_perception`, :func:`decode_command` raise :class:`ContractError` with the reason).
-Units: mm, radians, seconds; positions are global field coordinates (we defend -x).
+Units: mm, radians, seconds; positions are global field coordinates (we defend -x), except a kick's aim point,
+which is in the robot's own frame: the body kicks where the robot believes the target is.
 """
 
 from __future__ import annotations
@@ -48,7 +49,7 @@ class Command:
     turn: float = 0.0
     action: str = "none"  # none | grab | kick | release
     kick: str | None = None  # with action kick: forward | left | right | pass | shot | dribble
-    target: tuple[float, float] | None = None  # pass and shot aim point
+    target: tuple[float, float] | None = None  # pass and shot aim point, in the robot's own frame (mm ahead, left)
 
 
 class ContractError(ValueError):

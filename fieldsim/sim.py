@@ -60,7 +60,12 @@ class Simulation:
         if command.action == "grab":
             return w.grab(i)
         if command.action == "kick":
-            return w.kick(i, command.kick or "forward", command.target)
+            target = None
+            if command.target is not None:  # the aim is in the robot's own frame: it turns with the true pose
+                lx, ly = command.target
+                c, s = math.cos(w.th[i]), math.sin(w.th[i])
+                target = (w.x[i] + c * lx - s * ly, w.y[i] + s * lx + c * ly)
+            return w.kick(i, command.kick or "forward", target)
         if command.action == "release":
             return w.release(i)
         return True

@@ -81,8 +81,8 @@ class Coordinator:
         self.ball_v = (0.0, 0.0)
         self._ball_track: list[tuple[float, float, float]] = []
 
-    def _send(self, t: float, kind: type, dst: str | None, **fields: object) -> None:
-        self._out += self.messenger.send(t, kind, dst, **fields)
+    def _send(self, now: float, kind: type, dst: str | None, **fields: object) -> None:
+        self._out += self.messenger.send(now, kind, dst, **fields)
 
     # --- the frame ------------------------------------------------------------------------------------
 

@@ -38,6 +38,8 @@ class Execution:
     tau: tuple[float, float]
     started: float
     go_seen: bool = False
+    execute_eta: float = 0.0  # the longest role's estimated action time
+    go_t: float = 0.0
     index: int = 0
     skill: skills.Skill | None = None
     deadline: float = 0.0
@@ -87,8 +89,8 @@ class RobotBrain:
         self._out: list[Outgoing] = []
         self._failed: tuple[str, str] | None = None
 
-    def _send(self, t: float, kind: type, dst: str | None, **fields: object) -> None:
-        self._out += self.messenger.send(t, kind, dst, **fields)
+    def _send(self, now: float, kind: type, dst: str | None, **fields: object) -> None:
+        self._out += self.messenger.send(now, kind, dst, **fields)
 
     # --- the frame ------------------------------------------------------------------------------------
 
@@ -173,9 +175,11 @@ class RobotBrain:
             self._refuse(t, m, "unknown_case")
             return
         role = entry.case.roles[m.robots.index(self.me)]
-        plan = plan_case(entry, m.ball, self.config, self.coord)[role]
+        plans = plan_case(entry, m.ball, self.config, self.coord)
+        plan = plans[role]
         tau = (entry.case.scope.ball.tau_x, entry.case.scope.ball.tau_y)
-        ex = Execution(m.exec_id, m.case_id, role, plan, m.ball, tau, t, go_seen=executing)
+        ex = Execution(m.exec_id, m.case_id, role, plan, m.ball, tau, t, go_seen=executing,
+                       execute_eta=max(pl.eta(self.coord.action_margin) for pl in plans.values()))
         x, y, th = plan.start
         d = self.body.distance(x, y)
         ex.deadline = t + walk_time(d, math.pi, self.config, self.coord) + self.coord.adapt_margin
@@ -205,8 +209,12 @@ class RobotBrain:
     def _act(self, t: float) -> skills.Act:
         ex = self.execution
         if self.state == WAIT_INFO or ex is None:
-            if not self.behaviours:
-                return skills.IDLE
+            if not self.behaviours:  # stand and watch the ball
+                b = self.body
+                if b.ball is None or b.ball_age > 2.0:
+                    return skills.Act(0.0, 0.0, 1.0)
+                err = b.bearing(*b.ball)
+                return skills.Act(0.0, 0.0, max(-1.0, min(1.0, 2.0 * err)) if abs(err) > 0.2 else 0.0)
             mates = {rid: (s.x, s.y, s.theta) for rid, s in self.mates.items()
                      if t - s.t <= self.coord.teammate_timeout and s.state == WAIT_INFO}
             return self.implicit.act(self.body, mates)
@@ -238,6 +246,7 @@ class RobotBrain:
     def _start_execute(self, t: float, why: str) -> None:
         ex = self.execution
         ex.index = -1
+        ex.go_t = t
         self._goto(t, EXECUTE, why)
         self._next_action(t)
 
@@ -265,7 +274,11 @@ class RobotBrain:
             case Shoot():
                 return skills.KickBall("shot", pa.target, lane_check=self.library.retrieval)
             case Kick(type=k):
-                return skills.KickBall(k)
+                heading = None
+                if pa.target is not None:
+                    off = {"forward": 0.0, "left": math.pi / 2, "right": -math.pi / 2}[k]
+                    heading = math.atan2(pa.target[1] - b.y, pa.target[0] - b.x) - off
+                return skills.KickBall(k, heading=heading)
             case Receive():
                 return skills.Receive(pa.spot or (b.x, b.y), pa.aim or (self.config.field.half_length, 0.0))
             case Dribble():
@@ -285,7 +298,8 @@ class RobotBrain:
             self._next_action(t)
         if ex.skill is None:
             self._send(t, Done, self.coordinator, exec_id=ex.exec_id, all_done=False)
-            ex.deadline = t + self.coord.end_wait
+            # wait for the others: up to the longest role's estimate, then a margin
+            ex.deadline = max(t, ex.go_t + ex.execute_eta) + self.coord.end_wait
             self._goto(t, WAIT_END, "finished its actions")
 
     # --- endings --------------------------------------------------------------------------------------

@@ -37,6 +37,18 @@ class Act:
 IDLE = Act()
 
 
+def _slope(track: list[tuple[float, float, float]]) -> XY:
+    """Least-squares velocity of (t, x, y) samples: steadier than a difference of two noisy estimates."""
+    n = len(track)
+    mt = sum(s[0] for s in track) / n
+    mx = sum(s[1] for s in track) / n
+    my = sum(s[2] for s in track) / n
+    var = sum((s[0] - mt) ** 2 for s in track)
+    if var <= 0:
+        return (0.0, 0.0)
+    return (sum((s[0] - mt) * (s[1] - mx) for s in track) / var, sum((s[0] - mt) * (s[2] - my) for s in track) / var)
+
+
 class Body:
     """The robot as it believes itself to be, updated from each perception."""
 
@@ -68,13 +80,9 @@ class Body:
         self.opponents = p.opponents
         if p.ball_seen and p.ball is not None:
             self._track.append((p.t, p.ball[0], p.ball[1]))
-            while self._track and self._track[0][0] < p.t - 0.3:
+            while self._track and self._track[0][0] < p.t - 0.5:
                 self._track.pop(0)
-            if len(self._track) >= 4:
-                t0, x0, y0 = self._track[0]
-                dt = p.t - t0
-                if dt > 0.1:
-                    self.ball_v = ((p.ball[0] - x0) / dt, (p.ball[1] - y0) / dt)
+            self.ball_v = _slope(self._track) if len(self._track) >= 6 else (0.0, 0.0)
         elif p.ball_age > 0.5:
             self._track.clear()
             self.ball_v = (0.0, 0.0)
@@ -111,6 +119,29 @@ class Body:
         return ttheta is None or abs(wrap(ttheta - self.theta)) <= tol_theta
 
 
+def _around_ball(body: Body, tx: float, ty: float, clearance: float = 300.0) -> XY | None:
+    """A waypoint beside the ball when the straight walk to (tx, ty) would run into it (None: walk straight)."""
+    if body.ball is None or body.ball_age > 2.0:
+        return None
+    bx, by = body.ball
+    dx, dy = tx - body.x, ty - body.y
+    length2 = dx * dx + dy * dy
+    if length2 < 1.0:
+        return None
+    u = ((bx - body.x) * dx + (by - body.y) * dy) / length2
+    clearance = min(clearance, math.hypot(tx - bx, ty - by) - 20.0)  # a target next to the ball allows less
+    if not 0.0 < u < 1.0 or clearance < 140.0:
+        return None  # the ball is not in the way, or the target touches it
+    px, py = body.x + u * dx, body.y + u * dy
+    off = math.hypot(px - bx, py - by)
+    if off >= clearance:
+        return None
+    length = math.sqrt(length2)
+    nx, ny = -dy / length, dx / length
+    side = 1.0 if (body.x - bx) * nx + (body.y - by) * ny >= 0 else -1.0
+    return (bx + side * nx * (clearance + 80), by + side * ny * (clearance + 80))
+
+
 class Skill:
     """An action in progress: :meth:`step` gives this frame's act; ``status`` becomes done or failed."""
 
@@ -139,6 +170,9 @@ class GoTo(Skill):
             theta = math.atan2(body.ball[1] - self.y, body.ball[0] - self.x)
         if body.at(self.x, self.y, theta, self.tol, self.tol_theta):
             return self.finish()
+        detour = _around_ball(body, self.x, self.y)
+        if detour is not None:
+            return body.go(detour[0], detour[1], None)
         return body.go(self.x, self.y, theta)
 
 
@@ -167,6 +201,9 @@ class GetBall(Skill):
         if body.ball is None or body.ball_age > self.search_after:
             return Act(0.0, 0.0, 1.2)  # look for it
         bx, by = body.ball
+        geo = body.config.field
+        if abs(bx) > geo.half_length + 100 or abs(by) > geo.half_width + 100:
+            return self.fail("the ball is out of play")
         aim = math.atan2(self.aim[1] - by, self.aim[0] - bx)
         lx, ly = body.rel(bx, by)
         facing = abs(wrap(aim - body.theta))
@@ -188,16 +225,32 @@ class GetBall(Skill):
 class KickBall(Skill):
     """Holding the ball: turn towards ``target`` (when given) and kick it."""
 
-    def __init__(self, kind: str, target: XY | None = None, lane_check: RetrievalConfig | None = None) -> None:
+    def __init__(self, kind: str, target: XY | None = None, lane_check: RetrievalConfig | None = None,
+                 heading: float | None = None) -> None:
         self.kind, self.target, self.lane = kind, target, lane_check
         self.kicked = False
+        self.heading = heading  # forward/side kicks: the heading to kick along (None: as the robot stands)
+        self.fetch: GetBall | None = None
 
     def step(self, body: Body) -> Act:
         if self.kicked:
             return self.finish() if not body.holding else Act()
         if not body.holding:
-            return self.fail("possession lost")
+            # the ball slipped (the holding limit, a bump): take it again if it is close, else it is lost
+            if body.ball is None or body.ball_age > 1.0 or body.distance(*body.ball) > 700:
+                return self.fail("possession lost")
+            aim = self.target
+            if aim is None:
+                h = self.heading if self.heading is not None else body.theta
+                aim = (body.ball[0] + 1000 * math.cos(h), body.ball[1] + 1000 * math.sin(h))
+            self.fetch = self.fetch or GetBall(aim)
+            return self.fetch.step(body)
+        self.fetch = None
         if self.target is None:
+            if self.heading is not None and body.hold_time < 2.3:
+                err = wrap(self.heading - body.theta)
+                if abs(err) > 0.12:
+                    return Act(0.0, 0.0, max(-body.turn, min(body.turn, 3.0 * err)))
             self.kicked = True
             return Act(action="kick", kick=self.kind)
         err = body.bearing(*self.target)
@@ -219,6 +272,8 @@ class Receive(Skill):
     def __init__(self, spot: XY, aim: XY) -> None:
         self.spot, self.aim = spot, aim
         self.fetch = GetBall(aim)
+        self.ball0: XY | None = None
+        self.passed = False  # the pass is on its way (or has arrived): before that, wait at the spot
 
     def step(self, body: Body) -> Act:
         if body.holding:
@@ -229,12 +284,19 @@ class Receive(Skill):
         dist = body.distance(bx, by)
         vx, vy = body.ball_v
         speed = math.hypot(vx, vy)
-        if speed > 250 and (body.x - bx) * vx + (body.y - by) * vy > 0 and dist > 500:
+        if not self.passed:
+            if self.ball0 is None:
+                self.ball0 = (bx, by)
+            moved = math.hypot(bx - self.ball0[0], by - self.ball0[1])
+            self.passed = moved > 350 or speed > 450 or math.hypot(bx - self.spot[0], by - self.spot[1]) < 700
+            if not self.passed:
+                return body.go(self.spot[0], self.spot[1], math.atan2(by - self.spot[1], bx - self.spot[0]))
+        if speed > 400 and (body.x - bx) * vx + (body.y - by) * vy > 0 and dist > 500:
             ux, uy = vx / speed, vy / speed
             along = (body.x - bx) * ux + (body.y - by) * uy
             px, py = bx + ux * along, by + uy * along  # where its path passes closest
             return body.go(px, py, math.atan2(-uy, -ux))
-        if dist < 1300 or (speed < 150 and dist < 2600):
+        if dist < 1300 or (speed < 250 and dist < 2600):
             act = self.fetch.step(body)
             if self.fetch.status == "done":
                 return self.finish()

@@ -120,7 +120,12 @@ def test_simulation_drives_robots_through_the_contract():
         sim.apply(Command("1", p.frame, 0.0 if grab else 150.0, 0.0, 0.0, "grab" if grab else "none"))
         sim.step()
     assert sim.perceive("1").holding
-    assert sim.apply(Command("1", 0, action="kick", kick="shot", target=(2700.0, 0.0)))
+    assert sim.apply(Command("1", 0, action="kick", kick="shot", target=(2000.0, 0.0)))  # 2 m ahead
+    kick = sim.world.events[-1]
+    w = sim.world
+    expect = math.degrees(math.atan2(w.y[0] + 2000 * math.sin(w.th[0]) - kick.data["from"][1],
+                                     w.x[0] + 2000 * math.cos(w.th[0]) - kick.data["from"][0]))
+    assert kick.data["aim"] is not None and abs(kick.data["direction"] - expect) < 15
     kinds = [e.kind for _ in range(150) for e in sim.step()]
     assert "kick" in kinds or sim.referee.counts["own"]["kick_shot"] == 1
     with pytest.raises(KeyError, match="unknown robot 'nine'"):
