@@ -93,7 +93,7 @@ def _duration(a: Any, pos: XY, target: XY | None, ball: XY, config: FieldConfig,
         case Pass() | Shoot() | Kick():
             return 2.5
         case Receive():
-            return 7.0  # the pass, its flight, and taking the ball
+            return 8.0  # the teammate taking the ball, the pass, its flight, and trapping it
         case Dribble():
             return math.dist(pos, target) / 120.0 + 3.0 if target else 3.0
         case Wait(seconds=s):

@@ -189,9 +189,10 @@ class Hold(Skill):
 
 
 class GetBall(Skill):
-    """Walk round behind the ball, facing ``aim``, and take hold of it."""
+    """Walk round behind the ball, facing ``aim``, and take hold of it; with ``aim`` None, walk straight at
+    it and trap it from wherever the robot comes (turning with the ball is for the next action)."""
 
-    def __init__(self, aim: XY, search_after: float = 1.5) -> None:
+    def __init__(self, aim: XY | None, search_after: float = 1.5) -> None:
         self.aim = aim
         self.search_after = search_after
 
@@ -204,8 +205,17 @@ class GetBall(Skill):
         geo = body.config.field
         if abs(bx) > geo.half_length + 100 or abs(by) > geo.half_width + 100:
             return self.fail("the ball is out of play")
-        aim = math.atan2(self.aim[1] - by, self.aim[0] - bx)
         lx, ly = body.rel(bx, by)
+        if self.aim is None:  # trap: face the ball and walk onto it
+            if body.chest - 10 <= lx <= body.chest + body.reach - 15 and abs(ly) <= body.grab_half - 15:
+                return Act(action="grab")
+            bearing = math.atan2(ly, lx)
+            if abs(bearing) > 0.35 or math.hypot(lx, ly) > body.chest + 250:
+                spot = body.chest + 40.0
+                aim = math.atan2(by - body.y, bx - body.x)
+                return body.go(bx - spot * math.cos(aim), by - spot * math.sin(aim), aim)
+            return Act(100.0, max(-60.0, min(60.0, 1.5 * ly)), max(-0.8, min(0.8, 2.0 * bearing)))
+        aim = math.atan2(self.aim[1] - by, self.aim[0] - bx)
         facing = abs(wrap(aim - body.theta))
         if body.chest - 10 <= lx <= body.chest + body.reach - 15 and abs(ly) <= body.grab_half - 15 and facing < 0.6:
             return Act(action="grab")
@@ -271,7 +281,7 @@ class Receive(Skill):
 
     def __init__(self, spot: XY, aim: XY) -> None:
         self.spot, self.aim = spot, aim
-        self.fetch = GetBall(aim)
+        self.fetch = GetBall(None)  # trap it; the next action turns with the ball
         self.ball0: XY | None = None
         self.passed = False  # the pass is on its way (or has arrived): before that, wait at the spot
 
@@ -287,8 +297,11 @@ class Receive(Skill):
         if not self.passed:
             if self.ball0 is None:
                 self.ball0 = (bx, by)
+            # the pass is on: the ball came clearly closer to the spot (noise alone does not do that)
+            d0 = math.hypot(self.ball0[0] - self.spot[0], self.ball0[1] - self.spot[1])
+            d = math.hypot(bx - self.spot[0], by - self.spot[1])
             moved = math.hypot(bx - self.ball0[0], by - self.ball0[1])
-            self.passed = moved > 350 or speed > 450 or math.hypot(bx - self.spot[0], by - self.spot[1]) < 700
+            self.passed = d < d0 - 400 or d < 800 or moved > 700
             if not self.passed:
                 return body.go(self.spot[0], self.spot[1], math.atan2(by - self.spot[1], bx - self.spot[0]))
         if speed > 400 and (body.x - bx) * vx + (body.y - by) * vy > 0 and dist > 500:
