@@ -172,7 +172,8 @@ class CoordinationConfig(_Strict):
     coordinator_margin: float = Field(2.0, ge=0)  # the coordinator's deadlines are the robots' plus this
     position_tolerance: float = Field(150.0, gt=0)  # mm: at the initial position
     heading_tolerance: float = Field(0.4, gt=0)  # rad
-    scope_margin: float = Field(1.6, ge=1)  # the case is lost when the ball is this many scope radii away
+    scope_margin: float = Field(1.6, ge=1)  # the case is lost when the ball is this many scope radii away ...
+    lost_after: float = Field(0.5, ge=0)  # ... for this long
     retrieve_period: float = Field(0.5, gt=0)  # s between retrieval attempts
     ball_still: float = Field(300.0, gt=0)  # mm/s: a case starts only when the ball is slower
     teammate_timeout: float = Field(1.5, gt=0)  # s: older team states mean the teammate is not available

@@ -80,6 +80,7 @@ class Coordinator:
         self._out: list[Outgoing] = []
         self.ball_v = (0.0, 0.0)
         self._ball_track: list[tuple[float, float, float]] = []
+        self.outside_since: float | None = None
 
     def _send(self, now: float, kind: type, dst: str | None, **fields: object) -> None:
         self._out += self.messenger.send(now, kind, dst, **fields)
@@ -137,7 +138,11 @@ class Coordinator:
                 self._fail(t, self._diagnose("ADAPT", "WAIT_AT_POS"), "the robots were not ready in time")
             else:
                 ball = self._ball(t, p)
-                if ball is not None and self.record is not None and self._outside_scope(ball):
+                if ball is None or not self._outside_scope(ball):
+                    self.outside_since = None
+                elif self.outside_since is None:
+                    self.outside_since = t
+                elif t - self.outside_since >= self.coord.lost_after:
                     self._fail(t, "lost_case", "the ball left the case's scope")
         elif self.state == EXECUTE and t > self.deadline:
             self._fail(t, self._diagnose("EXECUTE", "WAIT_END"), "the robots did not finish in time")

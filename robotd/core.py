@@ -40,6 +40,7 @@ class Execution:
     go_seen: bool = False
     execute_eta: float = 0.0  # the longest role's estimated action time
     go_t: float = 0.0
+    outside_since: float | None = None
     index: int = 0
     skill: skills.Skill | None = None
     deadline: float = 0.0
@@ -203,7 +204,11 @@ class RobotBrain:
         elif self.state in (ADAPT, WAIT_AT_POS) and self.body.ball is not None and self.body.ball_age < 1.0:
             u = (self.body.ball[0] - ex.ball[0]) / ex.tau[0]
             v = (self.body.ball[1] - ex.ball[1]) / ex.tau[1]
-            if u * u + v * v > self.coord.scope_margin**2:
+            if u * u + v * v <= self.coord.scope_margin**2:
+                ex.outside_since = None
+            elif ex.outside_since is None:
+                ex.outside_since = t
+            elif t - ex.outside_since >= self.coord.lost_after:  # not one noisy estimate: it stays out
                 self._abort(t, "lost_case", "the ball left the case's scope")
 
     def _act(self, t: float) -> skills.Act:
