@@ -199,6 +199,10 @@ class RobotBrain:
                    EXECUTE: f"action {ex.index} ({ex.plan.actions[min(ex.index, len(ex.plan.actions) - 1)].kind})"
                             " took too long"}[self.state]
             self._abort(t, "network" if self.state == WAIT_AT_POS else "timeout", why)
+        elif self.state == WAIT_AT_POS and any(
+            s.exec_id == ex.exec_id and s.state in (EXECUTE, WAIT_END) and t - s.t < 1.0 for s in self.mates.values()
+        ):
+            self._abort(t, "network", "teammates are executing: the go was lost")
         elif self.state == WAIT_END and t > ex.deadline:
             self._end(t, "network", self.me, "no end of the execution from the coordinator")
         elif self.state in (ADAPT, WAIT_AT_POS) and self.body.ball is not None and self.body.ball_age < 1.0:
@@ -271,6 +275,9 @@ class RobotBrain:
         match a:
             case GoTo():
                 th = math.radians(a.theta) if a.theta is not None else None
+                nxt = self.execution.plan.actions[self.execution.index + 1:self.execution.index + 2]
+                if nxt and nxt[0].kind == "receive":  # getting into position for a pass: face the ball
+                    return skills.GoTo(a.x, a.y, None, 1.5 * self.coord.position_tolerance, 0.6)
                 return skills.GoTo(a.x, a.y, th, self.coord.position_tolerance, self.coord.heading_tolerance)
             case GetBall():
                 return skills.GetBall(pa.aim or (self.config.field.half_length, 0.0))

@@ -119,6 +119,19 @@ class Body:
         return ttheta is None or abs(wrap(ttheta - self.theta)) <= tol_theta
 
 
+def _round_behind(body: Body, bx: float, by: float, heading: float, off: float) -> XY | None:
+    """While the robot is not yet behind the ball (seen along ``heading``), a waypoint that takes it round
+    the ball at a distance, never through it; None once it is behind."""
+    ux, uy = math.cos(heading), math.sin(heading)
+    rx, ry = body.x - bx, body.y - by
+    along, across = rx * ux + ry * uy, -rx * uy + ry * ux
+    if along <= -off + 40:
+        return None
+    side = 1.0 if across >= 0 else -1.0
+    a, b = (along, side * 420.0) if abs(across) < 300 else (-(off + 150.0), side * 380.0)
+    return (bx + a * ux - b * uy, by + a * uy + b * ux)
+
+
 def _around_ball(body: Body, tx: float, ty: float, clearance: float = 300.0) -> XY | None:
     """A waypoint beside the ball when the straight walk to (tx, ty) would run into it (None: walk straight)."""
     if body.ball is None or body.ball_age > 2.0:
@@ -220,16 +233,12 @@ class GetBall(Skill):
         if body.chest - 10 <= lx <= body.chest + body.reach - 15 and abs(ly) <= body.grab_half - 15 and facing < 0.6:
             return Act(action="grab")
         off = body.chest + 60.0
-        ux, uy = math.cos(aim), math.sin(aim)
-        rx, ry = body.x - bx, body.y - by
-        along, across = rx * ux + ry * uy, -rx * uy + ry * ux
-        side = 1.0 if across >= 0 else -1.0
-        if along > -off + 40:  # not behind the ball: go round it, never through it
-            a, b = (along, side * 420.0) if abs(across) < 300 else (-(off + 150.0), side * 380.0)
-            return body.go(bx + a * ux - b * uy, by + a * uy + b * ux, aim)
+        detour = _round_behind(body, bx, by, aim, off)
+        if detour is not None:
+            return body.go(detour[0], detour[1], aim)
         if math.hypot(lx - off, ly) < 90 and facing < 0.4:  # lined up: creep onto the ball
             return Act(90.0, max(-60.0, min(60.0, 1.5 * ly)), max(-0.6, min(0.6, 2.0 * wrap(aim - body.theta))))
-        return body.go(bx - off * ux, by - off * uy, aim)
+        return body.go(bx - off * math.cos(aim), by - off * math.sin(aim), aim)
 
 
 class KickBall(Skill):
