@@ -266,6 +266,66 @@ def cmd_sim(args: argparse.Namespace) -> int:
     return 0
 
 
+# --- experiments ----------------------------------------------------------------------------------------
+
+
+def _field_config(args: argparse.Namespace) -> Any:
+    cfg_dir = Path(args.config) if args.config else config_dir()
+    field_file = cfg_dir / "field.toml"
+    return load_field_config(field_file if field_file.exists() else None)
+
+
+def cmd_trials(args: argparse.Namespace) -> int:
+    from lab.experiments import channel_from_args, paper_preset, print_trials
+    from lab.trials import OUTCOMES, run_trials
+
+    lib = _load(args)
+    config = _field_config(args)
+    channel = channel_from_args(args)
+    if args.paper:
+        config, channel = paper_preset(config, channel, args)
+    from casecoord.messaging import MessagingConfig
+
+    messaging = MessagingConfig(mode=args.protocol)
+    log_rows: list[dict[str, Any]] = []
+    width = 40
+    done = {"n": 0}
+
+    def progress(k: int, r: Any) -> None:
+        done["n"] += 1
+        if sys.stderr.isatty() or args.progress:
+            filled = round(width * done["n"] / args.n)
+            sys.stderr.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {done['n']}/{args.n} trials")
+            sys.stderr.flush()
+
+    report = run_trials(lib, config, args.n, messaging, channel, args.seed, progress=progress,
+                        log=log_rows.append if args.log else None)
+    if sys.stderr.isatty() or args.progress:
+        sys.stderr.write("\n")
+    print_trials(report, OUTCOMES)
+    if args.json:
+        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.json).write_text(json.dumps(report.as_json(), indent=2))
+        print(f"results: {args.json}")
+    if args.log:
+        from lab.logs import write_log
+
+        print(f"log: {write_log(args.log, log_rows)} ({len(log_rows)} records)")
+    return 0
+
+
+def _channel_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--loss", type=float, default=0.0, metavar="P", help="independent loss probability per frame")
+    p.add_argument("--burst", nargs=3, type=float, metavar=("ENTER", "LEAVE", "LOSS"),
+                   help="bursty loss (Gilbert-Elliott): P(good->bad), P(bad->good), loss in the bad state")
+    p.add_argument("--latency", type=float, default=0.004, metavar="S")
+    p.add_argument("--jitter", type=float, default=0.002, metavar="S")
+    p.add_argument("--duplicate", type=float, default=0.0, metavar="P")
+    p.add_argument("--reorder", type=float, default=0.0, metavar="P")
+    p.add_argument("--paper", action="store_true",
+                   help="the channel and localisation calibrated so that 'simple' gives about the paper's figures")
+
+
 # --- parser ---------------------------------------------------------------------------------------------
 
 
@@ -324,6 +384,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--gif-start", type=float, default=0.0, metavar="S")
     p.add_argument("--gif-seconds", type=float, default=30.0, metavar="S")
     p.set_defaults(func=cmd_sim)
+
+    p = sub.add_parser("trials", help="experiment 1: single case executions by two robots, classified")
+    p.add_argument("--n", type=int, default=210, help="number of trials (default 210, as the paper)")
+    p.add_argument("--protocol", choices=["simple", "reliable"], default="simple")
+    p.add_argument("--seed", type=int, default=1)
+    _channel_args(p)
+    p.add_argument("--json", metavar="FILE", help="write the results as JSON")
+    p.add_argument("--log", metavar="FILE", help="write every message and transition (.mcap, or .jsonl)")
+    p.add_argument("--progress", action="store_true", help="show the progress bar even when not on a terminal")
+    p.set_defaults(func=cmd_trials)
     return parser
 
 

@@ -202,7 +202,10 @@ class RobotBrain:
         elif self.state == WAIT_AT_POS and any(
             s.exec_id == ex.exec_id and s.state in (EXECUTE, WAIT_END) and t - s.t < 1.0 for s in self.mates.values()
         ):
-            self._abort(t, "network", "teammates are executing: the go was lost")
+            if self.messenger.reliable:  # catch up: the go was missed, the others started
+                self._start_execute(t, "teammates are executing (the go was missed)")
+            else:
+                self._abort(t, "network", "teammates are executing: the go was lost")
         elif self.state == WAIT_END and t > ex.deadline:
             self._end(t, "network", self.me, "no end of the execution from the coordinator")
         elif self.state in (ADAPT, WAIT_AT_POS) and self.body.ball is not None and self.body.ball_age < 1.0:

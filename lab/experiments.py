@@ -1,0 +1,44 @@
+"""Shared pieces of the experiment commands: channel options, the paper preset, and the printed tables."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from casecoord.channel import ChannelConfig
+from casecoord.config import FieldConfig
+
+# Calibrated against the paper's experiment 1 (simple protocol: 61.9 % success, 10.5 % timeouts, 27.6 % lost
+# messages, 210 trials); see the README. A bursty channel, as wireless at a RoboCup venue is, and robots whose
+# localisation drifts more often than by default.
+PAPER_CHANNEL = {"loss": 0.02, "burst_enter": 0.02, "burst_leave": 0.25, "burst_loss": 0.9, "latency": 0.02,
+                 "jitter": 0.01}
+PAPER_LOCALISATION = {"drift_rate": 1 / 40, "drift_xy": 450.0}
+
+
+def channel_from_args(args: argparse.Namespace) -> ChannelConfig:
+    fields: dict[str, Any] = {"loss": args.loss, "latency": args.latency, "jitter": args.jitter,
+                              "duplicate": args.duplicate, "reorder": args.reorder}
+    if args.burst:
+        fields.update(burst_enter=args.burst[0], burst_leave=args.burst[1], burst_loss=args.burst[2])
+    return ChannelConfig(**fields)
+
+
+def paper_preset(config: FieldConfig, channel: ChannelConfig, args: argparse.Namespace) -> tuple[FieldConfig,
+                                                                                                  ChannelConfig]:
+    loc = config.localisation.model_copy(update=PAPER_LOCALISATION)
+    return config.model_copy(update={"localisation": loc}), ChannelConfig(**{**channel.model_dump(), **PAPER_CHANNEL})
+
+
+def print_trials(report: Any, outcomes: tuple[str, ...]) -> None:
+    c = report.counts()
+    n = len(report.results)
+    print(f"{n} trials, protocol {report.protocol}, seed {report.seed}")
+    print(f"{'outcome':<10} {'trials':>7} {'share':>8}")
+    for k in outcomes:
+        print(f"{k:<10} {c[k]:>7} {100 * c[k] / n if n else 0:>7.2f} %")
+    failed = n - c["success"]
+    print(f"{'failed':<10} {failed:>7} {100 * failed / n if n else 0:>7.2f} %")
+    j = report.as_json()
+    print(f"robots agreeing on the outcome: {j['agreement']}/{n}; stuck: {j['stuck']}; "
+          f"messages sent {j['messages'].get('sent', 0)}, dropped {j['messages'].get('dropped', 0)}")
