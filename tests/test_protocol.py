@@ -1,0 +1,102 @@
+"""Coordination messages: wire form, the 128-byte limit, and rejections that never raise."""
+
+import msgpack
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from casecoord.protocol import (
+    MAX_BYTES,
+    Abort,
+    Ack,
+    Assign,
+    Done,
+    Go,
+    Ready,
+    Rejected,
+    Status,
+    TeamState,
+    decode,
+    encode,
+)
+
+WORST = [
+    TeamState("robot6", 2**32 - 1, 86399.999, -2700.0, 1800.0, -3.141, (-2999.0, 2999.0), 65.535, "WAIT_AT_POS", 65535),
+    Assign("coord6", 2**32 - 1, 65535, "x" * 40, True, b"\xff" * 8, ("robot1", "robot2", "robot3", "robot4"),
+           (-2700.0, 1800.0)),
+    Status("coord6", 2**32 - 1, 65535, "executing", "x" * 40, True, b"\xff" * 8,
+           ("robot1", "robot2", "robot3", "robot4"), (-2700.0, 1800.0)),
+    Ready("robot6", 2**32 - 1, 65535),
+    Go("coord6", 2**32 - 1, 65535),
+    Done("robot6", 2**32 - 1, 65535, True),
+    Abort("robot6", 2**32 - 1, 65535, "lost_case", "robot6"),
+    Ack("robot6", 2**32 - 1, "coord6", 2**32 - 1),
+]
+
+
+@pytest.mark.parametrize("msg", WORST, ids=lambda m: type(m).__name__)
+def test_every_message_fits_128_bytes_and_round_trips(msg):
+    data = encode(msg)
+    assert len(data) <= MAX_BYTES
+    assert decode(data) == msg
+
+
+def test_a_four_robot_assignment_of_the_shipped_library_fits(shipped):
+    for e in shipped.entries:
+        if len(e.case.roles) == 4:
+            m = Assign("c", 123456, 999, e.base_id, e.mirrored, bytes.fromhex(shipped.digest[:16]),
+                       ("1", "2", "3", "4"), (e.case.problem.ball.x, e.case.problem.ball.y))
+            assert len(encode(m)) <= MAX_BYTES and decode(encode(m)).case_id == e.id
+
+
+def test_positions_are_rounded_to_millimetres():
+    m = decode(encode(TeamState("1", 1, 1.2345, 10.4, -10.6, 0.12345, (1.5, 2.5), 0.25, "ADAPT", 3)))
+    assert (m.x, m.y, m.theta, m.ball, m.t) == (10.0, -11.0, 0.123, (2.0, 2.0), 1.234)
+
+
+def test_oversized_messages_are_refused_on_both_sides():
+    with pytest.raises(ValueError, match="128-byte limit"):
+        encode(Assign("c", 1, 1, "x" * 200, False, b"\x00" * 8, ("1",), (0.0, 0.0)))
+    assert decode(b"\x00" * 200) == Rejected("200 bytes, over the 128-byte limit")
+
+
+@pytest.mark.parametrize(
+    ("data", "reason"),
+    [
+        (b"\xc1", "not msgpack"),
+        (msgpack.packb({"a": 1}), "not a [version, type, sender, seq, ...] array"),
+        (msgpack.packb([2, 3, "1", 1, 5]), "unsupported version 2"),
+        (msgpack.packb([1, 99, "1", 1]), "unknown message type 99"),
+        (msgpack.packb([1, 3, "1", 1]), "Ready: expected 1 fields, got 0"),
+        (msgpack.packb([1, 3, "", 1, 5]), "Ready: a robot id is a string"),
+        (msgpack.packb([1, 3, "1", -1, 5]), "Ready: seq must be an integer"),
+        (msgpack.packb([1, 3, "1", 1, True]), "Ready: exec id must be an integer"),
+        (msgpack.packb([1, 6, "1", 1, 5, 9, "1"]), "Abort: reason must be an integer in 0..3"),
+        (msgpack.packb([1, 2, "c", 1, 5, "case", False, b"short", ["1"], 0, 0]), "Assign: the digest is 8 bytes"),
+        (msgpack.packb([1, 2, "c", 1, 5, "case", False, b"12345678", [], 0, 0]), "names 1..4 robots"),
+        (msgpack.packb([1, 1, "1", 1, 0, 0, 0, 0, [1], 0, 0, 0]), "ball must be [x, y] or nil"),
+        (msgpack.packb([1, 1, "1", 1, 0, 0, 0, 0, None, 0, 7, 0]), "unknown state"),
+        ("not bytes", "not bytes"),
+    ],
+)
+def test_malformed_payloads_are_rejected_with_a_reason(data, reason):
+    result = decode(data)
+    assert isinstance(result, Rejected) and reason in result.reason
+
+
+@settings(max_examples=500, deadline=None)
+@given(st.binary(max_size=200))
+def test_random_bytes_never_raise(data):
+    result = decode(data)
+    assert isinstance(result, Rejected) or encode(result) == data or len(encode(result)) <= MAX_BYTES
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.sampled_from(WORST), st.data())
+def test_truncated_and_corrupted_messages_never_raise(msg, data):
+    raw = bytearray(encode(msg))
+    cut = data.draw(st.integers(0, len(raw)))
+    assert isinstance(decode(bytes(raw[:cut])), Rejected) or cut == len(raw)
+    i = data.draw(st.integers(0, len(raw) - 1))
+    raw[i] = data.draw(st.integers(0, 255))
+    decode(bytes(raw))  # any outcome but an exception
