@@ -1,5 +1,6 @@
 """The channel model and the two messaging modes."""
 
+import itertools
 import statistics
 
 import pytest
@@ -74,7 +75,7 @@ def test_reliable_mode_acks_retransmits_with_backoff_and_drops_duplicates():
     c = Messenger("c", ["1", "c"], cfg)
     [sent] = a.send(0.0, Ready, "c", exec_id=4)
     resend_times = [t / 1000 for t in range(0, 1200) if a.tick(t / 1000)]
-    gaps = [b - a for a, b in zip(resend_times, resend_times[1:], strict=False)]
+    gaps = [b - a for a, b in itertools.pairwise(resend_times)]
     assert resend_times[0] == pytest.approx(0.05, abs=0.002)
     assert gaps == pytest.approx([0.1, 0.2, 0.4], abs=0.002)  # doubling; the next would pass the deadline
     assert not a.pending and a.counts["expired"] == 1  # given up at the deadline
