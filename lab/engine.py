@@ -56,6 +56,7 @@ class Engine:
     behaviours: bool = True  # implicit behaviours in WAIT_INFO (False in the trials: robots only watch the ball)
     max_executions: int | None = None
     on_message: Callable[[dict[str, Any]], None] | None = None  # log hook: every send, delivery and drop
+    fault: Callable[[float, str, str, Message], bool] | None = None  # fault injection: True drops the frame
 
     def __post_init__(self) -> None:
         self.sim = Simulation(self.config, self.robots, seed=self.seed)
@@ -98,6 +99,8 @@ class Engine:
                 else:
                     self.traffic.add(src, kind, size)
                     arrivals = self.net.transmit(t, src, dst)
+                    if self.fault is not None and self.fault(t, src, dst, msg):
+                        arrivals = []
                 if self.on_message:
                     self.on_message({"t": t, "event": "sent", "from": src, "to": dst, "type": kind,
                                      "exec_id": getattr(msg, "exec_id", None), "bytes": size})

@@ -271,5 +271,5 @@ class Coordinator:
 
     def _goto(self, t: float, state: str, why: str) -> None:
         if state != self.state:
-            self.transitions.append(Transition(t, self.me, self.state, state, why))
+            self.transitions.append(Transition(t, self.messenger.me, self.state, state, why))
             self.state = state
