@@ -314,6 +314,40 @@ def cmd_trials(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_game(args: argparse.Namespace) -> int:
+    from casecoord.messaging import MessagingConfig
+    from lab.experiments import channel_from_args, paper_preset
+    from lab.game import game_json, play, plot_game, print_game
+
+    lib = _load(args)
+    config = _field_config(args)
+    channel = channel_from_args(args)
+    if args.paper:
+        config, channel = paper_preset(config, channel, args)
+    if args.minutes <= 0:
+        raise CliError("--minutes must be positive")
+    modes = ["cbr", "implicit"] if args.mode == "both" else [args.mode]
+    log_rows: list[dict[str, Any]] = []
+    results = []
+    for mode in modes:
+        hook = (lambda m, mode=mode: log_rows.append({**m, "mode": mode})) if args.log else None
+        result, _ = play(lib, config, mode, args.minutes, args.seed, MessagingConfig(mode=args.protocol), channel,
+                         log=hook)
+        results.append(result)
+    print_game(results)
+    if args.json:
+        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.json).write_text(json.dumps(game_json(results, args.minutes, args.seed), indent=2))
+        print(f"\nresults: {args.json}")
+    if args.plot:
+        print(f"plot: {plot_game(results, args.plot)}")
+    if args.log:
+        from lab.logs import write_log
+
+        print(f"log: {write_log(args.log, log_rows)} ({len(log_rows)} records)")
+    return 0
+
+
 def _channel_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--loss", type=float, default=0.0, metavar="P", help="independent loss probability per frame")
     p.add_argument("--burst", nargs=3, type=float, metavar=("ENTER", "LEAVE", "LOSS"),
@@ -394,6 +428,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--log", metavar="FILE", help="write every message and transition (.mcap, or .jsonl)")
     p.add_argument("--progress", action="store_true", help="show the progress bar even when not on a terminal")
     p.set_defaults(func=cmd_trials)
+
+    p = sub.add_parser("game", help="experiment 2: a game with cases and implicit behaviours, or implicit only")
+    p.add_argument("--minutes", type=float, default=60.0)
+    p.add_argument("--mode", choices=["cbr", "implicit", "both"], default="both")
+    p.add_argument("--protocol", choices=["simple", "reliable"], default="reliable")
+    p.add_argument("--seed", type=int, default=1)
+    _channel_args(p)
+    p.add_argument("--json", metavar="FILE", help="write the results as JSON")
+    p.add_argument("--plot", metavar="FILE.png", help="draw the comparison of the paper's Figure 3")
+    p.add_argument("--log", metavar="FILE", help="write every message and transition")
+    p.set_defaults(func=cmd_game)
     return parser
 
 

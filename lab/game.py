@@ -1,0 +1,130 @@
+"""Experiment 2 (SPEC §5): a game of two robots of one team, no opponents, with case-based coordination plus
+the implicit behaviours (``cbr``) or the implicit behaviours alone (``implicit``).
+
+The ball starts at the centre, the robots in their defence area. After a kick to goal (the ball entering the
+opponent penalty area, the paper's "goal") or a ball out, the ball goes back to the centre and the robots stay
+where they are. Every kick is classified by the referee as a pass, a kick to goal or a free ball.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import Counter
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from casecoord.cases.library import Library
+from casecoord.channel import ChannelConfig
+from casecoord.config import CoordinationConfig, FieldConfig
+from casecoord.messaging import MessagingConfig
+from fieldsim.referee import CLASSES
+from fieldsim.sim import paper_lineup
+from lab.engine import Engine
+
+PAPER_PERCENT = {"cbr": {"pass": 43.0, "to_goal": 31.0, "free": 26.0},
+                 "implicit": {"pass": 15.0, "to_goal": 37.0, "free": 48.0}}
+
+
+@dataclass
+class ModeResult:
+    mode: str
+    minutes: float
+    kicks: dict[str, int]
+    goals: int
+    cases: dict[str, Any]
+    messages: dict[str, int]
+    wall_s: float
+    per_robot_minute: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def percent(self) -> dict[str, float]:
+        total = sum(self.kicks.values())
+        return {k: (100.0 * v / total if total else 0.0) for k, v in self.kicks.items()}
+
+    def as_json(self) -> dict[str, Any]:
+        return {"kicks": self.kicks, "percent": {k: round(v, 2) for k, v in self.percent.items()},
+                "goals": self.goals, "goals_per_hour": round(self.goals * 60 / self.minutes, 2),
+                "cases": self.cases, "messages": self.messages, "per_robot_minute": self.per_robot_minute,
+                "wall_s": round(self.wall_s, 3), "realtime_factor": round(self.minutes * 60 / self.wall_s, 1)}
+
+
+def play(
+    library: Library, config: FieldConfig, mode: str, minutes: float, seed: int,
+    messaging: MessagingConfig | None = None, channel: ChannelConfig | None = None,
+    coord: CoordinationConfig | None = None, log: Callable[[dict[str, Any]], None] | None = None,
+) -> tuple[ModeResult, Engine]:
+    """One game in one mode."""
+    eng = Engine(config, library, paper_lineup(2, 0), coord or CoordinationConfig(), messaging or MessagingConfig(),
+                 channel or ChannelConfig(), seed=seed, cbr=mode == "cbr", behaviours=True, on_message=log)
+    frames = round(minutes * 60 / config.sim.dt)
+    t0 = time.perf_counter()
+    step = eng.step
+    for _ in range(frames):
+        step()
+    wall = time.perf_counter() - t0
+    own = eng.sim.referee.counts["own"]
+    records = eng.coordinator.records
+    outcomes = Counter(r.outcome or "running" for r in records)
+    cases = {"started": len(records), "succeeded": outcomes["success"],
+             "aborted": {k: outcomes[k] for k in ("timeout", "network", "lost_case")}}
+    if outcomes["refused"]:
+        cases["aborted"]["refused"] = outcomes["refused"]
+    sent = sum(eng.traffic.sent.values())
+    size = sum(eng.traffic.bytes.values())
+    robots = len(eng.team)
+    per = {"messages": round(sent / robots / minutes, 1), "bytes": round(size / robots / minutes, 1)}
+    result = ModeResult(mode, minutes, {k: own[k] for k in CLASSES}, own["to_goal"], cases,
+                        {"sent": sent, "bytes": size, "dropped": eng.traffic.dropped}, wall, per)
+    return result, eng
+
+
+def game_json(results: list[ModeResult], minutes: float, seed: int) -> dict[str, Any]:
+    return {"minutes": minutes, "seed": seed, "modes": {r.mode: r.as_json() for r in results}}
+
+
+def print_game(results: list[ModeResult]) -> None:
+    for r in results:
+        total = sum(r.kicks.values())
+        print(f"\n{r.mode}: {r.minutes:g} minutes in {r.wall_s:.1f} s ({r.minutes * 60 / r.wall_s:.0f}x real time)")
+        print(f"  {'shot':<8} {'kicks':>6} {'share':>8}   paper")
+        for k in CLASSES:
+            print(f"  {k:<8} {r.kicks[k]:>6} {r.percent[k]:>7.1f} %   {PAPER_PERCENT[r.mode][k]:.0f} %")
+        print(f"  {'total':<8} {total:>6}")
+        print(f"  goals (kicks to goal): {r.goals} = {r.goals * 60 / r.minutes:.1f} per hour")
+        c = r.cases
+        ab = ", ".join(f"{k} {v}" for k, v in c["aborted"].items())
+        print(f"  case executions: {c['started']} started, {c['succeeded']} succeeded; aborted: {ab}")
+        print(f"  messages per robot per minute: {r.per_robot_minute['messages']:.0f} "
+              f"({r.per_robot_minute['bytes']:.0f} bytes)")
+
+
+def plot_game(results: list[ModeResult], path: str | Path) -> Path:
+    """The comparison of the paper's Figure 3: the share of each shot type per approach, with the paper's."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(7.5, 4.2))
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot(1, 1, 1)
+    colours = {"pass": "#43a047", "to_goal": "#e53935", "free": "#90a4ae"}
+    width = 0.36
+    for m, r in enumerate(results):
+        for c, cls in enumerate(CLASSES):
+            x = c + (m - (len(results) - 1) / 2) * width
+            ax.bar(x, r.percent[cls], width * 0.9, color=colours[cls], alpha=1.0 if r.mode == "cbr" else 0.55,
+                   edgecolor="black", linewidth=0.6)
+            ax.text(x, r.percent[cls] + 1, f"{r.mode}\n{r.percent[cls]:.0f} %", ha="center", va="bottom", fontsize=7)
+            ax.plot([x - width * 0.45, x + width * 0.45], [PAPER_PERCENT[r.mode][cls]] * 2, color="black",
+                    linestyle="--", linewidth=1.2)
+    ax.set_xticks(range(len(CLASSES)), ["kick to pass", "kick to goal", "free ball"])
+    ax.set_ylabel("share of kicks (%)")
+    ax.set_ylim(0, 100)
+    minutes = results[0].minutes if results else 0
+    ax.set_title(f"Shot types in a {minutes:g}-minute game (dashed: the paper's Figure 3)", fontsize=9)
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    return path
