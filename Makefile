@@ -14,15 +14,11 @@ $(STAMP): pyproject.toml | $(BIN)/python
 	$(BIN)/python -m pip install --quiet -e '.[dev]'
 	touch $(STAMP)
 
-# The main job. Until the game exists (a later issue) it is a short demonstration: check the case library,
-# retrieve a case for a midfield situation with its explanation, draw the chosen case, and play ten scripted
-# minutes on the simulated field with a replay.
+# The main job: the paper's experiment 2, an hour of play with case-based coordination and with the implicit
+# team alone, compared as in the paper's Figure 3 (game.png). The library is checked first.
 run: $(STAMP)
 	$(BIN)/casecoord cases validate
-	$(BIN)/casecoord retrieve --ball 100 50 --robot 1 -150 0 0 --robot 2 700 800 -90 --top 3 \
-		--why-not att-box-shot-cover
-	$(BIN)/casecoord cases show mid-centre-give-and-go --png out/demo/mid-centre-give-and-go.png
-	$(BIN)/casecoord sim --minutes 10 --seed 1 --replay out/demo/replay.html --log out/demo/events.jsonl
+	$(BIN)/casecoord game --minutes 60 --mode both --plot game.png --json out/game.json
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

@@ -1,0 +1,50 @@
+"""The experiment commands: trials and game, their tables and JSON files."""
+
+import json
+
+from casecoord.config import FieldConfig
+from lab.cli import main
+from lab.game import play
+
+
+def test_trials_cli_json_and_log(tmp_path, capsys):
+    out_json, out_log = tmp_path / "t.json", tmp_path / "t.jsonl"
+    code = main(["trials", "--n", "8", "--protocol", "reliable", "--loss", "0.1", "--seed", "2",
+                 "--json", str(out_json), "--log", str(out_log)])
+    text = capsys.readouterr().out
+    assert code == 0 and "8 trials, protocol reliable, seed 2" in text and "success" in text
+    data = json.loads(out_json.read_text())
+    assert set(data) >= {"trials", "succeeded", "failed", "protocol", "channel", "seed"}
+    assert data["trials"] == 8 and data["succeeded"] + sum(data["failed"].values()) == 8
+    assert set(data["failed"]) == {"timeout", "network", "lost_case"} and data["channel"]["loss"] == 0.1
+    rows = [json.loads(x) for x in out_log.read_text().splitlines()]
+    kinds = {r["event"] for r in rows}
+    assert {"sent", "received", "transition", "trial"} <= kinds
+    assert sum(r["event"] == "trial" for r in rows) == 8
+
+
+def test_game_modes_differ_and_the_json_has_the_promised_shape(shipped, tmp_path, capsys):
+    cbr, eng = play(shipped, FieldConfig(), "cbr", 4, seed=3)
+    implicit, _ = play(shipped, FieldConfig(), "implicit", 4, seed=3)
+    assert cbr.cases["started"] > 0 and implicit.cases["started"] == 0
+    assert sum(cbr.kicks.values()) > 5 and sum(implicit.kicks.values()) > 5
+    assert cbr.messages["sent"] > 0 and eng.coordinator.records
+    code = main(["game", "--minutes", "2", "--mode", "both", "--seed", "3", "--json", str(tmp_path / "g.json"),
+                 "--plot", str(tmp_path / "g.png")])
+    assert code == 0
+    data = json.loads((tmp_path / "g.json").read_text())
+    assert data["minutes"] == 2 and data["seed"] == 3 and set(data["modes"]) == {"cbr", "implicit"}
+    m = data["modes"]["cbr"]
+    assert set(m) >= {"kicks", "percent", "goals", "cases", "messages"}
+    assert set(m["kicks"]) == {"pass", "to_goal", "free"} and set(m["cases"]) >= {"started", "succeeded", "aborted"}
+    assert set(m["cases"]["aborted"]) >= {"timeout", "network", "lost_case"}
+    assert set(m["messages"]) >= {"sent", "bytes"}
+    assert (tmp_path / "g.png").read_bytes()[:4] == b"\x89PNG"
+    text = capsys.readouterr().out
+    assert "cbr: 2 minutes" in text and "implicit: 2 minutes" in text and "per robot per minute" in text
+
+
+def test_same_seed_same_game(shipped):
+    a, _ = play(shipped, FieldConfig(), "cbr", 1.5, seed=9)
+    b, _ = play(shipped, FieldConfig(), "cbr", 1.5, seed=9)
+    assert a.as_json() | {"wall_s": 0, "realtime_factor": 0} == b.as_json() | {"wall_s": 0, "realtime_factor": 0}
