@@ -37,6 +37,7 @@ $(BENCH_VENV)/.installed: pyproject.toml
 bench: $(BENCH_VENV)/.installed
 	$(BENCH_VENV)/bin/python bench/retrieval.py
 	$(BENCH_VENV)/bin/python bench/fieldsim.py
+	$(BENCH_VENV)/bin/python bench/game.py
 
 clean:
 	rm -rf $(VENV) $(BENCH_VENV) out .pytest_cache .ruff_cache .hypothesis

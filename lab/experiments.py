@@ -9,11 +9,10 @@ from casecoord.channel import ChannelConfig
 from casecoord.config import FieldConfig
 
 # Calibrated against the paper's experiment 1 (simple protocol: 61.9 % success, 10.5 % timeouts, 27.6 % lost
-# messages, 210 trials); see the README. A bursty channel, as wireless at a RoboCup venue is, and robots whose
-# localisation drifts more often than by default.
-PAPER_CHANNEL = {"loss": 0.02, "burst_enter": 0.02, "burst_leave": 0.25, "burst_loss": 0.9, "latency": 0.02,
-                 "jitter": 0.01}
-PAPER_LOCALISATION = {"drift_rate": 1 / 40, "drift_xy": 450.0}
+# messages, 210 trials); see the README: 7 % of frames lost on every link, 20 ms latency, and robots whose
+# localisation drifts more often and further than by default (an episode every 25 s, of 600 mm).
+PAPER_CHANNEL = {"loss": 0.07, "latency": 0.02, "jitter": 0.01}
+PAPER_LOCALISATION = {"drift_rate": 0.04, "drift_xy": 600.0}
 
 
 def channel_from_args(args: argparse.Namespace) -> ChannelConfig:
