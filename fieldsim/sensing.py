@@ -6,12 +6,33 @@ same seed gives the same beliefs.
 
 from __future__ import annotations
 
+import hashlib
 import math
 import random
+
+import numpy as np
 
 from casecoord.config import LocalisationConfig, PerceptionConfig
 from casecoord.percepts import Perception
 from fieldsim.world import World
+
+
+class Normals:
+    """Standard normal numbers from a seeded stream, drawn in batches (much cheaper than ``random.gauss``)."""
+
+    def __init__(self, seed: str, batch: int = 4096) -> None:
+        self._rng = np.random.default_rng(int.from_bytes(hashlib.sha256(seed.encode()).digest()[:8], "little"))
+        self._batch = batch
+        self._buf: list[float] = []
+        self._i = 0
+
+    def __call__(self, sd: float = 1.0) -> float:
+        if self._i >= len(self._buf):
+            self._buf = self._rng.standard_normal(self._batch).tolist()
+            self._i = 0
+        v = self._buf[self._i]
+        self._i += 1
+        return v * sd
 
 
 class Localiser:
@@ -21,9 +42,10 @@ class Localiser:
     ``drift_duration``, holds, and recovers over the last third (the robot re-localises).
     """
 
-    def __init__(self, config: LocalisationConfig, rng: random.Random) -> None:
+    def __init__(self, config: LocalisationConfig, rng: random.Random, normal: Normals) -> None:
         self.config = config
         self.rng = rng
+        self.normal = normal
         self.episode_start = -1.0
         self.target = (0.0, 0.0, 0.0)
         self.episodes = 0
@@ -47,9 +69,10 @@ class Localiser:
             self.target = (rng.gauss(0.0, c.drift_xy), rng.gauss(0.0, c.drift_xy),
                            math.radians(rng.gauss(0.0, c.drift_theta)))
         bx, by, bth = self.bias(t)
-        th = theta + bth + math.radians(rng.gauss(0.0, c.noise_theta))
+        n = self.normal
+        th = theta + bth + math.radians(n(c.noise_theta))
         th = (th + math.pi) % (2 * math.pi) - math.pi
-        return (x + bx + rng.gauss(0.0, c.noise_xy), y + by + rng.gauss(0.0, c.noise_xy), th)
+        return (x + bx + n(c.noise_xy), y + by + n(c.noise_xy), th)
 
 
 class Senses:
@@ -61,14 +84,18 @@ class Senses:
         self.loc_config = localisation or world.config.localisation
         self.config = perception or world.config.perception
         n = len(world.ids)
-        self.localisers = [Localiser(self.loc_config, random.Random(f"{seed}:loc:{world.ids[i]}")) for i in range(n)]
-        self.rngs = [random.Random(f"{seed}:see:{world.ids[i]}") for i in range(n)]
+        ids = world.ids
+        self.localisers = [
+            Localiser(self.loc_config, random.Random(f"{seed}:loc:{ids[i]}"), Normals(f"{seed}:locn:{ids[i]}"))
+            for i in range(n)
+        ]
+        self.normals = [Normals(f"{seed}:see:{world.ids[i]}") for i in range(n)]
         self.last_ball: list[tuple[float, float] | None] = [None] * n
         self.last_seen = [-math.inf] * n
 
     def perceive(self, i: int) -> Perception:
         """Robot i's perception of the current frame (call once per robot per frame)."""
-        w, c, rng = self.world, self.config, self.rngs[i]
+        w, c, normal = self.world, self.config, self.normals[i]
         px, py, pth = self.localisers[i].believe(w.t, w.config.sim.dt, w.x[i], w.y[i], w.th[i])
         cp, sp = math.cos(pth), math.sin(pth)
         holding = w.holder == i
@@ -77,7 +104,7 @@ class Senses:
         rel = self._relative(i, w.bx, w.by)
         if holding or (rel[2] <= c.max_range and abs(rel[3]) <= fov):
             sd = c.ball_noise + c.ball_noise_per_m * rel[2] / 1000.0
-            lx, ly = rel[0] + rng.gauss(0.0, sd), rel[1] + rng.gauss(0.0, sd)
+            lx, ly = rel[0] + normal(sd), rel[1] + normal(sd)
             self.last_ball[i] = (px + cp * lx - sp * ly, py + sp * lx + cp * ly)
             self.last_seen[i] = w.t
             seen = True
@@ -91,7 +118,7 @@ class Senses:
                 if r[2] > c.max_range or abs(r[3]) > fov:
                     continue
                 sd = 2 * c.ball_noise + c.ball_noise_per_m * r[2] / 1000.0
-                lx, ly = r[0] + rng.gauss(0.0, sd), r[1] + rng.gauss(0.0, sd)
+                lx, ly = r[0] + normal(sd), r[1] + normal(sd)
                 gx, gy = px + cp * lx - sp * ly, py + sp * lx + cp * ly
                 if w.team[j] == w.team[i]:
                     mates.append((w.ids[j], gx, gy))

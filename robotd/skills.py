@@ -9,6 +9,7 @@ errors make robots slow to reach their positions and kicks miss their targets, a
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass
 
 from casecoord.cases.play import lane_clearance
@@ -37,16 +38,50 @@ class Act:
 IDLE = Act()
 
 
-def _slope(track: list[tuple[float, float, float]]) -> XY:
-    """Least-squares velocity of (t, x, y) samples: steadier than a difference of two noisy estimates."""
-    n = len(track)
-    mt = sum(s[0] for s in track) / n
-    mx = sum(s[1] for s in track) / n
-    my = sum(s[2] for s in track) / n
-    var = sum((s[0] - mt) ** 2 for s in track)
-    if var <= 0:
-        return (0.0, 0.0)
-    return (sum((s[0] - mt) * (s[1] - mx) for s in track) / var, sum((s[0] - mt) * (s[2] - my) for s in track) / var)
+class _Track:
+    """Recent ball estimates and their least-squares velocity, kept up to date in O(1) per sample (steadier
+    than a difference of two noisy estimates)."""
+
+    def __init__(self, window: float) -> None:
+        self.window = window
+        self.samples: deque[tuple[float, float, float]] = deque()
+        self.t0 = 0.0
+        self.sums = [0.0] * 6  # t, x, y, t*t, t*x, t*y (t relative to t0)
+
+    def clear(self) -> None:
+        self.samples.clear()
+        self.sums = [0.0] * 6
+
+    def _add(self, t: float, x: float, y: float, sign: float) -> None:
+        r = t - self.t0
+        s = self.sums
+        s[0] += sign * r
+        s[1] += sign * x
+        s[2] += sign * y
+        s[3] += sign * r * r
+        s[4] += sign * r * x
+        s[5] += sign * r * y
+
+    def add(self, t: float, x: float, y: float) -> None:
+        if not self.samples or t - self.t0 > 60.0:  # rebase, so the sums stay small
+            self.t0 = t
+            self.sums = [0.0] * 6
+            for sample in self.samples:
+                self._add(*sample, 1.0)
+        self.samples.append((t, x, y))
+        self._add(t, x, y, 1.0)
+        while self.samples and self.samples[0][0] < t - self.window:
+            self._add(*self.samples.popleft(), -1.0)
+
+    def velocity(self) -> XY:
+        n = len(self.samples)
+        if n < 6:
+            return (0.0, 0.0)
+        st, sx, sy, stt, stx, sty = self.sums
+        var = n * stt - st * st
+        if var <= 1e-9:
+            return (0.0, 0.0)
+        return ((n * stx - st * sx) / var, (n * sty - st * sy) / var)
 
 
 class Body:
@@ -68,7 +103,7 @@ class Body:
         self.holding = False
         self.hold_since = -1.0
         self.opponents: tuple[XY, ...] = ()
-        self._track: list[tuple[float, float, float]] = []
+        self._track = _Track(0.5)
         self.ball_v: XY = (0.0, 0.0)
 
     def update(self, p: Perception) -> None:
@@ -79,10 +114,8 @@ class Body:
         self.holding = p.holding
         self.opponents = p.opponents
         if p.ball_seen and p.ball is not None:
-            self._track.append((p.t, p.ball[0], p.ball[1]))
-            while self._track and self._track[0][0] < p.t - 0.5:
-                self._track.pop(0)
-            self.ball_v = _slope(self._track) if len(self._track) >= 6 else (0.0, 0.0)
+            self._track.add(p.t, p.ball[0], p.ball[1])
+            self.ball_v = self._track.velocity()
         elif p.ball_age > 0.5:
             self._track.clear()
             self.ball_v = (0.0, 0.0)
