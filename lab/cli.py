@@ -348,6 +348,26 @@ def cmd_game(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_analyze(args: argparse.Namespace) -> int:
+    from lab.logs import analyze, read_log
+
+    try:
+        rows = read_log(args.file)
+    except (OSError, ValueError) as exc:
+        raise CliError(f"{args.file}: cannot read the log ({exc})") from None
+    result = analyze(rows)
+    n = result["trials"]
+    print(f"{args.file}: {len(rows)} records, {n} trials")
+    print(f"{'outcome':<10} {'trials':>7} {'share':>8}")
+    rows_out = [("success", result["succeeded"]), *result["failed"].items()]
+    for k, v in rows_out:
+        print(f"{k:<10} {v:>7} {100 * v / n if n else 0:>7.2f} %")
+    print(f"messages sent {result['messages'].get('sent', 0)}, dropped {result['messages'].get('dropped', 0)}")
+    if args.json:
+        print(json.dumps(result))
+    return 0
+
+
 def _channel_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--loss", type=float, default=0.0, metavar="P", help="independent loss probability per frame")
     p.add_argument("--burst", nargs=3, type=float, metavar=("ENTER", "LEAVE", "LOSS"),
@@ -439,6 +459,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plot", metavar="FILE.png", help="draw the comparison of the paper's Figure 3")
     p.add_argument("--log", metavar="FILE", help="write every message and transition")
     p.set_defaults(func=cmd_game)
+
+    p = sub.add_parser("analyze", help="recompute experiment 1's table from a trials log (.mcap or .jsonl)")
+    p.add_argument("file")
+    p.add_argument("--json", action="store_true", help="also print the result as one JSON object")
+    p.set_defaults(func=cmd_analyze)
     return parser
 
 

@@ -1,17 +1,89 @@
-"""Experiment logs: every message sent, received and dropped, and every state machine transition."""
+"""Experiment logs: every message sent, received and dropped, and every state machine transition.
+
+``.mcap`` files use JSON message encoding with JSON schemas, one topic per record kind (``/messages``,
+``/transitions``, ``/trials``), so Foxglove opens them; any other suffix gives JSON lines. :func:`read_log`
+reads either back, and :func:`analyze` recomputes experiment 1's table from a log alone.
+"""
 
 from __future__ import annotations
 
 import json
+from collections import Counter
 from pathlib import Path
 from typing import Any
 
+TOPICS = {"sent": "/messages", "received": "/messages", "dropped": "/messages", "transition": "/transitions",
+          "trial": "/trials"}
+_SCHEMAS = {
+    "/messages": {"type": "object", "title": "casecoord.Message", "properties": {
+        "t": {"type": "number"}, "event": {"enum": ["sent", "received", "dropped"]}, "from": {"type": "string"},
+        "to": {"type": "string"}, "type": {"type": "string"}, "exec_id": {"type": ["integer", "null"]},
+        "bytes": {"type": "integer"}, "trial": {"type": "integer"}, "mode": {"type": "string"}}},
+    "/transitions": {"type": "object", "title": "casecoord.Transition", "properties": {
+        "t": {"type": "number"}, "robot": {"type": "string"}, "from": {"type": "string"}, "to": {"type": "string"},
+        "why": {"type": "string"}, "trial": {"type": "integer"}}},
+    "/trials": {"type": "object", "title": "casecoord.Trial", "properties": {
+        "t": {"type": "number"}, "trial": {"type": "integer"}, "case": {"type": ["string", "null"]},
+        "outcome": {"type": "string"}, "detail": {"type": "string"}}},
+    "/other": {"type": "object", "title": "casecoord.Record"},
+}
+TRIAL_SPAN = 1000.0  # seconds of log time reserved for each trial, so that times stay in order
+
 
 def write_log(path: str | Path, rows: list[dict[str, Any]]) -> Path:
-    """JSON lines (MCAP output is a later step)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    with path.open("w") as fh:
-        for row in rows:
-            fh.write(json.dumps(row) + "\n")
+    if path.suffix != ".mcap":
+        with path.open("w") as fh:
+            for row in rows:
+                fh.write(json.dumps(row) + "\n")
+        return path
+    from mcap.writer import Writer
+
+    with path.open("wb") as fh:
+        writer = Writer(fh)
+        writer.start(profile="", library="casecoord")
+        channels = {}
+        for topic, schema in _SCHEMAS.items():
+            sid = writer.register_schema(schema["title"], "jsonschema", json.dumps(schema).encode())
+            channels[topic] = writer.register_channel(topic, "json", sid)
+        ordered = sorted(rows, key=lambda r: (r.get("trial", 0), r.get("t", 0.0)))
+        for seq, row in enumerate(ordered):
+            ns = int((row.get("trial", 0) * TRIAL_SPAN + row.get("t", 0.0)) * 1e9)
+            topic = TOPICS.get(row.get("event", ""), "/other")
+            writer.add_message(channels[topic], log_time=ns, publish_time=ns, sequence=seq,
+                               data=json.dumps(row).encode())
+        writer.finish()
     return path
+
+
+def read_log(path: str | Path) -> list[dict[str, Any]]:
+    path = Path(path)
+    if path.suffix != ".mcap":
+        return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+    from mcap.reader import make_reader
+
+    with path.open("rb") as fh:
+        return [json.loads(m.data) for _, _, m in make_reader(fh).iter_messages()]
+
+
+def analyze(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """Experiment 1's table from the messages and transitions alone (the trial summaries are not used).
+
+    A trial's outcome is the coordinator's: the reason it gives when it leaves an execution for INIT. A trial
+    whose coordinator never started an execution counts as a timeout, as the trials command does.
+    """
+    trials: dict[int, str | None] = {}
+    traffic: Counter[str] = Counter()
+    for r in rows:
+        k = r.get("trial", 0)
+        trials.setdefault(k, None)
+        if r.get("event") == "transition" and r.get("robot") == "c" and r.get("to") == "INIT" \
+                and r.get("from") in ("WAIT_SYNC", "EXECUTE") and trials[k] is None:
+            reason = r.get("why", "").split(":", 1)[0]
+            trials[k] = "network" if reason == "refused" else reason
+        elif r.get("event") in ("sent", "dropped"):
+            traffic[r["event"]] += 1
+    counts = Counter(v or "timeout" for v in trials.values())
+    return {"trials": len(trials), "succeeded": counts["success"],
+            "failed": {k: counts[k] for k in ("timeout", "network", "lost_case")}, "messages": dict(traffic)}

@@ -48,3 +48,20 @@ def test_same_seed_same_game(shipped):
     a, _ = play(shipped, FieldConfig(), "cbr", 1.5, seed=9)
     b, _ = play(shipped, FieldConfig(), "cbr", 1.5, seed=9)
     assert a.as_json() | {"wall_s": 0, "realtime_factor": 0} == b.as_json() | {"wall_s": 0, "realtime_factor": 0}
+
+
+def test_analyze_recomputes_the_trials_table_from_an_mcap_log(tmp_path, capsys):
+    log, out = tmp_path / "trials.mcap", tmp_path / "t.json"
+    assert main(["trials", "--n", "10", "--loss", "0.15", "--seed", "5", "--log", str(log), "--json", str(out)]) == 0
+    capsys.readouterr()
+    assert log.read_bytes()[:8] == b"\x89MCAP0\r\n"
+    assert main(["analyze", str(log), "--json"]) == 0
+    analysed = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    expected = json.loads(out.read_text())
+    assert analysed["trials"] == expected["trials"] == 10
+    assert analysed["succeeded"] == expected["succeeded"] and analysed["failed"] == expected["failed"]
+    from lab.logs import read_log
+
+    topics = {r["event"] for r in read_log(log)}
+    assert {"sent", "received", "dropped", "transition", "trial"} <= topics
+    assert main(["analyze", str(tmp_path / "missing.mcap")]) == 1
