@@ -167,13 +167,14 @@ class CoordinationConfig(_Strict):
     speed_share: float = Field(0.6, gt=0, le=1)  # average walking speed, as a share of the maximum, for deadlines
     adapt_margin: float = Field(4.0, ge=0)  # s added to the estimated time to reach the initial position
     action_margin: float = Field(4.0, ge=0)  # s added to each action's estimated duration
-    sync_wait: float = Field(10.0, gt=0)  # s a robot at its position waits for the go
+    sync_wait: float = Field(20.0, gt=0)  # s a robot at its position waits for the go (the coordinator decides first)
     end_wait: float = Field(8.0, gt=0)  # s a robot that finished waits for the end of the execution
     coordinator_margin: float = Field(2.0, ge=0)  # the coordinator's deadlines are the robots' plus this
     position_tolerance: float = Field(150.0, gt=0)  # mm: at the initial position
     heading_tolerance: float = Field(0.4, gt=0)  # rad
-    scope_margin: float = Field(1.6, ge=1)  # the case is lost when the ball is this many scope radii away ...
-    lost_after: float = Field(0.5, ge=0)  # ... for this long
+    scope_margin: float = Field(2.5, ge=1)  # the case is lost when the ball is this many scope radii away ...
+    lost_after: float = Field(0.5, ge=0)  # ... (or moves faster than kicked_speed) for this long
+    kicked_speed: float = Field(600.0, gt=0)  # mm/s
     retrieve_period: float = Field(0.5, gt=0)  # s between retrieval attempts
     ball_still: float = Field(300.0, gt=0)  # mm/s: a case starts only when the ball is slower
     teammate_timeout: float = Field(1.5, gt=0)  # s: older team states mean the teammate is not available

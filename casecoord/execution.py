@@ -14,6 +14,7 @@ from casecoord.config import CoordinationConfig, FieldConfig
 from casecoord.retrieval.common import adapt_point, adapted_actions, adapted_positions
 
 XY = tuple[float, float]
+STAND_OFF = 380.0  # mm: no initial position is closer to the ball than this (a robot is 300 mm long)
 
 
 @dataclass(frozen=True, slots=True)
@@ -61,6 +62,13 @@ def plan_case(entry: CaseEntry, ball: XY, config: FieldConfig, coord: Coordinati
     for role in entry.case.roles:
         acts = actions[role]
         x, y, th = starts[role]
+        d = math.hypot(x - ball[0], y - ball[1])
+        if d < STAND_OFF:  # keep clear of the ball while positioning; get_ball closes in from there
+            if d > 1e-6:
+                x, y = ball[0] + (x - ball[0]) * STAND_OFF / d, ball[1] + (y - ball[1]) * STAND_OFF / d
+            else:
+                rad = math.radians(th)
+                x, y = ball[0] - STAND_OFF * math.cos(rad), ball[1] - STAND_OFF * math.sin(rad)
         pos = (x, y)
         out = []
         for i, a in enumerate(acts):

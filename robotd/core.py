@@ -209,9 +209,12 @@ class RobotBrain:
         elif self.state == WAIT_END and t > ex.deadline:
             self._end(t, "network", self.me, "no end of the execution from the coordinator")
         elif self.state in (ADAPT, WAIT_AT_POS) and self.body.ball is not None and self.body.ball_age < 1.0:
+            # the ball is gone when it was kicked away (a speed estimate, which slow localisation drift does
+            # not disturb) or when it is well outside the scope for a while
             u = (self.body.ball[0] - ex.ball[0]) / ex.tau[0]
             v = (self.body.ball[1] - ex.ball[1]) / ex.tau[1]
-            if u * u + v * v <= self.coord.scope_margin**2:
+            kicked = self.body.ball_speed > self.coord.kicked_speed
+            if not kicked and u * u + v * v <= self.coord.scope_margin**2:
                 ex.outside_since = None
             elif ex.outside_since is None:
                 ex.outside_since = t

@@ -249,8 +249,12 @@ class GetBall(Skill):
             return Act(0.0, 0.0, 1.2)  # look for it
         bx, by = body.ball
         geo = body.config.field
-        if abs(bx) > geo.half_length + 100 or abs(by) > geo.half_width + 100:
-            return self.fail("the ball is out of play")
+        if abs(bx) > geo.half_length + 250 or abs(by) > geo.half_width + 250:  # clearly out, not a belief error
+            self.out_frames = getattr(self, "out_frames", 0) + 1
+            if self.out_frames > 15:
+                return self.fail("the ball is out of play")
+        else:
+            self.out_frames = 0
         lx, ly = body.rel(bx, by)
         if self.aim is None:  # trap: face the ball and walk onto it
             if body.chest - 10 <= lx <= body.chest + body.reach - 15 and abs(ly) <= body.grab_half - 15:
