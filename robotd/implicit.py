@@ -5,8 +5,8 @@ Roles are decided by each robot from its own belief and its teammates' team stat
 attacker is the robot with the least estimated time to reach the ball (the current attacker keeps the role
 unless another is clearly faster); the others support. The attacker takes the ball facing the opponent goal
 and shoots within range, clears from our defensive third, and otherwise kicks the ball up the field; a
-supporter waits ahead of the ball on the other side of the field, where the attacker's kicks go, so that it
-can pick them up; with three or more robots the last one stays back as a defender.
+supporter stays behind the ball and to its side, ready to win it back; with three or more robots the last
+one stays back as a defender.
 """
 
 from __future__ import annotations
@@ -92,10 +92,10 @@ class Implicit:
             tx = max(-hl + 500, min(bx - 1500, -hl / 3))
             ty = by * 0.4
             return body.go(tx, ty, math.atan2(by - ty, bx - tx))
-        # supporter: ahead of the ball, on the other side, where an up-field kick tends to go
+        # supporter: behind the ball and to the side, to win back a lost ball (the 2005-era support position)
         side = -1.0 if by > 0 else 1.0
-        tx = max(-hl + 700, min(hl - 800, bx + 1100))
-        ty = side * min(hw - 400, 500 + abs(by) * 0.3)
+        tx = max(-hl + 500, min(hl - 900, bx - 900))
+        ty = max(-hw + 300, min(hw - 300, by + side * 700))
         if math.hypot(tx - body.x, ty - body.y) < 120 and abs(wrap(math.atan2(by - ty, bx - tx) - body.theta)) < 0.3:
             return IDLE
         return body.go(tx, ty, math.atan2(by - ty, bx - tx))
