@@ -18,6 +18,17 @@ STAND_OFF = 380.0  # mm: no initial position is closer to the ball than this (a 
 
 
 @dataclass(frozen=True, slots=True)
+class Transition:
+    """A state machine transition (robots and the coordinator record them for logs and tests)."""
+
+    t: float
+    robot: str
+    old: str
+    new: str
+    why: str
+
+
+@dataclass(frozen=True, slots=True)
 class PlannedAction:
     kind: str
     action: Any  # the adapted action model

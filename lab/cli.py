@@ -23,13 +23,31 @@ class CliError(Exception):
     """A problem to report to the user as one clear message (exit status 1)."""
 
 
+def _config_file(args: argparse.Namespace, name: str) -> Path | None:
+    """``name`` in the configuration directory, or None (the built-in defaults) when it is not there."""
+    path = (Path(args.config) if args.config else config_dir()) / name
+    return path if path.exists() else None
+
+
+def _field_config(args: argparse.Namespace) -> Any:
+    return load_field_config(_config_file(args, "field.toml"))
+
+
 def _load(args: argparse.Namespace, paths: Sequence[str] | None = None) -> Library:
-    cfg_dir = Path(args.config) if args.config else config_dir()
-    field_file = cfg_dir / "field.toml"
-    retrieval_file = cfg_dir / "retrieval.toml"
-    field = load_field_config(field_file if field_file.exists() else None)
-    retrieval = load_retrieval_config(retrieval_file if retrieval_file.exists() else None)
-    return load_library(paths or args.library or [DEFAULT_LIBRARY], field, retrieval)
+    retrieval = load_retrieval_config(_config_file(args, "retrieval.toml"))
+    return load_library(paths or args.library or [DEFAULT_LIBRARY], _field_config(args), retrieval)
+
+
+def _write_outputs(args: argparse.Namespace, data: dict[str, Any], log_rows: list[dict[str, Any]]) -> None:
+    """The --json results and the --log records of an experiment command."""
+    if args.json:
+        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.json).write_text(json.dumps(data, indent=2))
+        print(f"results: {args.json}")
+    if args.log:
+        from lab.logs import write_log
+
+        print(f"log: {write_log(args.log, log_rows)} ({len(log_rows)} records)")
 
 
 def _summary(lib: Library) -> str:
@@ -242,9 +260,7 @@ def cmd_retrieve(args: argparse.Namespace) -> int:
 def cmd_sim(args: argparse.Namespace) -> int:
     from lab.simrun import print_summary, run_scripted_game, write_log
 
-    cfg_dir = Path(args.config) if args.config else config_dir()
-    field_file = cfg_dir / "field.toml"
-    config = load_field_config(field_file if field_file.exists() else None)
+    config = _field_config(args)
     if args.minutes <= 0:
         raise CliError("--minutes must be positive")
     want_trace = bool(args.replay or args.gif)
@@ -267,12 +283,6 @@ def cmd_sim(args: argparse.Namespace) -> int:
 
 
 # --- experiments ----------------------------------------------------------------------------------------
-
-
-def _field_config(args: argparse.Namespace) -> Any:
-    cfg_dir = Path(args.config) if args.config else config_dir()
-    field_file = cfg_dir / "field.toml"
-    return load_field_config(field_file if field_file.exists() else None)
 
 
 def cmd_trials(args: argparse.Namespace) -> int:
@@ -303,14 +313,7 @@ def cmd_trials(args: argparse.Namespace) -> int:
     if sys.stderr.isatty() or args.progress:
         sys.stderr.write("\n")
     print_trials(report, OUTCOMES)
-    if args.json:
-        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json).write_text(json.dumps(report.as_json(), indent=2))
-        print(f"results: {args.json}")
-    if args.log:
-        from lab.logs import write_log
-
-        print(f"log: {write_log(args.log, log_rows)} ({len(log_rows)} records)")
+    _write_outputs(args, report.as_json(), log_rows)
     return 0
 
 
@@ -335,16 +338,10 @@ def cmd_game(args: argparse.Namespace) -> int:
                          log=hook)
         results.append(result)
     print_game(results)
-    if args.json:
-        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json).write_text(json.dumps(game_json(results, args.minutes, args.seed), indent=2))
-        print(f"\nresults: {args.json}")
+    print()
+    _write_outputs(args, game_json(results, args.minutes, args.seed), log_rows)
     if args.plot:
         print(f"plot: {plot_game(results, args.plot)}")
-    if args.log:
-        from lab.logs import write_log
-
-        print(f"log: {write_log(args.log, log_rows)} ({len(log_rows)} records)")
     return 0
 
 

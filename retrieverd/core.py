@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 from casecoord.cases.library import Library
 from casecoord.config import CoordinationConfig, FieldConfig
-from casecoord.execution import plan_case, walk_time
+from casecoord.execution import Transition, plan_case, walk_time
 from casecoord.messaging import Messenger, Outgoing
 from casecoord.percepts import Perception
 from casecoord.protocol import Abort, Assign, Done, Go, Message, Ready, Status, TeamState
@@ -38,15 +38,6 @@ class Record:
     detail: str = ""
     ended: float = 0.0
     ready_at: float | None = None
-
-
-@dataclass
-class Transition:
-    t: float
-    robot: str
-    old: str
-    new: str
-    why: str
 
 
 @dataclass

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 from casecoord.cases.library import Library
 from casecoord.cases.model import Dribble, GetBall, GoTo, Kick, Pass, Receive, Shoot, Wait
 from casecoord.config import CoordinationConfig, FieldConfig
-from casecoord.execution import PlannedAction, RolePlan, plan_case, walk_time
+from casecoord.execution import PlannedAction, RolePlan, Transition, plan_case, walk_time
 from casecoord.messaging import Messenger, Outgoing
 from casecoord.percepts import Command, Perception
 from casecoord.protocol import Abort, Assign, Done, Go, Message, Ready, Status, TeamState
@@ -54,15 +54,6 @@ class Outcome:
     origin: str  # who decided it
     t: float
     detail: str = ""
-
-
-@dataclass
-class Transition:
-    t: float
-    robot: str
-    old: str
-    new: str
-    why: str
 
 
 @dataclass
