@@ -285,17 +285,22 @@ def cmd_sim(args: argparse.Namespace) -> int:
 # --- experiments ----------------------------------------------------------------------------------------
 
 
-def cmd_trials(args: argparse.Namespace) -> int:
-    from lab.experiments import channel_from_args, paper_preset, print_trials
-    from lab.trials import OUTCOMES, run_trials
+def _setting(args: argparse.Namespace) -> tuple[Library, Any, Any]:
+    """The library, the field configuration and the channel of an experiment (with the --paper preset)."""
+    from lab.experiments import channel_from_args, paper_preset
 
-    lib = _load(args)
-    config = _field_config(args)
-    channel = channel_from_args(args)
+    config, channel = _field_config(args), channel_from_args(args)
     if args.paper:
         config, channel = paper_preset(config, channel, args)
-    from casecoord.messaging import MessagingConfig
+    return _load(args), config, channel
 
+
+def cmd_trials(args: argparse.Namespace) -> int:
+    from casecoord.messaging import MessagingConfig
+    from lab.experiments import print_trials
+    from lab.trials import OUTCOMES, run_trials
+
+    lib, config, channel = _setting(args)
     messaging = MessagingConfig(mode=args.protocol)
     log_rows: list[dict[str, Any]] = []
     width = 40
@@ -319,14 +324,9 @@ def cmd_trials(args: argparse.Namespace) -> int:
 
 def cmd_game(args: argparse.Namespace) -> int:
     from casecoord.messaging import MessagingConfig
-    from lab.experiments import channel_from_args, paper_preset
     from lab.game import game_json, play, plot_game, print_game
 
-    lib = _load(args)
-    config = _field_config(args)
-    channel = channel_from_args(args)
-    if args.paper:
-        config, channel = paper_preset(config, channel, args)
+    lib, config, channel = _setting(args)
     if args.minutes <= 0:
         raise CliError("--minutes must be positive")
     modes = ["cbr", "implicit"] if args.mode == "both" else [args.mode]
