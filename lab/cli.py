@@ -291,7 +291,7 @@ def _setting(args: argparse.Namespace) -> tuple[Library, Any, Any]:
 
     config, channel = _field_config(args), channel_from_args(args)
     if args.paper:
-        config, channel = paper_preset(config, channel, args)
+        config, channel = paper_preset(config, channel)
     return _load(args), config, channel
 
 

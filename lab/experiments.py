@@ -23,8 +23,8 @@ def channel_from_args(args: argparse.Namespace) -> ChannelConfig:
     return ChannelConfig(**fields)
 
 
-def paper_preset(config: FieldConfig, channel: ChannelConfig, args: argparse.Namespace) -> tuple[FieldConfig,
-                                                                                                  ChannelConfig]:
+def paper_preset(config: FieldConfig, channel: ChannelConfig) -> tuple[FieldConfig, ChannelConfig]:
+    """The configuration and channel of ``--paper``: the preset's values over the given ones."""
     loc = config.localisation.model_copy(update=PAPER_LOCALISATION)
     return config.model_copy(update={"localisation": loc}), ChannelConfig(**{**channel.model_dump(), **PAPER_CHANNEL})
 
