@@ -310,3 +310,22 @@
       - go_to: {x: 1900, y: 100, theta: 60}
       - receive: {from: tm1}
       - shoot: {target: center}
+
+- id: att-edge-lay-back-shot
+  description: At the edge of the box, lay it back to the teammate behind, who shoots first time.
+  tags: [pass, back-pass, shot, attack]
+  roles: [tm1, tm2]
+  problem:
+    ball: {x: 1550, y: 300}
+    teammates:
+      tm1: {x: 1350, y: 300, theta: 0}
+      tm2: {x: 700, y: -400, theta: 20}
+  scope:
+    ball: {tau_x: 600, tau_y: 500}
+  solution:
+    tm1:
+      - get_ball
+      - pass: {to: tm2}
+    tm2:
+      - receive: {from: tm1}
+      - shoot: {target: center}

@@ -288,3 +288,22 @@
       - go_to: {x: -100, y: 1300, theta: 0}
       - receive: {from: tm1}
       - kick: {type: forward}
+
+- id: def-lay-back-outlet
+  description: Under pressure in our half, play it back to the covering teammate, who clears up the line.
+  tags: [pass, back-pass, clearance, defence]
+  roles: [tm1, tm2]
+  problem:
+    ball: {x: -1300, y: 300}
+    teammates:
+      tm1: {x: -1500, y: 300, theta: 0}
+      tm2: {x: -2100, y: -400, theta: 30}
+  scope:
+    ball: {tau_x: 600, tau_y: 500}
+  solution:
+    tm1:
+      - get_ball
+      - pass: {to: tm2}
+    tm2:
+      - receive: {from: tm1}
+      - kick: {type: forward}

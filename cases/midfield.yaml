@@ -443,3 +443,61 @@
       - receive: {from: tm1}
       - dribble: {to: [1100, 400]}
       - shoot: {target: center}
+
+- id: mid-centre-lay-back-forward
+  description: Lay the ball back to the supporting teammate behind, who plays it forward first time.
+  tags: [pass, back-pass, midfield]
+  roles: [tm1, tm2]
+  problem:
+    ball: {x: 0, y: 0}
+    teammates:
+      tm1: {x: -200, y: 0, theta: 0}
+      tm2: {x: -900, y: -700, theta: 30}
+  scope:
+    ball: {tau_x: 600, tau_y: 500}
+  solution:
+    tm1:
+      - get_ball
+      - pass: {to: tm2}
+    tm2:
+      - receive: {from: tm1}
+      - kick: {type: forward}
+
+- id: mid-back-lay-back-switch
+  description: From our half, play it back and across to the supporting teammate, who kicks it up the far side.
+  tags: [pass, back-pass, switch, midfield]
+  roles: [tm1, tm2]
+  problem:
+    ball: {x: -775, y: 700}
+    teammates:
+      tm1: {x: -975, y: 700, theta: 0}
+      tm2: {x: -1600, y: 0, theta: 20}
+  scope:
+    ball: {tau_x: 600, tau_y: 500}
+  solution:
+    tm1:
+      - get_ball
+      - pass: {to: tm2}
+    tm2:
+      - receive: {from: tm1}
+      - kick: {type: forward}
+
+- id: mid-front-lay-back-shot
+  description: Past halfway, lay the ball back to the teammate arriving behind, who shoots from range.
+  tags: [pass, back-pass, shot, midfield]
+  roles: [tm1, tm2]
+  problem:
+    ball: {x: 775, y: 300}
+    teammates:
+      tm1: {x: 575, y: 300, theta: 0}
+      tm2: {x: -100, y: -400, theta: 20}
+  scope:
+    ball: {tau_x: 600, tau_y: 500}
+  solution:
+    tm1:
+      - get_ball
+      - pass: {to: tm2}
+    tm2:
+      - receive: {from: tm1}
+      - dribble: {to: [800, -200]}
+      - shoot: {target: center}
