@@ -34,3 +34,17 @@ def walk_to(
     gain = 2.0
     return (max(-speed, min(speed, gain * fx)), max(-speed, min(speed, gain * fy)),
             max(-turn, min(turn, 2.5 * face)))
+
+
+def round_behind(x: float, y: float, bx: float, by: float, heading: float, off: float) -> tuple[float, float] | None:
+    """For a robot at (x, y) that should end ``off`` behind the ball at (bx, by) seen along ``heading``: while
+    it is not behind the ball yet, a waypoint that takes it round the ball at a distance, never through it
+    (first aside, then back past the ball, with no threshold to flip across); None once it is behind."""
+    ux, uy = math.cos(heading), math.sin(heading)
+    rx, ry = x - bx, y - by
+    along, across = rx * ux + ry * uy, -rx * uy + ry * ux
+    if along <= -off + 40:
+        return None
+    side = 1.0 if across >= 0 else -1.0
+    a, b = (along, side * 420.0) if abs(across) < 300 else (-(off + 150.0), side * 380.0)
+    return (bx + a * ux - b * uy, by + a * uy + b * ux)

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import math
 
-from casecoord.motion import walk_to, wrap
+from casecoord.motion import round_behind, walk_to, wrap
 from fieldsim.world import OPPONENT, OWN, World
 
 
@@ -30,16 +30,11 @@ class _Player:
             w.walk(i, 0, 0, 0)
             return
         off = w.half_l + w.ball_r + 20
-        ux, uy = math.cos(aim), math.sin(aim)
-        rx, ry = w.x[i] - w.bx, w.y[i] - w.by
-        along, across = rx * ux + ry * uy, -rx * uy + ry * ux
-        side = 1.0 if across >= 0 else -1.0
-        if along > -off + 40:  # not behind the ball yet: go round it, never through it
-            # step aside first, then back past the ball at that distance (no threshold to flip across)
-            a, b = (along, side * 420.0) if abs(across) < 300 else (-(off + 150.0), side * 380.0)
-            self._go(w.bx + a * ux - b * uy, w.by + a * uy + b * ux, aim)
+        detour = round_behind(w.x[i], w.y[i], w.bx, w.by, aim, off)
+        if detour is not None:
+            self._go(detour[0], detour[1], aim)
             return
-        self._go(w.bx - off * ux, w.by - off * uy, aim)
+        self._go(w.bx - off * math.cos(aim), w.by - off * math.sin(aim), aim)
 
     def _aim_and_kick(self, aim_x: float, aim_y: float, shoot_within: float) -> None:
         """Holding the ball: turn towards ``aim``, then shoot (close) or kick forward (far)."""

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 from casecoord.cases.play import lane_clearance
 from casecoord.config import FieldConfig, RetrievalConfig
-from casecoord.motion import walk_to, wrap
+from casecoord.motion import round_behind, walk_to, wrap
 from casecoord.percepts import Command, Perception
 
 XY = tuple[float, float]
@@ -152,19 +152,6 @@ class Body:
         return ttheta is None or abs(wrap(ttheta - self.theta)) <= tol_theta
 
 
-def _round_behind(body: Body, bx: float, by: float, heading: float, off: float) -> XY | None:
-    """While the robot is not yet behind the ball (seen along ``heading``), a waypoint that takes it round
-    the ball at a distance, never through it; None once it is behind."""
-    ux, uy = math.cos(heading), math.sin(heading)
-    rx, ry = body.x - bx, body.y - by
-    along, across = rx * ux + ry * uy, -rx * uy + ry * ux
-    if along <= -off + 40:
-        return None
-    side = 1.0 if across >= 0 else -1.0
-    a, b = (along, side * 420.0) if abs(across) < 300 else (-(off + 150.0), side * 380.0)
-    return (bx + a * ux - b * uy, by + a * uy + b * ux)
-
-
 def _around_ball(body: Body, tx: float, ty: float, clearance: float = 300.0) -> XY | None:
     """A waypoint beside the ball when the straight walk to (tx, ty) would run into it (None: walk straight)."""
     if body.ball is None or body.ball_age > 2.0:
@@ -270,7 +257,7 @@ class GetBall(Skill):
         if body.chest - 10 <= lx <= body.chest + body.reach - 15 and abs(ly) <= body.grab_half - 15 and facing < 0.6:
             return Act(action="grab")
         off = body.chest + 60.0
-        detour = _round_behind(body, bx, by, aim, off)
+        detour = round_behind(body.x, body.y, bx, by, aim, off)
         if detour is not None:
             return body.go(detour[0], detour[1], aim)
         if math.hypot(lx - off, ly) < 90 and facing < 0.4:  # lined up: creep onto the ball
