@@ -120,6 +120,7 @@ class LocalisationConfig(_Strict):
     drift_xy: float = Field(450.0, ge=0)  # size of an episode's bias (standard deviation, mm)
     drift_theta: float = Field(15.0, ge=0)  # degrees
     drift_duration: float = Field(8.0, gt=0)  # seconds an episode lasts, the last third recovering
+    odometry_noise: float = Field(0.03, ge=0)  # error of each step's dead reckoning, a share of the step (sd)
 
 
 class PerceptionConfig(_Strict):
@@ -178,6 +179,12 @@ class CoordinationConfig(_Strict):
     retrieve_period: float = Field(0.5, gt=0)  # s between retrieval attempts
     ball_still: float = Field(300.0, gt=0)  # mm/s: a case starts only when the ball is slower
     teammate_timeout: float = Field(1.5, gt=0)  # s: older team states mean the teammate is not available
+    # "fixed": a deadline is a deadline (the paper). "progress": past its deadline, a robot still getting closer
+    # to its goal (it came stall_after-s closer by progress_step mm) carries on, up to max_extension s more
+    deadlines: Literal["fixed", "progress"] = "fixed"
+    stall_after: float = Field(2.5, gt=0)
+    progress_step: float = Field(100.0, gt=0)
+    max_extension: float = Field(8.0, ge=0)
 
 
 class _RetrievalFile(_Strict):

@@ -36,6 +36,7 @@ class PlannedAction:
     aim: XY | None  # get_ball / receive: the direction to take the ball in
     spot: XY | None  # receive: where to wait
     duration: float  # estimated seconds, before margins
+    origin: XY | None = None  # receive: where the teammate passes from
 
 
 @dataclass(frozen=True, slots=True)
@@ -63,8 +64,14 @@ def plan_case(entry: CaseEntry, ball: XY, config: FieldConfig, coord: Coordinati
     # where the canonical play sends the ball, per (role, action index), adapted like the rest
     ball_to: dict[tuple[str, int], XY] = {}
     where: dict[tuple[str, int], XY] = {}
+    origin: dict[tuple[str, int], XY] = {}  # receive -> where its pass is kicked from
+    passed_from: dict[tuple[str, str], XY] = {}
     for s in entry.play.steps:
         where[(s.role, s.index)] = adapt_point(*s.start, cb, ball, geo)
+        if isinstance(s.action, Pass):
+            passed_from[(s.role, s.action.to)] = where[(s.role, s.index)]
+        elif isinstance(s.action, Receive) and (s.action.from_, s.role) in passed_from:
+            origin[(s.role, s.index)] = passed_from[(s.action.from_, s.role)]
         if s.ball_to is not None:
             fixed = isinstance(s.action, Shoot)
             ball_to[(s.role, s.index)] = s.ball_to if fixed else adapt_point(*s.ball_to, cb, ball, geo)
@@ -94,7 +101,8 @@ def plan_case(entry: CaseEntry, ball: XY, config: FieldConfig, coord: Coordinati
                 target = (a.x, a.y)
             elif isinstance(a, Dribble):
                 target = a.to
-            out.append(PlannedAction(a.kind, a, target, aim, spot, _duration(a, pos, target, ball, config, coord)))
+            out.append(PlannedAction(a.kind, a, target, aim, spot, _duration(a, pos, target, ball, config, coord),
+                                     origin.get((role, i))))
             if isinstance(a, GoTo | Dribble) and target is not None:
                 pos = target
             elif isinstance(a, GetBall):

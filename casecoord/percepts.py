@@ -38,6 +38,9 @@ class Perception:
     holding: bool  # the ball is held by this robot (a chin/chest sensor)
     teammates: tuple[tuple[str, float, float], ...] = ()  # (id, x, y) seen this frame
     opponents: tuple[tuple[float, float], ...] = ()  # (x, y) seen this frame
+    # dead reckoning from the robot's own steps, in a frame of its own (no localisation jumps or drift; it
+    # wanders slowly); None when the body has none
+    odometry: tuple[float, float, float] | None = None
 
 
 @dataclass(frozen=True, slots=True)
@@ -74,6 +77,7 @@ class _PerceptionWire(BaseModel):
     holding: bool
     teammates: list[tuple[Id, Finite, Finite]] = Field(default_factory=list, max_length=8)
     opponents: list[tuple[Finite, Finite]] = Field(default_factory=list, max_length=8)
+    odometry: tuple[Finite, Finite, Finite] | None = None
 
 
 class _CommandWire(BaseModel):
@@ -112,11 +116,13 @@ def _unpack(data: bytes, kind: int, name: str) -> list:
     return items[2:]
 
 
-def _validate(model: type[BaseModel], fields: tuple[str, ...], values: list, name: str) -> BaseModel:
-    if len(values) != len(fields):
-        raise ContractError(f"{name}: expected {len(fields)} fields, got {len(values)}")
+def _validate(model: type[BaseModel], fields: tuple[str, ...], values: list, name: str, newer: int = 0) -> BaseModel:
+    """``newer``: how many trailing fields were added later (a sender that predates them may leave them out)."""
+    if not len(fields) - newer <= len(values) <= len(fields):
+        want = f"{len(fields) - newer} to {len(fields)}" if newer else str(len(fields))
+        raise ContractError(f"{name}: expected {want} fields, got {len(values)}")
     try:
-        return model.model_validate(dict(zip(fields, values, strict=True)))
+        return model.model_validate(dict(zip(fields, values, strict=False)))
     except ValidationError as exc:
         first = exc.errors()[0]
         where = ".".join(str(p) for p in first["loc"])
@@ -126,14 +132,15 @@ def _validate(model: type[BaseModel], fields: tuple[str, ...], values: list, nam
 def encode_perception(p: Perception) -> bytes:
     age = p.ball_age if math.isfinite(p.ball_age) else 1e9
     return _pack(0, [p.robot, p.t, p.frame, p.x, p.y, p.theta, list(p.ball) if p.ball else None, p.ball_seen,
-                     age, p.holding, [list(m) for m in p.teammates], [list(o) for o in p.opponents]])
+                     age, p.holding, [list(m) for m in p.teammates], [list(o) for o in p.opponents],
+                     list(p.odometry) if p.odometry else None])
 
 
 def decode_perception(data: bytes) -> Perception:
-    m = _validate(_PerceptionWire, _PFIELDS, _unpack(data, 0, "perception"), "perception")
+    m = _validate(_PerceptionWire, _PFIELDS, _unpack(data, 0, "perception"), "perception", newer=1)
     age = math.inf if m.ball_age >= 1e9 else m.ball_age
     return Perception(m.robot, m.t, m.frame, m.x, m.y, m.theta, m.ball, m.ball_seen, age, m.holding,
-                      tuple(tuple(t) for t in m.teammates), tuple(tuple(o) for o in m.opponents))
+                      tuple(tuple(t) for t in m.teammates), tuple(tuple(o) for o in m.opponents), m.odometry)
 
 
 def encode_command(c: Command) -> bytes:

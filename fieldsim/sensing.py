@@ -92,6 +92,29 @@ class Senses:
         self.normals = [Normals(f"{seed}:see:{world.ids[i]}") for i in range(n)]
         self.last_ball: list[tuple[float, float] | None] = [None] * n
         self.last_seen = [-math.inf] * n
+        self.odometry = [(0.0, 0.0, 0.0)] * n  # each robot's dead reckoning, from where it was switched on
+        self._stepped = [(world.x[i], world.y[i], world.th[i]) for i in range(n)]
+        self._odo_normals = [Normals(f"{seed}:odo:{ids[i]}") for i in range(n)]
+
+    def _odometry(self, i: int) -> tuple[float, float, float]:
+        """Integrate the step since the last frame, with an error proportional to it."""
+        w = self.world
+        x0, y0, th0 = self._stepped[i]
+        x, y, th = w.x[i], w.y[i], w.th[i]
+        self._stepped[i] = (x, y, th)
+        ox, oy, oth = self.odometry[i]
+        dx, dy = x - x0, y - y0
+        if dx or dy or th != th0:
+            c, s = math.cos(th0), math.sin(th0)
+            fwd, left = c * dx + s * dy, -s * dx + c * dy
+            dth = (th - th0 + math.pi) % (2 * math.pi) - math.pi
+            k, normal = self.loc_config.odometry_noise, self._odo_normals[i]
+            fwd, left, dth = fwd * (1 + normal(k)), left * (1 + normal(k)), dth * (1 + normal(k))
+            c, s = math.cos(oth), math.sin(oth)
+            ox, oy = ox + c * fwd - s * left, oy + s * fwd + c * left
+            oth = (oth + dth + math.pi) % (2 * math.pi) - math.pi
+            self.odometry[i] = (ox, oy, oth)
+        return ox, oy, oth
 
     def perceive(self, i: int) -> Perception:
         """Robot i's perception of the current frame (call once per robot per frame)."""
@@ -126,7 +149,7 @@ class Senses:
                     opps.append((gx, gy))
         age = 0.0 if seen else w.t - self.last_seen[i]
         return Perception(w.ids[i], w.t, w.frame, px, py, pth, self.last_ball[i], seen, age, holding,
-                          tuple(mates), tuple(opps))
+                          tuple(mates), tuple(opps), self._odometry(i))
 
     def _relative(self, i: int, x: float, y: float) -> tuple[float, float, float, float]:
         """(x, y) in robot i's true frame: local x, local y, distance, bearing."""

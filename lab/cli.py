@@ -296,12 +296,11 @@ def _setting(args: argparse.Namespace) -> tuple[Library, Any, Any]:
 
 
 def cmd_trials(args: argparse.Namespace) -> int:
-    from casecoord.messaging import MessagingConfig
-    from lab.experiments import print_trials
+    from lab.experiments import print_trials, protocol_settings
     from lab.trials import OUTCOMES, run_trials
 
     lib, config, channel = _setting(args)
-    messaging = MessagingConfig(mode=args.protocol)
+    messaging, coord = protocol_settings(args.protocol, args.deadlines)
     log_rows: list[dict[str, Any]] = []
     width = 40
     done = {"n": 0}
@@ -313,7 +312,7 @@ def cmd_trials(args: argparse.Namespace) -> int:
             sys.stderr.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {done['n']}/{args.n} trials")
             sys.stderr.flush()
 
-    report = run_trials(lib, config, args.n, messaging, channel, args.seed, progress=progress,
+    report = run_trials(lib, config, args.n, messaging, channel, args.seed, coord, progress=progress,
                         log=log_rows.append if args.log else None)
     if sys.stderr.isatty() or args.progress:
         sys.stderr.write("\n")
@@ -323,7 +322,7 @@ def cmd_trials(args: argparse.Namespace) -> int:
 
 
 def cmd_game(args: argparse.Namespace) -> int:
-    from casecoord.messaging import MessagingConfig
+    from lab.experiments import protocol_settings
     from lab.game import game_json, play, plot_game, print_game
 
     lib, config, channel = _setting(args)
@@ -334,8 +333,8 @@ def cmd_game(args: argparse.Namespace) -> int:
     results = []
     for mode in modes:
         hook = (lambda m, mode=mode: log_rows.append({**m, "mode": mode})) if args.log else None
-        result, _ = play(lib, config, mode, args.minutes, args.seed, MessagingConfig(mode=args.protocol), channel,
-                         log=hook)
+        messaging, coord = protocol_settings(args.protocol, args.deadlines)
+        result, _ = play(lib, config, mode, args.minutes, args.seed, messaging, channel, coord, log=hook)
         results.append(result)
     print_game(results)
     print()
@@ -375,6 +374,9 @@ def _channel_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--reorder", type=float, default=0.0, metavar="P")
     p.add_argument("--paper", action="store_true",
                    help="the channel and localisation calibrated so that 'simple' gives about the paper's figures")
+    p.add_argument("--deadlines", choices=["fixed", "progress"],
+                   help="override the protocol's deadlines (simple: fixed, as the paper; reliable: progress, a "
+                        "robot still getting closer to its goal carries on past its deadline, within a bound)")
 
 
 # --- parser ---------------------------------------------------------------------------------------------

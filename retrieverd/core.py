@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from casecoord.ballmodel import BallModel, relative, rotate
 from casecoord.cases.library import Library
 from casecoord.config import CoordinationConfig, FieldConfig
 from casecoord.execution import Transition, plan_case, walk_time
@@ -70,8 +71,11 @@ class Coordinator:
         self.digest = bytes.fromhex(self.library.digest[:16])
         self._out: list[Outgoing] = []
         self.ball_v = (0.0, 0.0)
-        self._ball_track: list[tuple[float, float, float]] = []
+        self._ball_model = BallModel(0.5)
         self.outside_since: float | None = None
+        self.execute_eta = 0.0
+        self.actions = 1
+        self.case_ball_odo: tuple[float, float] | None = None
 
     def _send(self, now: float, kind: type, dst: str | None, **fields: object) -> None:
         self._out += self.messenger.send(now, kind, dst, **fields)
@@ -93,18 +97,21 @@ class Coordinator:
         return self._out
 
     def _track_ball(self, p: Perception) -> None:
+        """The ball's speed as the retriever robot sees it (the robots' own model, in its odometry frame)."""
         if p.ball_seen and p.ball is not None:
-            self._ball_track.append((p.t, *p.ball))
-            while self._ball_track and self._ball_track[0][0] < p.t - 0.3:
-                self._ball_track.pop(0)
-            if len(self._ball_track) >= 4 and p.t - self._ball_track[0][0] > 0.1:
-                t0, x0, y0 = self._ball_track[0]
-                dt = p.t - t0
-                self.ball_v = ((p.ball[0] - x0) / dt, (p.ball[1] - y0) / dt)
+            odo = p.odometry or (p.x, p.y, p.theta)
+            self._ball_model.see(p.t, odo, *relative((p.x, p.y, p.theta), *p.ball))
+            self.ball_v = self._ball_model.velocity()
+        elif p.ball_age > 0.5:
+            self._ball_model.clear()
+            self.ball_v = (0.0, 0.0)
 
     def _ball(self, t: float, p: Perception) -> tuple[float, float] | None:
-        """The freshest ball estimate: its own, or a teammate's when that is more recent."""
+        """Its own ball estimate while recent (one frame of reference, no jumps between robots' localisation
+        errors), else the freshest of the teammates'."""
         best, age = (p.ball, p.ball_age) if p.ball is not None else (None, math.inf)
+        if age < 0.5:
+            return best
         for s in self.mates.values():
             if s.ball is not None and (t - s.t) + s.ball_age < age:
                 best, age = s.ball, (t - s.t) + s.ball_age
@@ -125,18 +132,30 @@ class Coordinator:
                 self.next_retrieve = t + self.coord.retrieve_period
                 self._retrieve(t, p, ball)
         elif self.state == WAIT_SYNC:
-            if t > self.deadline:
+            if t > self.deadline and not self._working(t, "ADAPT", 1):
                 self._fail(t, self._diagnose("ADAPT", "WAIT_AT_POS"), "the robots were not ready in time")
             else:
-                ball = self._ball(t, p)
-                if ball is None or not self._outside_scope(ball):
+                if not self._outside_scope(p):
                     self.outside_since = None
                 elif self.outside_since is None:
                     self.outside_since = t
                 elif t - self.outside_since >= self.coord.lost_after:
                     self._fail(t, "lost_case", "the ball left the case's scope")
-        elif self.state == EXECUTE and t > self.deadline:
+        elif self.state == EXECUTE and t > self.deadline and not self._working(t, "EXECUTE", self.actions):
             self._fail(t, self._diagnose("EXECUTE", "WAIT_END"), "the robots did not finish in time")
+
+    def _working(self, t: float, state: str, extensions: int) -> bool:
+        """With progress-aware deadlines, a barrier's deadline waits for the robots still working on it (their
+        fresh team states say so): each robot decides its own timeout, up to its possible extensions."""
+        c = self.coord
+        if c.deadlines != "progress" or t > self.deadline + c.max_extension * extensions:
+            return False
+        rec = self.record
+        have = self.ready if self.state == WAIT_SYNC else self.done
+        missing = [r for r in rec.robots if r not in have]
+        return bool(missing) and all(
+            (s := self.mates.get(r)) is not None and s.exec_id == rec.exec_id and s.state == state and t - s.t < 1.0
+            for r in missing)
 
     def _exhausted(self) -> bool:
         return self.max_executions is not None and len(self.records) >= self.max_executions
@@ -175,14 +194,23 @@ class Coordinator:
             pose = poses[rid]
             adapt = max(adapt, walk_time(math.hypot(x - pose.x, y - pose.y), math.pi, self.config, self.coord))
         self.execute_eta = max(pl.eta(self.coord.action_margin) for pl in plans.values())
+        self.actions = max(len(pl.actions) for pl in plans.values())
         self.deadline = t + adapt + self.coord.adapt_margin + self.coord.coordinator_margin
         self.case_ball, self.case_tau = ball, (entry.case.scope.ball.tau_x, entry.case.scope.ball.tau_y)
+        fresh = p.ball_age < 0.5 and self._ball_model.last is not None
+        self.case_ball_odo = (self._ball_model.mean() or self._ball_model.last) if fresh else None
         self._status(t, "assigned")
         self._goto(t, WAIT_SYNC, "assignment sent")
 
-    def _outside_scope(self, ball: tuple[float, float]) -> bool:
-        u = (ball[0] - self.case_ball[0]) / self.case_tau[0]
-        v = (ball[1] - self.case_ball[1]) / self.case_tau[1]
+    def _outside_scope(self, p: Perception) -> bool:
+        """Its own robot sees the ball well away from where it was at the retrieval (judged in the odometry
+        frame, which localisation errors do not move; without a recent sighting the robots judge alone)."""
+        last, ref = self._ball_model.last, self.case_ball_odo
+        if p.ball_age > 0.5 or last is None or ref is None:
+            return False
+        odo = p.odometry or (p.x, p.y, p.theta)
+        u, v = rotate(last[0] - ref[0], last[1] - ref[1], p.theta - odo[2])
+        u, v = u / self.case_tau[0], v / self.case_tau[1]
         return u * u + v * v > self.coord.scope_margin**2
 
     # --- messages ---------------------------------------------------------------------------------------

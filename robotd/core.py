@@ -13,6 +13,7 @@ body and the messages to send.
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass, field
 
 from casecoord.cases.library import Library
@@ -37,13 +38,18 @@ class Execution:
     ball: tuple[float, float]
     tau: tuple[float, float]
     started: float
+    ball_ref: tuple[float, float] = (0.0, 0.0)  # where this robot saw the ball when assigned (odometry frame)
     go_seen: bool = False
     execute_eta: float = 0.0  # the longest role's estimated action time
+    actions: int = 1  # the most actions of any role
     go_t: float = 0.0
     outside_since: float | None = None
     index: int = 0
     skill: skills.Skill | None = None
     deadline: float = 0.0
+    # progress-aware deadlines: the skill's remaining distance, sampled, over the last stall_after seconds
+    history: deque[tuple[float, float]] = field(default_factory=deque)
+    progress_t: float = 0.0  # when it was last progress_step closer than earlier in that window
 
 
 @dataclass
@@ -170,22 +176,67 @@ class RobotBrain:
         plans = plan_case(entry, m.ball, self.config, self.coord)
         plan = plans[role]
         tau = (entry.case.scope.ball.tau_x, entry.case.scope.ball.tau_y)
-        ex = Execution(m.exec_id, m.case_id, role, plan, m.ball, tau, t, go_seen=executing,
-                       execute_eta=max(pl.eta(self.coord.action_margin) for pl in plans.values()))
+        b = self.body
+        # the scope check follows the ball in this robot's odometry frame, where localisation cannot move it
+        if b.ball is not None and b.ball_age < 1.0 and b.ball_odo is not None:
+            ref = b.ball_mean_odo or b.ball_odo
+        else:
+            ref = b.odo_point(*m.ball)
+        ex = Execution(m.exec_id, m.case_id, role, plan, m.ball, tau, t, ref, go_seen=executing,
+                       execute_eta=max(pl.eta(self.coord.action_margin) for pl in plans.values()),
+                       actions=max(len(pl.actions) for pl in plans.values()))
         x, y, th = plan.start
         d = self.body.distance(x, y)
         ex.deadline = t + walk_time(d, math.pi, self.config, self.coord) + self.coord.adapt_margin
-        ex.skill = skills.GoTo(x, y, th, self.coord.position_tolerance, self.coord.heading_tolerance)
         self.execution = ex
+        self._set_skill(t, skills.GoTo(x, y, th, self.coord.position_tolerance, self.coord.heading_tolerance))
         self._goto(t, ADAPT, f"assigned {m.case_id} as {role}")
 
     # --- checks and progress ------------------------------------------------------------------------------
+
+    def _progressing(self, t: float) -> bool:
+        """Past its deadline, a robot that still gets closer to its goal carries on (``deadlines = progress``)."""
+        ex, c = self.execution, self.coord
+        if c.deadlines != "progress" or self.state not in (ADAPT, EXECUTE) or ex.skill is None:
+            return False
+        return t - ex.progress_t < c.stall_after and t < ex.deadline + c.max_extension
+
+    def _others_working(self, t: float) -> bool:
+        """Waiting for the end with progress-aware deadlines: a teammate of the case still executes (its team
+        state says so), up to its possible extensions."""
+        ex, c = self.execution, self.coord
+        if c.deadlines != "progress" or t > ex.deadline + c.max_extension * ex.actions:
+            return False
+        return any(s.exec_id == ex.exec_id and s.state == EXECUTE and t - s.t < 1.0 for s in self.mates.values())
+
+    def _track_progress(self, t: float) -> None:
+        ex, c = self.execution, self.coord
+        if ex.skill is None or c.deadlines != "progress":
+            return
+        h = ex.history
+        if h and t - h[-1][0] < 0.25:
+            return
+        left = ex.skill.remaining(self.body)
+        if left is None:
+            return
+        while h and h[0][0] < t - c.stall_after:
+            h.popleft()
+        if h and max(r for _, r in h) - left >= c.progress_step:
+            ex.progress_t = t
+        h.append((t, left))
+
+    def _set_skill(self, t: float, skill: skills.Skill | None) -> None:
+        ex = self.execution
+        ex.skill, ex.progress_t = skill, t
+        ex.history.clear()
 
     def _check(self, t: float) -> None:
         ex = self.execution
         if ex is None:
             return
-        if self.state in (ADAPT, WAIT_AT_POS, EXECUTE) and t > ex.deadline:
+        if self.state in (ADAPT, EXECUTE):
+            self._track_progress(t)
+        if self.state in (ADAPT, WAIT_AT_POS, EXECUTE) and t > ex.deadline and not self._progressing(t):
             why = {ADAPT: "too long to reach the initial position", WAIT_AT_POS: "no go from the coordinator",
                    EXECUTE: f"action {ex.index} ({ex.plan.actions[min(ex.index, len(ex.plan.actions) - 1)].kind})"
                             " took too long"}[self.state]
@@ -197,14 +248,15 @@ class RobotBrain:
                 self._start_execute(t, "teammates are executing (the go was missed)")
             else:
                 self._abort(t, "network", "teammates are executing: the go was lost")
-        elif self.state == WAIT_END and t > ex.deadline:
+        elif self.state == WAIT_END and t > ex.deadline and not self._others_working(t):
             self._end(t, "network", self.me, "no end of the execution from the coordinator")
-        elif self.state in (ADAPT, WAIT_AT_POS) and self.body.ball is not None and self.body.ball_age < 1.0:
-            # the ball is gone when it was kicked away (a speed estimate, which slow localisation drift does
-            # not disturb) or when it is well outside the scope for a while
-            u = (self.body.ball[0] - ex.ball[0]) / ex.tau[0]
-            v = (self.body.ball[1] - ex.ball[1]) / ex.tau[1]
-            kicked = self.body.ball_speed > self.coord.kicked_speed
+        elif self.state in (ADAPT, WAIT_AT_POS) and self.body.ball_odo is not None and self.body.ball_age < 1.0:
+            # the ball is gone when it was kicked away or when it is well outside the scope for a while (both
+            # judged in the odometry frame, which localisation errors do not disturb)
+            b = self.body
+            u, v = b.field_vector(b.ball_odo[0] - ex.ball_ref[0], b.ball_odo[1] - ex.ball_ref[1])
+            u, v = u / ex.tau[0], v / ex.tau[1]
+            kicked = b.ball_speed > self.coord.kicked_speed
             if not kicked and u * u + v * v <= self.coord.scope_margin**2:
                 ex.outside_since = None
             elif ex.outside_since is None:
@@ -260,10 +312,10 @@ class RobotBrain:
         ex = self.execution
         ex.index += 1
         if ex.index >= len(ex.plan.actions):
-            ex.skill = None
+            self._set_skill(t, None)
             return
         pa = ex.plan.actions[ex.index]
-        ex.skill = self._skill(pa, t)
+        self._set_skill(t, self._skill(pa, t))
         ex.deadline = t + pa.duration + self.coord.action_margin
 
     def _skill(self, pa: PlannedAction, t: float) -> skills.Skill:
@@ -274,7 +326,8 @@ class RobotBrain:
                 th = math.radians(a.theta) if a.theta is not None else None
                 nxt = self.execution.plan.actions[self.execution.index + 1:self.execution.index + 2]
                 if nxt and nxt[0].kind == "receive":  # getting into position for a pass: face the ball
-                    return skills.GoTo(a.x, a.y, None, 1.5 * self.coord.position_tolerance, 0.6)
+                    return skills.GoTo(a.x, a.y, None, 1.5 * self.coord.position_tolerance, 0.6,
+                                       watch=nxt[0].spot or (a.x, a.y))
                 return skills.GoTo(a.x, a.y, th, self.coord.position_tolerance, self.coord.heading_tolerance)
             case GetBall():
                 return skills.GetBall(pa.aim or (self.config.field.half_length, 0.0))
@@ -289,7 +342,10 @@ class RobotBrain:
                     heading = math.atan2(pa.target[1] - b.y, pa.target[0] - b.x) - off
                 return skills.KickBall(k, heading=heading)
             case Receive():
-                return skills.Receive(pa.spot or (b.x, b.y), pa.aim or (self.config.field.half_length, 0.0))
+                before = self.execution.skill  # the go_to into position may have seen the pass leave
+                seen = isinstance(before, skills.GoTo) and before.pass_seen
+                return skills.Receive(pa.spot or (b.x, b.y), pa.aim or (self.config.field.half_length, 0.0), seen,
+                                      pa.origin)
             case Dribble():
                 return skills.Dribble(pa.target)
             case Wait(seconds=s, until=u):

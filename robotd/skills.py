@@ -9,9 +9,9 @@ errors make robots slow to reach their positions and kicks miss their targets, a
 from __future__ import annotations
 
 import math
-from collections import deque
 from dataclasses import dataclass
 
+from casecoord.ballmodel import BallModel, relative, rotate, to_frame
 from casecoord.cases.play import lane_clearance
 from casecoord.config import FieldConfig, RetrievalConfig
 from casecoord.motion import round_behind, walk_to, wrap
@@ -38,52 +38,6 @@ class Act:
 IDLE = Act()
 
 
-class _Track:
-    """Recent ball estimates and their least-squares velocity, kept up to date in O(1) per sample (steadier
-    than a difference of two noisy estimates)."""
-
-    def __init__(self, window: float) -> None:
-        self.window = window
-        self.samples: deque[tuple[float, float, float]] = deque()
-        self.t0 = 0.0
-        self.sums = [0.0] * 6  # t, x, y, t*t, t*x, t*y (t relative to t0)
-
-    def clear(self) -> None:
-        self.samples.clear()
-        self.sums = [0.0] * 6
-
-    def _add(self, t: float, x: float, y: float, sign: float) -> None:
-        r = t - self.t0
-        s = self.sums
-        s[0] += sign * r
-        s[1] += sign * x
-        s[2] += sign * y
-        s[3] += sign * r * r
-        s[4] += sign * r * x
-        s[5] += sign * r * y
-
-    def add(self, t: float, x: float, y: float) -> None:
-        if not self.samples or t - self.t0 > 60.0:  # rebase, so the sums stay small
-            self.t0 = t
-            self.sums = [0.0] * 6
-            for sample in self.samples:
-                self._add(*sample, 1.0)
-        self.samples.append((t, x, y))
-        self._add(t, x, y, 1.0)
-        while self.samples and self.samples[0][0] < t - self.window:
-            self._add(*self.samples.popleft(), -1.0)
-
-    def velocity(self) -> XY:
-        n = len(self.samples)
-        if n < 6:
-            return (0.0, 0.0)
-        st, sx, sy, stt, stx, sty = self.sums
-        var = n * stt - st * st
-        if var <= 1e-9:
-            return (0.0, 0.0)
-        return ((n * stx - st * sx) / var, (n * sty - st * sy) / var)
-
-
 class Body:
     """The robot as it believes itself to be, updated from each perception."""
 
@@ -103,8 +57,9 @@ class Body:
         self.holding = False
         self.hold_since = -1.0
         self.opponents: tuple[XY, ...] = ()
-        self._track = _Track(0.5)
-        self.ball_v: XY = (0.0, 0.0)
+        self.odo = (0.0, 0.0, 0.0)  # the odometry pose (the believed pose when the body has no odometry)
+        self.ball_model = BallModel(0.5)
+        self.ball_v: XY = (0.0, 0.0)  # field frame, from the odometry-frame track (localisation cannot move it)
 
     def update(self, p: Perception) -> None:
         self.t, self.x, self.y, self.theta = p.t, p.x, p.y, p.theta
@@ -113,12 +68,31 @@ class Body:
             self.hold_since = p.t
         self.holding = p.holding
         self.opponents = p.opponents
+        self.odo = p.odometry or (p.x, p.y, p.theta)
         if p.ball_seen and p.ball is not None:
-            self._track.add(p.t, p.ball[0], p.ball[1])
-            self.ball_v = self._track.velocity()
+            self.ball_model.see(p.t, self.odo, *relative((p.x, p.y, p.theta), *p.ball))
+            self.ball_v = rotate(*self.ball_model.velocity(), p.theta - self.odo[2])
         elif p.ball_age > 0.5:
-            self._track.clear()
+            self.ball_model.clear()
             self.ball_v = (0.0, 0.0)
+
+    @property
+    def ball_odo(self) -> XY | None:
+        """The latest sighting in the odometry frame."""
+        return self.ball_model.last
+
+    @property
+    def ball_mean_odo(self) -> XY | None:
+        """The sightings of the last half second averaged, in the odometry frame (None: too few)."""
+        return self.ball_model.mean()
+
+    def odo_point(self, gx: float, gy: float) -> XY:
+        """A field point (as the robot believes it) in the odometry frame."""
+        return to_frame(self.odo, *self.rel(gx, gy))
+
+    def field_vector(self, ox: float, oy: float) -> XY:
+        """An odometry-frame displacement in field axes."""
+        return rotate(ox, oy, self.theta - self.odo[2])
 
     @property
     def ball_speed(self) -> float:
@@ -184,6 +158,10 @@ class Skill:
     def step(self, body: Body) -> Act:  # pragma: no cover - interface
         raise NotImplementedError
 
+    def remaining(self, body: Body) -> float | None:
+        """How far (mm, as the robot believes) it still is from what it works towards; None: not a distance."""
+        return None
+
     def fail(self, reason: str) -> Act:
         self.status, self.reason = "failed", reason
         return IDLE
@@ -193,11 +171,32 @@ class Skill:
         return IDLE
 
 
+def pass_coming(body: Body, spot: XY, lane: float = 700.0) -> bool:
+    """The ball rolls towards ``spot``: ahead of it, its path passes within ``lane`` of the spot."""
+    speed = body.ball_speed
+    if body.ball is None or speed < 400:
+        return False
+    vx, vy = body.ball_v[0] / speed, body.ball_v[1] / speed
+    sx, sy = spot[0] - body.ball[0], spot[1] - body.ball[1]
+    return sx * vx + sy * vy > 0 and abs(sx * vy - sy * vx) < lane
+
+
 class GoTo(Skill):
-    def __init__(self, x: float, y: float, theta: float | None, tol: float = 150.0, tol_theta: float = 0.4) -> None:
+    """Walk to a spot; with ``watch`` (the spot of the receive that follows), also notice a pass already on its
+    way there (``pass_seen``)."""
+
+    def __init__(self, x: float, y: float, theta: float | None, tol: float = 150.0, tol_theta: float = 0.4,
+                 watch: XY | None = None) -> None:
         self.x, self.y, self.theta, self.tol, self.tol_theta = x, y, theta, tol, tol_theta
+        self.watch = watch
+        self.pass_seen = False
+
+    def remaining(self, body: Body) -> float | None:
+        return body.distance(self.x, self.y)
 
     def step(self, body: Body) -> Act:
+        if self.watch is not None and not self.pass_seen:
+            self.pass_seen = pass_coming(body, self.watch)
         theta = self.theta
         if theta is None and body.ball is not None:
             theta = math.atan2(body.ball[1] - self.y, body.ball[0] - self.x)
@@ -229,6 +228,9 @@ class GetBall(Skill):
         self.aim = aim
         self.search_after = search_after
 
+    def remaining(self, body: Body) -> float | None:
+        return body.distance(*body.ball) if body.ball is not None and body.ball_age < 1.0 else None
+
     def step(self, body: Body) -> Act:
         if body.holding:
             return self.finish()
@@ -236,9 +238,10 @@ class GetBall(Skill):
             return Act(0.0, 0.0, 1.2)  # look for it
         bx, by = body.ball
         geo = body.config.field
-        if abs(bx) > geo.half_length + 250 or abs(by) > geo.half_width + 250:  # clearly out, not a belief error
+        # out of play: past the carpet's edge for a second, further than localisation drift usually puts it
+        if abs(bx) > geo.half_length + 450 or abs(by) > geo.half_width + 450:
             self.out_frames = getattr(self, "out_frames", 0) + 1
-            if self.out_frames > 15:
+            if self.out_frames > 30:
                 return self.fail("the ball is out of play")
         else:
             self.out_frames = 0
@@ -274,6 +277,9 @@ class KickBall(Skill):
         self.kicked = False
         self.heading = heading  # forward/side kicks: the heading to kick along (None: as the robot stands)
         self.fetch: GetBall | None = None
+
+    def remaining(self, body: Body) -> float | None:
+        return self.fetch.remaining(body) if self.fetch is not None else None
 
     def step(self, body: Body) -> Act:
         if self.kicked:
@@ -312,11 +318,26 @@ class KickBall(Skill):
 class Receive(Skill):
     """Wait at the spot facing the ball, intercept it as it comes, and take hold of it."""
 
-    def __init__(self, spot: XY, aim: XY) -> None:
-        self.spot, self.aim = spot, aim
+    def __init__(self, spot: XY, aim: XY, passed: bool = False, origin: XY | None = None) -> None:
+        self.spot, self.aim, self.origin = spot, aim, origin
         self.fetch = GetBall(None)  # trap it; the next action turns with the ball
-        self.ball0: XY | None = None
-        self.passed = False  # the pass is on its way (or has arrived): before that, wait at the spot
+        self.ball0: XY | None = None  # where the ball lay, and the spot, when the wait began (odometry frame)
+        self.spot0: XY = spot
+        self.settled = False
+        self.passed = passed  # the pass is on its way (or has arrived): before that, wait at the spot
+
+    def _arrived(self, bx: float, by: float) -> bool:
+        """The ball lies near the spot, clearly away from where the pass is kicked from: the pass came
+        unseen (the robot was walking into position facing elsewhere)."""
+        if self.origin is None:
+            return False
+        near = math.hypot(bx - self.spot[0], by - self.spot[1])
+        return near < 1000 and near < math.hypot(bx - self.origin[0], by - self.origin[1]) - 500
+
+    def remaining(self, body: Body) -> float | None:
+        if self.passed:
+            return self.fetch.remaining(body)
+        return body.distance(*self.spot)
 
     def step(self, body: Body) -> Act:
         if body.holding:
@@ -328,14 +349,23 @@ class Receive(Skill):
         vx, vy = body.ball_v
         speed = math.hypot(vx, vy)
         if not self.passed:
-            if self.ball0 is None:
-                self.ball0 = (bx, by)
-            # the pass is on: the ball came clearly closer to the spot (noise alone does not do that)
-            d0 = math.hypot(self.ball0[0] - self.spot[0], self.ball0[1] - self.spot[1])
-            d = math.hypot(bx - self.spot[0], by - self.spot[1])
-            moved = math.hypot(bx - self.ball0[0], by - self.ball0[1])
-            self.passed = d < d0 - 400 or d < 800 or moved > 700
+            # the pass is on: the ball rolls towards the spot, or it came clearly closer to it or moved away from
+            # where it lay (judged on the averaged estimate, which noise alone does not move that far)
+            mean = body.ball_mean_odo  # odometry frame: re-localising does not move the ball there
+            if mean is not None:
+                if self.ball0 is None:
+                    self.ball0, self.spot0 = mean, body.odo_point(*self.spot)
+                sx, sy = self.spot0
+                d0 = math.hypot(self.ball0[0] - sx, self.ball0[1] - sy)
+                d = math.hypot(mean[0] - sx, mean[1] - sy)
+                moved = math.hypot(mean[0] - self.ball0[0], mean[1] - self.ball0[1])
+                self.passed = pass_coming(body, self.spot) or d < d0 - 400 or moved > 600 or self._arrived(bx, by)
             if not self.passed:
+                # at the spot, stand and face the ball: following a drifting belief would only walk it away
+                self.settled = self.settled or body.distance(*self.spot) < 150
+                if self.settled:
+                    err = body.bearing(bx, by)
+                    return Act(0.0, 0.0, max(-body.turn, min(body.turn, 2.0 * err)) if abs(err) > 0.15 else 0.0)
                 return body.go(self.spot[0], self.spot[1], math.atan2(by - self.spot[1], bx - self.spot[0]))
         if speed > 400 and (body.x - bx) * vx + (body.y - by) * vy > 0 and dist > 500:
             ux, uy = vx / speed, vy / speed
@@ -356,6 +386,12 @@ class Dribble(Skill):
     def __init__(self, target: XY) -> None:
         self.target = target
         self.fetch: GetBall | None = None
+
+    def remaining(self, body: Body) -> float | None:
+        if body.holding or body.ball is None or body.ball_age > 1.0:
+            return body.distance(*self.target)
+        bx, by = body.ball
+        return body.distance(bx, by) + math.hypot(self.target[0] - bx, self.target[1] - by)
 
     def step(self, body: Body) -> Act:
         tx, ty = self.target
