@@ -37,6 +37,9 @@ def rotate(vx: float, vy: float, angle: float) -> XY:
 class BallModel:
     """Sightings of the last ``window`` seconds, in the odometry frame."""
 
+    JUMP = 600.0  # mm: more than sighting noise, at any range
+    MAX_SPEED = 4500.0  # mm/s: faster than any kick
+
     def __init__(self, window: float = 0.5, min_samples: int = 6) -> None:
         self.window = window
         self.min_samples = min_samples
@@ -60,7 +63,12 @@ class BallModel:
         s[5] += sign * r * y
 
     def add(self, t: float, x: float, y: float) -> None:
-        """A sighting at ``(x, y)`` of the odometry frame."""
+        """A sighting at ``(x, y)`` of the odometry frame. One further from the last than a kicked ball goes
+        starts the track again (the ball was put back on the field, or picked up)."""
+        if self.samples:
+            lt, lx, ly = self.samples[-1]
+            if math.hypot(x - lx, y - ly) > self.JUMP + self.MAX_SPEED * (t - lt):
+                self.clear()
         if not self.samples or t - self._t0 > 60.0:  # rebase, so that the sums stay small
             self._t0 = t
             self._sums = [0.0] * 6

@@ -145,9 +145,10 @@
       - receive: {from: tm1}
       - shoot: {target: right}
 
-- id: mid-centre-forward-pass-shot
-  description: From the centre circle, pass forward-left to the teammate, who shoots.
-  tags: [pass, forward-pass, shot, midfield]
+- id: mid-centre-forward-pass-return-shot
+  description: From the centre circle, pass forward-left to the teammate, who plays it on into the path of the
+    passer running through the right channel; the passer shoots.
+  tags: [pass, forward-pass, through-ball, shot, midfield]
   roles: [tm1, tm2]
   problem:
     ball: {x: 0, y: 0}
@@ -160,10 +161,13 @@
     tm1:
       - get_ball
       - pass: {to: tm2}
+      - go_to: {x: 900, y: -400, theta: 0}
+      - receive: {from: tm2}
+      - shoot: {target: center}
     tm2:
       - go_to: {x: 900, y: 800, theta: -30}
       - receive: {from: tm1}
-      - shoot: {target: center}
+      - pass: {to: tm1}
 
 - id: mid-centre-give-and-go
   description: Give-and-go through the centre; the passer runs onto the return pass and shoots.

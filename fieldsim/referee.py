@@ -103,8 +103,12 @@ class Referee:
     def _touched(self, out: list[Event], robot: str) -> None:
         if not self._pending:
             return
-        kicker, _, _, _ = self._pending
-        if robot == kicker:
+        kicker, _, kick_type, _ = self._pending
+        if robot == kicker and kick_type == "dribble":  # carrying the ball, not a shot: no class
+            self._pending = None
+            self._stopped_at = None
+            self.totals["dribbles"] += 1
+        elif robot == kicker:
             self._classify(out, "free", (robot,), "the kicker touched it again")
         elif self._team_of[robot] != self._team_of[kicker]:
             self._classify(out, "free", (robot,), "an opponent got it")

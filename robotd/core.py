@@ -40,6 +40,7 @@ class Execution:
     started: float
     ball_ref: tuple[float, float] = (0.0, 0.0)  # where this robot saw the ball when assigned (odometry frame)
     go_seen: bool = False
+    robots: dict[str, str] = field(default_factory=dict)  # role -> robot id
     execute_eta: float = 0.0  # the longest role's estimated action time
     actions: int = 1  # the most actions of any role
     go_t: float = 0.0
@@ -177,14 +178,18 @@ class RobotBrain:
         plan = plans[role]
         tau = (entry.case.scope.ball.tau_x, entry.case.scope.ball.tau_y)
         b = self.body
-        # the scope check follows the ball in this robot's odometry frame, where localisation cannot move it
+        # the scope check follows the ball in this robot's odometry frame, where localisation cannot move it:
+        # from its own recent sighting, unless that disagrees with the assignment's (stale: the ball was reset)
+        ref = b.odo_point(*m.ball)
         if b.ball is not None and b.ball_age < 1.0 and b.ball_odo is not None:
-            ref = b.ball_mean_odo or b.ball_odo
-        else:
-            ref = b.odo_point(*m.ball)
+            own = b.ball_mean_odo or b.ball_odo
+            fx, fy = b.field_point(*own)
+            if ((fx - m.ball[0]) / tau[0]) ** 2 + ((fy - m.ball[1]) / tau[1]) ** 2 <= self.coord.scope_margin**2:
+                ref = own
         ex = Execution(m.exec_id, m.case_id, role, plan, m.ball, tau, t, ref, go_seen=executing,
                        execute_eta=max(pl.eta(self.coord.action_margin) for pl in plans.values()),
-                       actions=max(len(pl.actions) for pl in plans.values()))
+                       actions=max(len(pl.actions) for pl in plans.values()),
+                       robots=dict(zip(entry.case.roles, m.robots, strict=False)))
         x, y, th = plan.start
         d = self.body.distance(x, y)
         ex.deadline = t + walk_time(d, math.pi, self.config, self.coord) + self.coord.adapt_margin
@@ -285,11 +290,30 @@ class RobotBrain:
         if self.state == WAIT_AT_POS:
             return ex.skill.step(self.body)
         if self.state == EXECUTE:
+            pa = ex.plan.actions[ex.index] if ex.index < len(ex.plan.actions) else None
+            if pa is not None and pa.kind == "pass" and isinstance(ex.skill, skills.KickBall):
+                ex.skill.target = self._lead(t, pa)
             act = ex.skill.step(self.body)
             if ex.skill.status == "failed":
                 self._failed = ("lost_case", ex.skill.reason)
             return act
         return skills.IDLE  # WAIT_END
+
+    def _lead(self, t: float, pa: PlannedAction) -> tuple[float, float]:
+        """Where to pass: the planned spot, or, while the receiver is still on its way there (its team state
+        says where it is), a lead pass just ahead of it on its way, so that it meets the ball in time."""
+        spot = pa.target
+        mate = self.mates.get(self.execution.robots.get(pa.action.to, ""))
+        if spot is None or mate is None or t - mate.t > 0.6 or mate.sender == self.me:
+            return spot
+        dx, dy = spot[0] - mate.x, spot[1] - mate.y
+        d = math.hypot(dx, dy)
+        if d < 700:
+            return spot
+        lead = (mate.x + dx * 450 / d, mate.y + dy * 450 / d)
+        if math.hypot(lead[0] - self.body.x, lead[1] - self.body.y) < self.config.plays.pass_min:
+            return spot
+        return lead
 
     def _reached(self, t: float) -> None:
         ex = self.execution

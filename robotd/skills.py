@@ -90,6 +90,10 @@ class Body:
         """A field point (as the robot believes it) in the odometry frame."""
         return to_frame(self.odo, *self.rel(gx, gy))
 
+    def field_point(self, ox: float, oy: float) -> XY:
+        """An odometry-frame point as a field point (through the believed pose)."""
+        return to_frame((self.x, self.y, self.theta), *relative(self.odo, ox, oy))
+
     def field_vector(self, ox: float, oy: float) -> XY:
         """An odometry-frame displacement in field axes."""
         return rotate(ox, oy, self.theta - self.odo[2])
@@ -196,7 +200,9 @@ class GoTo(Skill):
 
     def step(self, body: Body) -> Act:
         if self.watch is not None and not self.pass_seen:
-            self.pass_seen = pass_coming(body, self.watch)
+            self.pass_seen = pass_coming(body, self.watch) or pass_coming(body, (body.x, body.y))
+            if self.pass_seen:  # the pass is on its way (to the spot, or led to the robot): receive it now
+                return self.finish()
         theta = self.theta
         if theta is None and body.ball is not None:
             theta = math.atan2(body.ball[1] - self.y, body.ball[0] - self.x)
@@ -342,8 +348,12 @@ class Receive(Skill):
     def step(self, body: Body) -> Act:
         if body.holding:
             return self.finish()
-        if body.ball is None:
-            return body.go(*self.spot, None)
+        if body.ball is None or body.ball_age > 1.5:  # not seen lately: at the spot, look where it comes from
+            if body.distance(*self.spot) > 150:
+                return body.go(*self.spot, None)
+            look = self.origin or (0.0, 0.0)
+            err = body.bearing(*look)
+            return Act(0.0, 0.0, max(-body.turn, min(body.turn, 2.0 * err)) if abs(err) > 0.3 else 1.0)
         bx, by = body.ball
         dist = body.distance(bx, by)
         vx, vy = body.ball_v

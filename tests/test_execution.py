@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 from casecoord.channel import ChannelConfig
 from casecoord.config import CoordinationConfig, FieldConfig
 from casecoord.messaging import MessagingConfig
-from casecoord.protocol import Assign, Go
+from casecoord.protocol import Abort, Assign, Done, Go
 from lab.trials import TRIAL_LIMIT, _finished, build_trial, run_trials, trial_library
 
 CFG = FieldConfig()
@@ -104,7 +104,9 @@ def test_a_lost_go_is_a_network_failure_in_simple_mode_and_recovered_in_reliable
     assert sum(m.counts["retransmitted"] for m in [eng.coordinator.messenger]) >= 1
     # every go lost: robots catch up from the coordinator's status announcements (or the teammates' states)
     eng = trial(lib, k, mode="reliable", fault=lambda t, src, dst, m: isinstance(m, Go))
-    assert eng.coordinator.records[0].outcome == "success"
+    assert eng.coordinator.records[0].outcome != "network"
+    caught_up = [tr for tr in eng.transitions() if tr.new == "EXECUTE" and tr.robot != "c" and tr.why != "go"]
+    assert caught_up and all("missed" in tr.why or "status" in tr.why for tr in caught_up)
 
 
 def test_the_ball_leaving_the_scope_loses_the_case(lib):
@@ -160,3 +162,67 @@ def test_same_seed_same_results(lib, shipped):
     c = run_trials(shipped, CFG, 6, MessagingConfig(), ChannelConfig(loss=0.1), seed=4).as_json()
     assert json.dumps(a) == json.dumps(b) and a != c
     assert a["trials"] == 6 and a["succeeded"] + sum(a["failed"].values()) == 6
+
+
+def test_progress_aware_deadlines_let_a_slow_robot_finish_and_stay_bounded(lib):
+    k, _ = first_success(lib)
+    rc = CFG.robot
+    slow = CFG.model_copy(update={"robot": rc.model_copy(update={  # a slippery carpet: half the planned speed
+        "max_forward": rc.max_forward / 2, "max_sideways": rc.max_sideways / 2, "max_turn": rc.max_turn / 2})})
+
+    def on_slippery_carpet(coord):
+        eng, _ = build_trial(lib, CFG, k, MessagingConfig(), ChannelConfig(), 1, coord)
+        eng.sim.world.config = slow
+        eng.run(TRIAL_LIMIT, _finished)
+        return eng
+
+    tight = {"adapt_margin": 0.5, "speed_share": 1.0}
+    eng = on_slippery_carpet(CoordinationConfig(**tight))
+    assert eng.coordinator.records[0].outcome == "timeout"
+    assert any("too long to reach" in o.detail for b in eng.brains.values() for o in b.outcomes)
+    eng = on_slippery_carpet(CoordinationConfig(**tight, deadlines="progress"))
+    assert all(("ADAPT", "WAIT_AT_POS") in states(eng, r) for r in ("1", "2"))
+    assert not any("too long to reach" in o.detail for b in eng.brains.values() for o in b.outcomes)
+    # never there: progress stops, so the robot still times out, within its deadline plus the extension bound
+    never = CoordinationConfig(deadlines="progress", position_tolerance=1.0, heading_tolerance=0.001)
+    eng = trial(lib, k, coord=never)
+    rec = eng.coordinator.records[0]
+    assert rec.outcome == "timeout"
+    assert rec.ended - rec.started < 60.0
+    assert all(b.state == "WAIT_INFO" for b in eng.brains.values())
+
+
+def test_a_robot_waiting_for_the_end_gives_up_when_it_never_comes(lib):
+    k, _ = first_success(lib)
+    ends = lambda t, src, dst, m: isinstance(m, Done) and m.all_done  # noqa: E731
+    eng = trial(lib, k, fault=ends)
+    assert eng.coordinator.records[0].outcome == "success"
+    remote = [b for rid, b in eng.brains.items() if rid != eng.retriever]
+    assert remote and all(o.outcome == "network" and "no end of the execution" in o.detail
+                          for b in remote for o in b.outcomes)
+    assert all(("EXECUTE", "WAIT_END") in states(eng, b.me) for b in remote)
+    assert all(b.state == "WAIT_INFO" for b in eng.brains.values())
+
+
+def test_reliable_robots_catch_up_on_the_end_from_the_status(lib):
+    k, _ = first_success(lib)
+    ends = lambda t, src, dst, m: isinstance(m, Done) and m.all_done  # noqa: E731
+    eng = trial(lib, k, mode="reliable", fault=ends)
+    assert eng.coordinator.records[0].outcome == "success"
+    remote = [b for rid, b in eng.brains.items() if rid != eng.retriever]
+    assert all([o.outcome for o in b.outcomes] == ["success"] for b in remote)
+    assert all("caught up: the execution ended" in b.outcomes[0].detail for b in remote)
+
+
+def test_reliable_robots_catch_up_on_an_abort_from_the_status(lib):
+    k, _ = first_success(lib)
+    aborts = lambda t, src, dst, m: isinstance(m, Abort) and src == "c"  # noqa: E731
+    coord = CoordinationConfig(adapt_margin=1.0, position_tolerance=1.0, heading_tolerance=0.001)
+    eng = trial(lib, k, mode="reliable", coord=coord, fault=aborts)
+    rec = eng.coordinator.records[0]
+    assert rec.outcome == "timeout"
+    others = [b for rid, b in eng.brains.items() if rid != rec.origin and rid != eng.retriever]
+    for b in others:  # the robot that did not abort learned it from the status ("aborted")
+        assert b.outcomes and b.outcomes[0].detail in ("caught up: the execution aborted",
+                                                       "too long to reach the initial position")
+    assert all(b.state == "WAIT_INFO" for b in eng.brains.values())

@@ -104,12 +104,27 @@ def test_a_kick_from_inside_the_area_over_the_end_line_is_to_goal():
 
 
 def test_the_kicker_touching_it_again_makes_a_free_ball():
+    w, ref = scene(("a", 0, -1500, -1500, math.pi / 2))
+    hold(w, 0)
+    w.kick(0, "forward")
+    frames = iter(range(10_000))
+
+    def step_in_front(w):  # the kicker gets ahead of its rolling ball, which runs into it
+        if next(frames) == 10:
+            w.place_robot(0, w.bx, w.by + 500, -math.pi / 2)
+
+    shot = only_shot(play(w, ref, 200, walkers=step_in_front))
+    assert shot.data["class"] == "free" and shot.data["why"] == "the kicker touched it again"
+
+
+def test_a_dribble_taken_up_again_by_the_dribbler_is_no_shot():
     w, ref = scene(("a", 0, 0, 0, 0.0))
     hold(w, 0)
     w.kick(0, "dribble")
     w.walk(0, 250, 0, 0)
-    shot = only_shot(play(w, ref, 120, grabbers=[0]))
-    assert shot.data["class"] == "free" and shot.data["why"] == "the kicker touched it again"
+    assert play(w, ref, 120, grabbers=[0]) == []
+    assert ref.totals["dribbles"] == 1
+    assert [ref.counts["own"][k] for k in ("pass", "to_goal", "free")] == [0, 0, 0]
 
 
 def test_a_teammate_too_late_makes_a_free_ball_and_in_time_a_pass():
