@@ -12,6 +12,8 @@ from __future__ import annotations
 import math
 from collections import deque
 
+from casecoord.percepts import Perception
+
 XY = tuple[float, float]
 Pose = tuple[float, float, float]
 
@@ -84,9 +86,15 @@ class BallModel:
         """A sighting ``(lx, ly)`` relative to the robot, whose odometry pose is ``odometry``."""
         self.add(t, *to_frame(odometry, lx, ly))
 
-    @property
-    def steady(self) -> bool:
-        return len(self.samples) >= self.min_samples
+    def observe(self, p: Perception) -> Pose:
+        """Take one frame's perception: its sighting, if the ball was seen; forget the track once the ball has
+        been out of sight for half a second. Returns the odometry pose (the believed pose without odometry)."""
+        odo = p.odometry or (p.x, p.y, p.theta)
+        if p.ball_seen and p.ball is not None:
+            self.see(p.t, odo, *relative((p.x, p.y, p.theta), *p.ball))
+        elif p.ball_age > 0.5:
+            self.clear()
+        return odo
 
     def mean(self) -> XY | None:
         """The recent sightings averaged (steadier than one; lags a rolling ball by half the window)."""

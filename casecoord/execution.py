@@ -50,6 +50,12 @@ class RolePlan:
         return sum(a.duration + margin for a in self.actions)
 
 
+def within_scope(dx: float, dy: float, tau: XY, margin: float) -> bool:
+    """A ball displaced by (dx, dy) from a case's ball is within ``margin`` of its scope ellipse's radii."""
+    u, v = dx / tau[0], dy / tau[1]
+    return u * u + v * v <= margin * margin
+
+
 def walk_time(distance: float, turn: float, config: FieldConfig, coord: CoordinationConfig) -> float:
     rc = config.robot
     return distance / (coord.speed_share * rc.max_forward) + abs(turn) / (coord.speed_share * rc.max_turn)

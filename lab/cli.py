@@ -331,9 +331,9 @@ def cmd_game(args: argparse.Namespace) -> int:
     modes = ["cbr", "implicit"] if args.mode == "both" else [args.mode]
     log_rows: list[dict[str, Any]] = []
     results = []
+    messaging, coord = protocol_settings(args.protocol, args.deadlines)
     for mode in modes:
         hook = (lambda m, mode=mode: log_rows.append({**m, "mode": mode})) if args.log else None
-        messaging, coord = protocol_settings(args.protocol, args.deadlines)
         result, _ = play(lib, config, mode, args.minutes, args.seed, messaging, channel, coord, log=hook)
         results.append(result)
     print_game(results)
@@ -364,6 +364,13 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     return 0
 
 
+def _protocol_args(p: argparse.ArgumentParser, default: str) -> None:
+    p.add_argument("--protocol", choices=["simple", "reliable"], default=default)
+    p.add_argument("--deadlines", choices=["fixed", "progress"],
+                   help="override the protocol's deadlines (simple: fixed, as the paper; reliable: progress, a "
+                        "robot still getting closer to its goal carries on past its deadline, within a bound)")
+
+
 def _channel_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--loss", type=float, default=0.0, metavar="P", help="independent loss probability per frame")
     p.add_argument("--burst", nargs=3, type=float, metavar=("ENTER", "LEAVE", "LOSS"),
@@ -374,9 +381,6 @@ def _channel_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--reorder", type=float, default=0.0, metavar="P")
     p.add_argument("--paper", action="store_true",
                    help="the channel and localisation calibrated so that 'simple' gives about the paper's figures")
-    p.add_argument("--deadlines", choices=["fixed", "progress"],
-                   help="override the protocol's deadlines (simple: fixed, as the paper; reliable: progress, a "
-                        "robot still getting closer to its goal carries on past its deadline, within a bound)")
 
 
 # --- parser ---------------------------------------------------------------------------------------------
@@ -440,7 +444,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("trials", help="experiment 1: single case executions by two robots, classified")
     p.add_argument("--n", type=int, default=210, help="number of trials (default 210, as the paper)")
-    p.add_argument("--protocol", choices=["simple", "reliable"], default="simple")
+    _protocol_args(p, "simple")
     p.add_argument("--seed", type=int, default=1)
     _channel_args(p)
     p.add_argument("--json", metavar="FILE", help="write the results as JSON")
@@ -451,7 +455,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("game", help="experiment 2: a game with cases and implicit behaviours, or implicit only")
     p.add_argument("--minutes", type=float, default=60.0)
     p.add_argument("--mode", choices=["cbr", "implicit", "both"], default="both")
-    p.add_argument("--protocol", choices=["simple", "reliable"], default="reliable")
+    _protocol_args(p, "reliable")
     p.add_argument("--seed", type=int, default=1)
     _channel_args(p)
     p.add_argument("--json", metavar="FILE", help="write the results as JSON")

@@ -13,10 +13,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from casecoord.ballmodel import BallModel, relative, rotate
+from casecoord.ballmodel import BallModel, rotate
 from casecoord.cases.library import Library
 from casecoord.config import CoordinationConfig, FieldConfig
-from casecoord.execution import Transition, plan_case, walk_time
+from casecoord.execution import Transition, plan_case, walk_time, within_scope
 from casecoord.messaging import Messenger, Outgoing
 from casecoord.percepts import Perception
 from casecoord.protocol import Abort, Assign, Done, Go, Message, Ready, Status, TeamState
@@ -70,7 +70,6 @@ class Coordinator:
         self.last_status: Status | None = None
         self.digest = bytes.fromhex(self.library.digest[:16])
         self._out: list[Outgoing] = []
-        self.ball_v = (0.0, 0.0)
         self._ball_model = BallModel(0.5)
         self.outside_since: float | None = None
         self.execute_eta = 0.0
@@ -85,7 +84,7 @@ class Coordinator:
     def step(self, p: Perception, inbox: list[Message]) -> list[Outgoing]:
         t = p.t
         self._out = []
-        self._track_ball(p)
+        self._ball_model.observe(p)  # the ball as the retriever robot sees it, in its odometry frame
         for m in inbox:
             msg, acks = self.messenger.receive(t, m)
             self._out += acks
@@ -96,15 +95,6 @@ class Coordinator:
         self._out += self.messenger.tick(t)
         return self._out
 
-    def _track_ball(self, p: Perception) -> None:
-        """The ball's speed as the retriever robot sees it (the robots' own model, in its odometry frame)."""
-        if p.ball_seen and p.ball is not None:
-            odo = p.odometry or (p.x, p.y, p.theta)
-            self._ball_model.see(p.t, odo, *relative((p.x, p.y, p.theta), *p.ball))
-            self.ball_v = self._ball_model.velocity()
-        elif p.ball_age > 0.5:
-            self._ball_model.clear()
-            self.ball_v = (0.0, 0.0)
 
     def _ball(self, t: float, p: Perception) -> tuple[float, float] | None:
         """Its own ball estimate while recent (one frame of reference, no jumps between robots' localisation
@@ -168,7 +158,7 @@ class Coordinator:
         return robots
 
     def _retrieve(self, t: float, p: Perception, ball: tuple[float, float]) -> None:
-        if math.hypot(*self.ball_v) > self.coord.ball_still:
+        if math.hypot(*self._ball_model.velocity()) > self.coord.ball_still:
             return
         robots = self._available(t, p)
         query = Query(ball, tuple(sorted(robots, key=lambda r: r.id)), tuple(p.opponents))
@@ -209,9 +199,8 @@ class Coordinator:
         if p.ball_age > 0.5 or last is None or ref is None:
             return False
         odo = p.odometry or (p.x, p.y, p.theta)
-        u, v = rotate(last[0] - ref[0], last[1] - ref[1], p.theta - odo[2])
-        u, v = u / self.case_tau[0], v / self.case_tau[1]
-        return u * u + v * v > self.coord.scope_margin**2
+        moved = rotate(last[0] - ref[0], last[1] - ref[1], p.theta - odo[2])
+        return not within_scope(*moved, self.case_tau, self.coord.scope_margin)
 
     # --- messages ---------------------------------------------------------------------------------------
 

@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 from casecoord.cases.library import Library
 from casecoord.cases.model import Dribble, GetBall, GoTo, Kick, Pass, Receive, Shoot, Wait
 from casecoord.config import CoordinationConfig, FieldConfig
-from casecoord.execution import PlannedAction, RolePlan, Transition, plan_case, walk_time
+from casecoord.execution import PlannedAction, RolePlan, Transition, plan_case, walk_time, within_scope
 from casecoord.messaging import Messenger, Outgoing
 from casecoord.percepts import Command, Perception
 from casecoord.protocol import Abort, Assign, Done, Go, Message, Ready, Status, TeamState
@@ -184,7 +184,7 @@ class RobotBrain:
         if b.ball is not None and b.ball_age < 1.0 and b.ball_odo is not None:
             own = b.ball_mean_odo or b.ball_odo
             fx, fy = b.field_point(*own)
-            if ((fx - m.ball[0]) / tau[0]) ** 2 + ((fy - m.ball[1]) / tau[1]) ** 2 <= self.coord.scope_margin**2:
+            if within_scope(fx - m.ball[0], fy - m.ball[1], tau, self.coord.scope_margin):
                 ref = own
         ex = Execution(m.exec_id, m.case_id, role, plan, m.ball, tau, t, ref, go_seen=executing,
                        execute_eta=max(pl.eta(self.coord.action_margin) for pl in plans.values()),
@@ -259,10 +259,9 @@ class RobotBrain:
             # the ball is gone when it was kicked away or when it is well outside the scope for a while (both
             # judged in the odometry frame, which localisation errors do not disturb)
             b = self.body
-            u, v = b.field_vector(b.ball_odo[0] - ex.ball_ref[0], b.ball_odo[1] - ex.ball_ref[1])
-            u, v = u / ex.tau[0], v / ex.tau[1]
+            moved = b.field_vector(b.ball_odo[0] - ex.ball_ref[0], b.ball_odo[1] - ex.ball_ref[1])
             kicked = b.ball_speed > self.coord.kicked_speed
-            if not kicked and u * u + v * v <= self.coord.scope_margin**2:
+            if not kicked and within_scope(*moved, ex.tau, self.coord.scope_margin):
                 ex.outside_since = None
             elif ex.outside_since is None:
                 ex.outside_since = t
@@ -276,8 +275,7 @@ class RobotBrain:
                 b = self.body
                 if b.ball is None or b.ball_age > 2.0:
                     return skills.Act(0.0, 0.0, 1.0)
-                err = b.bearing(*b.ball)
-                return skills.Act(0.0, 0.0, max(-1.0, min(1.0, 2.0 * err)) if abs(err) > 0.2 else 0.0)
+                return b.face(*b.ball, 0.2, limit=1.0)
             mates = {rid: (s.x, s.y, s.theta) for rid, s in self.mates.items()
                      if t - s.t <= self.coord.teammate_timeout and s.state == WAIT_INFO}
             return self.implicit.act(self.body, mates)

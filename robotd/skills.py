@@ -59,7 +59,6 @@ class Body:
         self.opponents: tuple[XY, ...] = ()
         self.odo = (0.0, 0.0, 0.0)  # the odometry pose (the believed pose when the body has no odometry)
         self.ball_model = BallModel(0.5)
-        self.ball_v: XY = (0.0, 0.0)  # field frame, from the odometry-frame track (localisation cannot move it)
 
     def update(self, p: Perception) -> None:
         self.t, self.x, self.y, self.theta = p.t, p.x, p.y, p.theta
@@ -68,13 +67,12 @@ class Body:
             self.hold_since = p.t
         self.holding = p.holding
         self.opponents = p.opponents
-        self.odo = p.odometry or (p.x, p.y, p.theta)
-        if p.ball_seen and p.ball is not None:
-            self.ball_model.see(p.t, self.odo, *relative((p.x, p.y, p.theta), *p.ball))
-            self.ball_v = rotate(*self.ball_model.velocity(), p.theta - self.odo[2])
-        elif p.ball_age > 0.5:
-            self.ball_model.clear()
-            self.ball_v = (0.0, 0.0)
+        self.odo = self.ball_model.observe(p)
+
+    @property
+    def ball_v(self) -> XY:
+        """The ball's velocity in field axes, from the odometry-frame track (localisation cannot move it)."""
+        return self.field_vector(*self.ball_model.velocity())
 
     @property
     def ball_odo(self) -> XY | None:
@@ -118,6 +116,14 @@ class Body:
 
     def distance(self, gx: float, gy: float) -> float:
         return math.hypot(gx - self.x, gy - self.y)
+
+    def face(self, gx: float, gy: float, deadband: float, limit: float | None = None) -> Act:
+        """Turn on the spot towards a field point; stand still once within ``deadband`` (rad) of it."""
+        err = self.bearing(gx, gy)
+        if abs(err) <= deadband:
+            return Act()
+        limit = self.turn if limit is None else limit
+        return Act(0.0, 0.0, max(-limit, min(limit, 2.0 * err)))
 
     def go(self, tx: float, ty: float, ttheta: float | None, speed: float | None = None) -> Act:
         f, left, turn = walk_to(self.x, self.y, self.theta, tx, ty, ttheta, speed=speed or self.speed,
@@ -177,10 +183,13 @@ class Skill:
 
 def pass_coming(body: Body, spot: XY, lane: float = 700.0) -> bool:
     """The ball rolls towards ``spot``: ahead of it, its path passes within ``lane`` of the spot."""
-    speed = body.ball_speed
-    if body.ball is None or speed < 400:
+    if body.ball is None:
         return False
-    vx, vy = body.ball_v[0] / speed, body.ball_v[1] / speed
+    vx, vy = body.ball_v
+    speed = math.hypot(vx, vy)
+    if speed < 400:
+        return False
+    vx, vy = vx / speed, vy / speed
     sx, sy = spot[0] - body.ball[0], spot[1] - body.ball[1]
     return sx * vx + sy * vy > 0 and abs(sx * vy - sy * vx) < lane
 
@@ -351,9 +360,8 @@ class Receive(Skill):
         if body.ball is None or body.ball_age > 1.5:  # not seen lately: at the spot, look where it comes from
             if body.distance(*self.spot) > 150:
                 return body.go(*self.spot, None)
-            look = self.origin or (0.0, 0.0)
-            err = body.bearing(*look)
-            return Act(0.0, 0.0, max(-body.turn, min(body.turn, 2.0 * err)) if abs(err) > 0.3 else 1.0)
+            act = body.face(*(self.origin or (0.0, 0.0)), 0.3)
+            return act if act.turn else Act(0.0, 0.0, 1.0)  # facing the passer and still unseen: scan
         bx, by = body.ball
         dist = body.distance(bx, by)
         vx, vy = body.ball_v
@@ -374,8 +382,7 @@ class Receive(Skill):
                 # at the spot, stand and face the ball: following a drifting belief would only walk it away
                 self.settled = self.settled or body.distance(*self.spot) < 150
                 if self.settled:
-                    err = body.bearing(bx, by)
-                    return Act(0.0, 0.0, max(-body.turn, min(body.turn, 2.0 * err)) if abs(err) > 0.15 else 0.0)
+                    return body.face(bx, by, 0.15)
                 return body.go(self.spot[0], self.spot[1], math.atan2(by - self.spot[1], bx - self.spot[0]))
         if speed > 400 and (body.x - bx) * vx + (body.y - by) * vy > 0 and dist > 500:
             ux, uy = vx / speed, vy / speed
