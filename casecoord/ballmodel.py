@@ -67,20 +67,28 @@ class BallModel:
     def add(self, t: float, x: float, y: float) -> None:
         """A sighting at ``(x, y)`` of the odometry frame. One further from the last than a kicked ball goes
         starts the track again (the ball was put back on the field, or picked up)."""
-        if self.samples:
-            lt, lx, ly = self.samples[-1]
+        samples = self.samples
+        if samples:
+            lt, lx, ly = samples[-1]
             if math.hypot(x - lx, y - ly) > self.JUMP + self.MAX_SPEED * (t - lt):
                 self.clear()
-        if not self.samples or t - self._t0 > 60.0:  # rebase, so that the sums stay small
+        if not samples or t - self._t0 > 60.0:  # rebase, so that the sums stay small
             self._t0 = t
             self._sums = [0.0] * 6
-            for sample in self.samples:
+            for sample in samples:
                 self._add(*sample, 1.0)
-        self.samples.append((t, x, y))
+        samples.append((t, x, y))
         self.last = (x, y)
-        self._add(t, x, y, 1.0)
-        while self.samples and self.samples[0][0] < t - self.window:
-            self._add(*self.samples.popleft(), -1.0)
+        s, r = self._sums, t - self._t0  # _add(t, x, y, 1.0), inlined: this runs every frame the ball is seen
+        s[0] += r
+        s[1] += x
+        s[2] += y
+        s[3] += r * r
+        s[4] += r * x
+        s[5] += r * y
+        cutoff = t - self.window
+        while samples[0][0] < cutoff:
+            self._add(*samples.popleft(), -1.0)
 
     def see(self, t: float, odometry: Pose, lx: float, ly: float) -> None:
         """A sighting ``(lx, ly)`` relative to the robot, whose odometry pose is ``odometry``."""

@@ -124,7 +124,8 @@ class Senses:
         holding = w.holder == i
         seen = False
         fov = math.radians(c.fov_half)
-        rel = self._relative(i, w.bx, w.by)
+        here = (w.x[i], w.y[i], math.cos(w.th[i]), math.sin(w.th[i]))  # the true pose, once per frame
+        rel = _relative(here, w.bx, w.by)
         if holding or (rel[2] <= c.max_range and abs(rel[3]) <= fov):
             sd = c.ball_noise + c.ball_noise_per_m * rel[2] / 1000.0
             lx, ly = rel[0] + normal(sd), rel[1] + normal(sd)
@@ -137,7 +138,7 @@ class Senses:
             for j in range(len(w.ids)):
                 if j == i:
                     continue
-                r = self._relative(i, w.x[j], w.y[j])
+                r = _relative(here, w.x[j], w.y[j])
                 if r[2] > c.max_range or abs(r[3]) > fov:
                     continue
                 sd = 2 * c.ball_noise + c.ball_noise_per_m * r[2] / 1000.0
@@ -151,10 +152,11 @@ class Senses:
         return Perception(w.ids[i], w.t, w.frame, px, py, pth, self.last_ball[i], seen, age, holding,
                           tuple(mates), tuple(opps), self._odometry(i))
 
-    def _relative(self, i: int, x: float, y: float) -> tuple[float, float, float, float]:
-        """(x, y) in robot i's true frame: local x, local y, distance, bearing."""
-        w = self.world
-        dx, dy = x - w.x[i], y - w.y[i]
-        c, s = math.cos(w.th[i]), math.sin(w.th[i])
-        lx, ly = c * dx + s * dy, -s * dx + c * dy
-        return lx, ly, math.hypot(lx, ly), math.atan2(ly, lx)
+
+def _relative(here: tuple[float, float, float, float], x: float, y: float) -> tuple[float, float, float, float]:
+    """(x, y) in a robot's true frame, given as (x, y, cos, sin of the heading): local x, local y, distance,
+    bearing."""
+    rx, ry, c, s = here
+    dx, dy = x - rx, y - ry
+    lx, ly = c * dx + s * dy, -s * dx + c * dy
+    return lx, ly, math.hypot(lx, ly), math.atan2(ly, lx)

@@ -52,10 +52,9 @@ class Implicit:
         best = min(times, key=lambda r: (times[r], r))
         if self.attacker not in times or times[best] < times[self.attacker] - HYSTERESIS:
             self.attacker = best
-        order = sorted(times, key=lambda r: (times[r], r))
         if self.attacker == self.me:
             return "attacker"
-        if len(order) >= 3 and order[-1] == self.me:
+        if len(times) >= 3 and max(times, key=lambda r: (times[r], r)) == self.me:  # the slowest of three or more
             return "defender"
         return "supporter"
 
