@@ -90,16 +90,16 @@ class BallModel:
         while samples[0][0] < cutoff:
             self._add(*samples.popleft(), -1.0)
 
-    def see(self, t: float, odometry: Pose, lx: float, ly: float) -> None:
-        """A sighting ``(lx, ly)`` relative to the robot, whose odometry pose is ``odometry``."""
-        self.add(t, *to_frame(odometry, lx, ly))
-
     def observe(self, p: Perception) -> Pose:
         """Take one frame's perception: its sighting, if the ball was seen; forget the track once the ball has
         been out of sight for half a second. Returns the odometry pose (the believed pose without odometry)."""
         odo = p.odometry or (p.x, p.y, p.theta)
-        if p.ball_seen and p.ball is not None:
-            self.see(p.t, odo, *relative((p.x, p.y, p.theta), *p.ball))
+        if p.ball_seen and p.ball is not None:  # the sighting relative to the robot, then into the odometry frame
+            dx, dy = p.ball[0] - p.x, p.ball[1] - p.y
+            c, s = math.cos(p.theta), math.sin(p.theta)
+            lx, ly = c * dx + s * dy, -s * dx + c * dy
+            c, s = math.cos(odo[2]), math.sin(odo[2])
+            self.add(p.t, odo[0] + c * lx - s * ly, odo[1] + s * lx + c * ly)
         elif p.ball_age > 0.5:
             self.clear()
         return odo

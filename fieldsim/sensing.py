@@ -27,12 +27,33 @@ class Normals:
         self._i = 0
 
     def __call__(self, sd: float = 1.0) -> float:
-        if self._i >= len(self._buf):
-            self._buf = self._rng.standard_normal(self._batch).tolist()
-            self._i = 0
-        v = self._buf[self._i]
-        self._i += 1
-        return v * sd
+        i = self._i
+        if i >= len(self._buf):
+            self._refill()
+            i = 0
+        self._i = i + 1
+        return self._buf[i] * sd
+
+    def pair(self, sd: float) -> tuple[float, float]:
+        """The next two numbers of the stream, scaled (the same numbers as two calls)."""
+        i = self._i
+        if i + 2 > len(self._buf):
+            return self(sd), self(sd)
+        self._i = i + 2
+        buf = self._buf
+        return buf[i] * sd, buf[i + 1] * sd
+
+    def triple(self, sd: float) -> tuple[float, float, float]:
+        """The next three numbers of the stream, scaled (the same numbers as three calls)."""
+        i = self._i
+        if i + 3 > len(self._buf):
+            return self(sd), self(sd), self(sd)
+        self._i = i + 3
+        buf = self._buf
+        return buf[i] * sd, buf[i + 1] * sd, buf[i + 2] * sd
+
+    def _refill(self) -> None:
+        self._buf = self._rng.standard_normal(self._batch).tolist()
 
 
 class Localiser:
@@ -49,6 +70,7 @@ class Localiser:
         self.episode_start = -1.0
         self.target = (0.0, 0.0, 0.0)
         self.episodes = 0
+        self._noise_theta = math.radians(config.noise_theta)
 
     def bias(self, t: float) -> tuple[float, float, float]:
         if self.episode_start < 0:
@@ -68,11 +90,15 @@ class Localiser:
             self.episodes += 1
             self.target = (rng.gauss(0.0, c.drift_xy), rng.gauss(0.0, c.drift_xy),
                            math.radians(rng.gauss(0.0, c.drift_theta)))
-        bx, by, bth = self.bias(t)
-        n = self.normal
-        th = theta + bth + math.radians(n(c.noise_theta))
+        if self.episode_start < 0:
+            bx = by = bth = 0.0
+        else:
+            bx, by, bth = self.bias(t)
+        nth, nx, ny = self.normal.triple(1.0)
+        th = theta + bth + self._noise_theta * nth
         th = (th + math.pi) % (2 * math.pi) - math.pi
-        return (x + bx + n(c.noise_xy), y + by + n(c.noise_xy), th)
+        sd = c.noise_xy
+        return (x + bx + sd * nx, y + by + sd * ny, th)
 
 
 class Senses:
@@ -89,6 +115,7 @@ class Senses:
             Localiser(self.loc_config, random.Random(f"{seed}:loc:{ids[i]}"), Normals(f"{seed}:locn:{ids[i]}"))
             for i in range(n)
         ]
+        self._fov = math.radians(self.config.fov_half)
         self.normals = [Normals(f"{seed}:see:{world.ids[i]}") for i in range(n)]
         self.last_ball: list[tuple[float, float] | None] = [None] * n
         self.last_seen = [-math.inf] * n
@@ -108,8 +135,8 @@ class Senses:
             c, s = math.cos(th0), math.sin(th0)
             fwd, left = c * dx + s * dy, -s * dx + c * dy
             dth = (th - th0 + math.pi) % (2 * math.pi) - math.pi
-            k, normal = self.loc_config.odometry_noise, self._odo_normals[i]
-            fwd, left, dth = fwd * (1 + normal(k)), left * (1 + normal(k)), dth * (1 + normal(k))
+            ef, el, eth = self._odo_normals[i].triple(self.loc_config.odometry_noise)
+            fwd, left, dth = fwd * (1 + ef), left * (1 + el), dth * (1 + eth)
             c, s = math.cos(oth), math.sin(oth)
             ox, oy = ox + c * fwd - s * left, oy + s * fwd + c * left
             oth = (oth + dth + math.pi) % (2 * math.pi) - math.pi
@@ -123,12 +150,13 @@ class Senses:
         cp, sp = math.cos(pth), math.sin(pth)
         holding = w.holder == i
         seen = False
-        fov = math.radians(c.fov_half)
+        fov = self._fov
         here = (w.x[i], w.y[i], math.cos(w.th[i]), math.sin(w.th[i]))  # the true pose, once per frame
         rel = _relative(here, w.bx, w.by)
         if holding or (rel[2] <= c.max_range and abs(rel[3]) <= fov):
             sd = c.ball_noise + c.ball_noise_per_m * rel[2] / 1000.0
-            lx, ly = rel[0] + normal(sd), rel[1] + normal(sd)
+            nx, ny = normal.pair(sd)
+            lx, ly = rel[0] + nx, rel[1] + ny
             self.last_ball[i] = (px + cp * lx - sp * ly, py + sp * lx + cp * ly)
             self.last_seen[i] = w.t
             seen = True
@@ -142,7 +170,8 @@ class Senses:
                 if r[2] > c.max_range or abs(r[3]) > fov:
                     continue
                 sd = 2 * c.ball_noise + c.ball_noise_per_m * r[2] / 1000.0
-                lx, ly = r[0] + normal(sd), r[1] + normal(sd)
+                nx, ny = normal.pair(sd)
+                lx, ly = r[0] + nx, r[1] + ny
                 gx, gy = px + cp * lx - sp * ly, py + sp * lx + cp * ly
                 if w.team[j] == w.team[i]:
                     mates.append((w.ids[j], gx, gy))

@@ -8,8 +8,10 @@ between the two on the same robot take a lossless local link (one frame).
 
 from __future__ import annotations
 
+import gc
 import heapq
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -24,6 +26,21 @@ from retrieverd.core import Coordinator
 from robotd.core import RobotBrain
 
 COORDINATOR = "c"
+
+
+@contextmanager
+def long_run() -> Iterator[None]:
+    """A long simulation: the objects made before it (library, config, modules) leave the collector's scans,
+    and the young generation is collected less often (a frame makes many short-lived tuples, few cycles)."""
+    gc.collect()
+    gc.freeze()
+    thresholds = gc.get_threshold()
+    gc.set_threshold(50_000, *thresholds[1:])
+    try:
+        yield
+    finally:
+        gc.set_threshold(*thresholds)
+        gc.unfreeze()
 
 
 @dataclass

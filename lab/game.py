@@ -21,7 +21,7 @@ from casecoord.config import CoordinationConfig, FieldConfig
 from casecoord.messaging import MessagingConfig
 from fieldsim.referee import CLASSES
 from fieldsim.sim import paper_lineup
-from lab.engine import Engine
+from lab.engine import Engine, long_run
 
 PAPER_PERCENT = {"cbr": {"pass": 43.0, "to_goal": 31.0, "free": 26.0},
                  "implicit": {"pass": 15.0, "to_goal": 37.0, "free": 48.0}}
@@ -59,11 +59,12 @@ def play(
     eng = Engine(config, library, paper_lineup(2, 0), coord or CoordinationConfig(), messaging or MessagingConfig(),
                  channel or ChannelConfig(), seed=seed, cbr=mode == "cbr", behaviours=True, on_message=log)
     frames = round(minutes * 60 / config.sim.dt)
-    t0 = time.perf_counter()
     step = eng.step
-    for _ in range(frames):
-        step()
-    wall = time.perf_counter() - t0
+    with long_run():
+        t0 = time.perf_counter()
+        for _ in range(frames):
+            step()
+        wall = time.perf_counter() - t0
     own = eng.sim.referee.counts["own"]
     records = eng.coordinator.records
     outcomes = Counter(r.outcome or "running" for r in records)

@@ -22,7 +22,7 @@ from casecoord.config import CoordinationConfig, FieldConfig
 from casecoord.messaging import MessagingConfig
 from casecoord.retrieval.common import adapted_positions
 from fieldsim.world import RobotSpec
-from lab.engine import Engine
+from lab.engine import Engine, long_run
 
 OUTCOMES = ("success", "timeout", "network", "lost_case")
 TRIAL_LIMIT = 90.0  # simulated seconds before a trial that never ends is stopped
@@ -150,34 +150,35 @@ def run_trials(
     lib = trial_library(library)
     results = []
     traffic: Counter[str] = Counter()
-    for k in range(n):
-        hook = (lambda m, k=k: log({**m, "trial": k})) if log else None
-        eng, entry = build_trial(lib, config, k, messaging, channel, seed, coord, hook)
-        eng.run(TRIAL_LIMIT, _finished)
-        recs = eng.coordinator.records
-        robot_outcomes = {rid: [o.outcome for o in b.outcomes] for rid, b in eng.brains.items()}
-        details = {rid: [o.detail for o in b.outcomes] for rid, b in eng.brains.items()}
-        if not recs:
-            result = TrialResult(k, None, entry.id, "timeout", "no case was retrieved", eng.t, robot_outcomes,
-                                 details=details)
-        else:
-            rec = recs[0]
-            outcome = "network" if rec.outcome == "refused" else (rec.outcome or "timeout")
-            finals = {o[-1] if o else None for o in robot_outcomes.values()}
-            stuck = not rec.outcome or any(b.state != "WAIT_INFO" for b in eng.brains.values())
-            result = TrialResult(k, rec.case_id, entry.id, outcome, rec.detail or "did not end", eng.t,
-                                 robot_outcomes, agreed=finals == {rec.outcome}, stuck=stuck, details=details)
-        if log is not None:
-            for tr in eng.transitions():
-                log({"t": tr.t, "event": "transition", "robot": tr.robot, "from": tr.old, "to": tr.new,
-                     "why": tr.why, "trial": k})
-            log({"t": eng.t, "event": "trial", "trial": k, "case": result.case_id, "outcome": result.outcome,
-                 "detail": result.detail})
-        for sender, count in eng.traffic.sent.items():
-            traffic["sent"] += count
-            traffic["bytes"] += eng.traffic.bytes[sender]
-        traffic["dropped"] += eng.traffic.dropped
-        results.append(result)
-        if progress:
-            progress(k, result)
+    with long_run():
+        for k in range(n):
+            hook = (lambda m, k=k: log({**m, "trial": k})) if log else None
+            eng, entry = build_trial(lib, config, k, messaging, channel, seed, coord, hook)
+            eng.run(TRIAL_LIMIT, _finished)
+            recs = eng.coordinator.records
+            robot_outcomes = {rid: [o.outcome for o in b.outcomes] for rid, b in eng.brains.items()}
+            details = {rid: [o.detail for o in b.outcomes] for rid, b in eng.brains.items()}
+            if not recs:
+                result = TrialResult(k, None, entry.id, "timeout", "no case was retrieved", eng.t, robot_outcomes,
+                                     details=details)
+            else:
+                rec = recs[0]
+                outcome = "network" if rec.outcome == "refused" else (rec.outcome or "timeout")
+                finals = {o[-1] if o else None for o in robot_outcomes.values()}
+                stuck = not rec.outcome or any(b.state != "WAIT_INFO" for b in eng.brains.values())
+                result = TrialResult(k, rec.case_id, entry.id, outcome, rec.detail or "did not end", eng.t,
+                                     robot_outcomes, agreed=finals == {rec.outcome}, stuck=stuck, details=details)
+            if log is not None:
+                for tr in eng.transitions():
+                    log({"t": tr.t, "event": "transition", "robot": tr.robot, "from": tr.old, "to": tr.new,
+                         "why": tr.why, "trial": k})
+                log({"t": eng.t, "event": "trial", "trial": k, "case": result.case_id, "outcome": result.outcome,
+                     "detail": result.detail})
+            for sender, count in eng.traffic.sent.items():
+                traffic["sent"] += count
+                traffic["bytes"] += eng.traffic.bytes[sender]
+            traffic["dropped"] += eng.traffic.dropped
+            results.append(result)
+            if progress:
+                progress(k, result)
     return TrialsReport(results, messaging.mode, channel, seed, traffic)

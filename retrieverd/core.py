@@ -84,7 +84,8 @@ class Coordinator:
     def step(self, p: Perception, inbox: list[Message]) -> list[Outgoing]:
         t = p.t
         self._out = []
-        self._ball_model.observe(p)  # the ball as the retriever robot sees it, in its odometry frame
+        if self.active:
+            self._ball_model.observe(p)  # the ball as the retriever robot sees it, in its odometry frame
         for m in inbox:
             msg, acks = self.messenger.receive(t, m)
             self._out += acks

@@ -44,17 +44,16 @@ class Implicit:
         if body.ball is None:
             return self.role
         bx, by = body.ball
-        times = {self.me: time_to_ball(body.x, body.y, body.theta, bx, by, self.config)}
-        if body.holding:
-            times[self.me] = -1.0
-        for rid, (x, y, th) in mates.items():
-            times[rid] = time_to_ball(x, y, th, bx, by, self.config)
-        best = min(times, key=lambda r: (times[r], r))
-        if self.attacker not in times or times[best] < times[self.attacker] - HYSTERESIS:
+        c = self.config
+        mine = -1.0 if body.holding else time_to_ball(body.x, body.y, body.theta, bx, by, c)
+        times = [(mine, self.me)] + [(time_to_ball(x, y, th, bx, by, c), rid) for rid, (x, y, th) in mates.items()]
+        best_t, best = min(times)
+        current = next((tt for tt, rid in times if rid == self.attacker), None)
+        if current is None or best_t < current - HYSTERESIS:
             self.attacker = best
         if self.attacker == self.me:
             return "attacker"
-        if len(times) >= 3 and max(times, key=lambda r: (times[r], r)) == self.me:  # the slowest of three or more
+        if len(times) >= 3 and max(times)[1] == self.me:  # the slowest of three or more
             return "defender"
         return "supporter"
 
