@@ -296,7 +296,8 @@ def _setting(args: argparse.Namespace) -> tuple[Library, Any, Any]:
 
 
 def cmd_trials(args: argparse.Namespace) -> int:
-    from lab.experiments import print_trials, protocol_settings
+    from casecoord.team import protocol_settings
+    from lab.experiments import print_trials
     from lab.trials import OUTCOMES, run_trials
 
     lib, config, channel = _setting(args)
@@ -322,7 +323,7 @@ def cmd_trials(args: argparse.Namespace) -> int:
 
 
 def cmd_game(args: argparse.Namespace) -> int:
-    from lab.experiments import protocol_settings
+    from casecoord.team import protocol_settings
     from lab.game import game_json, play, plot_game, print_game
 
     lib, config, channel = _setting(args)

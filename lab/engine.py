@@ -20,12 +20,11 @@ from casecoord.channel import Channel, ChannelConfig
 from casecoord.config import CoordinationConfig, FieldConfig
 from casecoord.messaging import MessagingConfig, Messenger, Outgoing
 from casecoord.protocol import Message, encode
+from casecoord.team import COORDINATOR
 from fieldsim.sim import Simulation
 from fieldsim.world import OWN, Event, RobotSpec
 from retrieverd.core import Coordinator
 from robotd.core import RobotBrain
-
-COORDINATOR = "c"
 
 
 @contextmanager

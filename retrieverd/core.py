@@ -97,6 +97,16 @@ class Coordinator:
         return self._out
 
 
+    def robot_lost(self, t: float, robot: str) -> list[Outgoing]:
+        """A teammate is gone (its daemon's liveliness token vanished): forget its team state, and abort at once
+        the execution it plays in. Returns the messages to send."""
+        self._out = []
+        self.mates.pop(robot, None)
+        rec = self.record
+        if rec is not None and not rec.outcome and robot in rec.robots and self.state in (WAIT_SYNC, EXECUTE):
+            self._fail(t, "network", f"robot {robot} is gone (its liveliness token vanished)")
+        return self._out
+
     def _ball(self, t: float, p: Perception) -> tuple[float, float] | None:
         """Its own ball estimate while recent (one frame of reference, no jumps between robots' localisation
         errors), else the freshest of the teammates'."""

@@ -1,0 +1,151 @@
+"""What every daemon shares: its command line, structured logs, the team config check, joining the bus with a
+liveliness token and an info record, and a clean exit on SIGTERM/SIGINT (exit 0, token gone)."""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+import logging
+import os
+import signal
+import sys
+import time
+from collections.abc import Awaitable, Callable
+from typing import Any
+
+from casecoord.bus import Bus, Keys
+from casecoord.team import Team, TeamError, load_team
+
+VERSION = "0.5"
+
+
+class _JsonFormatter(logging.Formatter):
+    def format(self, record: logging.LogRecord) -> str:
+        out: dict[str, Any] = {"ts": round(record.created, 3), "level": record.levelname.lower(),
+                               "daemon": record.name, "msg": record.getMessage()}
+        out.update(getattr(record, "fields", {}))
+        return json.dumps(out, separators=(",", ":"))
+
+
+class _TextFormatter(logging.Formatter):
+    def format(self, record: logging.LogRecord) -> str:
+        fields = getattr(record, "fields", {})
+        extra = "".join(f" {k}={v}" for k, v in fields.items())
+        return f"{time.strftime('%H:%M:%S', time.localtime(record.created))} {record.name} " \
+               f"{record.levelname.lower()}: {record.getMessage()}{extra}"
+
+
+class Log:
+    """Structured log lines: ``log.info("msg", key=value, ...)``."""
+
+    def __init__(self, name: str, fmt: str = "text", level: str = "info") -> None:
+        self.logger = logging.getLogger(name)
+        self.logger.handlers.clear()
+        handler = logging.StreamHandler(sys.stderr)
+        handler.setFormatter(_JsonFormatter() if fmt == "json" else _TextFormatter())
+        self.logger.addHandler(handler)
+        self.logger.setLevel(level.upper())
+        self.logger.propagate = False
+
+    def _log(self, level: int, msg: str, fields: dict[str, Any]) -> None:
+        self.logger.log(level, msg, extra={"fields": fields})
+
+    def debug(self, msg: str, **fields: Any) -> None:
+        self._log(logging.DEBUG, msg, fields)
+
+    def info(self, msg: str, **fields: Any) -> None:
+        self._log(logging.INFO, msg, fields)
+
+    def warning(self, msg: str, **fields: Any) -> None:
+        self._log(logging.WARNING, msg, fields)
+
+    def error(self, msg: str, **fields: Any) -> None:
+        self._log(logging.ERROR, msg, fields)
+
+
+class Throttle:
+    """Log a repeated problem once per burst: the first time, then a count at most every ``period`` seconds."""
+
+    def __init__(self, log: Log, period: float = 5.0) -> None:
+        self.log, self.period = log, period
+        self._last: dict[str, float] = {}
+        self._count: dict[str, int] = {}
+
+    def warn(self, what: str, **fields: Any) -> None:
+        now = time.monotonic()
+        self._count[what] = self._count.get(what, 0) + 1
+        if now - self._last.get(what, -1e9) >= self.period:
+            self.log.warning(what, count=self._count[what], **fields)
+            self._last[what] = now
+            self._count[what] = 0
+
+
+def base_parser(prog: str, description: str) -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog=prog, description=description)
+    p.add_argument("--config", default="config/team.toml", help="the team config (default config/team.toml)")
+    p.add_argument("--log-format", choices=("text", "json"), default="text")
+    p.add_argument("--log-level", choices=("debug", "info", "warning", "error"), default="info")
+    return p
+
+
+def load_or_exit(path: str, log: Log) -> Team:
+    """The team config, or exit 2 with the full report of what is wrong."""
+    try:
+        return load_team(path)
+    except TeamError as exc:
+        log.error("refusing to start: invalid configuration", config=path)
+        print(str(exc), file=sys.stderr)
+        raise SystemExit(2) from None
+
+
+class Node:
+    """A daemon's presence on the bus: the session, its liveliness token ``alive/<role>/<id>`` and its info
+    record ``info/<role>/<id>`` (library digest, version, pid), republished every second."""
+
+    def __init__(self, team: Team, role: str, ident: str, log: Log, bus: Bus | None = None) -> None:
+        self.team, self.role, self.ident, self.log = team, role, ident, log
+        self.keys = Keys(team.name)
+        self.bus = bus or Bus(team.file.bus)
+        self.started = time.time()
+
+    @property
+    def info(self) -> dict[str, Any]:
+        return {"role": self.role, "id": self.ident, "digest": self.team.library.digest, "version": VERSION,
+                "pid": os.getpid(), "cases": len(self.team.library.entries)}
+
+    async def join(self, timeout: float = 10.0) -> None:
+        await self.bus.open()
+        if self.team.file.bus.connect and not await self.bus.wait_connected(timeout):
+            await self.bus.close()
+            self.log.error("cannot reach the Zenoh network", connect=",".join(self.team.file.bus.connect))
+            raise SystemExit(3)
+
+    def announce(self) -> None:
+        """Declare the liveliness token: call once the subscriptions are in place."""
+        self.bus.token(self.keys.alive(self.role, self.ident))
+        self.bus.put_json(self.keys.info(self.role, self.ident), self.info)
+        self.log.info("up", role=self.role, id=self.ident, digest=self.team.library.digest[:16],
+                      team=self.team.name)
+
+    async def heartbeat(self) -> None:
+        while True:
+            await asyncio.sleep(1.0)
+            self.bus.put_json(self.keys.info(self.role, self.ident), self.info)
+
+    async def leave(self) -> None:
+        await self.bus.close()
+
+
+def run(main: Callable[[asyncio.Event], Awaitable[None]]) -> int:
+    """Run a daemon's main coroutine until it returns or SIGTERM/SIGINT arrives; exit code 0 on a signal."""
+
+    async def _wrapper() -> None:
+        stop = asyncio.Event()
+        loop = asyncio.get_running_loop()
+        for sig in (signal.SIGTERM, signal.SIGINT):
+            loop.add_signal_handler(sig, stop.set)
+        await main(stop)
+
+    asyncio.run(_wrapper())
+    return 0

@@ -1,0 +1,154 @@
+"""A team's configuration for the daemons (``config/team.toml``): who plays, how they connect, what they play.
+
+Paths in the file are relative to the file's own directory. :func:`load_team` validates the file, the field and
+retrieval configs it names and the case library, and raises :class:`TeamError` with every problem found, so a
+daemon can refuse to start with the full report.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal
+
+from pydantic import Field, ValidationError, model_validator
+
+from casecoord.bus import BusConfig
+from casecoord.cases import Library, LibraryError, load_library
+from casecoord.channel import ChannelConfig
+from casecoord.config import (
+    ConfigError,
+    CoordinationConfig,
+    FieldConfig,
+    RetrievalConfig,
+    _Strict,
+    load_field_config,
+    load_retrieval_config,
+)
+from casecoord.messaging import MessagingConfig
+
+COORDINATOR = "c"  # the coordinator's message endpoint (it runs on the retriever robot)
+
+
+def protocol_settings(protocol: str, deadlines: str | None = None) -> tuple[MessagingConfig, CoordinationConfig]:
+    """What ``--protocol`` means: ``simple`` is the paper's layer (each message once, fixed deadlines);
+    ``reliable`` is ours (acks, retransmission, re-announcement, and progress-aware deadlines).
+    ``deadlines`` overrides the protocol's choice of deadlines."""
+    chosen = deadlines or ("progress" if protocol == "reliable" else "fixed")
+    return MessagingConfig(mode=protocol), CoordinationConfig(deadlines=chosen)
+
+
+class TeamSection(_Strict):
+    name: str = Field("blue", pattern=r"^[A-Za-z0-9_-]{1,32}$")  # the key-expression chunk casecoord/<name>/...
+    robots: tuple[str, ...] = ("1", "2")
+    retriever: str = "1"  # the robot that runs the coordinator
+
+    @model_validator(mode="after")
+    def _retriever_plays(self) -> TeamSection:
+        if len(set(self.robots)) != len(self.robots) or not self.robots:
+            raise ValueError(f"robots must be distinct and not empty, got {list(self.robots)}")
+        for r in self.robots:
+            if not r.isalnum() or r == COORDINATOR:
+                raise ValueError(f"robot id {r!r}: letters and digits only, and not {COORDINATOR!r}")
+        if self.retriever not in self.robots:
+            raise ValueError(f"retriever {self.retriever!r} is not one of the robots {list(self.robots)}")
+        return self
+
+
+class PlaySection(_Strict):
+    mode: Literal["cbr", "implicit"] = "cbr"  # implicit: the retriever never retrieves
+    protocol: Literal["simple", "reliable"] = "reliable"
+    deadlines: Literal["fixed", "progress"] | None = None  # default: the protocol's
+    seed: int = 1
+
+
+class SimSection(_Strict):
+    lockstep: bool = True  # a frame advances once every participant answered the previous one
+    speed: float = Field(1.0, gt=0, le=1000)  # real-time mode: sim seconds per wall second
+    minutes: float | None = Field(None, gt=0)  # stop (and report) after this much sim time; None: run on
+    answer_timeout: float = Field(2.0, gt=0)  # s (wall) a lockstep frame waits for a silent participant
+    start_timeout: float = Field(30.0, gt=0)  # s (wall) to wait for every configured participant at the start
+
+
+class PathsSection(_Strict):
+    field: str = "field.toml"
+    retrieval: str = "retrieval.toml"
+    cases: tuple[str, ...] = ("../cases",)
+
+
+class TeamFile(_Strict):
+    team: TeamSection = TeamSection()
+    bus: BusConfig = BusConfig()
+    play: PlaySection = PlaySection()
+    sim: SimSection = SimSection()
+    paths: PathsSection = PathsSection()
+    channel: ChannelConfig = ChannelConfig(latency=0.0, jitter=0.0)  # fault injection on send; default: none
+
+
+class TeamError(Exception):
+    """A team configuration that cannot be used; the message lists every problem with its file."""
+
+
+@dataclass(frozen=True)
+class Team:
+    path: Path
+    file: TeamFile
+    field: FieldConfig
+    library: Library
+    messaging: MessagingConfig
+    coord: CoordinationConfig
+
+    @property
+    def name(self) -> str:
+        return self.file.team.name
+
+
+def _resolve(base: Path, p: str) -> Path:
+    q = Path(p)
+    return q if q.is_absolute() else base / q
+
+
+def load_team(path: str | Path) -> Team:
+    path = Path(path)
+    try:
+        with path.open("rb") as fh:
+            raw = tomllib.load(fh)
+    except FileNotFoundError:
+        raise TeamError(f"{path}: no such file") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise TeamError(f"{path}: {exc}") from None
+    try:
+        tf = TeamFile.model_validate(raw)
+    except ValidationError as exc:
+        raise TeamError("\n".join(f"{path}: {'.'.join(str(p) for p in e['loc'])}: {e['msg']}"
+                                  for e in exc.errors())) from None
+    base = path.parent
+    problems: list[str] = []
+    field_cfg, retrieval = FieldConfig(), RetrievalConfig()
+    for what, loader in (("field", load_field_config), ("retrieval", load_retrieval_config)):
+        p = _resolve(base, getattr(tf.paths, what))
+        if not p.exists():
+            problems.append(f"{path}: paths.{what}: {p} does not exist")
+            continue
+        try:
+            if what == "field":
+                field_cfg = loader(p)
+            else:
+                retrieval = loader(p)
+        except ConfigError as exc:
+            problems.append(str(exc))
+    cases = [_resolve(base, c) for c in tf.paths.cases]
+    for c in cases:
+        if not c.exists():
+            problems.append(f"{path}: paths.cases: {c} does not exist")
+    library = None
+    if not problems:
+        try:
+            library = load_library(cases, field_cfg, retrieval)
+        except LibraryError as exc:
+            problems.append(exc.report())
+    if problems:
+        raise TeamError("\n".join(problems))
+    messaging, coord = protocol_settings(tf.play.protocol, tf.play.deadlines)
+    return Team(path, tf, field_cfg, library, messaging, coord)

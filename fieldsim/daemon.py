@@ -1,0 +1,218 @@
+"""``fieldsim --config config/team.toml [--lockstep | --realtime --speed X] [--minutes M]``: the simulated field
+as a daemon, in the paper's experiment-2 setting (the team in its defence area, the ball at the centre).
+
+Each frame it publishes every robot's perception on ``perception/<id>`` and takes their commands from
+``command/<id>``.
+
+* Lockstep (like rcssserver's synch mode): a frame advances only once every registered participant answered
+  the previous one. The participants are the robots and the retriever whose liveliness tokens are alive. A robot
+  answers with its command, the retriever on ``sync/retriever``. A participant silent for ``answer_timeout``
+  is skipped for that frame, and a robot without a command stands. So games run as fast as the processes allow.
+* Real time: frames are paced by the wall clock times ``--speed``; the latest command of each robot applies,
+  and a robot silent for half a second stands.
+
+After ``--minutes`` of simulated time it stops, publishes its final report on ``report/fieldsim/<id>``, and
+waits for SIGTERM.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import sys
+import time
+
+from casecoord.daemon import Log, Node, Throttle, base_parser, load_or_exit, run
+from casecoord.percepts import Command, ContractError, decode_command, encode_perception
+from casecoord.team import Team
+from fieldsim.referee import CLASSES
+from fieldsim.sim import Simulation, paper_lineup
+from fieldsim.world import RobotSpec
+
+IDENT = "field"
+CLOCK_EVERY = 15  # frames between clock messages
+
+
+def lineup(team: Team) -> list[RobotSpec]:
+    """The paper's lineup with the team's robot ids."""
+    robots = team.file.team.robots
+    specs = paper_lineup(len(robots), 0)
+    return [RobotSpec(rid, s.team, s.x, s.y, s.theta) for rid, s in zip(robots, specs, strict=True)]
+
+
+class FieldDaemon:
+    def __init__(self, team: Team, log: Log, lockstep: bool, speed: float, minutes: float | None) -> None:
+        self.team, self.log = team, log
+        self.lockstep, self.speed, self.minutes = lockstep, speed, minutes
+        self.robots = list(team.file.team.robots)
+        self.sim = Simulation(team.field, lineup(team), seed=team.file.play.seed)
+        self.node = Node(team, "fieldsim", IDENT, log)
+        self.keys = self.node.keys
+        self.throttle = Throttle(log)
+        self.alive: set[str] = set()  # robot ids, and "retriever"
+        self.skipped = 0  # participant-frames that timed out
+        self.stale = 0  # commands for another frame
+        self.rejected = 0
+        self.wall = 0.0
+        self.finished = False
+        self._last_cmd: dict[str, float] = {}
+
+    def report(self) -> dict:
+        own = self.sim.referee.counts["own"]
+        return {"role": "fieldsim", "id": IDENT, "t": round(self.sim.t, 4), "frames": self.sim.world.frame,
+                "final": self.finished, "kicks": {k: own[k] for k in CLASSES}, "goals": own["to_goal"],
+                "wall_s": round(self.wall, 3), "lockstep": self.lockstep, "skipped": self.skipped,
+                "stale": self.stale, "rejected": self.rejected}
+
+    def _liveliness(self, samples: list[tuple[str, bytes]]) -> None:
+        for key, change in samples:
+            parts = key.split("/")
+            who = parts[-1] if parts[-2] == "robot" else "retriever"
+            if change == b"+":
+                self.alive.add(who)
+            else:
+                self.alive.discard(who)
+            self.log.info("participant " + ("up" if change == b"+" else "gone"), who=who)
+
+    def _control(self, samples: list[tuple[str, bytes]]) -> None:
+        for _, data in samples:
+            try:
+                op = json.loads(data)
+            except ValueError:
+                self.throttle.warn("malformed control message")
+                continue
+            if op.get("op") == "report":
+                self.node.bus.put_json(self.keys.report("fieldsim", IDENT), {**self.report(), "request": op.get("id")})
+
+    def _commands(self, samples: list[tuple[str, bytes]], frame: int | None) -> tuple[dict[str, Command], set[str]]:
+        """Decoded commands by robot (for ``frame``, or any in real time) and the participants that answered."""
+        cmds: dict[str, Command] = {}
+        answered: set[str] = set()
+        for key, data in samples:
+            if "/sync/" in key:
+                if frame is None or int.from_bytes(data[:8], "little") == frame:
+                    answered.add("retriever")
+                continue
+            rid = self.keys.last(key)
+            try:
+                c = decode_command(data)
+            except ContractError as exc:
+                self.rejected += 1
+                self.throttle.warn("command rejected", robot=rid, why=str(exc)[:120])
+                continue
+            if c.robot != rid or rid not in self.robots:
+                self.rejected += 1
+                self.throttle.warn("command under another robot's key", key=key, robot=c.robot)
+                continue
+            if frame is not None and c.frame != frame:
+                self.stale += 1
+                continue
+            cmds[rid] = c
+            answered.add(rid)
+        return cmds, answered
+
+    def _publish(self) -> int:
+        sim, bus, keys = self.sim, self.node.bus, self.keys
+        for rid in self.robots:
+            bus.put(keys.perception(rid), encode_perception(sim.perceive(rid)))
+        frame = sim.world.frame
+        if frame % CLOCK_EVERY == 0:
+            own = sim.referee.counts["own"]
+            bus.put_json(keys.clock, {"t": round(sim.t, 3), "frame": frame, "kicks": {k: own[k] for k in CLASSES}})
+        return frame
+
+    def _apply(self, cmds: dict[str, Command], now: float) -> None:
+        for rid in self.robots:
+            c = cmds.get(rid)
+            if c is not None:
+                self._last_cmd[rid] = now
+                self.sim.apply(c)
+            elif self.lockstep or now - self._last_cmd.get(rid, -1e9) > 0.5:
+                self.sim.apply(Command(rid, self.sim.world.frame))  # no brain: stand
+        self.sim.step()
+
+    def _done(self) -> bool:
+        return self.minutes is not None and self.sim.t >= self.minutes * 60 - 1e-9
+
+    async def _wait_start(self, watch, control, stop: asyncio.Event) -> None:
+        want = {*self.robots, "retriever"}
+        end = time.monotonic() + self.team.file.sim.start_timeout
+        while not stop.is_set() and not want <= self.alive and time.monotonic() < end:
+            self._liveliness(await watch.get(timeout=0.1))
+            self._control(control.drain())
+        if not want <= self.alive:
+            self.log.warning("starting without every participant", missing=",".join(sorted(want - self.alive)))
+
+    async def main(self, stop: asyncio.Event) -> None:
+        node, keys, bus = self.node, self.keys, self.node.bus
+        await node.join()
+        answers = bus.subscribe(keys.command("*"), maxlen=4096)
+        bus.subscribe(keys.sync("*"), inbox=answers)
+        control = bus.subscribe(keys.control)
+        watch = bus.watch(keys.alive("robot", "*"))
+        bus.watch(keys.alive("retriever", "*"), inbox=watch)
+        node.announce()
+        beat = asyncio.create_task(node.heartbeat())
+        try:
+            await self._wait_start(watch, control, stop)
+            t0 = time.perf_counter()
+            dt = self.team.field.sim.dt
+            timeout = self.team.file.sim.answer_timeout
+            while not stop.is_set() and not self._done():
+                self._liveliness(watch.drain())
+                self._control(control.drain())
+                frame = self._publish()
+                if self.lockstep:
+                    cmds, answered = {}, set()
+                    deadline = time.monotonic() + timeout
+                    while not (self.alive <= answered) and not stop.is_set():
+                        left = deadline - time.monotonic()
+                        if left <= 0:
+                            self.skipped += len(self.alive - answered)
+                            self.throttle.warn("participants did not answer the frame",
+                                               missing=",".join(sorted(self.alive - answered)), frame=frame)
+                            break
+                        got, who = self._commands(await answers.get(timeout=min(left, 0.1)), frame)
+                        cmds.update(got)
+                        answered |= who
+                        self._liveliness(watch.drain())
+                else:
+                    await asyncio.sleep(max(0.0, t0 + (frame + 1) * dt / self.speed - time.perf_counter()))
+                    cmds, _ = self._commands(answers.drain(), None)
+                self._apply(cmds, time.monotonic())
+                self.wall = time.perf_counter() - t0
+            if self._done():
+                self.finished = True
+                bus.put_json(keys.report("fieldsim", IDENT), {**self.report(), "request": None})
+                self.log.info("finished", t=round(self.sim.t, 1), wall_s=round(self.wall, 2),
+                              realtime_factor=round(self.sim.t / max(self.wall, 1e-9), 1))
+                while not stop.is_set():
+                    self._control(await control.get(timeout=0.2))
+        finally:
+            beat.cancel()
+            await node.leave()
+            self.log.info("stopped", frames=self.sim.world.frame)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = base_parser("fieldsim", "The simulated field over Zenoh (experiment 2's setting).")
+    pace = parser.add_mutually_exclusive_group()
+    pace.add_argument("--lockstep", action="store_true", help="advance once every participant answered (default "
+                      "from [sim] lockstep)")
+    pace.add_argument("--realtime", action="store_true", help="pace frames by the wall clock")
+    parser.add_argument("--speed", type=float, help="real-time mode: sim seconds per wall second")
+    parser.add_argument("--minutes", type=float, help="stop after this much simulated time")
+    args = parser.parse_args(argv)
+    log = Log("fieldsim", args.log_format, args.log_level)
+    team = load_or_exit(args.config, log)
+    sim = team.file.sim
+    lockstep = True if args.lockstep else (False if args.realtime else sim.lockstep)
+    speed = args.speed if args.speed is not None else sim.speed
+    if speed <= 0:
+        parser.error("--speed must be > 0")
+    minutes = args.minutes if args.minutes is not None else sim.minutes
+    return run(FieldDaemon(team, log, lockstep, speed, minutes).main)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

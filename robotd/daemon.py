@@ -1,0 +1,112 @@
+"""``robotd --config config/team.toml --robot ID``: one robot's brain as a daemon.
+
+Each perception on ``perception/<id>`` (from fieldsim, or a real robot's perception layer) is one step of the
+sans-IO :class:`~robotd.core.RobotBrain`: the messages received since the last step go in, the messages to send
+go out on the bus, then the command on ``command/<id>`` (which also answers fieldsim's lockstep frame). The
+robot's clock is its perceptions' time.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import sys
+
+from casecoord.daemon import Log, Node, Throttle, base_parser, load_or_exit, run
+from casecoord.messaging import Messenger
+from casecoord.percepts import ContractError, decode_perception, encode_command
+from casecoord.team import COORDINATOR, Team
+from casecoord.transport import Transport
+from robotd.core import RobotBrain
+
+
+class RobotDaemon:
+    def __init__(self, team: Team, rid: str, log: Log) -> None:
+        if rid not in team.file.team.robots:
+            raise SystemExit(f"robot {rid!r} is not in the team {list(team.file.team.robots)} ({team.path})")
+        self.team, self.rid, self.log = team, rid, log
+        self.node = Node(team, "robot", rid, log)
+        self.keys = self.node.keys
+        self.endpoints = [*team.file.team.robots, COORDINATOR]
+        self.brain = self._brain()
+        self.throttle = Throttle(log)
+        self.frames = 0
+        self.transport: Transport | None = None
+
+    def _brain(self) -> RobotBrain:
+        t = self.team
+        return RobotBrain(self.rid, t.library, t.field, t.coord, Messenger(self.rid, self.endpoints, t.messaging),
+                          COORDINATOR, behaviours=True)
+
+    def report(self) -> dict:
+        b = self.brain
+        return {"role": "robot", "id": self.rid, "frames": self.frames, "state": b.state,
+                "outcomes": [[o.exec_id, o.case_id, o.outcome, o.origin, round(o.t, 3), o.detail]
+                             for o in b.outcomes],
+                "traffic": self.transport.report() if self.transport else {}, "rejected": dict(b.rejected)}
+
+    def _control(self, samples: list[tuple[str, bytes]]) -> None:
+        for _, data in samples:
+            try:
+                op = json.loads(data)
+            except ValueError:
+                self.throttle.warn("malformed control message")
+                continue
+            if op.get("op") == "report":
+                self.node.bus.put_json(self.keys.report("robot", self.rid), {**self.report(), "request": op.get("id")})
+
+    async def main(self, stop: asyncio.Event) -> None:
+        node, keys, bus = self.node, self.keys, self.node.bus
+        await node.join()
+        tf = self.team.file
+        local = COORDINATOR if self.rid == tf.team.retriever else None
+        self.transport = tr = Transport(bus, keys, self.rid, self.endpoints, tf.channel, tf.play.seed, local)
+        perceptions = bus.subscribe(keys.perception(self.rid), maxlen=8)
+        inboxes = [bus.subscribe(k) for k in tr.subscriptions()]
+        control = bus.subscribe(keys.control)
+        node.announce()
+        beat = asyncio.create_task(node.heartbeat())
+        try:
+            while not stop.is_set():
+                samples = await perceptions.get(timeout=0.1)
+                self._control(control.drain())
+                if not samples:
+                    continue
+                _, data = samples[-1]  # the newest frame (older ones are stale in real-time mode)
+                if len(samples) > 1:
+                    self.throttle.warn("perception frames skipped", skipped=len(samples) - 1)
+                try:
+                    p = decode_perception(data)
+                except ContractError as exc:
+                    self.throttle.warn("perception rejected", why=str(exc)[:120])
+                    continue
+                if p.robot != self.rid:
+                    self.throttle.warn("perception for another robot", robot=p.robot)
+                    continue
+                raw = [s for inbox in inboxes for s in inbox.drain()]
+                msgs = tr.receive(raw)
+                before = self.brain.state
+                cmd, out = self.brain.step(p, msgs)
+                self.frames += 1
+                tr.send(p.t, out)
+                bus.put(keys.command(self.rid), encode_command(cmd))
+                if self.brain.state != before:
+                    self.log.debug("transition", t=round(p.t, 3), old=before, new=self.brain.state)
+        finally:
+            beat.cancel()
+            await node.leave()
+            self.log.info("stopped", frames=self.frames)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = base_parser("robotd", "One robot's brain (state machine, skills, implicit behaviours) over Zenoh.")
+    parser.add_argument("--robot", required=True, help="this robot's id (one of [team] robots)")
+    args = parser.parse_args(argv)
+    log = Log(f"robotd.{args.robot}", args.log_format, args.log_level)
+    team = load_or_exit(args.config, log)
+    daemon = RobotDaemon(team, args.robot, log)
+    return run(daemon.main)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
