@@ -333,7 +333,15 @@ def cmd_game(args: argparse.Namespace) -> int:
     log_rows: list[dict[str, Any]] = []
     results = []
     messaging, coord = protocol_settings(args.protocol, args.deadlines)
+    if args.engine == "zenoh" and args.log:
+        raise CliError("--log needs --engine inproc (the daemons log to their own files)")
     for mode in modes:
+        if args.engine == "zenoh":
+            from lab.processes import play_zenoh
+
+            cases = tuple(str(Path(f).resolve()) for f in lib.files)
+            results.append(play_zenoh(config, mode, args.minutes, args.seed, messaging, channel, coord, cases))
+            continue
         hook = (lambda m, mode=mode: log_rows.append({**m, "mode": mode})) if args.log else None
         result, _ = play(lib, config, mode, args.minutes, args.seed, messaging, channel, coord, log=hook)
         results.append(result)
@@ -343,6 +351,18 @@ def cmd_game(args: argparse.Namespace) -> int:
     if args.plot:
         print(f"plot: {plot_game(results, args.plot)}")
     return 0
+
+
+def cmd_router(args: argparse.Namespace) -> int:
+    from lab.processes import router
+
+    return router(tuple(args.listen or ["tcp/0.0.0.0:7447"]))
+
+
+def cmd_up(args: argparse.Namespace) -> int:
+    from lab.processes import up
+
+    return up(args)
 
 
 def cmd_analyze(args: argparse.Namespace) -> int:
@@ -462,7 +482,28 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", metavar="FILE", help="write the results as JSON")
     p.add_argument("--plot", metavar="FILE.png", help="draw the comparison of the paper's Figure 3")
     p.add_argument("--log", metavar="FILE", help="write every message and transition")
+    p.add_argument("--engine", choices=["inproc", "zenoh"], default="inproc",
+                   help="inproc: one process, simulated time; zenoh: fieldsim, retrieverd and robotd as processes "
+                        "over Zenoh, in lockstep")
     p.set_defaults(func=cmd_game)
+
+    p = sub.add_parser("router", help="a Zenoh router for robots on several hosts")
+    p.add_argument("--listen", action="append", metavar="ENDPOINT",
+                   help="e.g. tcp/0.0.0.0:7447 (repeatable; default tcp/0.0.0.0:7447)")
+    p.set_defaults(func=cmd_router)
+
+    p = sub.add_parser("up", help="start fieldsim, retrieverd and the robots as processes, with a live status")
+    p.add_argument("--config", default="config/team.toml")
+    pace = p.add_mutually_exclusive_group()
+    pace.add_argument("--lockstep", action="store_true", help="as fast as the processes allow")
+    pace.add_argument("--realtime", action="store_true", help="paced by the wall clock (default from the config)")
+    p.add_argument("--speed", type=float, help="real-time mode: sim seconds per wall second")
+    p.add_argument("--minutes", type=float, help="stop after this much simulated time")
+    p.add_argument("--no-router", action="store_true",
+                   help="do not run a router here (the config connects to one elsewhere)")
+    p.add_argument("--no-fieldsim", action="store_true", help="a real field: no simulator")
+    p.add_argument("--logs", default="out/logs", help="the daemons' log files (default out/logs)")
+    p.set_defaults(func=cmd_up)
 
     p = sub.add_parser("analyze", help="recompute experiment 1's table from a trials log (.mcap or .jsonl)")
     p.add_argument("file")

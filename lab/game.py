@@ -37,6 +37,7 @@ class ModeResult:
     messages: dict[str, int]
     wall_s: float
     per_robot_minute: dict[str, float] = field(default_factory=dict)
+    engine: dict[str, Any] = field(default_factory=lambda: {"engine": "inproc"})
 
     @property
     def percent(self) -> dict[str, float]:
@@ -47,7 +48,8 @@ class ModeResult:
         return {"kicks": self.kicks, "percent": {k: round(v, 2) for k, v in self.percent.items()},
                 "goals": self.goals, "goals_per_hour": round(self.goals * 60 / self.minutes, 2),
                 "cases": self.cases, "messages": self.messages, "per_robot_minute": self.per_robot_minute,
-                "wall_s": round(self.wall_s, 3), "realtime_factor": round(self.minutes * 60 / self.wall_s, 1)}
+                "wall_s": round(self.wall_s, 3), "realtime_factor": round(self.minutes * 60 / self.wall_s, 1),
+                **self.engine}
 
 
 def play(

@@ -1,0 +1,378 @@
+"""The team as real processes: fieldsim, retrieverd and one robotd per robot, spawned as children (never forked
+after Zenoh is open) around a Zenoh router that this process runs itself.
+
+* :func:`router` — ``casecoord router --listen ENDPOINT``: a Zenoh router in Python.
+* :class:`Processes` — start, watch and stop the daemons of a team config (``casecoord up``, the tests).
+* :func:`play_zenoh` — experiment 2 over the daemons in lockstep (``casecoord game --engine zenoh``): the same
+  results as :func:`lab.game.play`, from the daemons' reports.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import json
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from collections import Counter
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from casecoord.bus import Bus, BusConfig, Keys
+from casecoord.channel import ChannelConfig
+from casecoord.config import CoordinationConfig, FieldConfig
+from casecoord.messaging import MessagingConfig
+from casecoord.protocol import Rejected, Status, TeamState, decode
+from casecoord.team import load_team
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def toml_text(tables: dict[str, Any]) -> str:
+    """Nested tables of scalars and lists of scalars as TOML (what our configs hold)."""
+    lines: list[str] = []
+
+    def value(v: Any) -> str:
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        if isinstance(v, (int, float)):
+            return repr(v)
+        if isinstance(v, str):
+            return json.dumps(v)
+        if isinstance(v, (list, tuple)):
+            return "[" + ", ".join(value(x) for x in v) + "]"
+        raise TypeError(f"cannot write {v!r} as TOML")
+
+    def table(name: str, d: dict[str, Any]) -> None:
+        scalars = {k: v for k, v in d.items() if not isinstance(v, dict) and v is not None}
+        if scalars or not any(isinstance(v, dict) for v in d.values()):
+            lines.append(f"[{name}]")
+            lines.extend(f"{k} = {value(v)}" for k, v in scalars.items())
+            lines.append("")
+        for k, v in d.items():
+            if isinstance(v, dict):
+                table(f"{name}.{k}", v)
+
+    for name, d in tables.items():
+        table(name, d)
+    return "\n".join(lines)
+
+
+def write_team(directory: Path, endpoint: str, *, mode: str = "cbr", messaging: MessagingConfig | None = None,
+               coord: CoordinationConfig | None = None, seed: int = 1, channel: ChannelConfig | None = None,
+               config: FieldConfig | None = None, robots: tuple[str, ...] = ("1", "2"), lockstep: bool = True,
+               speed: float = 1.0, minutes: float | None = None, cases: tuple[str, ...] = (str(ROOT / "cases"),),
+               name: str = "blue") -> Path:
+    """A team config for daemons that connect to ``endpoint``, with its field config next to it."""
+    directory.mkdir(parents=True, exist_ok=True)
+    (directory / "field.toml").write_text(toml_text((config or FieldConfig()).model_dump()))
+    messaging, coord = messaging or MessagingConfig(mode="reliable"), coord or CoordinationConfig()
+    sim: dict[str, Any] = {"lockstep": lockstep, "speed": speed}
+    if minutes is not None:
+        sim["minutes"] = minutes
+    tables: dict[str, Any] = {
+        "team": {"name": name, "robots": list(robots), "retriever": robots[0]},
+        "bus": {"mode": "client", "connect": [endpoint], "lease_ms": 2000},
+        "play": {"mode": mode, "protocol": messaging.mode, "deadlines": coord.deadlines, "seed": seed},
+        "sim": sim,
+        "paths": {"field": "field.toml", "retrieval": str(ROOT / "config" / "retrieval.toml"),
+                  "cases": list(cases)},
+        "channel": (channel or ChannelConfig(latency=0.0, jitter=0.0)).model_dump(),
+    }
+    path = directory / "team.toml"
+    path.write_text(toml_text(tables))
+    return path
+
+
+def daemon_commands(config: Path, robots: tuple[str, ...], fieldsim: bool = True,
+                    fieldsim_args: tuple[str, ...] = ()) -> dict[str, list[str]]:
+    """The command line of every daemon of a team, by name."""
+    py = sys.executable
+    out: dict[str, list[str]] = {}
+    if fieldsim:
+        out["fieldsim"] = [py, "-m", "fieldsim.daemon", "--config", str(config), *fieldsim_args]
+    out["retrieverd"] = [py, "-m", "retrieverd.daemon", "--config", str(config)]
+    for rid in robots:
+        out[f"robotd.{rid}"] = [py, "-m", "robotd.daemon", "--config", str(config), "--robot", rid]
+    return out
+
+
+@dataclass
+class Processes:
+    """Children daemons, each with its log file; stopped with SIGTERM, then SIGKILL after ``grace``."""
+
+    logs: Path
+    procs: dict[str, subprocess.Popen] = field(default_factory=dict)
+    commands: dict[str, list[str]] = field(default_factory=dict)
+
+    def spawn(self, name: str, cmd: list[str]) -> subprocess.Popen:
+        self.logs.mkdir(parents=True, exist_ok=True)
+        env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
+        with open(self.logs / f"{name}.log", "ab") as err:
+            p = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=err, stderr=err, env=env,
+                                 start_new_session=True)  # Ctrl-C reaches the launcher, which stops them
+        self.procs[name], self.commands[name] = p, cmd
+        return p
+
+    def start(self, commands: dict[str, list[str]]) -> None:
+        for name, cmd in commands.items():
+            self.spawn(name, cmd)
+
+    def restart(self, name: str) -> subprocess.Popen:
+        return self.spawn(name, self.commands[name])
+
+    def kill(self, name: str, sig: int = signal.SIGKILL) -> None:
+        p = self.procs[name]
+        with contextlib.suppress(ProcessLookupError):
+            p.send_signal(sig)
+        p.wait(5)
+
+    def failed(self) -> dict[str, int]:
+        """Children that exited on their own, with their exit codes."""
+        return {n: p.returncode for n, p in self.procs.items() if p.poll() is not None}
+
+    def stop(self, grace: float = 5.0) -> dict[str, int]:
+        """SIGTERM everyone, wait up to ``grace``, SIGKILL the rest; the exit codes."""
+        for p in self.procs.values():
+            if p.poll() is None:
+                with contextlib.suppress(ProcessLookupError):
+                    p.send_signal(signal.SIGTERM)
+        end = time.monotonic() + grace
+        codes = {}
+        for name, p in self.procs.items():
+            try:
+                codes[name] = p.wait(max(0.0, end - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                p.kill()
+                codes[name] = p.wait()
+        return codes
+
+    def log_tail(self, name: str, lines: int = 20) -> str:
+        path = self.logs / f"{name}.log"
+        return "\n".join(path.read_text(errors="replace").splitlines()[-lines:]) if path.exists() else ""
+
+
+class Router:
+    """A Zenoh router session in this process, plus a client view of the team (reports, status)."""
+
+    def __init__(self, listen: tuple[str, ...], team: str = "blue") -> None:
+        self.bus = Bus(BusConfig(mode="router", listen=listen))
+        self.keys = Keys(team)
+        self._request = 0
+
+    async def __aenter__(self) -> Router:
+        await self.bus.open()
+        self.reports = self.bus.subscribe(self.keys.report("*", "*"))
+        return self
+
+    async def __aexit__(self, *exc: object) -> None:
+        await self.bus.close()
+
+    async def wait_final(self, timeout: float, procs: Processes | None = None) -> dict[str, Any]:
+        """fieldsim's final report (the game is over), failing early when a daemon died."""
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            for _, data in await self.reports.get(timeout=0.5):
+                r = json.loads(data)
+                if r.get("role") == "fieldsim" and r.get("final"):
+                    return r
+            if procs is not None and procs.failed():
+                name, code = next(iter(procs.failed().items()))
+                raise RuntimeError(f"{name} exited with {code}:\n{procs.log_tail(name)}")
+        raise TimeoutError(f"the game did not finish within {timeout:.0f} s")
+
+    async def collect(self, want: set[str], timeout: float = 10.0) -> dict[str, dict[str, Any]]:
+        """Ask every daemon for its report; ``want``: the report names (``robot/1``, ``retriever/1``, ...)."""
+        self._request += 1
+        rid = self._request
+        self.bus.put_json(self.keys.control, {"op": "report", "id": rid})
+        got: dict[str, dict[str, Any]] = {}
+        end = time.monotonic() + timeout
+        while not want <= set(got) and time.monotonic() < end:
+            for key, data in await self.reports.get(timeout=0.5):
+                r = json.loads(data)
+                name = "/".join(key.split("/")[-2:])
+                if r.get("request") == rid and name in want:
+                    got[name] = r
+            if not want <= set(got):
+                self.bus.put_json(self.keys.control, {"op": "report", "id": rid})  # a lost request, asked again
+        missing = want - set(got)
+        if missing:
+            raise TimeoutError(f"no report from {', '.join(sorted(missing))}")
+        return got
+
+
+def unix_endpoint(directory: Path, name: str = "router") -> str:
+    return f"unixsock-stream/{directory / (name + '.sock')}"
+
+
+def play_zenoh(config: FieldConfig, mode: str, minutes: float, seed: int, messaging: MessagingConfig | None = None,
+               channel: ChannelConfig | None = None, coord: CoordinationConfig | None = None,
+               cases: tuple[str, ...] = (str(ROOT / "cases"),), workdir: Path | None = None,
+               timeout: float | None = None) -> Any:
+    """One game in one mode over the daemons in lockstep; a :class:`lab.game.ModeResult` like the in-process
+    engine's."""
+    from lab.game import ModeResult
+
+    with tempfile.TemporaryDirectory(prefix="casecoord-") as tmp:
+        base = Path(workdir or tmp)
+        endpoint = unix_endpoint(Path(tmp))
+        path = write_team(base / mode, endpoint, mode=mode, messaging=messaging, coord=coord, seed=seed,
+                          channel=channel, config=config, minutes=minutes, cases=cases)
+        team = load_team(path)
+        robots = team.file.team.robots
+        procs = Processes(base / mode / "logs")
+
+        async def run() -> tuple[dict[str, Any], dict[str, dict[str, Any]], float]:
+            async with Router((endpoint,), team.name) as router:
+                t0 = time.perf_counter()
+                procs.start(daemon_commands(path, robots))
+                final = await router.wait_final(timeout or 120 + minutes * 60, procs)
+                total = time.perf_counter() - t0
+                want = {f"robot/{r}" for r in robots} | {f"retriever/{team.file.team.retriever}"}
+                return final, await router.collect(want), total
+
+        try:
+            final, reports, total = asyncio.run(run())
+        finally:
+            codes = procs.stop()
+        bad = {n: c for n, c in codes.items() if c != 0}
+        if bad:
+            raise RuntimeError(f"daemons did not exit cleanly: {bad}")
+    records = reports[f"retriever/{team.file.team.retriever}"]["records"]
+    outcomes = Counter(r[4] or "running" for r in records)
+    cases: dict[str, Any] = {"started": len(records), "succeeded": outcomes["success"],
+                             "aborted": {k: outcomes[k] for k in ("timeout", "network", "lost_case")}}
+    if outcomes["refused"]:
+        cases["aborted"]["refused"] = outcomes["refused"]
+    traffic = [r["traffic"] for r in reports.values()]
+    sent = sum(t["sent"] for t in traffic)
+    size = sum(t["bytes"] for t in traffic)
+    per = {"messages": round(sent / len(robots) / minutes, 1), "bytes": round(size / len(robots) / minutes, 1)}
+    result = ModeResult(mode, minutes, final["kicks"], final["goals"], cases,
+                        {"sent": sent, "bytes": size, "dropped": sum(t["dropped"] for t in traffic)},
+                        final["wall_s"], per,
+                        engine={"engine": "zenoh", "wall_total_s": round(total, 3), "skipped": final["skipped"],
+                                "stale": final["stale"]})
+    return result
+
+
+def status_line(state: dict[str, Any]) -> str:
+    robots = " ".join(f"{rid}:{s}" for rid, s in sorted(state.get("robots", {}).items()))
+    kicks = state.get("kicks", {})
+    case = state.get("case") or "-"
+    return (f"t={state.get('t', 0.0):7.1f}s  {robots}  case={case}  pass={kicks.get('pass', 0)} "
+            f"to_goal={kicks.get('to_goal', 0)} free={kicks.get('free', 0)}")
+
+
+async def watch_status(bus: Bus, keys: Keys, state: dict[str, Any]) -> None:
+    """Keep ``state`` current from the clock, the team states and the coordinator's status announcements."""
+    clock = bus.subscribe(keys.clock)
+    msgs = bus.subscribe(keys.team_state("*"))
+    bus.subscribe(keys.coord("c", "*"), inbox=msgs)
+    while True:
+        for _, data in clock.drain():
+            with contextlib.suppress(ValueError):
+                c = json.loads(data)
+                state.update(t=c.get("t", 0.0), kicks=c.get("kicks", {}))
+        for _, data in await msgs.get(timeout=0.2):
+            m = decode(data)
+            if isinstance(m, Rejected):
+                continue
+            if isinstance(m, TeamState):
+                state.setdefault("robots", {})[m.sender] = m.state
+            elif isinstance(m, Status):
+                state["case"] = m.case if m.phase in ("assigned", "executing") else None
+
+
+def router(listen: tuple[str, ...]) -> int:
+    """Run a Zenoh router until SIGTERM/SIGINT."""
+    from casecoord.daemon import Log, run
+
+    log = Log("router")
+
+    async def main(stop: asyncio.Event) -> None:
+        bus = Bus(BusConfig(mode="router", listen=listen))
+        await bus.open()
+        log.info("router up", listen=",".join(listen), zid=str(bus.session.info.zid()))
+        try:
+            await stop.wait()
+        finally:
+            await bus.close()
+            log.info("router stopped")
+
+    return run(main)
+
+
+def up(args: Any) -> int:
+    """``casecoord up``: the team's daemons as children, a live status line, and a clean stop on Ctrl-C."""
+    from casecoord.team import TeamError
+
+    try:
+        team = load_team(args.config)
+    except TeamError as exc:
+        print(f"casecoord up: invalid configuration\n{exc}", file=sys.stderr)
+        return 2
+    tf = team.file
+    fs_args: list[str] = ["--lockstep"] if args.lockstep else (["--realtime"] if args.realtime else [])
+    if args.speed is not None:
+        fs_args += ["--speed", str(args.speed)]
+    if args.minutes is not None:
+        fs_args += ["--minutes", str(args.minutes)]
+    commands = daemon_commands(Path(args.config).resolve(), tf.team.robots, fieldsim=not args.no_fieldsim,
+                               fieldsim_args=tuple(fs_args))
+    procs = Processes(Path(args.logs))
+    tty = sys.stdout.isatty()
+
+    async def main() -> int:
+        stop = asyncio.Event()
+        loop = asyncio.get_running_loop()
+        for sig in (signal.SIGTERM, signal.SIGINT):
+            loop.add_signal_handler(sig, stop.set)
+        if args.no_router:
+            bus = await Bus(tf.bus).open()
+            reports = bus.subscribe(Keys(team.name).report("*", "*"))
+        else:
+            router_ = Router(tf.bus.connect or ("tcp/127.0.0.1:7447",), team.name)  # where the daemons connect
+            await router_.__aenter__()
+            bus, reports = router_.bus, router_.reports
+        state: dict[str, Any] = {}
+        watcher = asyncio.create_task(watch_status(bus, Keys(team.name), state))
+        procs.start(commands)
+        print(f"casecoord up: {', '.join(commands)} (logs in {procs.logs})")
+        code, last = 0, 0.0
+        try:
+            while not stop.is_set():
+                with contextlib.suppress(TimeoutError):
+                    await asyncio.wait_for(stop.wait(), 0.5)
+                final = next((json.loads(d) for _, d in reports.drain() if b'"final":true' in d), None)
+                if final is not None:
+                    print(("\n" if tty else "") + f"finished: {final['t']:.1f} s simulated in {final['wall_s']:.1f} s, "
+                          f"kicks {final['kicks']}")
+                    break
+                dead = procs.failed()
+                if dead:
+                    name, rc = next(iter(dead.items()))
+                    print(("\n" if tty else "") + f"casecoord up: {name} exited with {rc}:\n{procs.log_tail(name)}",
+                          file=sys.stderr)
+                    code = 1
+                    break
+                now = time.monotonic()
+                if tty:
+                    print("\r" + status_line(state).ljust(100), end="", flush=True)
+                elif now - last >= 5.0:
+                    print(status_line(state), flush=True)
+                    last = now
+        finally:
+            watcher.cancel()
+            codes = procs.stop()
+            await bus.close()
+        print(("\n" if tty and code == 0 else "") + "stopped: " + ", ".join(f"{n} {c}" for n, c in codes.items()))
+        return code if all(c == 0 for c in codes.values()) else 1
+
+    return asyncio.run(main())
