@@ -138,7 +138,8 @@ class Inbox:
         """Everything waiting, after waiting for at least one sample (empty on timeout)."""
         if not self.items:
             try:
-                await asyncio.wait_for(self._event.wait(), timeout)
+                async with asyncio.timeout(timeout):  # cheaper than wait_for, which makes a task per call
+                    await self._event.wait()
             except TimeoutError:
                 return []
         return self.drain()

@@ -1,0 +1,145 @@
+"""The daemons as real processes over Zenoh (unix-socket endpoints): a lockstep game that executes cases, a
+robot killed mid-case and restarted, a clean SIGTERM of everyone, and daemons that refuse a bad config.
+
+Every test has a timeout, and its children are stopped (SIGTERM, then SIGKILL) in a ``finally``."""
+
+from __future__ import annotations
+
+import asyncio
+import os
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import pytest
+
+from casecoord.bus import Inbox, Keys
+from casecoord.cases import load_library
+from casecoord.config import FieldConfig
+from casecoord.protocol import Abort, Message, Rejected, Status, decode
+from casecoord.team import protocol_settings
+from lab.game import play
+from lab.processes import Processes, Router, daemon_commands, play_zenoh, unix_endpoint, write_team
+
+ROOT = Path(__file__).resolve().parent.parent
+KEYS = Keys("blue")
+pytestmark = pytest.mark.timeout(180)
+
+
+def short_dir(tmp_path: Path) -> Path:
+    """Unix socket paths are limited to 107 bytes; pytest's tmp paths can be long."""
+    import tempfile
+
+    return Path(tempfile.mkdtemp(prefix="cc-", dir="/tmp")) if len(str(tmp_path)) > 60 else tmp_path
+
+
+async def next_message(inbox: Inbox, match: Callable[[Message], bool], timeout: float) -> Message:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        for _, data in await inbox.get(timeout=0.2):
+            m = decode(data)
+            if not isinstance(m, Rejected) and match(m):
+                return m
+    raise AssertionError(f"no matching message within {timeout} s")
+
+
+async def alive_set(inbox: Inbox, want: set[str], timeout: float, present: set[str]) -> set[str]:
+    """Follow liveliness changes until ``present`` equals ``want``."""
+    end = time.monotonic() + timeout
+    while present != want and time.monotonic() < end:
+        for key, change in await inbox.get(timeout=0.2):
+            who = "/".join(key.split("/")[-2:])
+            (present.add if change == b"+" else present.discard)(who)
+    assert present == want, f"alive: {sorted(present)}, wanted {sorted(want)}"
+    return present
+
+
+def test_lockstep_game_executes_cases_and_agrees_with_inproc(tmp_path: Path) -> None:
+    minutes = 2.0
+    messaging, coord = protocol_settings("reliable")
+    z = play_zenoh(FieldConfig(), "cbr", minutes, 1, messaging, coord=coord, workdir=short_dir(tmp_path))
+    assert z.engine["engine"] == "zenoh"
+    assert z.cases["started"] >= 1 and z.cases["succeeded"] >= 1, z.cases
+    assert z.cases["aborted"]["network"] == 0  # lossless: nothing may be lost between the processes
+    assert z.engine["skipped"] == 0  # every participant answered every frame
+    inproc, _ = play(load_library([ROOT / "cases"]), FieldConfig(), "cbr", minutes, 1, messaging, coord=coord)
+    # the same settings on both engines: the same game up to message timing, so close figures
+    for a, b in ((sum(z.kicks.values()), sum(inproc.kicks.values())), (z.cases["started"], inproc.cases["started"])):
+        assert abs(a - b) <= max(4, 0.5 * b), (z.kicks, inproc.kicks, z.cases, inproc.cases)
+    assert z.messages["sent"] == pytest.approx(inproc.messages["sent"], rel=0.1)
+
+
+def test_sigkill_mid_case_aborts_fast_and_the_robot_rejoins(tmp_path: Path) -> None:
+    base = short_dir(tmp_path)
+    endpoint = unix_endpoint(base)
+    path = write_team(base / "team", endpoint)
+    procs = Processes(base / "logs")
+
+    async def scenario() -> float:
+        async with Router((endpoint,), "blue") as router:
+            coord = router.bus.subscribe(KEYS.coord("c", "*"))
+            procs.start(daemon_commands(path, ("1", "2")))
+            st = await next_message(coord, lambda m: isinstance(m, Status) and m.phase in ("assigned", "executing")
+                                    and "2" in m.robots, 90)
+            killed = time.monotonic()
+            procs.kill("robotd.2")
+            abort = await next_message(coord, lambda m: isinstance(m, Abort) and m.exec_id == st.exec_id, 10)
+            latency = time.monotonic() - killed
+            assert abort.reason == "network"
+            procs.restart("robotd.2")
+            await next_message(coord, lambda m: isinstance(m, Status) and m.phase == "executing" and "2" in m.robots
+                               and m.exec_id != st.exec_id, 90)  # it plays cases again
+            return latency
+
+    try:
+        latency = asyncio.run(scenario())
+    finally:
+        codes = procs.stop()
+    assert latency < 0.5, f"the abort came {latency * 1000:.0f} ms after the kill"
+    assert all(c == 0 for c in codes.values()), codes  # the restarted robot too
+
+
+def test_sigterm_stops_every_daemon_cleanly(tmp_path: Path) -> None:
+    base = short_dir(tmp_path)
+    endpoint = unix_endpoint(base)
+    path = write_team(base / "team", endpoint, lockstep=False, speed=4.0)
+    procs = Processes(base / "logs")
+    want = {"robot/1", "robot/2", "retriever/1", "fieldsim/field"}
+
+    async def scenario() -> dict[str, int]:
+        async with Router((endpoint,), "blue") as router:
+            alive = router.bus.watch(KEYS.alive("*", "*"))
+            clock = router.bus.subscribe(KEYS.clock)
+            procs.start(daemon_commands(path, ("1", "2"), fieldsim_args=("--realtime",)))
+            present = await alive_set(alive, want, 60, set())
+            assert await clock.get(timeout=10), "fieldsim publishes its clock"
+            codes = procs.stop(grace=10)
+            await alive_set(alive, set(), 5, present)  # every token is gone
+            return codes
+
+    try:
+        codes = asyncio.run(scenario())
+    finally:
+        procs.stop()
+    assert codes == {n: 0 for n in procs.procs}, codes
+    for p in procs.procs.values():  # no leftover process
+        assert p.poll() is not None
+        with pytest.raises(ProcessLookupError):
+            os.kill(p.pid, 0)
+
+
+def test_daemons_refuse_a_bad_config_with_the_full_report(tmp_path: Path) -> None:
+    cases = tmp_path / "cases"
+    cases.mkdir()
+    (cases / "bad.yaml").write_text("- id: broken\n  roles: [tm1]\n")
+    path = write_team(tmp_path / "team", "unixsock-stream//tmp/nowhere.sock", cases=(str(cases),))
+    for cmd in daemon_commands(path, ("1",)).values():
+        r = subprocess.run(cmd, capture_output=True, text=True, timeout=60, cwd=ROOT)
+        assert r.returncode == 2, (cmd, r.stderr)
+        assert "bad.yaml" in r.stderr and "refusing to start" in r.stderr
+    (tmp_path / "team" / "team.toml").write_text('[team]\nrobots = ["1", "2"]\nretriever = "3"\n')
+    r = subprocess.run([sys.executable, "-m", "robotd.daemon", "--config", str(path), "--robot", "1"],
+                       capture_output=True, text=True, timeout=60, cwd=ROOT)
+    assert r.returncode == 2 and "retriever '3' is not one of the robots" in r.stderr
