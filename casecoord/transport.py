@@ -29,8 +29,14 @@ class Transport:
         self.bus, self.keys, self.me = bus, keys, me
         self.peers = [e for e in endpoints if e != me]
         self.local = local  # the endpoint on the same robot (lossless, not counted)
-        faulty = not channel.lossless or channel.latency > 0 or channel.jitter > 0 or channel.reorder > 0
-        self.channel = Channel(channel, seed) if faulty else None
+        self.config = channel
+        self.reset(seed)
+
+    def reset(self, seed: int) -> None:
+        """A fresh start (a new trial): the channel's streams seeded anew, nothing held, counters at zero."""
+        c = self.config
+        faulty = not c.lossless or c.latency > 0 or c.jitter > 0 or c.reorder > 0
+        self.channel = Channel(c, seed) if faulty else None
         self._held: list[tuple[float, int, str, bytes]] = []
         self._order = 0
         self.sent: Counter[str] = Counter()  # transmissions by message type

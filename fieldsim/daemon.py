@@ -22,12 +22,14 @@ import json
 import sys
 import time
 
+from casecoord.bus import Inbox
 from casecoord.daemon import Log, Node, Throttle, base_parser, load_or_exit, run
 from casecoord.percepts import Command, ContractError, decode_command, encode_perception
 from casecoord.team import Team
+from casecoord.trials import TRIAL_LIMIT
 from fieldsim.referee import CLASSES
 from fieldsim.sim import Simulation, paper_lineup
-from fieldsim.world import RobotSpec
+from fieldsim.world import OWN, RobotSpec
 
 IDENT = "field"
 CLOCK_EVERY = 15  # frames between clock messages
@@ -41,8 +43,13 @@ def lineup(team: Team) -> list[RobotSpec]:
 
 
 class FieldDaemon:
-    def __init__(self, team: Team, log: Log, lockstep: bool, speed: float, minutes: float | None) -> None:
+    def __init__(self, team: Team, log: Log, lockstep: bool, speed: float, minutes: float | None,
+                 trials: bool = False) -> None:
         self.team, self.log = team, log
+        self.trials = trials  # experiment 1: paused until the lab sets up and runs a trial
+        self.paused = trials
+        self.trial: str | None = None
+        self.limit = TRIAL_LIMIT
         self.lockstep, self.speed, self.minutes = lockstep, speed, minutes
         self.robots = list(team.file.team.robots)
         self.sim = Simulation(team.field, lineup(team), seed=team.file.play.seed)
@@ -74,15 +81,36 @@ class FieldDaemon:
                 self.alive.discard(who)
             self.log.info("participant " + ("up" if change == b"+" else "gone"), who=who)
 
-    def _control(self, samples: list[tuple[str, bytes]]) -> None:
+    def _control(self, samples: list[tuple[str, bytes]], answers: Inbox | None = None) -> None:
         for _, data in samples:
             try:
                 op = json.loads(data)
-            except ValueError:
-                self.throttle.warn("malformed control message")
+                kind = op.get("op")
+                if kind == "trial":
+                    self._trial(op)
+                    if answers is not None:
+                        answers.drain()  # the last trial's late answers
+                elif kind == "run" and self.trials:
+                    self.paused = False
+                elif kind == "pause" and self.trials:
+                    self.paused = True
+            except (ValueError, TypeError, KeyError, AttributeError) as exc:
+                self.throttle.warn("malformed control message", why=str(exc)[:120])
                 continue
-            if op.get("op") == "report":
+            if kind in ("report", "trial", "pause"):
                 self.node.bus.put_json(self.keys.report("fieldsim", IDENT), {**self.report(), "request": op.get("id")})
+
+    def _trial(self, op: dict) -> None:
+        """Set up one trial of experiment 1 (paused until ``run``): the robots and the ball where the lab placed
+        them, the trial's seed, and no resets (a kick to goal or out must not move the ball under their feet)."""
+        specs = [RobotSpec(str(rid), OWN, float(x), float(y), float(th)) for rid, x, y, th in op["robots"]]
+        if [s.id for s in specs] != self.robots:
+            raise ValueError(f"trial robots {[s.id for s in specs]} are not the team {self.robots}")
+        self.sim = Simulation(self.team.field, specs, seed=int(op["seed"]), reset_on_out=False)
+        self.sim.referee.config = self.sim.referee.config.model_copy(update={"reset_on_penalty_area": False})
+        self.sim.world.place_ball(*map(float, op["ball"]))
+        self.trial, self.limit, self.paused = str(op["id"]), float(op.get("limit", TRIAL_LIMIT)), True
+        self._last_cmd.clear()
 
     def _commands(self, samples: list[tuple[str, bytes]], frame: int | None) -> tuple[dict[str, Command], set[str]]:
         """Decoded commands by robot (for ``frame``, or any in real time) and the participants that answered."""
@@ -143,6 +171,29 @@ class FieldDaemon:
         if not want <= self.alive:
             self.log.warning("starting without every participant", missing=",".join(sorted(want - self.alive)))
 
+    async def _frame(self, answers, watch, stop: asyncio.Event, t0: float) -> None:
+        """Publish one frame's perceptions, gather the answers (lockstep) or pace (real time), step."""
+        frame = self._publish()
+        if self.lockstep:
+            cmds, answered = {}, set()
+            deadline = time.monotonic() + self.team.file.sim.answer_timeout
+            while not (self.alive <= answered) and not stop.is_set():
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    self.skipped += len(self.alive - answered)
+                    self.throttle.warn("participants did not answer the frame",
+                                       missing=",".join(sorted(self.alive - answered)), frame=frame)
+                    break
+                got, who = self._commands(await answers.get(timeout=min(left, 0.1)), frame)
+                cmds.update(got)
+                answered |= who
+                self._liveliness(watch.drain())
+        else:
+            dt = self.team.field.sim.dt
+            await asyncio.sleep(max(0.0, t0 + (frame + 1) * dt / self.speed - time.perf_counter()))
+            cmds, _ = self._commands(answers.drain(), None)
+        self._apply(cmds, time.monotonic())
+
     async def main(self, stop: asyncio.Event) -> None:
         node, keys, bus = self.node, self.keys, self.node.bus
         await node.join()
@@ -154,40 +205,27 @@ class FieldDaemon:
         node.announce()
         beat = asyncio.create_task(node.heartbeat())
         try:
-            await self._wait_start(watch, control, stop)
+            if not self.trials:
+                await self._wait_start(watch, control, stop)
             t0 = time.perf_counter()
-            dt = self.team.field.sim.dt
-            timeout = self.team.file.sim.answer_timeout
-            while not stop.is_set() and not self._done():
+            while not stop.is_set():
                 self._liveliness(watch.drain())
-                self._control(control.drain())
-                frame = self._publish()
-                if self.lockstep:
-                    cmds, answered = {}, set()
-                    deadline = time.monotonic() + timeout
-                    while not (self.alive <= answered) and not stop.is_set():
-                        left = deadline - time.monotonic()
-                        if left <= 0:
-                            self.skipped += len(self.alive - answered)
-                            self.throttle.warn("participants did not answer the frame",
-                                               missing=",".join(sorted(self.alive - answered)), frame=frame)
-                            break
-                        got, who = self._commands(await answers.get(timeout=min(left, 0.1)), frame)
-                        cmds.update(got)
-                        answered |= who
-                        self._liveliness(watch.drain())
-                else:
-                    await asyncio.sleep(max(0.0, t0 + (frame + 1) * dt / self.speed - time.perf_counter()))
-                    cmds, _ = self._commands(answers.drain(), None)
-                self._apply(cmds, time.monotonic())
+                self._control(control.drain(), answers)
+                if self.paused:
+                    self._control(await control.get(timeout=0.2), answers)
+                    continue
+                if self.trials and self.sim.t >= self.limit - 1e-9:  # the trial ran out of time
+                    self.paused = True
+                    bus.put_json(keys.report("fieldsim", IDENT), {**self.report(), "request": f"{self.trial}:limit"})
+                    continue
+                if self._done():
+                    self.finished, self.paused = True, True
+                    bus.put_json(keys.report("fieldsim", IDENT), {**self.report(), "request": None})
+                    self.log.info("finished", t=round(self.sim.t, 1), wall_s=round(self.wall, 2),
+                                  realtime_factor=round(self.sim.t / max(self.wall, 1e-9), 1))
+                    continue
+                await self._frame(answers, watch, stop, t0)
                 self.wall = time.perf_counter() - t0
-            if self._done():
-                self.finished = True
-                bus.put_json(keys.report("fieldsim", IDENT), {**self.report(), "request": None})
-                self.log.info("finished", t=round(self.sim.t, 1), wall_s=round(self.wall, 2),
-                              realtime_factor=round(self.sim.t / max(self.wall, 1e-9), 1))
-                while not stop.is_set():
-                    self._control(await control.get(timeout=0.2))
         finally:
             beat.cancel()
             await node.leave()
@@ -202,6 +240,7 @@ def main(argv: list[str] | None = None) -> int:
     pace.add_argument("--realtime", action="store_true", help="pace frames by the wall clock")
     parser.add_argument("--speed", type=float, help="real-time mode: sim seconds per wall second")
     parser.add_argument("--minutes", type=float, help="stop after this much simulated time")
+    parser.add_argument("--trials", action="store_true", help="experiment 1: wait for the lab's trials")
     args = parser.parse_args(argv)
     log = Log("fieldsim", args.log_format, args.log_level)
     team = load_or_exit(args.config, log)
@@ -211,7 +250,7 @@ def main(argv: list[str] | None = None) -> int:
     if speed <= 0:
         parser.error("--speed must be > 0")
     minutes = args.minutes if args.minutes is not None else sim.minutes
-    return run(FieldDaemon(team, log, lockstep, speed, minutes).main)
+    return run(FieldDaemon(team, log, lockstep, speed, minutes, args.trials).main)
 
 
 if __name__ == "__main__":

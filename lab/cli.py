@@ -313,8 +313,16 @@ def cmd_trials(args: argparse.Namespace) -> int:
             sys.stderr.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {done['n']}/{args.n} trials")
             sys.stderr.flush()
 
-    report = run_trials(lib, config, args.n, messaging, channel, args.seed, coord, progress=progress,
-                        log=log_rows.append if args.log else None)
+    if args.engine == "zenoh":
+        from lab.processes import run_trials_zenoh
+
+        if args.log:
+            raise CliError("--log needs --engine inproc (the daemons log to their own files)")
+        cases = tuple(str(Path(f).resolve()) for f in lib.files)
+        report = run_trials_zenoh(lib, config, args.n, messaging, channel, args.seed, coord, progress, cases)
+    else:
+        report = run_trials(lib, config, args.n, messaging, channel, args.seed, coord, progress=progress,
+                            log=log_rows.append if args.log else None)
     if sys.stderr.isatty() or args.progress:
         sys.stderr.write("\n")
     print_trials(report, OUTCOMES)
@@ -390,6 +398,12 @@ def _protocol_args(p: argparse.ArgumentParser, default: str) -> None:
     p.add_argument("--deadlines", choices=["fixed", "progress"],
                    help="override the protocol's deadlines (simple: fixed, as the paper; reliable: progress, a "
                         "robot still getting closer to its goal carries on past its deadline, within a bound)")
+
+
+def _engine_arg(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--engine", choices=["inproc", "zenoh"], default="inproc",
+                   help="inproc: one process, simulated time; zenoh: fieldsim, retrieverd and robotd as processes "
+                        "over Zenoh, in lockstep")
 
 
 def _channel_args(p: argparse.ArgumentParser) -> None:
@@ -471,6 +485,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", metavar="FILE", help="write the results as JSON")
     p.add_argument("--log", metavar="FILE", help="write every message and transition (.mcap, or .jsonl)")
     p.add_argument("--progress", action="store_true", help="show the progress bar even when not on a terminal")
+    _engine_arg(p)
     p.set_defaults(func=cmd_trials)
 
     p = sub.add_parser("game", help="experiment 2: a game with cases and implicit behaviours, or implicit only")
@@ -482,9 +497,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", metavar="FILE", help="write the results as JSON")
     p.add_argument("--plot", metavar="FILE.png", help="draw the comparison of the paper's Figure 3")
     p.add_argument("--log", metavar="FILE", help="write every message and transition")
-    p.add_argument("--engine", choices=["inproc", "zenoh"], default="inproc",
-                   help="inproc: one process, simulated time; zenoh: fieldsim, retrieverd and robotd as processes "
-                        "over Zenoh, in lockstep")
+    _engine_arg(p)
     p.set_defaults(func=cmd_game)
 
     p = sub.add_parser("router", help="a Zenoh router for robots on several hosts")

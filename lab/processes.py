@@ -158,53 +158,87 @@ class Processes:
 
 
 class Router:
-    """A Zenoh router session in this process, plus a client view of the team (reports, status)."""
+    """A Zenoh router session in this process, plus a client view of the team: the daemons' reports (kept by
+    ``(daemon, request)``), liveliness, control messages."""
 
     def __init__(self, listen: tuple[str, ...], team: str = "blue") -> None:
         self.bus = Bus(BusConfig(mode="router", listen=listen))
         self.keys = Keys(team)
         self._request = 0
+        self.got: dict[tuple[str, Any], dict[str, Any]] = {}
+        self.alive: set[str] = set()
 
     async def __aenter__(self) -> Router:
         await self.bus.open()
         self.reports = self.bus.subscribe(self.keys.report("*", "*"))
+        self._alive = self.bus.watch(self.keys.alive("*", "*"))
         return self
 
     async def __aexit__(self, *exc: object) -> None:
         await self.bus.close()
 
+    def _take(self, samples: list[tuple[str, bytes]]) -> None:
+        for key, data in samples:
+            with contextlib.suppress(ValueError):
+                r = json.loads(data)
+                self.got[("/".join(key.split("/")[-2:]), r.get("request"))] = r
+
+    async def _poll(self, procs: Processes | None) -> None:
+        self._take(await self.reports.get(timeout=0.05))
+        for key, change in self._alive.drain():
+            who = "/".join(key.split("/")[-2:])
+            (self.alive.add if change == b"+" else self.alive.discard)(who)
+        if procs is not None and procs.failed():
+            name, code = next(iter(procs.failed().items()))
+            raise RuntimeError(f"{name} exited with {code}:\n{procs.log_tail(name)}")
+
+    async def wait_alive(self, want: set[str], timeout: float, procs: Processes | None = None) -> None:
+        """Until every daemon named (``robot/1``, ``fieldsim/field``, ...) has its liveliness token."""
+        end = time.monotonic() + timeout
+        while not want <= self.alive:
+            if time.monotonic() > end:
+                raise TimeoutError(f"not up within {timeout:.0f} s: {', '.join(sorted(want - self.alive))}")
+            await self._poll(procs)
+
+    async def wait_for(self, names: set[str], requests: tuple[Any, ...], timeout: float,
+                       procs: Processes | None = None) -> dict[str, Any]:
+        """The first report of one of ``names`` answering one of ``requests``."""
+        end = time.monotonic() + timeout
+        while True:
+            for name in names:
+                for req in requests:
+                    if (name, req) in self.got:
+                        return self.got[(name, req)]
+            if time.monotonic() > end:
+                raise TimeoutError(f"no report {requests} from {sorted(names)} within {timeout:.0f} s")
+            await self._poll(procs)
+
     async def wait_final(self, timeout: float, procs: Processes | None = None) -> dict[str, Any]:
         """fieldsim's final report (the game is over), failing early when a daemon died."""
-        end = time.monotonic() + timeout
-        while time.monotonic() < end:
-            for _, data in await self.reports.get(timeout=0.5):
-                r = json.loads(data)
-                if r.get("role") == "fieldsim" and r.get("final"):
-                    return r
-            if procs is not None and procs.failed():
-                name, code = next(iter(procs.failed().items()))
-                raise RuntimeError(f"{name} exited with {code}:\n{procs.log_tail(name)}")
-        raise TimeoutError(f"the game did not finish within {timeout:.0f} s")
+        return await self.wait_for({"fieldsim/field"}, (None,), timeout, procs)
 
-    async def collect(self, want: set[str], timeout: float = 10.0) -> dict[str, dict[str, Any]]:
-        """Ask every daemon for its report; ``want``: the report names (``robot/1``, ``retriever/1``, ...)."""
-        self._request += 1
-        rid = self._request
-        self.bus.put_json(self.keys.control, {"op": "report", "id": rid})
-        got: dict[str, dict[str, Any]] = {}
+    async def control(self, op: dict[str, Any], want: set[str], request: Any, timeout: float = 10.0,
+                      procs: Processes | None = None) -> dict[str, dict[str, Any]]:
+        """Send a control message and gather the answer of every daemon in ``want`` (asked again every second:
+        a control message can be lost like any other)."""
         end = time.monotonic() + timeout
-        while not want <= set(got) and time.monotonic() < end:
-            for key, data in await self.reports.get(timeout=0.5):
-                r = json.loads(data)
-                name = "/".join(key.split("/")[-2:])
-                if r.get("request") == rid and name in want:
-                    got[name] = r
-            if not want <= set(got):
-                self.bus.put_json(self.keys.control, {"op": "report", "id": rid})  # a lost request, asked again
-        missing = want - set(got)
-        if missing:
-            raise TimeoutError(f"no report from {', '.join(sorted(missing))}")
-        return got
+        sent = -1e9
+        while not all((name, request) in self.got for name in want):
+            now = time.monotonic()
+            if now > end:
+                missing = [n for n in want if (n, request) not in self.got]
+                raise TimeoutError(f"no answer to {op.get('op')} from {', '.join(sorted(missing))}")
+            if now - sent >= 1.0:
+                self.bus.put_json(self.keys.control, op)
+                sent = now
+            await self._poll(procs)
+        return {name: self.got.pop((name, request)) for name in want}
+
+    async def collect(self, want: set[str], timeout: float = 10.0,
+                      procs: Processes | None = None) -> dict[str, dict[str, Any]]:
+        """Every daemon's report (``want``: ``robot/1``, ``retriever/1``, ...)."""
+        self._request += 1
+        return await self.control({"op": "report", "id": self._request}, want, self._request, timeout, procs)
 
 
 def unix_endpoint(directory: Path, name: str = "router") -> str:
@@ -376,3 +410,74 @@ def up(args: Any) -> int:
         return code if all(c == 0 for c in codes.values()) else 1
 
     return asyncio.run(main())
+
+
+def run_trials_zenoh(library: Any, config: FieldConfig, n: int, messaging: MessagingConfig, channel: ChannelConfig,
+                     seed: int, coord: CoordinationConfig | None = None, progress: Any = None,
+                     cases: tuple[str, ...] = (str(ROOT / "cases"),), workdir: Path | None = None) -> Any:
+    """Experiment 1 over the daemons in lockstep: the same seeded trials as :func:`lab.trials.run_trials`, each
+    set up in fieldsim and in fresh brains by a ``trial`` control message, run until the coordinator's execution
+    ended and every robot is back in WAIT_INFO (or the trial limit), and judged the same way."""
+    from casecoord.trials import TRIAL_LIMIT, trial_library
+    from lab.trials import TrialsReport, judge, trial_setup
+
+    lib = trial_library(library)
+    with tempfile.TemporaryDirectory(prefix="casecoord-") as tmp:
+        base = Path(workdir or tmp)
+        endpoint = unix_endpoint(Path(tmp))
+        path = write_team(base / "trials", endpoint, messaging=messaging, coord=coord, seed=seed, channel=channel,
+                          config=config, cases=cases)
+        team = load_team(path)
+        robots, me = team.file.team.robots, team.file.team.retriever
+        procs = Processes(base / "trials" / "logs")
+        everyone = {f"robot/{r}" for r in robots} | {f"retriever/{me}", "fieldsim/field"}
+        results, traffic = [], Counter()
+
+        async def one(router: Router, k: int) -> Any:
+            entry, ball, specs, run_seed = trial_setup(lib, config, k, seed)
+            tid = f"t{k}"
+            await router.control({"op": "trial", "id": tid, "seed": run_seed, "ball": list(ball),
+                                  "robots": [[s.id, s.x, s.y, s.theta] for s in specs], "limit": TRIAL_LIMIT},
+                                 everyone, tid, procs=procs)
+            for attempt in range(100_000):
+                router.bus.put_json(router.keys.control, {"op": "run"})
+                if attempt:  # the execution ended, the robots were still finishing: a little more play
+                    await asyncio.sleep(0.02)
+                await router.wait_for({f"retriever/{me}", "fieldsim/field"}, (f"{tid}:ended", f"{tid}:limit"),
+                                      timeout=60 + TRIAL_LIMIT, procs=procs)
+                pid = f"{tid}:pause{attempt}"
+                got = await router.control({"op": "pause", "id": pid}, {"fieldsim/field"}, pid, procs=procs)
+                got.update(await router.collect(everyone - {"fieldsim/field"}))  # after the last frame
+                states = {r: got[f"robot/{r}"]["state"] for r in robots}
+                ret, fs = got[f"retriever/{me}"], got["fieldsim/field"]
+                ended = bool(ret["records"]) and bool(ret["records"][0][4])
+                if fs["t"] >= TRIAL_LIMIT - 1e-6 or (ended and all(st == "WAIT_INFO" for st in states.values())):
+                    break
+            rec = ret["records"][0] if ret["records"] else None
+            outcomes = {r: [(o[2], o[5]) for o in got[f"robot/{r}"]["outcomes"]] for r in robots}
+            for name in (f"robot/{r}" for r in robots):
+                traffic["sent"] += got[name]["traffic"]["sent"]
+                traffic["bytes"] += got[name]["traffic"]["bytes"]
+                traffic["dropped"] += got[name]["traffic"]["dropped"]
+            traffic["sent"] += ret["traffic"]["sent"]
+            traffic["bytes"] += ret["traffic"]["bytes"]
+            traffic["dropped"] += ret["traffic"]["dropped"]
+            return judge(k, entry.id, (rec[1], rec[4], rec[6]) if rec else None, fs["t"], outcomes, states)
+
+        async def run() -> None:
+            async with Router((endpoint,), team.name) as router:
+                procs.start(daemon_commands(path, robots, fieldsim_args=("--trials",)))
+                await router.wait_alive(everyone, 60, procs)
+                for k in range(n):
+                    results.append(await one(router, k))
+                    if progress:
+                        progress(k, results[-1])
+
+        try:
+            asyncio.run(run())
+        finally:
+            codes = procs.stop()
+        bad = {name: c for name, c in codes.items() if c != 0}
+        if bad:
+            raise RuntimeError(f"daemons did not exit cleanly: {bad}")
+    return TrialsReport(results, messaging.mode, channel, seed, traffic)

@@ -16,35 +16,15 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from casecoord.cases.library import CaseEntry, Library
-from casecoord.cases.model import GetBall, Shoot
 from casecoord.channel import ChannelConfig
 from casecoord.config import CoordinationConfig, FieldConfig
 from casecoord.messaging import MessagingConfig
 from casecoord.retrieval.common import adapted_positions
+from casecoord.trials import TRIAL_LIMIT, trial_cases, trial_library  # noqa: F401 (re-exported)
 from fieldsim.world import RobotSpec
 from lab.engine import Engine, long_run
 
 OUTCOMES = ("success", "timeout", "network", "lost_case")
-TRIAL_LIMIT = 90.0  # simulated seconds before a trial that never ends is stopped
-
-
-def trial_cases(library: Library) -> list[CaseEntry]:
-    """The 2-robot, no-opponent cases whose actions can all complete by design: rebound plays (a robot that
-    goes for the ball after its teammate's shot) depend on where the shot ends and are left out."""
-    out = []
-    for e in library.entries:
-        if len(e.case.roles) != 2 or e.case.problem.opponents:
-            continue
-        shot_by: set[str] = set()
-        rebound = False
-        for s in e.play.steps:
-            if isinstance(s.action, Shoot):
-                shot_by.add(s.role)
-            elif isinstance(s.action, GetBall) and shot_by - {s.role}:
-                rebound = True
-        if not rebound:
-            out.append(e)
-    return out
 
 
 @dataclass
@@ -111,9 +91,13 @@ def place(entry: CaseEntry, rng: random.Random, config: FieldConfig) -> tuple[tu
     return (bx, by), specs
 
 
-def trial_library(library: Library) -> Library:
-    """The library the trials run with: the :func:`trial_cases` only, so that the case retrieved can finish."""
-    return Library(tuple(trial_cases(library)), library.files, library.config, library.retrieval)
+def trial_setup(library: Library, config: FieldConfig, k: int, seed: int
+                ) -> tuple[CaseEntry, tuple[float, float], list[RobotSpec], int]:
+    """Trial ``k``'s own seeded draw: the case it is placed for, the ball, the robots, and the seed of its run."""
+    rng = random.Random(f"{seed}:trial:{k}")
+    entry = rng.choice(library.entries)
+    ball, specs = place(entry, rng, config)
+    return entry, ball, specs, seed * 100_003 + k
 
 
 def build_trial(
@@ -124,11 +108,9 @@ def build_trial(
 
     ``library`` must already be the :func:`trial_library`.
     """
-    rng = random.Random(f"{seed}:trial:{k}")
-    entry = rng.choice(library.entries)
-    ball, specs = place(entry, rng, config)
+    entry, ball, specs, engine_seed = trial_setup(library, config, k, seed)
     eng = Engine(config, library, specs, coord or CoordinationConfig(), messaging, channel,
-                 seed=seed * 100_003 + k, behaviours=False, max_executions=1, on_message=log)
+                 seed=engine_seed, behaviours=False, max_executions=1, on_message=log)
     # no resets in the trials: a kick to goal or out must not move the ball under the robots' feet
     eng.sim.referee.reset_on_out = False
     eng.sim.referee.config = eng.sim.referee.config.model_copy(update={"reset_on_penalty_area": False})
@@ -139,6 +121,22 @@ def build_trial(
 def _finished(e: Engine) -> bool:
     recs = e.coordinator.records
     return bool(recs) and bool(recs[0].outcome) and all(b.state == "WAIT_INFO" for b in e.brains.values())
+
+
+def judge(k: int, placed: str, record: tuple[str, str, str] | None, t: float,
+          outcomes: dict[str, list[tuple[str, str]]], states: dict[str, str]) -> TrialResult:
+    """A trial's result from the coordinator's first record (case id, outcome, detail) and each robot's outcomes
+    ``(outcome, detail)`` and final state (the same judgement for both engines)."""
+    robot_outcomes = {rid: [o for o, _ in os_] for rid, os_ in outcomes.items()}
+    details = {rid: [d for _, d in os_] for rid, os_ in outcomes.items()}
+    if record is None:
+        return TrialResult(k, None, placed, "timeout", "no case was retrieved", t, robot_outcomes, details=details)
+    case_id, rec_outcome, detail = record
+    outcome = "network" if rec_outcome == "refused" else (rec_outcome or "timeout")
+    finals = {o[-1] if o else None for o in robot_outcomes.values()}
+    stuck = not rec_outcome or any(s != "WAIT_INFO" for s in states.values())
+    return TrialResult(k, case_id, placed, outcome, detail or "did not end", t, robot_outcomes,
+                       agreed=finals == {rec_outcome}, stuck=stuck, details=details)
 
 
 def run_trials(
@@ -156,18 +154,10 @@ def run_trials(
             eng, entry = build_trial(lib, config, k, messaging, channel, seed, coord, hook)
             eng.run(TRIAL_LIMIT, _finished)
             recs = eng.coordinator.records
-            robot_outcomes = {rid: [o.outcome for o in b.outcomes] for rid, b in eng.brains.items()}
-            details = {rid: [o.detail for o in b.outcomes] for rid, b in eng.brains.items()}
-            if not recs:
-                result = TrialResult(k, None, entry.id, "timeout", "no case was retrieved", eng.t, robot_outcomes,
-                                     details=details)
-            else:
-                rec = recs[0]
-                outcome = "network" if rec.outcome == "refused" else (rec.outcome or "timeout")
-                finals = {o[-1] if o else None for o in robot_outcomes.values()}
-                stuck = not rec.outcome or any(b.state != "WAIT_INFO" for b in eng.brains.values())
-                result = TrialResult(k, rec.case_id, entry.id, outcome, rec.detail or "did not end", eng.t,
-                                     robot_outcomes, agreed=finals == {rec.outcome}, stuck=stuck, details=details)
+            record = (recs[0].case_id, recs[0].outcome, recs[0].detail) if recs else None
+            result = judge(k, entry.id, record, eng.t,
+                           {rid: [(o.outcome, o.detail) for o in b.outcomes] for rid, b in eng.brains.items()},
+                           {rid: b.state for rid, b in eng.brains.items()})
             if log is not None:
                 for tr in eng.transitions():
                     log({"t": tr.t, "event": "transition", "robot": tr.robot, "from": tr.old, "to": tr.new,

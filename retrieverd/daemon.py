@@ -17,6 +17,7 @@ from casecoord.messaging import Messenger
 from casecoord.percepts import ContractError, decode_perception
 from casecoord.team import COORDINATOR, Team
 from casecoord.transport import Transport
+from casecoord.trials import trial_library
 from retrieverd.core import Coordinator
 
 SYNC_ID = "retriever"
@@ -30,14 +31,21 @@ class RetrieverDaemon:
         self.node = Node(team, "retriever", self.me, log)
         self.keys = self.node.keys
         self.endpoints = [*tf.team.robots, COORDINATOR]
-        self.coordinator = Coordinator(self.me, list(tf.team.robots), team.library, team.field, team.coord,
-                                       Messenger(COORDINATOR, self.endpoints, team.messaging),
-                                       active=tf.play.mode == "cbr")
+        self.coordinator = self._coordinator()
+        self.trial: str | None = None  # the current trial's id, until its end was announced
         self.throttle = Throttle(log)
         self.frames = 0
         self.t = 0.0
         self.alive: set[str] = set()
         self.transport: Transport | None = None
+        self.inboxes: list = []
+
+    def _coordinator(self, trial: bool = False) -> Coordinator:
+        """A fresh coordinator: for play, or for one trial of experiment 1 (the trial library, one execution)."""
+        t, tf = self.team, self.team.file
+        return Coordinator(self.me, list(tf.team.robots), trial_library(t.library) if trial else t.library, t.field,
+                           t.coord, Messenger(COORDINATOR, self.endpoints, t.messaging),
+                           active=tf.play.mode == "cbr", max_executions=1 if trial else None)
 
     def report(self) -> dict:
         c = self.coordinator
@@ -53,7 +61,13 @@ class RetrieverDaemon:
             except ValueError:
                 self.throttle.warn("malformed control message")
                 continue
-            if op.get("op") == "report":
+            if op.get("op") == "trial":
+                self.coordinator = self._coordinator(trial=True)
+                self.transport.reset(int(op.get("seed", 0)))
+                for inbox in self.inboxes:
+                    inbox.drain()
+                self.trial = str(op.get("id"))
+            if op.get("op") in ("report", "trial"):
                 self.node.bus.put_json(self.keys.report("retriever", self.me),
                                        {**self.report(), "request": op.get("id")})
 
@@ -77,6 +91,7 @@ class RetrieverDaemon:
         self.transport = tr = Transport(bus, keys, COORDINATOR, self.endpoints, tf.channel, tf.play.seed, self.me)
         perceptions = bus.subscribe(keys.perception(self.me), maxlen=8)
         inboxes = [bus.subscribe(k) for k in tr.subscriptions()]
+        self.inboxes = [perceptions, *inboxes]
         control = bus.subscribe(keys.control)
         robots = bus.watch(keys.alive("robot", "*"))
         node.announce()
@@ -105,6 +120,10 @@ class RetrieverDaemon:
                 out = self.coordinator.step(p, msgs)
                 self.frames += 1
                 tr.send(p.t, out)
+                recs = self.coordinator.records
+                if self.trial is not None and recs and recs[0].outcome:  # tell the lab at once that it ended
+                    bus.put_json(keys.report("retriever", self.me), {**self.report(), "request": f"{self.trial}:ended"})
+                    self.trial = None
                 bus.put(keys.sync(SYNC_ID), p.frame.to_bytes(8, "little"))
                 if self.coordinator.state != before:
                     self.log.debug("transition", t=round(p.t, 3), old=before, new=self.coordinator.state)

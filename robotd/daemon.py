@@ -17,6 +17,7 @@ from casecoord.messaging import Messenger
 from casecoord.percepts import ContractError, decode_perception, encode_command
 from casecoord.team import COORDINATOR, Team
 from casecoord.transport import Transport
+from casecoord.trials import trial_library
 from robotd.core import RobotBrain
 
 
@@ -32,11 +33,15 @@ class RobotDaemon:
         self.throttle = Throttle(log)
         self.frames = 0
         self.transport: Transport | None = None
+        self.inboxes: list = []
 
-    def _brain(self) -> RobotBrain:
+    def _brain(self, trial: bool = False) -> RobotBrain:
+        """A fresh brain: for play (implicit behaviours, the whole library), or for one trial of experiment 1
+        (standing and watching outside the case, the trial library)."""
         t = self.team
-        return RobotBrain(self.rid, t.library, t.field, t.coord, Messenger(self.rid, self.endpoints, t.messaging),
-                          COORDINATOR, behaviours=True)
+        library = trial_library(t.library) if trial else t.library
+        return RobotBrain(self.rid, library, t.field, t.coord, Messenger(self.rid, self.endpoints, t.messaging),
+                          COORDINATOR, behaviours=not trial)
 
     def report(self) -> dict:
         b = self.brain
@@ -52,7 +57,12 @@ class RobotDaemon:
             except ValueError:
                 self.throttle.warn("malformed control message")
                 continue
-            if op.get("op") == "report":
+            if op.get("op") == "trial":  # a new trial: a fresh brain and channel, nothing left of the last one
+                self.brain = self._brain(trial=True)
+                self.transport.reset(int(op.get("seed", 0)))
+                for inbox in self.inboxes:
+                    inbox.drain()
+            if op.get("op") in ("report", "trial"):
                 self.node.bus.put_json(self.keys.report("robot", self.rid), {**self.report(), "request": op.get("id")})
 
     async def main(self, stop: asyncio.Event) -> None:
@@ -63,6 +73,7 @@ class RobotDaemon:
         self.transport = tr = Transport(bus, keys, self.rid, self.endpoints, tf.channel, tf.play.seed, local)
         perceptions = bus.subscribe(keys.perception(self.rid), maxlen=8)
         inboxes = [bus.subscribe(k) for k in tr.subscriptions()]
+        self.inboxes = [perceptions, *inboxes]
         control = bus.subscribe(keys.control)
         node.announce()
         beat = asyncio.create_task(node.heartbeat())
