@@ -63,6 +63,7 @@ class FieldDaemon:
         self.wall = 0.0
         self.finished = False
         self._last_cmd: dict[str, float] = {}
+        self._due = 0.0  # real time: when the next frame is due (perf_counter)
 
     def report(self) -> dict:
         own = self.sim.referee.counts["own"]
@@ -171,7 +172,7 @@ class FieldDaemon:
         if not want <= self.alive:
             self.log.warning("starting without every participant", missing=",".join(sorted(want - self.alive)))
 
-    async def _frame(self, answers, watch, stop: asyncio.Event, t0: float) -> None:
+    async def _frame(self, answers: Inbox, watch: Inbox, stop: asyncio.Event) -> None:
         """Publish one frame's perceptions, gather the answers (lockstep) or pace (real time), step."""
         frame = self._publish()
         if self.lockstep:
@@ -189,8 +190,9 @@ class FieldDaemon:
                 answered |= who
                 self._liveliness(watch.drain())
         else:
-            dt = self.team.field.sim.dt
-            await asyncio.sleep(max(0.0, t0 + (frame + 1) * dt / self.speed - time.perf_counter()))
+            now = time.perf_counter()
+            self._due = max(self._due, now - 0.25) + self.team.field.sim.dt / self.speed  # late: no catching up
+            await asyncio.sleep(max(0.0, self._due - now))
             cmds, _ = self._commands(answers.drain(), None)
         self._apply(cmds, time.monotonic())
 
@@ -224,7 +226,7 @@ class FieldDaemon:
                     self.log.info("finished", t=round(self.sim.t, 1), wall_s=round(self.wall, 2),
                                   realtime_factor=round(self.sim.t / max(self.wall, 1e-9), 1))
                     continue
-                await self._frame(answers, watch, stop, t0)
+                await self._frame(answers, watch, stop)
                 self.wall = time.perf_counter() - t0
         finally:
             beat.cancel()

@@ -114,6 +114,23 @@ class RobotBrain:
         self._out += self.messenger.tick(t)
         return act.command(self.me, p.frame), self._out
 
+    def receive(self, t: float, inbox: list[Message]) -> list[Outgoing]:
+        """Messages that arrive between two perceptions, handled at once (a daemon need not wait for the next
+        frame); ``t`` is the time of the latest perception. An assignment to a robot that already stands at its
+        initial position is answered with ``Ready`` right away. Returns the messages to send."""
+        self._out = []
+        for m in inbox:
+            msg, acks = self.messenger.receive(t, m)
+            self._out += acks
+            if msg is not None:
+                self._on_message(t, msg)
+        ex = self.execution
+        if self.state == ADAPT and ex is not None and isinstance(ex.skill, skills.GoTo):
+            x, y, th = ex.plan.start
+            if self.body.at(x, y, th, self.coord.position_tolerance, self.coord.heading_tolerance):
+                self._reached(t)
+        return self._out
+
     # --- messages ---------------------------------------------------------------------------------------
 
     def _on_message(self, t: float, m: Message) -> None:

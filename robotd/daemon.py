@@ -71,31 +71,40 @@ class RobotDaemon:
         tf = self.team.file
         local = COORDINATOR if self.rid == tf.team.retriever else None
         self.transport = tr = Transport(bus, keys, self.rid, self.endpoints, tf.channel, tf.play.seed, local)
-        perceptions = bus.subscribe(keys.perception(self.rid), maxlen=8)
-        inboxes = [bus.subscribe(k) for k in tr.subscriptions()]
-        self.inboxes = [perceptions, *inboxes]
+        inbox = bus.subscribe(keys.perception(self.rid))  # perceptions and messages, in arrival order
+        for k in tr.subscriptions():
+            bus.subscribe(k, inbox=inbox)
         control = bus.subscribe(keys.control)
+        self.inboxes = [inbox]
+        perception_key = keys.perception(self.rid)
         node.announce()
         beat = asyncio.create_task(node.heartbeat())
+        last_t = 0.0
         try:
             while not stop.is_set():
-                samples = await perceptions.get(timeout=0.1)
+                samples = await inbox.get(timeout=0.1)
                 self._control(control.drain())
                 if not samples:
                     continue
-                _, data = samples[-1]  # the newest frame (older ones are stale in real-time mode)
-                if len(samples) > 1:
-                    self.throttle.warn("perception frames skipped", skipped=len(samples) - 1)
+                frames = [d for k, d in samples if k == perception_key]
+                msgs = tr.receive([s for s in samples if s[0] != perception_key])
+                if not frames:  # messages between two frames: answered now, not at the next frame
+                    if msgs:
+                        tr.send(last_t, self.brain.receive(last_t, msgs))
+                    continue
+                if len(frames) > 1:
+                    self.throttle.warn("perception frames skipped", skipped=len(frames) - 1)
                 try:
-                    p = decode_perception(data)
+                    p = decode_perception(frames[-1])  # the newest frame (older ones are stale in real time)
                 except ContractError as exc:
                     self.throttle.warn("perception rejected", why=str(exc)[:120])
+                    if msgs:
+                        tr.send(last_t, self.brain.receive(last_t, msgs))
                     continue
                 if p.robot != self.rid:
                     self.throttle.warn("perception for another robot", robot=p.robot)
                     continue
-                raw = [s for inbox in inboxes for s in inbox.drain()]
-                msgs = tr.receive(raw)
+                last_t = p.t
                 before = self.brain.state
                 cmd, out = self.brain.step(p, msgs)
                 self.frames += 1

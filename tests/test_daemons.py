@@ -143,3 +143,24 @@ def test_daemons_refuse_a_bad_config_with_the_full_report(tmp_path: Path) -> Non
     r = subprocess.run([sys.executable, "-m", "robotd.daemon", "--config", str(path), "--robot", "1"],
                        capture_output=True, text=True, timeout=60, cwd=ROOT)
     assert r.returncode == 2 and "retriever '3' is not one of the robots" in r.stderr
+
+
+def test_trials_over_the_daemons_agree_with_inproc(tmp_path: Path) -> None:
+    """A couple of dozen trials of experiment 1 on the paper's lossy channel, on both engines: the same seeded
+    situations, the same protocol, so close outcome counts."""
+    from casecoord.channel import ChannelConfig
+    from lab.experiments import PAPER_CHANNEL
+    from lab.processes import run_trials_zenoh
+    from lab.trials import run_trials
+
+    lib = load_library([ROOT / "cases"])
+    messaging, coord = protocol_settings("simple")
+    channel = ChannelConfig(**PAPER_CHANNEL)
+    n = 20
+    z = run_trials_zenoh(lib, FieldConfig(), n, messaging, channel, 1, coord, workdir=short_dir(tmp_path))
+    i = run_trials(lib, FieldConfig(), n, messaging, channel, 1, coord)
+    zc, ic = z.counts(), i.counts()
+    assert sum(zc.values()) == n and [r.placed for r in z.results] == [r.placed for r in i.results]
+    assert abs(zc["success"] - ic["success"]) <= 4, (zc, ic)
+    assert not any(r.stuck for r in z.results)
+    assert z.traffic["sent"] == pytest.approx(i.traffic["sent"], rel=0.2)
