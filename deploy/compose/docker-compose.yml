@@ -1,0 +1,50 @@
+# A multi-robot trial in containers: a Zenoh router, the simulated field, the retriever/coordinator and two
+# robots, each in its own container, all Zenoh clients of the router (team.toml next to this file).
+#   docker compose -f deploy/compose/docker-compose.yml up --build
+# See README.md next to this file.
+
+x-casecoord: &casecoord
+  image: casecoord:trial
+  build:
+    context: ../..                          # the repository root
+    dockerfile: deploy/compose/Dockerfile   # relative to the context
+  init: true                                # reap children; SIGTERM reaches the daemon
+  restart: on-failure
+  stop_signal: SIGTERM
+  stop_grace_period: 10s
+  volumes:
+    - ./team.toml:/app/deploy/compose/team.toml:ro
+
+x-after-router: &after-router
+  depends_on:
+    router:
+      condition: service_healthy            # its port accepts connections (the daemons wait only 10 s)
+
+services:
+  router:
+    <<: *casecoord
+    command: ["casecoord", "router", "--listen", "tcp/0.0.0.0:7447"]
+    # ports: ["7447:7447"]                 # uncomment to let daemons on the host join the trial
+    healthcheck:
+      test: ["CMD", "python", "-c", "import socket; socket.create_connection(('127.0.0.1', 7447), 1).close()"]
+      interval: 2s
+      timeout: 2s
+      retries: 15
+      start_period: 2s
+
+  fieldsim:
+    <<: [*casecoord, *after-router]
+    command: ["fieldsim", "--config", "/app/deploy/compose/team.toml", "--lockstep", "--minutes", "10",
+              "--log-format", "json"]
+
+  retrieverd:
+    <<: [*casecoord, *after-router]
+    command: ["retrieverd", "--config", "/app/deploy/compose/team.toml", "--log-format", "json"]
+
+  robot1:
+    <<: [*casecoord, *after-router]
+    command: ["robotd", "--config", "/app/deploy/compose/team.toml", "--robot", "1", "--log-format", "json"]
+
+  robot2:
+    <<: [*casecoord, *after-router]
+    command: ["robotd", "--config", "/app/deploy/compose/team.toml", "--robot", "2", "--log-format", "json"]
