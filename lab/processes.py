@@ -132,6 +132,16 @@ class Processes:
             p.send_signal(sig)
         p.wait(5)
 
+    def peak_rss_mb(self) -> dict[str, float]:
+        """Each running child's peak resident memory (VmHWM), in MB."""
+        out = {}
+        for name, p in self.procs.items():
+            with contextlib.suppress(OSError):
+                for line in Path(f"/proc/{p.pid}/status").read_text().splitlines():
+                    if line.startswith("VmHWM:"):
+                        out[name] = round(int(line.split()[1]) / 1024, 1)
+        return out
+
     def failed(self) -> dict[str, int]:
         """Children that exited on their own, with their exit codes."""
         return {n: p.returncode for n, p in self.procs.items() if p.poll() is not None}
@@ -269,7 +279,11 @@ def play_zenoh(config: FieldConfig, mode: str, minutes: float, seed: int, messag
                 final = await router.wait_final(timeout or 120 + minutes * 60, procs)
                 total = time.perf_counter() - t0
                 want = {f"robot/{r}" for r in robots} | {f"retriever/{team.file.team.retriever}"}
-                return final, await router.collect(want), total
+                reports = await router.collect(want)
+                rss.update(procs.peak_rss_mb())
+                return final, reports, total
+
+        rss: dict[str, float] = {}
 
         try:
             final, reports, total = asyncio.run(run())
@@ -292,7 +306,7 @@ def play_zenoh(config: FieldConfig, mode: str, minutes: float, seed: int, messag
                         {"sent": sent, "bytes": size, "dropped": sum(t["dropped"] for t in traffic)},
                         final["wall_s"], per,
                         engine={"engine": "zenoh", "wall_total_s": round(total, 3), "skipped": final["skipped"],
-                                "stale": final["stale"]})
+                                "stale": final["stale"], "frames": final["frames"], "peak_rss_mb": rss})
     return result
 
 

@@ -1,0 +1,159 @@
+"""The daemons' speed: fieldsim + retrieverd + 2 robotd as processes over Zenoh (unix sockets, a router in this
+process).
+
+1. Lockstep: a game of ``--minutes`` simulated minutes; frames per second and real-time factor (30 frames/s).
+2. Real time (``--speed 1``): assignment -> all READY latency, walking excluded. The robots are put exactly at
+   the planned initial positions of a case the retriever then picks (one whose initial poses face the ball,
+   which the waiting robots watch), so a robot is ready when it gets the assignment.
+   Measured in the router's process, from the ``Assign`` passing the router to the last ``Ready`` reaching it
+   (p50/p99 wall time). Samples where the retriever picked another case (so the robots had to walk) are left
+   out and counted.
+3. Peak RSS of every daemon (VmHWM).
+
+Prints a table and, with ``--json``, one JSON object of the figures as the last line. Targets: >= 60x real time,
+p99 <= 5 ms, <= 80 MB per daemon.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+import math
+import random
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from casecoord.cases import load_library  # noqa: E402
+from casecoord.config import FieldConfig  # noqa: E402
+from casecoord.execution import plan_case  # noqa: E402
+from casecoord.protocol import Assign, Ready, Rejected, decode  # noqa: E402
+from casecoord.retrieval.common import adapted_positions  # noqa: E402
+from casecoord.team import load_team, protocol_settings  # noqa: E402
+from casecoord.trials import trial_library  # noqa: E402
+from lab.processes import Processes, Router, daemon_commands, play_zenoh, unix_endpoint, write_team  # noqa: E402
+
+
+def lockstep(minutes: float) -> dict:
+    messaging, coord = protocol_settings("reliable")
+    r = play_zenoh(FieldConfig(), "cbr", minutes, 1, messaging, coord=coord)
+    frames = r.engine["frames"]
+    return {"minutes": minutes, "frames": frames, "wall_s": round(r.wall_s, 3),
+            "frames_per_s": round(frames / r.wall_s, 1), "realtime_factor": round(minutes * 60 / r.wall_s, 1),
+            "cases": r.cases["started"], "peak_rss_mb": r.engine["peak_rss_mb"]}
+
+
+def facing_cases(config: FieldConfig) -> list:
+    """The trial cases whose every initial pose faces the ball (robots waiting for a case turn to watch the
+    ball, so in the others they would have to turn back: walking)."""
+    out = []
+    for e in trial_library(load_library([ROOT / "cases"])).entries:
+        b = e.case.problem.ball
+        poses = adapted_positions(e, (b.x, b.y), config.field).values()
+        if all(abs((math.degrees(math.atan2(b.y - y, b.x - x)) - th + 180) % 360 - 180) < 10 for x, y, th in poses):
+            out.append(e)
+    return out
+
+
+def ready_latency(samples: int, seed: int) -> dict:
+    config = FieldConfig()
+    coordination = protocol_settings("reliable")[1]
+    entries = facing_cases(config)
+    rng = random.Random(seed)
+    lat: list[float] = []
+    other = 0
+    with tempfile.TemporaryDirectory(prefix="cc-bench-") as tmp:
+        endpoint = unix_endpoint(Path(tmp))
+        path = write_team(Path(tmp) / "team", endpoint, lockstep=False, speed=1.0, coord=coordination)
+        team = load_team(path)
+        procs = Processes(Path(tmp) / "logs")
+        everyone = {"robot/1", "robot/2", "retriever/1", "fieldsim/field"}
+        rss: dict[str, float] = {}
+
+        async def run() -> None:
+            nonlocal other
+            async with Router((endpoint,), team.name) as router:
+                coord = router.bus.subscribe(router.keys.coord("*", "*"))
+                procs.start(daemon_commands(path, ("1", "2"), fieldsim_args=("--trials", "--realtime")))
+                await router.wait_alive(everyone, 60, procs)
+                k = 0
+                while len(lat) < samples and k < samples * 4:
+                    k += 1
+                    entry = rng.choice(entries)
+                    ball = entry.case.problem.ball
+                    plans = plan_case(entry, (ball.x, ball.y), config, coordination)
+                    robots = [[str(i + 1), *plans[role].start] for i, role in enumerate(entry.case.roles)]
+                    tid = f"b{k}"
+                    await router.control({"op": "trial", "id": tid, "seed": k, "ball": [ball.x, ball.y],
+                                          "robots": robots, "limit": 30.0}, everyone, tid, procs=procs)
+                    coord.drain()
+                    router.bus.put_json(router.keys.control, {"op": "run"})
+                    assigned, ready, case = None, set(), None
+                    end = time.monotonic() + 20
+                    while time.monotonic() < end:
+                        for _, data in await coord.get(timeout=0.1):
+                            now = time.monotonic()
+                            m = decode(data)
+                            if isinstance(m, Rejected):
+                                continue
+                            if isinstance(m, Assign) and assigned is None:
+                                assigned, case, robots_for = now, m.case_id, set(m.robots)
+                            elif isinstance(m, Ready) and assigned is not None:
+                                ready.add(m.sender)
+                                if ready >= robots_for:
+                                    end = 0.0
+                                    if case == entry.id:
+                                        lat.append(now - assigned)
+                                    else:
+                                        other += 1
+                                    break
+                    await router.control({"op": "pause", "id": f"{tid}:p"}, {"fieldsim/field"}, f"{tid}:p",
+                                         procs=procs)
+                rss.update(procs.peak_rss_mb())
+
+        try:
+            asyncio.run(run())
+        finally:
+            procs.stop()
+    lat.sort()
+    return {"samples": len(lat), "other_case": other,
+            "p50_ms": round(1000 * statistics.median(lat), 2) if lat else None,
+            "p99_ms": round(1000 * lat[min(len(lat) - 1, int(0.99 * len(lat)))], 2) if lat else None,
+            "max_ms": round(1000 * lat[-1], 2) if lat else None, "peak_rss_mb": rss}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--minutes", type=float, default=3.0, help="lockstep game length (simulated)")
+    parser.add_argument("--samples", type=int, default=40, help="assignments measured in real time")
+    parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--json", action="store_true")
+    args = parser.parse_args(argv)
+    ls = lockstep(args.minutes)
+    rt = ready_latency(args.samples, args.seed)
+    rss = {n: max(ls["peak_rss_mb"].get(n, 0.0), rt["peak_rss_mb"].get(n, 0.0))
+           for n in sorted(set(ls["peak_rss_mb"]) | set(rt["peak_rss_mb"]))}
+    print(f"lockstep: {ls['minutes']:g} simulated minutes, {ls['frames']} frames in {ls['wall_s']:.2f} s: "
+          f"{ls['frames_per_s']:.0f} frames/s = {ls['realtime_factor']:.1f}x real time ({ls['cases']} cases)")
+    print(f"real time: assignment -> all READY over {rt['samples']} assignments ({rt['other_case']} left out): "
+          f"p50 {rt['p50_ms']} ms, p99 {rt['p99_ms']} ms, max {rt['max_ms']} ms")
+    print(f"\n{'daemon':<12} {'peak RSS':>9}")
+    for n, v in rss.items():
+        print(f"{n:<12} {v:>7.1f} MB")
+    targets = {"realtime_factor_ge_60": ls["realtime_factor"] >= 60,
+               "ready_p99_le_5ms": rt["p99_ms"] is not None and rt["p99_ms"] <= 5.0,
+               "rss_le_80mb": bool(rss) and max(rss.values()) <= 80.0}
+    print("\ntargets: " + ", ".join(f"{k} {'PASS' if v else 'FAIL'}" for k, v in targets.items()))
+    if args.json:
+        print(json.dumps({"lockstep": ls, "ready": rt, "peak_rss_mb": rss, "targets": targets}))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
