@@ -1,13 +1,14 @@
-"""The daemons' speed: fieldsim + retrieverd + 2 robotd as processes over Zenoh (unix sockets, a router in this
-process).
+"""The daemons' speed: fieldsim + retrieverd + 2 robotd as processes over Zenoh (Zenoh peers that find each other
+through this process and then talk directly over loopback TCP).
 
 1. Lockstep: a game of ``--minutes`` simulated minutes; frames per second and real-time factor (30 frames/s).
 2. Real time (``--speed 1``): assignment -> all READY latency, walking excluded. The robots are put exactly at
    the planned initial positions of a case the retriever then picks (one whose initial poses face the ball,
-   which the waiting robots watch), so a robot is ready when it gets the assignment.
-   Measured in the router's process, from the ``Assign`` passing the router to the last ``Ready`` reaching it
-   (p50/p99 wall time). Samples where the retriever picked another case (so the robots had to walk) are left
-   out and counted.
+   which the waiting robots watch), and localisation has no drift episodes (a drifting robot believes itself
+   elsewhere and walks), so a robot is ready when it gets the assignment.
+   Measured in this process, from the ``Assign`` reaching it to the last ``Ready`` reaching it (p50/p99 wall
+   time). Samples where a robot still walked a frame (the assignment's ball, seen by the retriever, moves the
+   adapted positions a little) or where the retriever picked another case are left out and counted.
 3. Peak RSS of every daemon (VmHWM).
 
 Prints a table and, with ``--json``, one JSON object of the figures as the last line. Targets: >= 60x real time,
@@ -62,7 +63,8 @@ def facing_cases(config: FieldConfig) -> list:
 
 
 def ready_latency(samples: int, seed: int) -> dict:
-    config = FieldConfig()
+    config = FieldConfig()  # without drift episodes, in which a robot believes itself elsewhere and walks
+    config = config.model_copy(update={"localisation": config.localisation.model_copy(update={"drift_rate": 0.0})})
     coordination = protocol_settings("reliable")[1]
     entries = facing_cases(config)
     rng = random.Random(seed)
@@ -70,7 +72,8 @@ def ready_latency(samples: int, seed: int) -> dict:
     other = 0
     with tempfile.TemporaryDirectory(prefix="cc-bench-") as tmp:
         endpoint = unix_endpoint(Path(tmp))
-        path = write_team(Path(tmp) / "team", endpoint, lockstep=False, speed=1.0, coord=coordination)
+        path = write_team(Path(tmp) / "team", endpoint, lockstep=False, speed=1.0, coord=coordination, peer=True,
+                          config=config)
         team = load_team(path)
         procs = Processes(Path(tmp) / "logs")
         everyone = {"robot/1", "robot/2", "retriever/1", "fieldsim/field"}
@@ -78,7 +81,7 @@ def ready_latency(samples: int, seed: int) -> dict:
 
         async def run() -> None:
             nonlocal other
-            async with Router((endpoint,), team.name) as router:
+            async with Router((endpoint,), team.name, mode="peer") as router:
                 coord = router.bus.subscribe(router.keys.coord("*", "*"))
                 procs.start(daemon_commands(path, ("1", "2"), fieldsim_args=("--trials", "--realtime")))
                 await router.wait_alive(everyone, 60, procs)
@@ -94,7 +97,7 @@ def ready_latency(samples: int, seed: int) -> dict:
                                           "robots": robots, "limit": 30.0}, everyone, tid, procs=procs)
                     coord.drain()
                     router.bus.put_json(router.keys.control, {"op": "run"})
-                    assigned, ready, case = None, set(), None
+                    assigned, ready, case, exec_id, latency = None, set(), None, 0, 0.0
                     end = time.monotonic() + 20
                     while time.monotonic() < end:
                         for _, data in await coord.get(timeout=0.1):
@@ -108,11 +111,15 @@ def ready_latency(samples: int, seed: int) -> dict:
                                 ready.add(m.sender)
                                 if ready >= robots_for:
                                     end = 0.0
-                                    if case == entry.id:
-                                        lat.append(now - assigned)
-                                    else:
-                                        other += 1
+                                    latency, exec_id = now - assigned, m.exec_id
                                     break
+                    if end == 0.0:  # keep it when no robot had to walk (the robots say how many frames they did)
+                        got = await router.collect({"robot/1", "robot/2"}, procs=procs)
+                        walked = [f for r in got.values() for e, f in r["ready_frames"] if e == exec_id]
+                        if case == entry.id and not any(walked):
+                            lat.append(latency)
+                        else:
+                            other += 1
                     await router.control({"op": "pause", "id": f"{tid}:p"}, {"fieldsim/field"}, f"{tid}:p",
                                          procs=procs)
                 rss.update(procs.peak_rss_mb())
@@ -131,7 +138,7 @@ def ready_latency(samples: int, seed: int) -> dict:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--minutes", type=float, default=3.0, help="lockstep game length (simulated)")
-    parser.add_argument("--samples", type=int, default=40, help="assignments measured in real time")
+    parser.add_argument("--samples", type=int, default=100, help="assignments measured in real time")
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args(argv)

@@ -41,6 +41,7 @@ class BusConfig(BaseModel):
     lease_ms: int = Field(2000, ge=500, le=60_000)  # a hung node is noticed after about 3/4 of this
     namespace: str | None = None  # isolates sessions sharing a router (tests)
     inbox: int = Field(1024, ge=8)  # bounded inboxes: the oldest sample goes when a reader falls behind
+    express: bool = True  # send each sample at once instead of batching it (latency over throughput)
 
     def zenoh_config(self) -> zenoh.Config:
         c = zenoh.Config()
@@ -187,7 +188,7 @@ class Bus:
             return
         pub = self._publishers.get(key)
         if pub is None:
-            pub = self._publishers[key] = self.session.declare_publisher(key)
+            pub = self._publishers[key] = self.session.declare_publisher(key, express=self.config.express)
         pub.put(payload)
         self.sent += 1
         self.sent_bytes += len(payload)

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import gc
 import json
 import logging
 import os
@@ -122,7 +123,10 @@ class Node:
             raise SystemExit(3)
 
     def announce(self) -> None:
-        """Declare the liveliness token: call once the subscriptions are in place."""
+        """Declare the liveliness token: call once the subscriptions are in place. What was loaded so far (the
+        library, the config, the modules) leaves the garbage collector's scans: no long pauses mid-game."""
+        gc.collect()
+        gc.freeze()
         self.bus.token(self.keys.alive(self.role, self.ident))
         self.bus.put_json(self.keys.info(self.role, self.ident), self.info)
         self.log.info("up", role=self.role, id=self.ident, digest=self.team.library.digest[:16],

@@ -136,8 +136,50 @@ def encode_perception(p: Perception) -> bytes:
                      list(p.odometry) if p.odometry else None])
 
 
+def _finite(v: object) -> bool:
+    return (type(v) is float and math.isfinite(v)) or type(v) is int
+
+
+def _pair(v: object) -> bool:
+    return type(v) is list and len(v) == 2 and _finite(v[0]) and _finite(v[1])
+
+
+def _ident(v: object) -> bool:
+    return type(v) is str and 1 <= len(v) <= 32
+
+
+def _fast_perception(v: list) -> Perception | None:
+    """The well-formed case without the model (every frame, every robot); None: let the model judge."""
+    if len(v) not in (12, 13):
+        return None
+    robot, t, frame, x, y, th, ball, seen, age, holding, mates, opps = v[:12]
+    odo = v[12] if len(v) == 13 else None
+    if not (_ident(robot) and _finite(t) and type(frame) is int and frame >= 0 and _finite(x) and _finite(y)
+            and _finite(th) and (ball is None or _pair(ball)) and type(seen) is bool and _finite(age) and age >= 0
+            and type(holding) is bool and type(mates) is list and len(mates) <= 8 and type(opps) is list
+            and len(opps) <= 8):
+        return None
+    if odo is not None and not (type(odo) is list and len(odo) == 3 and all(_finite(c) for c in odo)):
+        return None
+    for m in mates:
+        if not (type(m) is list and len(m) == 3 and _ident(m[0]) and _finite(m[1]) and _finite(m[2])):
+            return None
+    if not all(_pair(o) for o in opps):
+        return None
+    return Perception(robot, float(t), frame, float(x), float(y), float(th),
+                      (float(ball[0]), float(ball[1])) if ball is not None else None, seen,
+                      math.inf if age >= 1e9 else float(age), holding,
+                      tuple((m[0], float(m[1]), float(m[2])) for m in mates),
+                      tuple((float(o[0]), float(o[1])) for o in opps),
+                      (float(odo[0]), float(odo[1]), float(odo[2])) if odo is not None else None)
+
+
 def decode_perception(data: bytes) -> Perception:
-    m = _validate(_PerceptionWire, _PFIELDS, _unpack(data, 0, "perception"), "perception", newer=1)
+    values = _unpack(data, 0, "perception")
+    fast = _fast_perception(values)
+    if fast is not None:
+        return fast
+    m = _validate(_PerceptionWire, _PFIELDS, values, "perception", newer=1)
     age = math.inf if m.ball_age >= 1e9 else m.ball_age
     return Perception(m.robot, m.t, m.frame, m.x, m.y, m.theta, m.ball, m.ball_seen, age, m.holding,
                       tuple(tuple(t) for t in m.teammates), tuple(tuple(o) for o in m.opponents), m.odometry)
@@ -148,8 +190,21 @@ def encode_command(c: Command) -> bytes:
                      list(c.target) if c.target else None])
 
 
+_ACTIONS = frozenset(("none", "grab", "kick", "release"))
+_KICKS = frozenset(("forward", "left", "right", "pass", "shot", "dribble"))
+
+
 def decode_command(data: bytes) -> Command:
-    m = _validate(_CommandWire, _CFIELDS, _unpack(data, 1, "command"), "command")
+    v = _unpack(data, 1, "command")
+    if len(v) == 8:  # the well-formed case without the model (every frame, every robot)
+        robot, frame, f, left, turn, action, kick, target = v
+        if (_ident(robot) and type(frame) is int and frame >= 0 and _finite(f) and _finite(left) and _finite(turn)
+                and type(action) is str and action in _ACTIONS
+                and (kick is None or (type(kick) is str and kick in _KICKS)) and (target is None or _pair(target))
+                and (action != "kick" or kick is not None) and (kick not in ("pass", "shot") or target is not None)):
+            return Command(robot, frame, float(f), float(left), float(turn), action, kick,
+                           (float(target[0]), float(target[1])) if target is not None else None)
+    m = _validate(_CommandWire, _CFIELDS, v, "command")
     if m.action == "kick" and m.kick is None:
         raise ContractError("command: a kick action needs a kick type")
     if m.kick in ("pass", "shot") and m.target is None:

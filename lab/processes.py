@@ -67,8 +67,10 @@ def write_team(directory: Path, endpoint: str, *, mode: str = "cbr", messaging: 
                coord: CoordinationConfig | None = None, seed: int = 1, channel: ChannelConfig | None = None,
                config: FieldConfig | None = None, robots: tuple[str, ...] = ("1", "2"), lockstep: bool = True,
                speed: float = 1.0, minutes: float | None = None, cases: tuple[str, ...] = (str(ROOT / "cases"),),
-               name: str = "blue") -> Path:
-    """A team config for daemons that connect to ``endpoint``, with its field config next to it."""
+               name: str = "blue", peer: bool = False) -> Path:
+    """A team config for daemons that connect to ``endpoint``, with its field config next to it. ``peer``: the
+    daemons are Zenoh peers that find each other through ``endpoint`` and then talk directly (one hop less than
+    through a router); else clients of the router at ``endpoint``."""
     directory.mkdir(parents=True, exist_ok=True)
     (directory / "field.toml").write_text(toml_text((config or FieldConfig()).model_dump()))
     messaging, coord = messaging or MessagingConfig(mode="reliable"), coord or CoordinationConfig()
@@ -77,7 +79,8 @@ def write_team(directory: Path, endpoint: str, *, mode: str = "cbr", messaging: 
         sim["minutes"] = minutes
     tables: dict[str, Any] = {
         "team": {"name": name, "robots": list(robots), "retriever": robots[0]},
-        "bus": {"mode": "client", "connect": [endpoint], "lease_ms": 2000},
+        "bus": ({"mode": "peer", "connect": [endpoint], "listen": ["tcp/127.0.0.1:0"], "lease_ms": 2000} if peer
+                else {"mode": "client", "connect": [endpoint], "lease_ms": 2000}),
         "play": {"mode": mode, "protocol": messaging.mode, "deadlines": coord.deadlines, "seed": seed},
         "sim": sim,
         "paths": {"field": "field.toml", "retrieval": str(ROOT / "config" / "retrieval.toml"),
@@ -171,8 +174,8 @@ class Router:
     """A Zenoh router session in this process, plus a client view of the team: the daemons' reports (kept by
     ``(daemon, request)``), liveliness, control messages."""
 
-    def __init__(self, listen: tuple[str, ...], team: str = "blue") -> None:
-        self.bus = Bus(BusConfig(mode="router", listen=listen))
+    def __init__(self, listen: tuple[str, ...], team: str = "blue", mode: str = "router") -> None:
+        self.bus = Bus(BusConfig(mode=mode, listen=listen))
         self.keys = Keys(team)
         self._request = 0
         self.got: dict[tuple[str, Any], dict[str, Any]] = {}
@@ -266,14 +269,14 @@ def play_zenoh(config: FieldConfig, mode: str, minutes: float, seed: int, messag
     with tempfile.TemporaryDirectory(prefix="casecoord-") as tmp:
         base = Path(workdir or tmp)
         endpoint = unix_endpoint(Path(tmp))
-        path = write_team(base / mode, endpoint, mode=mode, messaging=messaging, coord=coord, seed=seed,
+        path = write_team(base / mode, endpoint, peer=True, mode=mode, messaging=messaging, coord=coord, seed=seed,
                           channel=channel, config=config, minutes=minutes, cases=cases)
         team = load_team(path)
         robots = team.file.team.robots
         procs = Processes(base / mode / "logs")
 
         async def run() -> tuple[dict[str, Any], dict[str, dict[str, Any]], float]:
-            async with Router((endpoint,), team.name) as router:
+            async with Router((endpoint,), team.name, mode="peer") as router:
                 t0 = time.perf_counter()
                 procs.start(daemon_commands(path, robots))
                 final = await router.wait_final(timeout or 120 + minutes * 60, procs)
@@ -439,8 +442,8 @@ def run_trials_zenoh(library: Any, config: FieldConfig, n: int, messaging: Messa
     with tempfile.TemporaryDirectory(prefix="casecoord-") as tmp:
         base = Path(workdir or tmp)
         endpoint = unix_endpoint(Path(tmp))
-        path = write_team(base / "trials", endpoint, messaging=messaging, coord=coord, seed=seed, channel=channel,
-                          config=config, cases=cases)
+        path = write_team(base / "trials", endpoint, peer=True, messaging=messaging, coord=coord, seed=seed,
+                          channel=channel, config=config, cases=cases)
         team = load_team(path)
         robots, me = team.file.team.robots, team.file.team.retriever
         procs = Processes(base / "trials" / "logs")
@@ -479,7 +482,7 @@ def run_trials_zenoh(library: Any, config: FieldConfig, n: int, messaging: Messa
             return judge(k, entry.id, (rec[1], rec[4], rec[6]) if rec else None, fs["t"], outcomes, states)
 
         async def run() -> None:
-            async with Router((endpoint,), team.name) as router:
+            async with Router((endpoint,), team.name, mode="peer") as router:
                 procs.start(daemon_commands(path, robots, fieldsim_args=("--trials",)))
                 await router.wait_alive(everyone, 60, procs)
                 for k in range(n):

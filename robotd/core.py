@@ -51,6 +51,7 @@ class Execution:
     # progress-aware deadlines: the skill's remaining distance, sampled, over the last stall_after seconds
     history: deque[tuple[float, float]] = field(default_factory=deque)
     progress_t: float = 0.0  # when it was last progress_step closer than earlier in that window
+    adapt_frames: int = 0  # frames spent walking to the initial position (0: ready when the assignment came)
 
 
 @dataclass
@@ -79,6 +80,7 @@ class RobotBrain:
     rejected: dict[str, int] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
+        self.ready_frames: deque[tuple[int, int]] = deque(maxlen=32)  # (execution, frames walked before ready)
         self.body = skills.Body(self.config)
         self.implicit = Implicit(self.me, self.config)
         self.mates: dict[str, TeamState] = {}
@@ -301,6 +303,7 @@ class RobotBrain:
             if ex.skill.status == "done":
                 self._reached(t)
                 return skills.IDLE
+            ex.adapt_frames += 1
             return act
         if self.state == WAIT_AT_POS:
             return ex.skill.step(self.body)
@@ -332,6 +335,7 @@ class RobotBrain:
 
     def _reached(self, t: float) -> None:
         ex = self.execution
+        self.ready_frames.append((ex.exec_id, ex.adapt_frames))
         x, y, th = ex.plan.start
         ex.skill = skills.Hold(x, y, th)
         self._send(t, Ready, self.coordinator, exec_id=ex.exec_id)

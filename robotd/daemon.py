@@ -48,7 +48,8 @@ class RobotDaemon:
         return {"role": "robot", "id": self.rid, "frames": self.frames, "state": b.state,
                 "outcomes": [[o.exec_id, o.case_id, o.outcome, o.origin, round(o.t, 3), o.detail]
                              for o in b.outcomes],
-                "traffic": self.transport.report() if self.transport else {}, "rejected": dict(b.rejected)}
+                "traffic": self.transport.report() if self.transport else {}, "rejected": dict(b.rejected),
+                "ready_frames": list(b.ready_frames)}
 
     def _control(self, samples: list[tuple[str, bytes]]) -> None:
         for _, data in samples:

@@ -6,6 +6,8 @@ import statistics
 
 import msgpack
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from casecoord.config import FieldConfig
 from casecoord.percepts import (
@@ -176,3 +178,49 @@ def test_casecoord_sim_cli(tmp_path, capsys):
     assert {"kick", "shot"} <= {e["kind"] for e in log} and all("t" in e for e in log)
     assert (tmp_path / "r.html").stat().st_size > 10_000
     assert main(["sim", "--minutes", "0"]) == 1
+
+
+_wire_value = st.one_of(st.none(), st.booleans(), st.integers(-3, 10**10), st.floats(allow_nan=True),
+                        st.text(max_size=40), st.lists(st.floats(-1e4, 1e4), max_size=4),
+                        st.lists(st.lists(st.one_of(st.text(max_size=3), st.floats(-1e4, 1e4)), max_size=3),
+                                 max_size=9))
+_GOOD = {0: ["1", 1.5, 3, 10.0, -20.0, 0.5, [100.0, 200.0], True, 0.0, False, [["2", 1.0, 2.0]], [[3.0, 4.0]],
+             [1.0, 2.0, 0.1]],
+         1: ["1", 3, 100.0, 0.0, 0.5, "kick", "pass", [100.0, 20.0]]}
+
+
+@settings(max_examples=600, deadline=None)
+@given(st.sampled_from([0, 1]), st.lists(st.tuples(st.integers(0, 12), _wire_value), max_size=3),
+       st.integers(-2, 1))
+def test_fast_decoders_agree_with_the_models(kind, changes, extra):
+    """The per-frame fast paths of the decoders accept exactly what the models accept, with the same result:
+    well-formed messages with up to three fields replaced by anything, or fields cut or added."""
+    from casecoord import percepts
+
+    values = list(_GOOD[kind])
+    for i, v in changes:
+        values[i % len(values)] = v
+    values = values[:len(values) + extra] if extra < 0 else values + [0.0] * extra
+    data = msgpack.packb([percepts.VERSION, kind, *values], use_bin_type=True)
+    decode = percepts.decode_perception if kind == 0 else percepts.decode_command
+    model, fields, newer = ((percepts._PerceptionWire, percepts._PFIELDS, 1) if kind == 0
+                            else (percepts._CommandWire, percepts._CFIELDS, 0))
+    try:
+        fast = decode(data)
+    except ContractError:
+        fast = None
+    try:
+        m = percepts._validate(model, fields, values, "x", newer=newer)
+        if kind == 1 and ((m.action == "kick" and m.kick is None) or (m.kick in ("pass", "shot") and m.target is None)):
+            m = None
+    except ContractError:
+        m = None
+    assert (fast is None) == (m is None), (values, fast, m)
+    if fast is not None:
+        for name in fields:
+            want = getattr(m, name)
+            if name == "ball_age" and want >= 1e9:
+                want = math.inf
+            if isinstance(want, list):
+                want = tuple(tuple(x) for x in want)
+            assert getattr(fast, name) == want, name
