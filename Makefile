@@ -15,10 +15,11 @@ $(STAMP): pyproject.toml | $(BIN)/python
 	touch $(STAMP)
 
 # The main job: the paper's experiment 2, an hour of play with case-based coordination and with the implicit
-# team alone, compared as in the paper's Figure 3 (game.png). The library is checked first.
+# team alone, compared as in the paper's Figure 3 (game.png), played by the daemons over Zenoh (fieldsim,
+# retrieverd, two robotd) in lockstep. The library is checked first.
 run: $(STAMP)
 	$(BIN)/casecoord cases validate
-	$(BIN)/casecoord game --minutes 60 --mode both --plot game.png --json out/game.json
+	$(BIN)/casecoord game --minutes 60 --mode both --engine zenoh --plot game.png --json out/game.json
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
@@ -38,6 +39,7 @@ bench: $(BENCH_VENV)/.installed
 	$(BENCH_VENV)/bin/python bench/retrieval.py
 	$(BENCH_VENV)/bin/python bench/fieldsim.py
 	$(BENCH_VENV)/bin/python bench/game.py
+	$(BENCH_VENV)/bin/python bench/daemons.py
 
 clean:
 	rm -rf $(VENV) $(BENCH_VENV) out .pytest_cache .ruff_cache .hypothesis

@@ -34,6 +34,8 @@ class RobotDaemon:
         self.frames = 0
         self.transport: Transport | None = None
         self.inboxes: list = []
+        self._logged = 0
+        self._refused: dict[str, int] = {}
 
     def _brain(self, trial: bool = False) -> RobotBrain:
         """A fresh brain: for play (implicit behaviours, the whole library), or for one trial of experiment 1
@@ -42,6 +44,23 @@ class RobotDaemon:
         library = trial_library(t.library) if trial else t.library
         return RobotBrain(self.rid, library, t.field, t.coord, Messenger(self.rid, self.endpoints, t.messaging),
                           COORDINATOR, behaviours=not trial)
+
+    def _log_outcomes(self) -> None:
+        """One line per execution this robot ended (a refused assignment says why: digest, unknown case)."""
+        outcomes = self.brain.outcomes
+        for o in outcomes[self._logged:]:
+            (self.log.warning if o.outcome == "refused" else self.log.info)(
+                "execution ended", exec_id=o.exec_id, case=o.case_id, outcome=o.outcome, origin=o.origin,
+                detail=o.detail)
+        self._logged = len(outcomes)
+        rejected = self.brain.rejected
+        if rejected != self._refused:
+            for why, n in rejected.items():
+                if n > self._refused.get(why, 0):
+                    self.log.warning("assignment refused", why=why, count=n, our_digest=self.team.library.digest[:16],
+                                     explain={"digest": "the coordinator's case library differs from ours",
+                                              "unknown_case": "the case is not in our library"}.get(why, why))
+            self._refused = dict(rejected)
 
     def report(self) -> dict:
         b = self.brain
@@ -59,7 +78,7 @@ class RobotDaemon:
                 self.throttle.warn("malformed control message")
                 continue
             if op.get("op") == "trial":  # a new trial: a fresh brain and channel, nothing left of the last one
-                self.brain = self._brain(trial=True)
+                self.brain, self._logged, self._refused = self._brain(trial=True), 0, {}
                 self.transport.reset(int(op.get("seed", 0)))
                 for inbox in self.inboxes:
                     inbox.drain()
@@ -92,6 +111,7 @@ class RobotDaemon:
                 if not frames:  # messages between two frames: answered now, not at the next frame
                     if msgs:
                         tr.send(last_t, self.brain.receive(last_t, msgs))
+                        self._log_outcomes()
                     continue
                 if len(frames) > 1:
                     self.throttle.warn("perception frames skipped", skipped=len(frames) - 1)
@@ -113,6 +133,7 @@ class RobotDaemon:
                 bus.put(keys.command(self.rid), encode_command(cmd))
                 if self.brain.state != before:
                     self.log.debug("transition", t=round(p.t, 3), old=before, new=self.brain.state)
+                self._log_outcomes()
         finally:
             beat.cancel()
             await node.leave()

@@ -164,3 +164,46 @@ def test_trials_over_the_daemons_agree_with_inproc(tmp_path: Path) -> None:
     assert abs(zc["success"] - ic["success"]) <= 4, (zc, ic)
     assert not any(r.stuck for r in z.results)
     assert z.traffic["sent"] == pytest.approx(i.traffic["sent"], rel=0.2)
+
+
+def test_a_robot_refuses_a_coordinator_with_another_library(tmp_path: Path) -> None:
+    """Robot 2 was given a library that lacks one play: its digest differs, so it refuses every assignment
+    (an Abort with reason ``refused``) and its log says why."""
+    import shutil
+
+    base = short_dir(tmp_path)
+    endpoint = unix_endpoint(base)
+    other = base / "cases-2"
+    shutil.copytree(ROOT / "cases", other)
+    (other / "single.yaml").unlink()
+    path = write_team(base / "team", endpoint)
+    path2 = write_team(base / "team-2", endpoint, cases=(str(other),))
+    procs = Processes(base / "logs")
+    commands = daemon_commands(path, ("1", "2"))
+    commands["robotd.2"] = daemon_commands(path2, ("2",))["robotd.2"]
+
+    async def scenario() -> Message:
+        async with Router((endpoint,), "blue") as router:
+            coord = router.bus.subscribe(KEYS.coord("2", "*"))
+            procs.start(commands)
+            return await next_message(coord, lambda m: isinstance(m, Abort) and m.reason == "refused", 90)
+
+    try:
+        abort = asyncio.run(scenario())
+    finally:
+        codes = procs.stop()
+    assert abort.origin == "2"
+    log = procs.log_tail("robotd.2", 400)
+    assert "assignment refused" in log and "why=digest" in log
+    assert all(c == 0 for c in codes.values()), codes
+
+
+def test_casecoord_up_runs_the_team_and_stops_it(tmp_path: Path) -> None:
+    base = short_dir(tmp_path)
+    path = write_team(base / "team", unix_endpoint(base))
+    r = subprocess.run([sys.executable, "-m", "lab.cli", "up", "--config", str(path), "--lockstep", "--minutes", "0.5",
+                        "--logs", str(base / "logs")], capture_output=True, text=True, timeout=120, cwd=ROOT)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "finished: 30.0 s simulated" in r.stdout
+    assert "stopped: fieldsim 0, retrieverd 0, robotd.1 0, robotd.2 0" in r.stdout
+    assert (base / "logs" / "robotd.1.log").read_text().count("up role=robot") == 1
