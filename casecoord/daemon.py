@@ -82,6 +82,26 @@ class Throttle:
             self._count[what] = 0
 
 
+CONTROL_OPS = ("report", "trial", "run", "pause")
+
+
+def control_op(data: bytes) -> dict[str, Any]:
+    """A control message (``{"op": ..., "id": ..., ...}``), checked; ``ValueError`` says what is wrong with it."""
+    try:
+        op = json.loads(data)
+    except ValueError:
+        raise ValueError("not JSON") from None
+    if not isinstance(op, dict):
+        raise ValueError(f"not a JSON object but {type(op).__name__}")
+    if op.get("op") not in CONTROL_OPS:
+        raise ValueError(f"unknown op {op.get('op')!r} (known: {', '.join(CONTROL_OPS)})")
+    if not isinstance(op.get("id"), str | int | type(None)) or isinstance(op.get("id"), bool):
+        raise ValueError("id must be a string or an integer")
+    if "seed" in op and (not isinstance(op["seed"], int) or isinstance(op["seed"], bool)):
+        raise ValueError("seed must be an integer")
+    return op
+
+
 def base_parser(prog: str, description: str) -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog=prog, description=description)
     p.add_argument("--config", default="config/team.toml", help="the team config (default config/team.toml)")

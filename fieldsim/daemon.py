@@ -18,12 +18,11 @@ waits for SIGTERM.
 from __future__ import annotations
 
 import asyncio
-import json
 import sys
 import time
 
 from casecoord.bus import Inbox
-from casecoord.daemon import Log, Node, Throttle, base_parser, load_or_exit, run
+from casecoord.daemon import Log, Node, Throttle, base_parser, control_op, load_or_exit, run
 from casecoord.percepts import Command, ContractError, decode_command, encode_perception
 from casecoord.team import Team
 from casecoord.trials import TRIAL_LIMIT
@@ -85,8 +84,10 @@ class FieldDaemon:
     def _control(self, samples: list[tuple[str, bytes]], answers: Inbox | None = None) -> None:
         for _, data in samples:
             try:
-                op = json.loads(data)
-                kind = op.get("op")
+                op = control_op(data)
+                kind = op["op"]
+                if kind == "trial" and not self.trials:
+                    raise ValueError("a trial needs fieldsim --trials")
                 if kind == "trial":
                     self._trial(op)
                     if answers is not None:
@@ -95,8 +96,8 @@ class FieldDaemon:
                     self.paused = False
                 elif kind == "pause" and self.trials:
                     self.paused = True
-            except (ValueError, TypeError, KeyError, AttributeError) as exc:
-                self.throttle.warn("malformed control message", why=str(exc)[:120])
+            except (ValueError, TypeError, KeyError) as exc:  # a bad op, or a trial op with bad placements
+                self.throttle.warn("control message rejected", why=str(exc)[:120])
                 continue
             if kind in ("report", "trial", "pause"):
                 self.node.bus.put_json(self.keys.report("fieldsim", IDENT), {**self.report(), "request": op.get("id")})
@@ -107,9 +108,11 @@ class FieldDaemon:
         specs = [RobotSpec(str(rid), OWN, float(x), float(y), float(th)) for rid, x, y, th in op["robots"]]
         if [s.id for s in specs] != self.robots:
             raise ValueError(f"trial robots {[s.id for s in specs]} are not the team {self.robots}")
-        self.sim = Simulation(self.team.field, specs, seed=int(op["seed"]), reset_on_out=False)
-        self.sim.referee.config = self.sim.referee.config.model_copy(update={"reset_on_penalty_area": False})
-        self.sim.world.place_ball(*map(float, op["ball"]))
+        bx, by = map(float, op["ball"])
+        sim = Simulation(self.team.field, specs, seed=int(op["seed"]), reset_on_out=False)
+        sim.referee.config = sim.referee.config.model_copy(update={"reset_on_penalty_area": False})
+        sim.world.place_ball(bx, by)
+        self.sim = sim
         self.trial, self.limit, self.paused = str(op["id"]), float(op.get("limit", TRIAL_LIMIT)), True
         self._last_cmd.clear()
 

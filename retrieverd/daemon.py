@@ -9,10 +9,9 @@ case aborts that case at once.
 from __future__ import annotations
 
 import asyncio
-import json
 import sys
 
-from casecoord.daemon import Log, Node, Throttle, base_parser, load_or_exit, run
+from casecoord.daemon import Log, Node, Throttle, base_parser, control_op, load_or_exit, run
 from casecoord.messaging import Messenger
 from casecoord.percepts import ContractError, decode_perception
 from casecoord.team import COORDINATOR, Team
@@ -57,9 +56,9 @@ class RetrieverDaemon:
     def _control(self, samples: list[tuple[str, bytes]]) -> None:
         for _, data in samples:
             try:
-                op = json.loads(data)
-            except ValueError:
-                self.throttle.warn("malformed control message")
+                op = control_op(data)
+            except ValueError as exc:
+                self.throttle.warn("control message rejected", why=str(exc))
                 continue
             if op.get("op") == "trial":
                 self.coordinator = self._coordinator(trial=True)

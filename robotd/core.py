@@ -51,7 +51,7 @@ class Execution:
     # progress-aware deadlines: the skill's remaining distance, sampled, over the last stall_after seconds
     history: deque[tuple[float, float]] = field(default_factory=deque)
     progress_t: float = 0.0  # when it was last progress_step closer than earlier in that window
-    adapt_frames: int = 0  # frames spent walking to the initial position (0: ready when the assignment came)
+    adapt_frames: int = 0  # frames it was not yet at the initial position (0: ready when the assignment came)
 
 
 @dataclass
@@ -127,10 +127,12 @@ class RobotBrain:
             if msg is not None:
                 self._on_message(t, msg)
         ex = self.execution
-        if self.state == ADAPT and ex is not None and isinstance(ex.skill, skills.GoTo):
+        if self.state == ADAPT and ex is not None and isinstance(ex.skill, skills.GoTo) and not ex.adapt_frames:
             x, y, th = ex.plan.start
             if self.body.at(x, y, th, self.coord.position_tolerance, self.coord.heading_tolerance):
                 self._reached(t)
+            else:
+                ex.adapt_frames = 1  # not ready on arrival: it waits for the next frame at least
         return self._out
 
     # --- messages ---------------------------------------------------------------------------------------

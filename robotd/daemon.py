@@ -9,10 +9,9 @@ robot's clock is its perceptions' time.
 from __future__ import annotations
 
 import asyncio
-import json
 import sys
 
-from casecoord.daemon import Log, Node, Throttle, base_parser, load_or_exit, run
+from casecoord.daemon import Log, Node, Throttle, base_parser, control_op, load_or_exit, run
 from casecoord.messaging import Messenger
 from casecoord.percepts import ContractError, decode_perception, encode_command
 from casecoord.team import COORDINATOR, Team
@@ -73,9 +72,9 @@ class RobotDaemon:
     def _control(self, samples: list[tuple[str, bytes]]) -> None:
         for _, data in samples:
             try:
-                op = json.loads(data)
-            except ValueError:
-                self.throttle.warn("malformed control message")
+                op = control_op(data)
+            except ValueError as exc:
+                self.throttle.warn("control message rejected", why=str(exc))
                 continue
             if op.get("op") == "trial":  # a new trial: a fresh brain and channel, nothing left of the last one
                 self.brain, self._logged, self._refused = self._brain(trial=True), 0, {}

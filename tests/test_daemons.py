@@ -115,6 +115,13 @@ def test_sigterm_stops_every_daemon_cleanly(tmp_path: Path) -> None:
             procs.start(daemon_commands(path, ("1", "2"), fieldsim_args=("--realtime",)))
             present = await alive_set(alive, want, 60, set())
             assert await clock.get(timeout=10), "fieldsim publishes its clock"
+            for junk in (b"\x00\xff", b"[1, 2]", b'{"op": "explode"}', b'{"op": "trial", "id": 1, "seed": "x"}',
+                         b'{"op": "trial", "id": "t", "seed": 1, "robots": [["1", 0]], "ball": [0, 0]}',
+                         b'{"op": "report", "id": [1]}'):
+                router.bus.put(KEYS.control, junk)  # bad control messages are rejected, nobody crashes
+            reports = await router.collect(want, timeout=10)
+            assert {r["role"] for r in reports.values()} == {"robot", "retriever", "fieldsim"}
+            assert reports["fieldsim/field"]["t"] > 0 and not procs.failed()
             codes = procs.stop(grace=10)
             await alive_set(alive, set(), 5, present)  # every token is gone
             return codes
