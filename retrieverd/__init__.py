@@ -1,2 +1,2 @@
-"""The retriever/coordinator state machine (``core``), sans-IO. The Zenoh daemon around it comes in a later
-issue."""
+"""The retriever/coordinator state machine (``core``), sans-IO, and the ``retrieverd`` daemon around it
+(``daemon``)."""

@@ -1,2 +1,2 @@
 """The robot: its default state machine (``core``), the skill layer (``skills``) and the implicit, role-based
-behaviours (``implicit``), all sans-IO. The Zenoh daemon around them comes in a later issue."""
+behaviours (``implicit``), all sans-IO, and the ``robotd`` daemon around them (``daemon``)."""
