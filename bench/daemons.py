@@ -83,7 +83,7 @@ def ready_latency(samples: int, seed: int) -> dict:
             nonlocal other
             async with Router((endpoint,), team.name, mode="peer") as router:
                 coord = router.bus.subscribe(router.keys.coord("*", "*"))
-                procs.start(daemon_commands(path, ("1", "2"), fieldsim_args=("--trials", "--realtime")))
+                procs.start(daemon_commands(path, ("1", "2"), fieldsim_args=("--realtime",), trials=True))
                 await router.wait_alive(everyone, 60, procs)
                 k = 0
                 while len(lat) < samples and k < samples * 4:

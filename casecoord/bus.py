@@ -222,10 +222,11 @@ class Bus:
         self._declared.append(self.session.liveliness().declare_subscriber(key, on_sample, history=True))
         return inbox
 
-    async def close(self, timeout: float = 3.0) -> None:
-        """Undeclare everything (tokens vanish for the others) and close the session, within ``timeout``."""
+    async def close(self, timeout: float = 3.0) -> bool:
+        """Undeclare everything (tokens vanish for the others) and close the session, within ``timeout``.
+        False when the close did not finish in time (it goes on in a daemon thread; exit with ``os._exit``)."""
         if self.session is None:
-            return
+            return True
         session, declared = self.session, self._declared
         self.session, self._declared = None, []
 
@@ -248,5 +249,8 @@ class Bus:
                     done.get_loop().call_soon_threadsafe(lambda: done.done() or done.set_result(None))
 
         threading.Thread(target=_run, name="zenoh-close", daemon=True).start()  # a daemon: exit never waits on it
-        with contextlib.suppress(TimeoutError):
+        try:
             await asyncio.wait_for(done, timeout)
+        except TimeoutError:
+            return False
+        return True

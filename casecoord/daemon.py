@@ -8,6 +8,7 @@ import asyncio
 import gc
 import json
 import logging
+import math
 import os
 import signal
 import sys
@@ -99,7 +100,29 @@ def control_op(data: bytes) -> dict[str, Any]:
         raise ValueError("id must be a string or an integer")
     if "seed" in op and (not isinstance(op["seed"], int) or isinstance(op["seed"], bool)):
         raise ValueError("seed must be an integer")
+    if op["op"] == "trial":
+        _check_trial(op)
     return op
+
+
+def _number(v: Any) -> bool:
+    return isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) and abs(v) <= 1e6
+
+
+def _check_trial(op: dict[str, Any]) -> None:
+    """A trial's set-up: its id and seed, the robots' poses ``[[id, x, y, theta], ...]``, the ball, the limit."""
+    if op.get("id") is None or "seed" not in op:
+        raise ValueError("a trial needs an id and a seed")
+    robots = op.get("robots")
+    if not isinstance(robots, list) or not robots or not all(
+            isinstance(r, list) and len(r) == 4 and isinstance(r[0], str) and all(_number(v) for v in r[1:])
+            for r in robots):
+        raise ValueError("robots must be a list of [id, x, y, theta]")
+    ball = op.get("ball")
+    if not (isinstance(ball, list) and len(ball) == 2 and all(_number(v) for v in ball)):
+        raise ValueError("ball must be [x, y]")
+    if "limit" in op and not (_number(op["limit"]) and 0 < op["limit"] <= 3600):
+        raise ValueError("limit must be a number of seconds in (0, 3600]")
 
 
 def base_parser(prog: str, description: str) -> argparse.ArgumentParser:
@@ -158,7 +181,19 @@ class Node:
             self.bus.put_json(self.keys.info(self.role, self.ident), self.info)
 
     async def leave(self) -> None:
-        await self.bus.close()
+        global _UNCLEAN
+        if not await self.bus.close():
+            self.log.warning("the Zenoh session did not close within 3 s; exiting anyway")
+            _UNCLEAN = True
+
+
+_UNCLEAN = False  # a session close timed out: its thread may hold the process, so leave with os._exit
+
+
+def quit_on_signals() -> None:
+    """Until the event loop takes over: SIGTERM/SIGINT during start-up (loading the library) exit 0 as well."""
+    for sig in (signal.SIGTERM, signal.SIGINT):
+        signal.signal(sig, lambda *_: sys.exit(0))
 
 
 def run(main: Callable[[asyncio.Event], Awaitable[None]]) -> int:
@@ -172,4 +207,8 @@ def run(main: Callable[[asyncio.Event], Awaitable[None]]) -> int:
         await main(stop)
 
     asyncio.run(_wrapper())
+    if _UNCLEAN:
+        logging.shutdown()
+        sys.stderr.flush()
+        os._exit(0)
     return 0

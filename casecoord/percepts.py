@@ -59,15 +59,20 @@ class ContractError(ValueError):
     """A perception or command message that cannot be used; the message says why."""
 
 
-Finite = Annotated[float, Field(allow_inf_nan=False)]
+BOUND = 1e6  # mm, mm/s, s, rad: anything larger on the wire is not a field's quantity (and would overflow the
+# messages built from it); time stamps may be wall-clock seconds, which MAX_TIME allows
+MAX_TIME = 1e11
+MAX_FRAME = 2**62
+Finite = Annotated[float, Field(allow_inf_nan=False, ge=-BOUND, le=BOUND)]
+Time = Annotated[float, Field(allow_inf_nan=False, ge=0, le=MAX_TIME)]
 Id = Annotated[str, Field(min_length=1, max_length=32)]
 
 
 class _PerceptionWire(BaseModel):
     model_config = ConfigDict(extra="forbid", strict=False)
     robot: Id
-    t: Finite
-    frame: Annotated[int, Field(ge=0)]
+    t: Time
+    frame: Annotated[int, Field(ge=0, le=MAX_FRAME)]
     x: Finite
     y: Finite
     theta: Finite
@@ -83,7 +88,7 @@ class _PerceptionWire(BaseModel):
 class _CommandWire(BaseModel):
     model_config = ConfigDict(extra="forbid")
     robot: Id
-    frame: Annotated[int, Field(ge=0)]
+    frame: Annotated[int, Field(ge=0, le=MAX_FRAME)]
     forward: Finite = 0.0
     left: Finite = 0.0
     turn: Finite = 0.0
@@ -137,7 +142,7 @@ def encode_perception(p: Perception) -> bytes:
 
 
 def _finite(v: object) -> bool:
-    return (type(v) is float and math.isfinite(v)) or type(v) is int
+    return (type(v) is float or type(v) is int) and -BOUND <= v <= BOUND
 
 
 def _pair(v: object) -> bool:
@@ -154,8 +159,10 @@ def _fast_perception(v: list) -> Perception | None:
         return None
     robot, t, frame, x, y, th, ball, seen, age, holding, mates, opps = v[:12]
     odo = v[12] if len(v) == 13 else None
-    if not (_ident(robot) and _finite(t) and type(frame) is int and frame >= 0 and _finite(x) and _finite(y)
-            and _finite(th) and (ball is None or _pair(ball)) and type(seen) is bool and _finite(age) and age >= 0
+    if not (_ident(robot) and (type(t) is float or type(t) is int) and 0 <= t <= MAX_TIME and type(frame) is int
+            and 0 <= frame <= MAX_FRAME and _finite(x) and _finite(y)
+            and _finite(th) and (ball is None or _pair(ball)) and type(seen) is bool
+            and (type(age) is float or type(age) is int) and age >= 0
             and type(holding) is bool and type(mates) is list and len(mates) <= 8 and type(opps) is list
             and len(opps) <= 8):
         return None
@@ -198,7 +205,8 @@ def decode_command(data: bytes) -> Command:
     v = _unpack(data, 1, "command")
     if len(v) == 8:  # the well-formed case without the model (every frame, every robot)
         robot, frame, f, left, turn, action, kick, target = v
-        if (_ident(robot) and type(frame) is int and frame >= 0 and _finite(f) and _finite(left) and _finite(turn)
+        if (_ident(robot) and type(frame) is int and 0 <= frame <= MAX_FRAME and _finite(f) and _finite(left)
+                and _finite(turn)
                 and type(action) is str and action in _ACTIONS
                 and (kick is None or (type(kick) is str and kick in _KICKS)) and (target is None or _pair(target))
                 and (action != "kick" or kick is not None) and (kick not in ("pass", "shot") or target is not None)):

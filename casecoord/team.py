@@ -7,6 +7,7 @@ daemon can refuse to start with the full report.
 
 from __future__ import annotations
 
+import re
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -27,8 +28,11 @@ from casecoord.config import (
     load_retrieval_config,
 )
 from casecoord.messaging import MessagingConfig
+from casecoord.protocol import MAX_ROBOT_ID
 
 COORDINATOR = "c"  # the coordinator's message endpoint (it runs on the retriever robot)
+ROBOT_ID = re.compile(rf"[A-Za-z0-9]{{1,{MAX_ROBOT_ID}}}")
+RESERVED = frozenset((COORDINATOR, "all", "team", "retriever", "field"))
 
 
 def protocol_settings(protocol: str, deadlines: str | None = None) -> tuple[MessagingConfig, CoordinationConfig]:
@@ -49,8 +53,9 @@ class TeamSection(_Strict):
         if len(set(self.robots)) != len(self.robots) or not self.robots:
             raise ValueError(f"robots must be distinct and not empty, got {list(self.robots)}")
         for r in self.robots:
-            if not r.isalnum() or r == COORDINATOR:
-                raise ValueError(f"robot id {r!r}: letters and digits only, and not {COORDINATOR!r}")
+            if not ROBOT_ID.fullmatch(r) or r in RESERVED:
+                raise ValueError(f"robot id {r!r}: 1 to {MAX_ROBOT_ID} ASCII letters or digits (the messages' limit),"
+                                 f" and none of {', '.join(sorted(RESERVED))} (key-expression words)")
         if self.retriever not in self.robots:
             raise ValueError(f"retriever {self.retriever!r} is not one of the robots {list(self.robots)}")
         return self

@@ -22,7 +22,7 @@ import sys
 import time
 
 from casecoord.bus import Inbox
-from casecoord.daemon import Log, Node, Throttle, base_parser, control_op, load_or_exit, run
+from casecoord.daemon import Log, Node, Throttle, base_parser, control_op, load_or_exit, quit_on_signals, run
 from casecoord.percepts import Command, ContractError, decode_command, encode_perception
 from casecoord.team import Team
 from casecoord.trials import TRIAL_LIMIT
@@ -63,6 +63,7 @@ class FieldDaemon:
         self.finished = False
         self._last_cmd: dict[str, float] = {}
         self._due = 0.0  # real time: when the next frame is due (perf_counter)
+        self._sync_key = self.keys.sync("retriever")
 
     def report(self) -> dict:
         own = self.sim.referee.counts["own"]
@@ -75,6 +76,9 @@ class FieldDaemon:
         for key, change in samples:
             parts = key.split("/")
             who = parts[-1] if parts[-2] == "robot" else "retriever"
+            if parts[-2] == "robot" and who not in self.robots:
+                self.throttle.warn("liveliness of a robot not in the team", robot=who)
+                continue
             if change == b"+":
                 self.alive.add(who)
             else:
@@ -109,11 +113,11 @@ class FieldDaemon:
         if [s.id for s in specs] != self.robots:
             raise ValueError(f"trial robots {[s.id for s in specs]} are not the team {self.robots}")
         bx, by = map(float, op["ball"])
+        trial, limit = str(op["id"]), float(op.get("limit", TRIAL_LIMIT))
         sim = Simulation(self.team.field, specs, seed=int(op["seed"]), reset_on_out=False)
         sim.referee.config = sim.referee.config.model_copy(update={"reset_on_penalty_area": False})
         sim.world.place_ball(bx, by)
-        self.sim = sim
-        self.trial, self.limit, self.paused = str(op["id"]), float(op.get("limit", TRIAL_LIMIT)), True
+        self.sim, self.trial, self.limit, self.paused = sim, trial, limit, True
         self._last_cmd.clear()
 
     def _commands(self, samples: list[tuple[str, bytes]], frame: int | None) -> tuple[dict[str, Command], set[str]]:
@@ -121,9 +125,12 @@ class FieldDaemon:
         cmds: dict[str, Command] = {}
         answered: set[str] = set()
         for key, data in samples:
-            if "/sync/" in key:
+            if key == self._sync_key:
                 if frame is None or int.from_bytes(data[:8], "little") == frame:
                     answered.add("retriever")
+                continue
+            if "/sync/" in key:
+                self.rejected += 1
                 continue
             rid = self.keys.last(key)
             try:
@@ -180,13 +187,15 @@ class FieldDaemon:
         frame = self._publish()
         if self.lockstep:
             cmds, answered = {}, set()
+            expected = set(self.alive)  # who was there for this frame's perceptions (a newcomer joins the next)
             deadline = time.monotonic() + self.team.file.sim.answer_timeout
-            while not (self.alive <= answered) and not stop.is_set():
+            while not (expected & self.alive) <= answered and not stop.is_set():
                 left = deadline - time.monotonic()
                 if left <= 0:
-                    self.skipped += len(self.alive - answered)
-                    self.throttle.warn("participants did not answer the frame",
-                                       missing=",".join(sorted(self.alive - answered)), frame=frame)
+                    missing = (expected & self.alive) - answered
+                    self.skipped += len(missing)
+                    self.throttle.warn("participants did not answer the frame", missing=",".join(sorted(missing)),
+                                       frame=frame)
                     break
                 got, who = self._commands(await answers.get(timeout=min(left, 0.1)), frame)
                 cmds.update(got)
@@ -238,6 +247,7 @@ class FieldDaemon:
 
 
 def main(argv: list[str] | None = None) -> int:
+    quit_on_signals()
     parser = base_parser("fieldsim", "The simulated field over Zenoh (experiment 2's setting).")
     pace = parser.add_mutually_exclusive_group()
     pace.add_argument("--lockstep", action="store_true", help="advance once every participant answered (default "

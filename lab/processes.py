@@ -93,15 +93,16 @@ def write_team(directory: Path, endpoint: str, *, mode: str = "cbr", messaging: 
 
 
 def daemon_commands(config: Path, robots: tuple[str, ...], fieldsim: bool = True,
-                    fieldsim_args: tuple[str, ...] = ()) -> dict[str, list[str]]:
-    """The command line of every daemon of a team, by name."""
+                    fieldsim_args: tuple[str, ...] = (), trials: bool = False) -> dict[str, list[str]]:
+    """The command line of every daemon of a team, by name (``trials``: experiment 1, all with ``--trials``)."""
     py = sys.executable
+    extra = ["--trials"] if trials else []
     out: dict[str, list[str]] = {}
     if fieldsim:
-        out["fieldsim"] = [py, "-m", "fieldsim.daemon", "--config", str(config), *fieldsim_args]
-    out["retrieverd"] = [py, "-m", "retrieverd.daemon", "--config", str(config)]
+        out["fieldsim"] = [py, "-m", "fieldsim.daemon", "--config", str(config), *fieldsim_args, *extra]
+    out["retrieverd"] = [py, "-m", "retrieverd.daemon", "--config", str(config), *extra]
     for rid in robots:
-        out[f"robotd.{rid}"] = [py, "-m", "robotd.daemon", "--config", str(config), "--robot", rid]
+        out[f"robotd.{rid}"] = [py, "-m", "robotd.daemon", "--config", str(config), "--robot", rid, *extra]
     return out
 
 
@@ -192,7 +193,7 @@ class Router:
 
     def _take(self, samples: list[tuple[str, bytes]]) -> None:
         for key, data in samples:
-            with contextlib.suppress(ValueError):
+            with contextlib.suppress(ValueError, TypeError, AttributeError):  # not a report of ours: ignored
                 r = json.loads(data)
                 self.got[("/".join(key.split("/")[-2:]), r.get("request"))] = r
 
@@ -228,7 +229,12 @@ class Router:
 
     async def wait_final(self, timeout: float, procs: Processes | None = None) -> dict[str, Any]:
         """fieldsim's final report (the game is over), failing early when a daemon died."""
-        return await self.wait_for({"fieldsim/field"}, (None,), timeout, procs)
+        end = time.monotonic() + timeout
+        while True:
+            r = await self.wait_for({"fieldsim/field"}, (None,), max(0.0, end - time.monotonic()), procs)
+            if r.get("final"):
+                return r
+            self.got.pop(("fieldsim/field", None), None)  # a report someone else asked for, mid-game
 
     async def control(self, op: dict[str, Any], want: set[str], request: Any, timeout: float = 10.0,
                       procs: Processes | None = None) -> dict[str, dict[str, Any]]:
@@ -394,10 +400,10 @@ def up(args: Any) -> int:
             bus, reports = router_.bus, router_.reports
         state: dict[str, Any] = {}
         watcher = asyncio.create_task(watch_status(bus, Keys(team.name), state))
-        procs.start(commands)
-        print(f"casecoord up: {', '.join(commands)} (logs in {procs.logs})")
         code, last = 0, 0.0
         try:
+            procs.start(commands)
+            print(f"casecoord up: {', '.join(commands)} (logs in {procs.logs})")
             while not stop.is_set():
                 with contextlib.suppress(TimeoutError):
                     await asyncio.wait_for(stop.wait(), 0.5)
@@ -460,8 +466,16 @@ def run_trials_zenoh(library: Any, config: FieldConfig, n: int, messaging: Messa
                 router.bus.put_json(router.keys.control, {"op": "run"})
                 if attempt:  # the execution ended, the robots were still finishing: a little more play
                     await asyncio.sleep(0.02)
-                await router.wait_for({f"retriever/{me}", "fieldsim/field"}, (f"{tid}:ended", f"{tid}:limit"),
-                                      timeout=60 + TRIAL_LIMIT, procs=procs)
+                end = time.monotonic() + 60 + TRIAL_LIMIT
+                while True:
+                    try:
+                        await router.wait_for({f"retriever/{me}", "fieldsim/field"},
+                                              (f"{tid}:ended", f"{tid}:limit"), timeout=2.0, procs=procs)
+                        break
+                    except TimeoutError:
+                        if time.monotonic() > end:
+                            raise
+                        router.bus.put_json(router.keys.control, {"op": "run"})  # in case the run was lost
                 pid = f"{tid}:pause{attempt}"
                 got = await router.control({"op": "pause", "id": pid}, {"fieldsim/field"}, pid, procs=procs)
                 got.update(await router.collect(everyone - {"fieldsim/field"}))  # after the last frame
@@ -483,7 +497,7 @@ def run_trials_zenoh(library: Any, config: FieldConfig, n: int, messaging: Messa
 
         async def run() -> None:
             async with Router((endpoint,), team.name, mode="peer") as router:
-                procs.start(daemon_commands(path, robots, fieldsim_args=("--trials",)))
+                procs.start(daemon_commands(path, robots, trials=True))
                 await router.wait_alive(everyone, 60, procs)
                 for k in range(n):
                     results.append(await one(router, k))

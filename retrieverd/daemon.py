@@ -11,7 +11,7 @@ from __future__ import annotations
 import asyncio
 import sys
 
-from casecoord.daemon import Log, Node, Throttle, base_parser, control_op, load_or_exit, run
+from casecoord.daemon import Log, Node, Throttle, base_parser, control_op, load_or_exit, quit_on_signals, run
 from casecoord.messaging import Messenger
 from casecoord.percepts import ContractError, decode_perception
 from casecoord.team import COORDINATOR, Team
@@ -23,8 +23,11 @@ SYNC_ID = "retriever"
 
 
 class RetrieverDaemon:
-    def __init__(self, team: Team, log: Log) -> None:
+    def __init__(self, team: Team, log: Log, trials: bool = False) -> None:
         self.team, self.log = team, log
+        self.trials = trials  # experiment 1: the lab may reset the coordinator for each trial
+        self.rejected_perceptions = 0
+        self.step_failures = 0
         tf = team.file
         self.me = tf.team.retriever
         self.node = Node(team, "retriever", self.me, log)
@@ -51,28 +54,39 @@ class RetrieverDaemon:
         return {"role": "retriever", "id": self.me, "frames": self.frames, "state": c.state,
                 "records": [[r.exec_id, r.case_id, list(r.robots), round(r.started, 3), r.outcome, r.origin,
                              r.detail, round(r.ended, 3)] for r in c.records],
-                "traffic": self.transport.report() if self.transport else {}, "alive": sorted(self.alive)}
+                "traffic": self.transport.report() if self.transport else {}, "alive": sorted(self.alive),
+                "rejected_perceptions": self.rejected_perceptions, "step_failures": self.step_failures}
 
-    def _control(self, samples: list[tuple[str, bytes]]) -> None:
+    def _control(self, samples: list[tuple[str, bytes]]) -> bool:
+        """Control messages; True when a trial reset the coordinator (what was received before is the last's)."""
+        reset = False
         for _, data in samples:
             try:
                 op = control_op(data)
             except ValueError as exc:
                 self.throttle.warn("control message rejected", why=str(exc))
                 continue
-            if op.get("op") == "trial":
+            if op["op"] == "trial":
+                if not self.trials:
+                    self.throttle.warn("control message rejected", why="a trial needs retrieverd --trials")
+                    continue
                 self.coordinator = self._coordinator(trial=True)
-                self.transport.reset(int(op.get("seed", 0)))
+                self.transport.reset(op["seed"])
                 for inbox in self.inboxes:
                     inbox.drain()
-                self.trial = str(op.get("id"))
-            if op.get("op") in ("report", "trial"):
+                self.trial = str(op["id"])
+                reset = True
+            if op["op"] in ("report", "trial"):
                 self.node.bus.put_json(self.keys.report("retriever", self.me),
                                        {**self.report(), "request": op.get("id")})
+        return reset
 
     def _liveliness(self, samples: list[tuple[str, bytes]]) -> None:
         for key, change in samples:
             rid = self.keys.last(key)
+            if rid not in self.team.file.team.robots:
+                self.throttle.warn("liveliness of a robot not in the team", robot=rid)
+                continue
             if change == b"+":
                 self.alive.add(rid)
                 self.log.info("robot up", robot=rid)
@@ -83,62 +97,81 @@ class RetrieverDaemon:
             if out and self.transport is not None:
                 self.transport.send(self.t, out)
 
+    def _handle(self, data: bytes) -> None:
+        """One perception of the retriever robot: a step of the coordinator, then the lockstep answer."""
+        try:
+            p = decode_perception(data)
+        except ContractError as exc:
+            self.rejected_perceptions += 1
+            self.throttle.warn("perception rejected", why=str(exc)[:120])
+            return
+        if p.robot != self.me:
+            self.rejected_perceptions += 1
+            self.throttle.warn("perception of another robot", robot=p.robot)
+            return
+        tr, keys, bus = self.transport, self.keys, self.node.bus
+        self.t = p.t
+        msgs = tr.receive([s for inbox in self.inboxes[1:] for s in inbox.drain()])
+        before = self.coordinator.state
+        out = self.coordinator.step(p, msgs)
+        self.frames += 1
+        tr.send(p.t, out)
+        recs = self.coordinator.records
+        if self.trial is not None and recs and recs[0].outcome:  # tell the lab at once that it ended
+            bus.put_json(keys.report("retriever", self.me), {**self.report(), "request": f"{self.trial}:ended"})
+            self.trial = None
+        bus.put(keys.sync(SYNC_ID), p.frame.to_bytes(8, "little"))
+        if self.coordinator.state != before:
+            self.log.debug("transition", t=round(p.t, 3), old=before, new=self.coordinator.state)
+
     async def main(self, stop: asyncio.Event) -> None:
         node, keys, bus = self.node, self.keys, self.node.bus
         await node.join()
-        tf = self.team.file
-        self.transport = tr = Transport(bus, keys, COORDINATOR, self.endpoints, tf.channel, tf.play.seed, self.me)
-        perceptions = bus.subscribe(keys.perception(self.me), maxlen=8)
-        inboxes = [bus.subscribe(k) for k in tr.subscriptions()]
-        self.inboxes = [perceptions, *inboxes]
-        control = bus.subscribe(keys.control)
-        robots = bus.watch(keys.alive("robot", "*"))
-        node.announce()
-        beat = asyncio.create_task(node.heartbeat())
-
-        async def watch() -> None:  # token losses act at once, not at the next frame
-            while True:
-                self._liveliness(await robots.get())
-
-        watcher = asyncio.create_task(watch())
+        beat = watcher = None
         try:
+            tf = self.team.file
+            self.transport = tr = Transport(bus, keys, COORDINATOR, self.endpoints, tf.channel, tf.play.seed,
+                                            self.me)
+            perceptions = bus.subscribe(keys.perception(self.me), maxlen=8)
+            self.inboxes = [perceptions, *(bus.subscribe(k) for k in tr.subscriptions())]
+            control = bus.subscribe(keys.control)
+            robots = bus.watch(keys.alive("robot", "*"))
+            node.announce()
+            beat = asyncio.create_task(node.heartbeat())
+
+            async def watch() -> None:  # token losses act at once, not at the next frame
+                while True:
+                    try:
+                        self._liveliness(await robots.get())
+                    except Exception as exc:
+                        self.throttle.warn("liveliness handling failed", error=f"{type(exc).__name__}: {exc}"[:200])
+
+            watcher = asyncio.create_task(watch())
             while not stop.is_set():
                 samples = await perceptions.get(timeout=0.1)
-                self._control(control.drain())
-                if not samples:
+                if self._control(control.drain()) or not samples:
                     continue
-                _, data = samples[-1]
                 try:
-                    p = decode_perception(data)
-                except ContractError as exc:
-                    self.throttle.warn("perception rejected", why=str(exc)[:120])
-                    continue
-                self.t = p.t
-                msgs = tr.receive([s for inbox in inboxes for s in inbox.drain()])
-                before = self.coordinator.state
-                out = self.coordinator.step(p, msgs)
-                self.frames += 1
-                tr.send(p.t, out)
-                recs = self.coordinator.records
-                if self.trial is not None and recs and recs[0].outcome:  # tell the lab at once that it ended
-                    bus.put_json(keys.report("retriever", self.me), {**self.report(), "request": f"{self.trial}:ended"})
-                    self.trial = None
-                bus.put(keys.sync(SYNC_ID), p.frame.to_bytes(8, "little"))
-                if self.coordinator.state != before:
-                    self.log.debug("transition", t=round(p.t, 3), old=before, new=self.coordinator.state)
+                    self._handle(samples[-1][1])
+                except Exception as exc:  # a fault of ours must not take the coordinator down: log it, go on
+                    self.step_failures += 1
+                    self.throttle.warn("step failed", error=f"{type(exc).__name__}: {exc}"[:200])
         finally:
-            beat.cancel()
-            watcher.cancel()
+            for task in (beat, watcher):
+                if task is not None:
+                    task.cancel()
             await node.leave()
             self.log.info("stopped", frames=self.frames, executions=len(self.coordinator.records))
 
 
 def main(argv: list[str] | None = None) -> int:
+    quit_on_signals()
     parser = base_parser("retrieverd", "The retriever/coordinator of a team over Zenoh.")
+    parser.add_argument("--trials", action="store_true", help="experiment 1: accept the lab's trial resets")
     args = parser.parse_args(argv)
     log = Log("retrieverd", args.log_format, args.log_level)
     team = load_or_exit(args.config, log)
-    return run(RetrieverDaemon(team, log).main)
+    return run(RetrieverDaemon(team, log, args.trials).main)
 
 
 if __name__ == "__main__":

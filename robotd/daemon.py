@@ -11,7 +11,7 @@ from __future__ import annotations
 import asyncio
 import sys
 
-from casecoord.daemon import Log, Node, Throttle, base_parser, control_op, load_or_exit, run
+from casecoord.daemon import Log, Node, Throttle, base_parser, control_op, load_or_exit, quit_on_signals, run
 from casecoord.messaging import Messenger
 from casecoord.percepts import ContractError, decode_perception, encode_command
 from casecoord.team import COORDINATOR, Team
@@ -21,10 +21,13 @@ from robotd.core import RobotBrain
 
 
 class RobotDaemon:
-    def __init__(self, team: Team, rid: str, log: Log) -> None:
+    def __init__(self, team: Team, rid: str, log: Log, trials: bool = False) -> None:
         if rid not in team.file.team.robots:
-            raise SystemExit(f"robot {rid!r} is not in the team {list(team.file.team.robots)} ({team.path})")
+            log.error("refusing to start: unknown robot", robot=rid, team=",".join(team.file.team.robots),
+                      config=str(team.path))
+            raise SystemExit(2)
         self.team, self.rid, self.log = team, rid, log
+        self.trials = trials  # experiment 1: the lab may reset the brain for each trial
         self.node = Node(team, "robot", rid, log)
         self.keys = self.node.keys
         self.endpoints = [*team.file.team.robots, COORDINATOR]
@@ -34,6 +37,10 @@ class RobotDaemon:
         self.transport: Transport | None = None
         self.inboxes: list = []
         self._logged = 0
+        self.rejected_perceptions = 0
+        self.step_failures = 0
+        self.last_t = 0.0  # the latest perception's time: the robot's clock
+        self._perception_key = ""
         self._refused: dict[str, int] = {}
 
     def _brain(self, trial: bool = False) -> RobotBrain:
@@ -67,85 +74,107 @@ class RobotDaemon:
                 "outcomes": [[o.exec_id, o.case_id, o.outcome, o.origin, round(o.t, 3), o.detail]
                              for o in b.outcomes],
                 "traffic": self.transport.report() if self.transport else {}, "rejected": dict(b.rejected),
+                "rejected_perceptions": self.rejected_perceptions, "step_failures": self.step_failures,
                 "ready_frames": list(b.ready_frames)}
 
-    def _control(self, samples: list[tuple[str, bytes]]) -> None:
+    def _control(self, samples: list[tuple[str, bytes]]) -> bool:
+        """Control messages; True when a trial reset the brain (what was received before belongs to the last)."""
+        reset = False
         for _, data in samples:
             try:
                 op = control_op(data)
             except ValueError as exc:
                 self.throttle.warn("control message rejected", why=str(exc))
                 continue
-            if op.get("op") == "trial":  # a new trial: a fresh brain and channel, nothing left of the last one
+            if op["op"] == "trial":
+                if not self.trials:
+                    self.throttle.warn("control message rejected", why="a trial needs robotd --trials")
+                    continue
+                # a new trial: a fresh brain and channel, nothing left of the last one
                 self.brain, self._logged, self._refused = self._brain(trial=True), 0, {}
-                self.transport.reset(int(op.get("seed", 0)))
+                self.transport.reset(op["seed"])
                 for inbox in self.inboxes:
                     inbox.drain()
-            if op.get("op") in ("report", "trial"):
+                reset = True
+            if op["op"] in ("report", "trial"):
                 self.node.bus.put_json(self.keys.report("robot", self.rid), {**self.report(), "request": op.get("id")})
+        return reset
+
+    def _handle(self, samples: list[tuple[str, bytes]]) -> None:
+        """One batch from the inbox: the newest perception is a step of the brain (with the messages); messages
+        alone are answered at once."""
+        tr, keys = self.transport, self.keys
+        frames = [d for k, d in samples if k == self._perception_key]
+        msgs = tr.receive([s for s in samples if s[0] != self._perception_key])
+        p = None
+        if frames:
+            if len(frames) > 1:
+                self.throttle.warn("perception frames skipped", skipped=len(frames) - 1)
+            try:
+                p = decode_perception(frames[-1])  # the newest frame (older ones are stale in real time)
+            except ContractError as exc:
+                self.rejected_perceptions += 1
+                self.throttle.warn("perception rejected", why=str(exc)[:120])
+            if p is not None and p.robot != self.rid:
+                self.rejected_perceptions += 1
+                self.throttle.warn("perception for another robot", robot=p.robot)
+                p = None
+        if p is None:  # messages between two frames: answered now, not at the next frame
+            if msgs:
+                tr.send(self.last_t, self.brain.receive(self.last_t, msgs))
+                self._log_outcomes()
+            return
+        self.last_t = p.t
+        before = self.brain.state
+        cmd, out = self.brain.step(p, msgs)
+        self.frames += 1
+        tr.send(p.t, out)
+        self.node.bus.put(keys.command(self.rid), encode_command(cmd))
+        if self.brain.state != before:
+            self.log.debug("transition", t=round(p.t, 3), old=before, new=self.brain.state)
+        self._log_outcomes()
 
     async def main(self, stop: asyncio.Event) -> None:
         node, keys, bus = self.node, self.keys, self.node.bus
         await node.join()
-        tf = self.team.file
-        local = COORDINATOR if self.rid == tf.team.retriever else None
-        self.transport = tr = Transport(bus, keys, self.rid, self.endpoints, tf.channel, tf.play.seed, local)
-        inbox = bus.subscribe(keys.perception(self.rid))  # perceptions and messages, in arrival order
-        for k in tr.subscriptions():
-            bus.subscribe(k, inbox=inbox)
-        control = bus.subscribe(keys.control)
-        self.inboxes = [inbox]
-        perception_key = keys.perception(self.rid)
-        node.announce()
-        beat = asyncio.create_task(node.heartbeat())
-        last_t = 0.0
+        beat = None
         try:
+            tf = self.team.file
+            local = COORDINATOR if self.rid == tf.team.retriever else None
+            self.transport = tr = Transport(bus, keys, self.rid, self.endpoints, tf.channel, tf.play.seed, local)
+            inbox = bus.subscribe(keys.perception(self.rid))  # perceptions and messages, in arrival order
+            for k in tr.subscriptions():
+                bus.subscribe(k, inbox=inbox)
+            control = bus.subscribe(keys.control)
+            self.inboxes = [inbox]
+            self._perception_key = keys.perception(self.rid)
+            node.announce()
+            beat = asyncio.create_task(node.heartbeat())
             while not stop.is_set():
                 samples = await inbox.get(timeout=0.1)
-                self._control(control.drain())
-                if not samples:
+                if self._control(control.drain()) or not samples:
                     continue
-                frames = [d for k, d in samples if k == perception_key]
-                msgs = tr.receive([s for s in samples if s[0] != perception_key])
-                if not frames:  # messages between two frames: answered now, not at the next frame
-                    if msgs:
-                        tr.send(last_t, self.brain.receive(last_t, msgs))
-                        self._log_outcomes()
-                    continue
-                if len(frames) > 1:
-                    self.throttle.warn("perception frames skipped", skipped=len(frames) - 1)
                 try:
-                    p = decode_perception(frames[-1])  # the newest frame (older ones are stale in real time)
-                except ContractError as exc:
-                    self.throttle.warn("perception rejected", why=str(exc)[:120])
-                    if msgs:
-                        tr.send(last_t, self.brain.receive(last_t, msgs))
-                    continue
-                if p.robot != self.rid:
-                    self.throttle.warn("perception for another robot", robot=p.robot)
-                    continue
-                last_t = p.t
-                before = self.brain.state
-                cmd, out = self.brain.step(p, msgs)
-                self.frames += 1
-                tr.send(p.t, out)
-                bus.put(keys.command(self.rid), encode_command(cmd))
-                if self.brain.state != before:
-                    self.log.debug("transition", t=round(p.t, 3), old=before, new=self.brain.state)
-                self._log_outcomes()
+                    self._handle(samples)
+                except Exception as exc:  # a fault of ours must not take the robot down: log it, go on
+                    self.step_failures += 1
+                    self.throttle.warn("step failed", error=f"{type(exc).__name__}: {exc}"[:200])
         finally:
-            beat.cancel()
+            if beat is not None:
+                beat.cancel()
             await node.leave()
             self.log.info("stopped", frames=self.frames)
 
 
 def main(argv: list[str] | None = None) -> int:
+    quit_on_signals()
     parser = base_parser("robotd", "One robot's brain (state machine, skills, implicit behaviours) over Zenoh.")
     parser.add_argument("--robot", required=True, help="this robot's id (one of [team] robots)")
+    parser.add_argument("--trials", action="store_true", help="experiment 1: accept the lab's trial resets")
     args = parser.parse_args(argv)
     log = Log(f"robotd.{args.robot}", args.log_format, args.log_level)
     team = load_or_exit(args.config, log)
-    daemon = RobotDaemon(team, args.robot, log)
+    daemon = RobotDaemon(team, args.robot, log, args.trials)
     return run(daemon.main)
 
 

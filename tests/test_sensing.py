@@ -180,7 +180,8 @@ def test_casecoord_sim_cli(tmp_path, capsys):
     assert main(["sim", "--minutes", "0"]) == 1
 
 
-_wire_value = st.one_of(st.none(), st.booleans(), st.integers(-3, 10**10), st.floats(allow_nan=True),
+_wire_value = st.one_of(st.none(), st.booleans(), st.integers(-3, 2**63), st.floats(allow_nan=True),
+                        st.sampled_from([1e6, -1e6, 1e6 + 1, 1e9, 1e11, 2**62, 2**62 + 1, float("inf")]),
                         st.text(max_size=40), st.lists(st.floats(-1e4, 1e4), max_size=4),
                         st.lists(st.lists(st.one_of(st.text(max_size=3), st.floats(-1e4, 1e4)), max_size=3),
                                  max_size=9))
