@@ -105,6 +105,23 @@ def control_op(data: bytes) -> dict[str, Any]:
     return op
 
 
+def control_ops(samples: list[tuple[str, bytes]], throttle: Throttle, trials: bool, name: str) -> list[dict[str, Any]]:
+    """The well-formed control ops of a batch; the others, and trial ops for a daemon not started with
+    ``--trials`` (``name`` says which), are logged as rejected."""
+    ops = []
+    for _, data in samples:
+        try:
+            op = control_op(data)
+        except ValueError as exc:
+            throttle.warn("control message rejected", why=str(exc))
+            continue
+        if op["op"] == "trial" and not trials:
+            throttle.warn("control message rejected", why=f"a trial needs {name} --trials")
+            continue
+        ops.append(op)
+    return ops
+
+
 def _number(v: Any) -> bool:
     return isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) and abs(v) <= 1e6
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 import asyncio
 import sys
 
-from casecoord.daemon import Log, Node, Throttle, base_parser, control_op, load_or_exit, quit_on_signals, run
+from casecoord.daemon import Log, Node, Throttle, base_parser, control_ops, load_or_exit, quit_on_signals, run
 from casecoord.messaging import Messenger
 from casecoord.percepts import ContractError, decode_perception
 from casecoord.team import COORDINATOR, Team
@@ -60,16 +60,8 @@ class RetrieverDaemon:
     def _control(self, samples: list[tuple[str, bytes]]) -> bool:
         """Control messages; True when a trial reset the coordinator (what was received before is the last's)."""
         reset = False
-        for _, data in samples:
-            try:
-                op = control_op(data)
-            except ValueError as exc:
-                self.throttle.warn("control message rejected", why=str(exc))
-                continue
+        for op in control_ops(samples, self.throttle, self.trials, "retrieverd"):
             if op["op"] == "trial":
-                if not self.trials:
-                    self.throttle.warn("control message rejected", why="a trial needs retrieverd --trials")
-                    continue
                 self.coordinator = self._coordinator(trial=True)
                 self.transport.reset(op["seed"])
                 for inbox in self.inboxes:

@@ -99,11 +99,7 @@ class RobotBrain:
         t = p.t
         self.body.update(p)
         self._out = []
-        for m in inbox:
-            msg, acks = self.messenger.receive(t, m)
-            self._out += acks
-            if msg is not None:
-                self._on_message(t, msg)
+        self._take(t, inbox)
         self._check(t)
         act = self._act(t)
         if self.state == EXECUTE:
@@ -116,16 +112,20 @@ class RobotBrain:
         self._out += self.messenger.tick(t)
         return act.command(self.me, p.frame), self._out
 
-    def receive(self, t: float, inbox: list[Message]) -> list[Outgoing]:
-        """Messages that arrive between two perceptions, handled at once (a daemon need not wait for the next
-        frame); ``t`` is the time of the latest perception. An assignment to a robot that already stands at its
-        initial position is answered with ``Ready`` right away. Returns the messages to send."""
-        self._out = []
+    def _take(self, t: float, inbox: list[Message]) -> None:
+        """Received messages through the messenger (acks out, duplicates dropped) into the state machine."""
         for m in inbox:
             msg, acks = self.messenger.receive(t, m)
             self._out += acks
             if msg is not None:
                 self._on_message(t, msg)
+
+    def receive(self, t: float, inbox: list[Message]) -> list[Outgoing]:
+        """Messages that arrive between two perceptions, handled at once (a daemon need not wait for the next
+        frame); ``t`` is the time of the latest perception. An assignment to a robot that already stands at its
+        initial position is answered with ``Ready`` right away. Returns the messages to send."""
+        self._out = []
+        self._take(t, inbox)
         ex = self.execution
         if self.state == ADAPT and ex is not None and isinstance(ex.skill, skills.GoTo) and not ex.adapt_frames:
             x, y, th = ex.plan.start

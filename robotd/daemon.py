@@ -11,7 +11,7 @@ from __future__ import annotations
 import asyncio
 import sys
 
-from casecoord.daemon import Log, Node, Throttle, base_parser, control_op, load_or_exit, quit_on_signals, run
+from casecoord.daemon import Log, Node, Throttle, base_parser, control_ops, load_or_exit, quit_on_signals, run
 from casecoord.messaging import Messenger
 from casecoord.percepts import ContractError, decode_perception, encode_command
 from casecoord.team import COORDINATOR, Team
@@ -80,16 +80,8 @@ class RobotDaemon:
     def _control(self, samples: list[tuple[str, bytes]]) -> bool:
         """Control messages; True when a trial reset the brain (what was received before belongs to the last)."""
         reset = False
-        for _, data in samples:
-            try:
-                op = control_op(data)
-            except ValueError as exc:
-                self.throttle.warn("control message rejected", why=str(exc))
-                continue
+        for op in control_ops(samples, self.throttle, self.trials, "robotd"):
             if op["op"] == "trial":
-                if not self.trials:
-                    self.throttle.warn("control message rejected", why="a trial needs robotd --trials")
-                    continue
                 # a new trial: a fresh brain and channel, nothing left of the last one
                 self.brain, self._logged, self._refused = self._brain(trial=True), 0, {}
                 self.transport.reset(op["seed"])
