@@ -348,7 +348,8 @@ def cmd_game(args: argparse.Namespace) -> int:
             from lab.processes import play_zenoh
 
             cases = tuple(str(Path(f).resolve()) for f in lib.files)
-            results.append(play_zenoh(config, mode, args.minutes, args.seed, messaging, channel, coord, cases))
+            results.append(play_zenoh(config, mode, args.minutes, args.seed, messaging, channel, coord, cases,
+                                      retrieval=lib.retrieval))
             continue
         hook = (lambda m, mode=mode: log_rows.append({**m, "mode": mode})) if args.log else None
         result, _ = play(lib, config, mode, args.minutes, args.seed, messaging, channel, coord, log=hook)

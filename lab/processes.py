@@ -25,7 +25,7 @@ from typing import Any
 
 from casecoord.bus import Bus, BusConfig, Keys
 from casecoord.channel import ChannelConfig
-from casecoord.config import CoordinationConfig, FieldConfig
+from casecoord.config import CoordinationConfig, FieldConfig, RetrievalConfig
 from casecoord.messaging import MessagingConfig
 from casecoord.protocol import Rejected, Status, TeamState, decode
 from casecoord.team import load_team
@@ -67,12 +67,14 @@ def write_team(directory: Path, endpoint: str, *, mode: str = "cbr", messaging: 
                coord: CoordinationConfig | None = None, seed: int = 1, channel: ChannelConfig | None = None,
                config: FieldConfig | None = None, robots: tuple[str, ...] = ("1", "2"), lockstep: bool = True,
                speed: float = 1.0, minutes: float | None = None, cases: tuple[str, ...] = (str(ROOT / "cases"),),
-               name: str = "blue", peer: bool = False) -> Path:
-    """A team config for daemons that connect to ``endpoint``, with its field config next to it. ``peer``: the
+               name: str = "blue", peer: bool = False, retrieval: RetrievalConfig | None = None) -> Path:
+    """A team config for daemons that connect to ``endpoint``, with its field and retrieval configs next to it
+    (the retrieval config: the lab library's, so that both engines retrieve alike). ``peer``: the
     daemons are Zenoh peers that find each other through ``endpoint`` and then talk directly (one hop less than
     through a router); else clients of the router at ``endpoint``."""
     directory.mkdir(parents=True, exist_ok=True)
     (directory / "field.toml").write_text(toml_text((config or FieldConfig()).model_dump()))
+    (directory / "retrieval.toml").write_text(toml_text({"retrieval": (retrieval or RetrievalConfig()).model_dump()}))
     messaging, coord = messaging or MessagingConfig(mode="reliable"), coord or CoordinationConfig()
     sim: dict[str, Any] = {"lockstep": lockstep, "speed": speed}
     if minutes is not None:
@@ -83,8 +85,7 @@ def write_team(directory: Path, endpoint: str, *, mode: str = "cbr", messaging: 
                 else {"mode": "client", "connect": [endpoint], "lease_ms": 2000}),
         "play": {"mode": mode, "protocol": messaging.mode, "deadlines": coord.deadlines, "seed": seed},
         "sim": sim,
-        "paths": {"field": "field.toml", "retrieval": str(ROOT / "config" / "retrieval.toml"),
-                  "cases": list(cases)},
+        "paths": {"field": "field.toml", "retrieval": "retrieval.toml", "cases": list(cases)},
         "channel": (channel or ChannelConfig(latency=0.0, jitter=0.0)).model_dump(),
     }
     path = directory / "team.toml"
@@ -267,7 +268,7 @@ def unix_endpoint(directory: Path, name: str = "router") -> str:
 def play_zenoh(config: FieldConfig, mode: str, minutes: float, seed: int, messaging: MessagingConfig | None = None,
                channel: ChannelConfig | None = None, coord: CoordinationConfig | None = None,
                cases: tuple[str, ...] = (str(ROOT / "cases"),), workdir: Path | None = None,
-               timeout: float | None = None) -> Any:
+               timeout: float | None = None, retrieval: RetrievalConfig | None = None) -> Any:
     """One game in one mode over the daemons in lockstep; a :class:`lab.game.ModeResult` like the in-process
     engine's."""
     from lab.game import ModeResult
@@ -276,7 +277,7 @@ def play_zenoh(config: FieldConfig, mode: str, minutes: float, seed: int, messag
         base = Path(workdir or tmp)
         endpoint = unix_endpoint(Path(tmp))
         path = write_team(base / mode, endpoint, peer=True, mode=mode, messaging=messaging, coord=coord, seed=seed,
-                          channel=channel, config=config, minutes=minutes, cases=cases)
+                          channel=channel, config=config, minutes=minutes, cases=cases, retrieval=retrieval)
         team = load_team(path)
         robots = team.file.team.robots
         procs = Processes(base / mode / "logs")
@@ -331,7 +332,7 @@ async def watch_status(bus: Bus, keys: Keys, state: dict[str, Any]) -> None:
     """Keep ``state`` current from the clock, the team states and the coordinator's status announcements."""
     clock = bus.subscribe(keys.clock)
     msgs = bus.subscribe(keys.team_state("*"))
-    bus.subscribe(keys.coord("c", "*"), inbox=msgs)
+    bus.subscribe(keys.coord("*", "*"), inbox=msgs)  # with a [channel], team states go per receiver here
     while True:
         for _, data in clock.drain():
             with contextlib.suppress(ValueError):
@@ -449,7 +450,7 @@ def run_trials_zenoh(library: Any, config: FieldConfig, n: int, messaging: Messa
         base = Path(workdir or tmp)
         endpoint = unix_endpoint(Path(tmp))
         path = write_team(base / "trials", endpoint, peer=True, messaging=messaging, coord=coord, seed=seed,
-                          channel=channel, config=config, cases=cases)
+                          channel=channel, config=config, cases=cases, retrieval=library.retrieval)
         team = load_team(path)
         robots, me = team.file.team.robots, team.file.team.retriever
         procs = Processes(base / "trials" / "logs")
