@@ -140,7 +140,9 @@ class Inbox:
         if not self.items:
             try:
                 async with asyncio.timeout(timeout):  # cheaper than wait_for, which makes a task per call
-                    await self._event.wait()
+                    while not self.items:  # a wake-up for samples an earlier drain already took: wait on
+                        self._event.clear()  # (set only on this thread, by call_soon_threadsafe: no race)
+                        await self._event.wait()
             except TimeoutError:
                 return []
         return self.drain()

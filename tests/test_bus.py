@@ -55,3 +55,19 @@ async def test_inbox_delivery_send_hook_bound_and_liveliness() -> None:
             assert await inbox.get(timeout=0.05) == []  # a timeout is an empty batch, not an error
         finally:
             assert await b.close() and await a.close()
+
+
+async def test_a_stale_wake_up_does_not_end_the_wait_early() -> None:
+    """A wake-up scheduled for samples that a drain already took must not make ``get`` return early, empty."""
+    import time
+
+    from casecoord.bus import Inbox
+
+    inbox = Inbox(8, asyncio.get_running_loop())
+    inbox._push(("k", b"x"))  # schedules the wake-up ...
+    assert inbox.drain() == [("k", b"x")]  # ... but the sample is taken before it runs
+    t0 = time.monotonic()
+    assert await inbox.get(timeout=0.2) == []
+    assert time.monotonic() - t0 >= 0.15  # it waited for its timeout
+    asyncio.get_running_loop().call_later(0.05, inbox._push, ("k", b"y"))
+    assert await inbox.get(timeout=2.0) == [("k", b"y")]
