@@ -170,7 +170,9 @@ def test_trials_over_the_daemons_agree_with_inproc(tmp_path: Path) -> None:
     assert sum(zc.values()) == n and [r.placed for r in z.results] == [r.placed for r in i.results]
     assert abs(zc["success"] - ic["success"]) <= 4, (zc, ic)
     assert not any(r.stuck for r in z.results)
-    assert z.traffic["sent"] == pytest.approx(i.traffic["sent"], rel=0.2)
+    # messages per simulated second: a trial that ends differently runs longer, the rate stays the protocol's
+    rate = [r.traffic["sent"] / sum(t.seconds for t in r.results) for r in (z, i)]
+    assert rate[0] == pytest.approx(rate[1], rel=0.15), rate
 
 
 def test_a_robot_refuses_a_coordinator_with_another_library(tmp_path: Path) -> None:
