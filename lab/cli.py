@@ -401,7 +401,13 @@ def _protocol_args(p: argparse.ArgumentParser, default: str) -> None:
                         "robot still getting closer to its goal carries on past its deadline, within a bound)")
 
 
-def _engine_arg(p: argparse.ArgumentParser) -> None:
+def _experiment_args(p: argparse.ArgumentParser, protocol: str) -> None:
+    """What both experiments take: the protocol, the seed, the channel, the outputs and the engine."""
+    _protocol_args(p, protocol)
+    p.add_argument("--seed", type=int, default=1)
+    _channel_args(p)
+    p.add_argument("--json", metavar="FILE", help="write the results as JSON")
+    p.add_argument("--log", metavar="FILE", help="write every message and transition (.mcap, or .jsonl)")
     p.add_argument("--engine", choices=["inproc", "zenoh"], default="inproc",
                    help="inproc: one process, simulated time; zenoh: fieldsim, retrieverd and robotd as processes "
                         "over Zenoh, in lockstep")
@@ -480,25 +486,15 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("trials", help="experiment 1: single case executions by two robots, classified")
     p.add_argument("--n", type=int, default=210, help="number of trials (default 210, as the paper)")
-    _protocol_args(p, "simple")
-    p.add_argument("--seed", type=int, default=1)
-    _channel_args(p)
-    p.add_argument("--json", metavar="FILE", help="write the results as JSON")
-    p.add_argument("--log", metavar="FILE", help="write every message and transition (.mcap, or .jsonl)")
+    _experiment_args(p, "simple")
     p.add_argument("--progress", action="store_true", help="show the progress bar even when not on a terminal")
-    _engine_arg(p)
     p.set_defaults(func=cmd_trials)
 
     p = sub.add_parser("game", help="experiment 2: a game with cases and implicit behaviours, or implicit only")
     p.add_argument("--minutes", type=float, default=60.0)
     p.add_argument("--mode", choices=["cbr", "implicit", "both"], default="both")
-    _protocol_args(p, "reliable")
-    p.add_argument("--seed", type=int, default=1)
-    _channel_args(p)
-    p.add_argument("--json", metavar="FILE", help="write the results as JSON")
+    _experiment_args(p, "reliable")
     p.add_argument("--plot", metavar="FILE.png", help="draw the comparison of the paper's Figure 3")
-    p.add_argument("--log", metavar="FILE", help="write every message and transition")
-    _engine_arg(p)
     p.set_defaults(func=cmd_game)
 
     p = sub.add_parser("router", help="a Zenoh router for robots on several hosts")
