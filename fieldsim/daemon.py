@@ -22,7 +22,7 @@ import sys
 import time
 
 from casecoord.bus import Inbox
-from casecoord.daemon import Log, Node, Throttle, base_parser, control_op, load_or_exit, quit_on_signals, run
+from casecoord.daemon import Log, Node, Throttle, base_parser, control_ops, load_or_exit, quit_on_signals, run
 from casecoord.percepts import Command, ContractError, decode_command, encode_perception
 from casecoord.team import Team
 from casecoord.trials import TRIAL_LIMIT
@@ -86,23 +86,20 @@ class FieldDaemon:
             self.log.info("participant " + ("up" if change == b"+" else "gone"), who=who)
 
     def _control(self, samples: list[tuple[str, bytes]], answers: Inbox | None = None) -> None:
-        for _, data in samples:
-            try:
-                op = control_op(data)
-                kind = op["op"]
-                if kind == "trial" and not self.trials:
-                    raise ValueError("a trial needs fieldsim --trials")
-                if kind == "trial":
+        for op in control_ops(samples, self.throttle, self.trials, "fieldsim"):
+            kind = op["op"]
+            if kind == "trial":
+                try:
                     self._trial(op)
-                    if answers is not None:
-                        answers.drain()  # the last trial's late answers
-                elif kind == "run" and self.trials:
-                    self.paused = False
-                elif kind == "pause" and self.trials:
-                    self.paused = True
-            except (ValueError, TypeError, KeyError) as exc:  # a bad op, or a trial op with bad placements
-                self.throttle.warn("control message rejected", why=str(exc)[:120])
-                continue
+                except ValueError as exc:  # placements that are not this team's
+                    self.throttle.warn("control message rejected", why=str(exc)[:120])
+                    continue
+                if answers is not None:
+                    answers.drain()  # the last trial's late answers
+            elif kind == "run" and self.trials:
+                self.paused = False
+            elif kind == "pause" and self.trials:
+                self.paused = True
             if kind in ("report", "trial", "pause"):
                 self.node.bus.put_json(self.keys.report("fieldsim", IDENT), {**self.report(), "request": op.get("id")})
 
