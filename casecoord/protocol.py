@@ -239,8 +239,8 @@ def decode(data: bytes) -> Message | Rejected:
     version, kind, sender, seq, *body = items
     if version != VERSION:
         return Rejected(f"unsupported version {version!r} (this side speaks {VERSION})")
-    if kind not in _ARITY:
-        return Rejected(f"unknown message type {kind!r}")
+    if type(kind) is not int or kind not in _ARITY:  # a corrupted type may be any msgpack value, even a map
+        return Rejected(f"unknown message type {kind!r}"[:80])
     name = _NAMES[kind]
     if len(body) != _ARITY[kind]:
         return Rejected(f"{name}: expected {_ARITY[kind]} fields, got {len(body)}")

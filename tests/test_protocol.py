@@ -67,6 +67,8 @@ def test_oversized_messages_are_refused_on_both_sides():
         (msgpack.packb({"a": 1}), "not a [version, type, sender, seq, ...] array"),
         (msgpack.packb([2, 3, "1", 1, 5]), "unsupported version 2"),
         (msgpack.packb([1, 99, "1", 1]), "unknown message type 99"),
+        (msgpack.packb([1, {"a": 1}, "1", 1]), "unknown message type {'a': 1}"),  # unhashable: no TypeError
+        (msgpack.packb([1, True, "1", 1, 5]), "unknown message type True"),
         (msgpack.packb([1, 3, "1", 1]), "Ready: expected 1 fields, got 0"),
         (msgpack.packb([1, 3, "", 1, 5]), "Ready: a robot id is a string"),
         (msgpack.packb([1, 3, "1", -1, 5]), "Ready: seq must be an integer"),
