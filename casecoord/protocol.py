@@ -30,7 +30,9 @@ MAX_BYTES = 128
 ROBOT_STATES = ("WAIT_INFO", "ADAPT", "WAIT_AT_POS", "EXECUTE", "WAIT_END")
 COORDINATOR_STATES = ("INIT", "SEARCH", "RETRIEVE", "SEND_INFO", "WAIT_SYNC", "EXECUTE")
 ABORT_REASONS = ("timeout", "network", "lost_case", "refused")
-PHASES = ("assigned", "executing", "ended", "aborted")
+# a Status of an aborted execution names the reason (one of ABORT_REASONS); "aborted" is a reason not said
+PHASES = ("assigned", "executing", "ended", "aborted", *ABORT_REASONS)
+ENDED_PHASES = frozenset(PHASES[2:])
 
 
 @dataclass(frozen=True, slots=True)

@@ -41,3 +41,8 @@ def print_trials(report: Any, outcomes: tuple[str, ...]) -> None:
     j = report.as_json()
     print(f"robots agreeing on the outcome: {j['agreement']}/{n}; stuck: {j['stuck']}; "
           f"messages sent {j['messages'].get('sent', 0)}, dropped {j['messages'].get('dropped', 0)}")
+    tm = j["timing"]
+    if tm:
+        settle = f"; back in WAIT_INFO after the outcome: p95 {tm['settle_p95']:.2f} s, max {tm['settle_max']:.2f} s" \
+            if "settle_max" in tm else ""
+        print(f"trial length (simulated): mean {tm['seconds_mean']:.1f} s, p95 {tm['seconds_p95']:.1f} s{settle}")

@@ -494,7 +494,8 @@ def run_trials_zenoh(library: Any, config: FieldConfig, n: int, messaging: Messa
             traffic["sent"] += ret["traffic"]["sent"]
             traffic["bytes"] += ret["traffic"]["bytes"]
             traffic["dropped"] += ret["traffic"]["dropped"]
-            return judge(k, entry.id, (rec[1], rec[4], rec[6]) if rec else None, fs["t"], outcomes, states)
+            return judge(k, entry.id, (rec[1], rec[4], rec[6]) if rec else None, fs["t"], outcomes, states,
+                         rec[7] if rec else None)
 
         async def run() -> None:
             async with Router((endpoint,), team.name, mode="peer") as router:

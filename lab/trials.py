@@ -39,6 +39,12 @@ class TrialResult:
     agreed: bool = True
     stuck: bool = False
     details: dict[str, list[str]] = field(default_factory=dict)
+    ended: float | None = None  # when the coordinator recorded the outcome (sim s)
+
+    @property
+    def settle(self) -> float | None:
+        """Seconds from the coordinator's outcome until every robot was back in WAIT_INFO (None: never)."""
+        return None if self.ended is None or self.stuck else max(0.0, self.seconds - self.ended)
 
 
 @dataclass
@@ -52,6 +58,18 @@ class TrialsReport:
     def counts(self) -> Counter[str]:
         return Counter(r.outcome for r in self.results)
 
+    def timing(self) -> dict[str, float]:
+        """Simulated seconds per trial (until every robot was back in WAIT_INFO) and the settle times."""
+        secs = sorted(r.seconds for r in self.results)
+        settle = sorted(s for r in self.results if (s := r.settle) is not None)
+        if not secs:
+            return {}
+        out = {"seconds_mean": round(sum(secs) / len(secs), 3), "seconds_p95": round(_pct(secs, 0.95), 3),
+               "seconds_max": round(secs[-1], 3)}
+        if settle:
+            out |= {"settle_p95": round(_pct(settle, 0.95), 3), "settle_max": round(settle[-1], 3)}
+        return out
+
     def as_json(self) -> dict[str, Any]:
         c = self.counts()
         return {
@@ -64,7 +82,13 @@ class TrialsReport:
             "agreement": sum(r.agreed for r in self.results),
             "stuck": sum(r.stuck for r in self.results),
             "messages": dict(self.traffic),
+            "timing": self.timing(),
         }
+
+
+def _pct(values: list[float], q: float) -> float:
+    """The ``q`` quantile of sorted ``values`` (nearest rank)."""
+    return values[min(len(values) - 1, max(0, math.ceil(q * len(values)) - 1))]
 
 
 def place(entry: CaseEntry, rng: random.Random, config: FieldConfig) -> tuple[tuple[float, float], list[RobotSpec]]:
@@ -124,7 +148,8 @@ def _finished(e: Engine) -> bool:
 
 
 def judge(k: int, placed: str, record: tuple[str, str, str] | None, t: float,
-          outcomes: dict[str, list[tuple[str, str]]], states: dict[str, str]) -> TrialResult:
+          outcomes: dict[str, list[tuple[str, str]]], states: dict[str, str], ended: float | None = None
+          ) -> TrialResult:
     """A trial's result from the coordinator's first record (case id, outcome, detail) and each robot's outcomes
     ``(outcome, detail)`` and final state (the same judgement for both engines)."""
     robot_outcomes = {rid: [o for o, _ in os_] for rid, os_ in outcomes.items()}
@@ -136,7 +161,8 @@ def judge(k: int, placed: str, record: tuple[str, str, str] | None, t: float,
     finals = {o[-1] if o else None for o in robot_outcomes.values()}
     stuck = not rec_outcome or any(s != "WAIT_INFO" for s in states.values())
     return TrialResult(k, case_id, placed, outcome, detail or "did not end", t, robot_outcomes,
-                       agreed=finals == {rec_outcome}, stuck=stuck, details=details)
+                       agreed=finals == {rec_outcome}, stuck=stuck, details=details,
+                       ended=ended if rec_outcome else None)
 
 
 def run_trials(
@@ -157,7 +183,7 @@ def run_trials(
             record = (recs[0].case_id, recs[0].outcome, recs[0].detail) if recs else None
             result = judge(k, entry.id, record, eng.t,
                            {rid: [(o.outcome, o.detail) for o in b.outcomes] for rid, b in eng.brains.items()},
-                           {rid: b.state for rid, b in eng.brains.items()})
+                           {rid: b.state for rid, b in eng.brains.items()}, recs[0].ended if recs else None)
             if log is not None:
                 for tr in eng.transitions():
                     log({"t": tr.t, "event": "transition", "robot": tr.robot, "from": tr.old, "to": tr.new,

@@ -19,7 +19,7 @@ from casecoord.config import CoordinationConfig, FieldConfig
 from casecoord.execution import Transition, plan_case, walk_time, within_scope
 from casecoord.messaging import Messenger, Outgoing
 from casecoord.percepts import Perception
-from casecoord.protocol import Abort, Assign, Done, Go, Message, Ready, Status, TeamState
+from casecoord.protocol import ENDED_PHASES, Abort, Assign, Done, Go, Message, Ready, Status, TeamState
 from casecoord.retrieval import Query, Retriever, Robot
 
 INIT, SEARCH, RETRIEVE, SEND_INFO = "INIT", "SEARCH", "RETRIEVE", "SEND_INFO"
@@ -264,7 +264,7 @@ class Coordinator:
     def _finish(self, t: float, outcome: str, origin: str, why: str) -> None:
         rec = self.record
         rec.outcome, rec.origin, rec.detail, rec.ended = outcome, origin, why, t
-        self._status(t, "ended" if outcome == "success" else "aborted")
+        self._status(t, "ended" if outcome == "success" else outcome)  # the robots that missed it learn why
         self.status_until = t + 2.0
         self.settle_until = t + 1.0
         self._goto(t, INIT, f"{outcome}: {why}")
@@ -282,7 +282,7 @@ class Coordinator:
         if not self.messenger.reliable or self.last_status is None or t < self.next_status:
             return
         s = self.last_status
-        if s.phase in ("ended", "aborted") and t > self.status_until:
+        if s.phase in ENDED_PHASES and t > self.status_until:
             return
         self.next_status = t + self.messenger.config.status_period
         self._send(t, Status, None, exec_id=s.exec_id, phase=s.phase, case=s.case, mirror=s.mirror,

@@ -22,7 +22,7 @@ from casecoord.config import CoordinationConfig, FieldConfig
 from casecoord.execution import PlannedAction, RolePlan, Transition, plan_case, walk_time, within_scope
 from casecoord.messaging import Messenger, Outgoing
 from casecoord.percepts import Command, Perception
-from casecoord.protocol import Abort, Assign, Done, Go, Message, Ready, Status, TeamState
+from casecoord.protocol import ABORT_REASONS, ENDED_PHASES, Abort, Assign, Done, Go, Message, Ready, Status, TeamState
 from robotd import skills
 from robotd.implicit import Implicit
 
@@ -156,9 +156,11 @@ class RobotBrain:
                 ex.go_seen = True
                 if self.state == WAIT_AT_POS:
                     self._start_execute(t, "go (from the status)")
-            elif m.phase in ("ended", "aborted"):
-                self._end(t, "success" if m.phase == "ended" else "network", self.coordinator,
-                          f"caught up: the execution {m.phase}")
+            elif m.phase in ENDED_PHASES:
+                outcome = "success" if m.phase == "ended" else m.phase if m.phase in ABORT_REASONS else "network"
+                self._end(t, outcome, self.coordinator,
+                          "caught up: the execution ended" if outcome == "success" else
+                          f"caught up: the execution aborted ({outcome})")
             return
         if ex is None or getattr(m, "exec_id", None) != ex.exec_id:
             return

@@ -223,6 +223,7 @@ def test_reliable_robots_catch_up_on_an_abort_from_the_status(lib):
     assert rec.outcome == "timeout"
     others = [b for rid, b in eng.brains.items() if rid != rec.origin and rid != eng.retriever]
     for b in others:  # the robot that did not abort learned it from the status ("aborted")
-        assert b.outcomes and b.outcomes[0].detail in ("caught up: the execution aborted",
+        assert b.outcomes and b.outcomes[0].detail in ("caught up: the execution aborted (timeout)",
                                                        "too long to reach the initial position")
+        assert b.outcomes[0].outcome == "timeout"  # the status says why, so every robot agrees
     assert all(b.state == "WAIT_INFO" for b in eng.brains.values())

@@ -22,7 +22,7 @@ from pathlib import Path
 import pytest
 
 from casecoord.bus import Bus, BusConfig, Inbox, Keys
-from casecoord.protocol import Abort, Rejected, Status, decode
+from casecoord.protocol import ENDED_PHASES, Abort, Rejected, Status, decode
 from lab.processes import Processes, daemon_commands, write_team
 
 KEYS = Keys("blue")
@@ -164,8 +164,8 @@ async def case_executed(coord: Inbox, procs: Processes, timeout: float) -> tuple
                 return executing, endings, m.exec_id
             elif isinstance(m, Abort):
                 endings[m.exec_id] = m.reason
-            elif isinstance(m, Status) and m.phase == "aborted":
-                endings.setdefault(m.exec_id, "aborted")
+            elif isinstance(m, Status) and m.phase in ENDED_PHASES and m.phase != "ended":
+                endings.setdefault(m.exec_id, m.phase)
         if procs.failed():
             name, code = next(iter(procs.failed().items()))
             raise AssertionError(f"{name} exited with {code}:\n{procs.log_tail(name)}")
