@@ -34,9 +34,10 @@ sys.path.insert(0, str(ROOT))
 from casecoord.cases import load_library  # noqa: E402
 from casecoord.config import FieldConfig  # noqa: E402
 from casecoord.execution import plan_case  # noqa: E402
-from casecoord.protocol import Assign, Ready, Rejected, decode  # noqa: E402
+from casecoord.protocol import Assign, Ready, Rejected  # noqa: E402
 from casecoord.retrieval.common import adapted_positions  # noqa: E402
 from casecoord.team import load_team, protocol_settings  # noqa: E402
+from casecoord.transport import decode_signed  # noqa: E402
 from casecoord.trials import trial_library  # noqa: E402
 from lab.processes import Processes, Router, daemon_commands, play_zenoh, unix_endpoint, write_team  # noqa: E402
 
@@ -81,7 +82,7 @@ def ready_latency(samples: int, seed: int) -> dict:
 
         async def run() -> None:
             nonlocal other
-            async with Router((endpoint,), team.name, mode="peer") as router:
+            async with Router((endpoint,), team.name, mode="peer", key=team.key) as router:
                 coord = router.bus.subscribe(router.keys.coord("*", "*"))
                 procs.start(daemon_commands(path, ("1", "2"), fieldsim_args=("--realtime",), trials=True))
                 await router.wait_alive(everyone, 60, procs)
@@ -96,13 +97,13 @@ def ready_latency(samples: int, seed: int) -> dict:
                     await router.control({"op": "trial", "id": tid, "seed": k, "ball": [ball.x, ball.y],
                                           "robots": robots, "limit": 30.0}, everyone, tid, procs=procs)
                     coord.drain()
-                    router.bus.put_json(router.keys.control, {"op": "run"})
+                    router.put_control({"op": "run"})
                     assigned, ready, case, exec_id, latency = None, set(), None, 0, 0.0
                     end = time.monotonic() + 20
                     while time.monotonic() < end:
-                        for _, data in await coord.get(timeout=0.1):
+                        for key_expr, data in await coord.get(timeout=0.1):
                             now = time.monotonic()
-                            m = decode(data)
+                            m = decode_signed(team.key, key_expr, data)  # what the robots sent, tag checked
                             if isinstance(m, Rejected):
                                 continue
                             if isinstance(m, Assign) and assigned is None:

@@ -21,6 +21,7 @@ try:
 except ImportError:  # not on this platform: the standard loop
     uvloop = None
 
+from casecoord.auth import ControlAuth
 from casecoord.bus import Bus, Keys
 from casecoord.team import Team, TeamError, load_team
 
@@ -110,11 +111,19 @@ def control_op(data: bytes) -> dict[str, Any]:
     return op
 
 
-def control_ops(samples: list[tuple[str, bytes]], throttle: Throttle, trials: bool, name: str) -> list[dict[str, Any]]:
+def control_ops(samples: list[tuple[str, bytes]], throttle: Throttle, trials: bool, name: str,
+                auth: ControlAuth | None = None) -> list[dict[str, Any]]:
     """The well-formed control ops of a batch; the others, and trial ops for a daemon not started with
-    ``--trials`` (``name`` says which), are logged as rejected."""
+    ``--trials`` (``name`` says which), are logged as rejected. With a team key (``auth``) only signed, fresh ops
+    are taken."""
     ops = []
-    for _, data in samples:
+    for key, data in samples:
+        if auth is not None:
+            opened = auth.open(key, data, time.time())
+            if isinstance(opened, str):
+                throttle.warn("control message rejected", why=opened)
+                continue
+            data = opened
         try:
             op = control_op(data)
         except ValueError as exc:
@@ -174,11 +183,12 @@ class Node:
         self.keys = Keys(team.name)
         self.bus = bus or Bus(team.file.bus)
         self.started = time.time()
+        self.control_auth = ControlAuth(team.key) if team.key is not None else None  # signed control ops only
 
     @property
     def info(self) -> dict[str, Any]:
         return {"role": self.role, "id": self.ident, "digest": self.team.library.digest, "version": VERSION,
-                "pid": os.getpid(), "cases": len(self.team.library.entries)}
+                "pid": os.getpid(), "cases": len(self.team.library.entries), "signed": self.team.key is not None}
 
     async def join(self, timeout: float = 10.0) -> None:
         await self.bus.open()

@@ -15,6 +15,7 @@ from typing import Literal
 
 from pydantic import Field, ValidationError, model_validator
 
+from casecoord.auth import KEY_ENV, AuthKeyError, load_key
 from casecoord.bus import BusConfig
 from casecoord.cases import Library, LibraryError, load_library
 from casecoord.channel import ChannelConfig
@@ -82,6 +83,14 @@ class PathsSection(_Strict):
     cases: tuple[str, ...] = ("../cases",)
 
 
+class AuthSection(_Strict):
+    """Message authentication (casecoord.auth). The key itself is never in this file: it comes from
+    ``$CASECOORD_TEAM_KEY`` or from ``key_file`` (e.g. /etc/casecoord/team.key, mode 0600)."""
+
+    required: bool = False  # refuse to start without a key (on a real field: true)
+    key_file: str | None = None
+
+
 class TeamFile(_Strict):
     team: TeamSection = TeamSection()
     bus: BusConfig = BusConfig()
@@ -89,6 +98,7 @@ class TeamFile(_Strict):
     sim: SimSection = SimSection()
     paths: PathsSection = PathsSection()
     channel: ChannelConfig = ChannelConfig(latency=0.0, jitter=0.0)  # fault injection on send; default: none
+    auth: AuthSection = AuthSection()
 
 
 class TeamError(Exception):
@@ -103,6 +113,7 @@ class Team:
     library: Library
     messaging: MessagingConfig
     coord: CoordinationConfig
+    key: bytes | None = None  # the team key (None: messages are not signed)
 
     @property
     def name(self) -> str:
@@ -153,7 +164,14 @@ def load_team(path: str | Path) -> Team:
             library = load_library(cases, field_cfg, retrieval)
         except LibraryError as exc:
             problems.append(exc.report())
+    key = None
+    try:
+        key = load_key(_resolve(base, tf.auth.key_file) if tf.auth.key_file else None)
+    except AuthKeyError as exc:
+        problems.append(f"{path}: auth: {exc}")
+    if key is None and tf.auth.required and not problems:
+        problems.append(f"{path}: auth.required: no team key (set ${KEY_ENV} or auth.key_file)")
     if problems:
         raise TeamError("\n".join(problems))
     messaging, coord = protocol_settings(tf.play.protocol, tf.play.deadlines)
-    return Team(path, tf, field_cfg, library, messaging, coord)
+    return Team(path, tf, field_cfg, library, messaging, coord, key)

@@ -9,27 +9,42 @@ counted like the in-process engine's: one transmission per receiver, the retriev
 
 Receive side: a payload is decoded and checked against its key (the sender named in the message must be the
 key's sender, the receiver this endpoint or ``all``); rejections are counted per reason, never raised.
+
+With a team key (:mod:`casecoord.auth`) every payload is signed on send, over its key expression, and on receive
+its tag and freshness are checked first: forgeries, another team's messages and replays are dropped and counted.
+A duplicate of a message the reliable protocol acks is passed on (the messenger re-acks and drops it: the first
+ack may have been lost); any other duplicate is a replay.
 """
 
 from __future__ import annotations
 
 import heapq
+import time
 from collections import Counter
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 
+from casecoord.auth import OVERHEAD, Signer, Verifier, epoch_at
 from casecoord.bus import Bus, Keys
 from casecoord.channel import Channel, ChannelConfig
 from casecoord.messaging import Outgoing
-from casecoord.protocol import Message, Rejected, TeamState, decode, encode
+from casecoord.protocol import Ack, Message, Rejected, Status, TeamState, decode, encode
+
+_UNACKED = (TeamState, Status, Ack)  # never acked, so a duplicate of one is only ever a replay
 
 
 class Transport:
     def __init__(self, bus: Bus, keys: Keys, me: str, endpoints: Iterable[str], channel: ChannelConfig,
-                 seed: int, local: str | None = None) -> None:
+                 seed: int, local: str | None = None, key: bytes | None = None, reliable: bool = True,
+                 clock: Callable[[], float] = time.time,
+                 on_reject: Callable[[str, str], None] | None = None) -> None:
         self.bus, self.keys, self.me = bus, keys, me
         self.peers = [e for e in endpoints if e != me]
         self.local = local  # the endpoint on the same robot (lossless, not counted)
         self.config = channel
+        self.key, self.reliable, self.clock = key, reliable, clock
+        self.on_reject = on_reject  # (reason, key expression): the daemon logs it, once per burst
+        self.verifier = Verifier(key) if key is not None else None
+        self.signer: Signer | None = None
         self.reset(seed)
 
     def reset(self, seed: int) -> None:
@@ -44,6 +59,16 @@ class Transport:
         self.dropped = 0
         self.received: Counter[str] = Counter()
         self.rejected: Counter[str] = Counter()
+        if self.key is not None:  # a new epoch: our sequence numbers start again, and nobody mistakes them
+            self.signer = Signer(self.key, epoch_at(self.clock(), self.signer.epoch if self.signer else -1))
+
+    def _reject(self, reason: str, key: str) -> None:
+        self.rejected[reason] += 1
+        if self.on_reject is not None:
+            self.on_reject(reason, key)
+
+    def _put(self, key: str, data: bytes) -> None:
+        self.bus.put(key, self.signer.sign(key, data) if self.signer is not None else data)
 
     def subscriptions(self) -> list[str]:
         """The key expressions this endpoint reads."""
@@ -59,16 +84,16 @@ class Transport:
             for dst in dsts:
                 if dst != self.local:
                     self.sent[kind] += 1
-                    self.bytes += len(data)
+                    self.bytes += len(data) + (OVERHEAD if self.key is not None else 0)
             if self.channel is None:
                 key = self.keys.team_state(self.me) if isinstance(msg, TeamState) else \
                     self.keys.coord(self.me, o.dst or "all")
-                self.bus.put(key, data)
+                self._put(key, data)
                 continue
             for dst in dsts:
                 key = self.keys.coord(self.me, dst)
                 if dst == self.local:
-                    self.bus.put(key, data)
+                    self._put(key, data)
                     continue
                 arrivals = self.channel.transmit(t, self.me, dst)
                 if not arrivals:
@@ -83,39 +108,66 @@ class Transport:
         held = self._held
         while held and held[0][0] <= t:
             _, _, key, data = heapq.heappop(held)
-            self.bus.put(key, data)
+            self._put(key, data)
 
     def receive(self, samples: Iterable[tuple[str, bytes]]) -> list[Message]:
         """The valid messages among raw samples, in order; the others counted in :attr:`rejected`."""
         out = []
+        verifier = self.verifier
         for key, data in samples:
+            epoch = 0
+            if verifier is not None:
+                opened = verifier.open(key, data)
+                if isinstance(opened, str):
+                    self._reject(opened, key)
+                    continue
+                data, epoch = opened
             msg = decode(data)
             if isinstance(msg, Rejected):
-                self.rejected[msg.reason.split(":")[0]] += 1
+                self._reject(msg.reason.split(":")[0], key)
                 continue
             parts = key.split("/")
             if len(parts) >= 4 and parts[-2] == "team":
                 sender, receiver = parts[-1], "all"
                 if not isinstance(msg, TeamState):
-                    self.rejected["not a team state on a team key"] += 1
+                    self._reject("not a team state on a team key", key)
                     continue
             elif len(parts) >= 5 and parts[-3] == "coord":
                 sender, receiver = parts[-2], parts[-1]
             else:
-                self.rejected["unknown key"] += 1
+                self._reject("unknown key", key)
                 continue
             if msg.sender != sender:
-                self.rejected["sender differs from its key"] += 1
+                self._reject("sender differs from its key", key)
                 continue
             if sender == self.me or receiver not in (self.me, "all"):
                 continue  # our own broadcast, or not for us
             if sender not in self.peers:
-                self.rejected["unknown sender"] += 1
+                self._reject("unknown sender", key)
                 continue
+            if verifier is not None:
+                fresh = verifier.fresh(sender, epoch, msg.seq)
+                if fresh == "duplicate" and (not self.reliable or isinstance(msg, _UNACKED)):
+                    fresh = "replay: a duplicate"
+                if fresh.startswith("replay"):
+                    self._reject(fresh, key)
+                    continue
             self.received[type(msg).__name__] += 1
             out.append(msg)
         return out
 
     def report(self) -> dict:
-        return {"sent": sum(self.sent.values()), "bytes": self.bytes, "by_type": dict(self.sent),
-                "dropped": self.dropped, "received": sum(self.received.values()), "rejected": dict(self.rejected)}
+        return {"sent": sum(self.sent.values()), "bytes": self.bytes, "signed": self.key is not None,
+                "by_type": dict(self.sent), "dropped": self.dropped, "received": sum(self.received.values()),
+                "rejected": dict(self.rejected)}
+
+
+def decode_signed(key: bytes | None, key_expr: str, data: bytes) -> Message | Rejected:
+    """A message as an observer reads it (the status line, tests, benchmarks): the tag checked when there is a
+    team key, no freshness kept."""
+    if key is not None:
+        opened = Verifier(key).open(key_expr, data)
+        if isinstance(opened, str):
+            return Rejected(opened)
+        data = opened[0]
+    return decode(data)

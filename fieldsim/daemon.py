@@ -86,7 +86,7 @@ class FieldDaemon:
             self.log.info("participant " + ("up" if change == b"+" else "gone"), who=who)
 
     def _control(self, samples: list[tuple[str, bytes]], answers: Inbox | None = None) -> None:
-        for op in control_ops(samples, self.throttle, self.trials, "fieldsim"):
+        for op in control_ops(samples, self.throttle, self.trials, "fieldsim", self.node.control_auth):
             kind = op["op"]
             if kind == "trial":
                 try:
@@ -181,6 +181,10 @@ class FieldDaemon:
 
     async def _frame(self, answers: Inbox, watch: Inbox, stop: asyncio.Event) -> None:
         """Publish one frame's perceptions, gather the answers (lockstep) or pace (real time), step."""
+        if self.lockstep and not self.alive:  # nobody to wait for: the world waits too (and signals get through)
+            self.throttle.warn("lockstep: no participant is up, the simulation waits")
+            self._liveliness(await watch.get(timeout=0.1))
+            return
         frame = self._publish()
         if self.lockstep:
             cmds, answered = {}, set()

@@ -13,6 +13,7 @@ import asyncio
 import contextlib
 import json
 import os
+import secrets
 import signal
 import subprocess
 import sys
@@ -23,12 +24,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from casecoord.auth import ControlAuth
 from casecoord.bus import Bus, BusConfig, Keys
 from casecoord.channel import ChannelConfig
 from casecoord.config import CoordinationConfig, FieldConfig, RetrievalConfig
 from casecoord.messaging import MessagingConfig
-from casecoord.protocol import Rejected, Status, TeamState, decode
+from casecoord.protocol import Rejected, Status, TeamState
 from casecoord.team import load_team
+from casecoord.transport import decode_signed
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -67,11 +70,13 @@ def write_team(directory: Path, endpoint: str, *, mode: str = "cbr", messaging: 
                coord: CoordinationConfig | None = None, seed: int = 1, channel: ChannelConfig | None = None,
                config: FieldConfig | None = None, robots: tuple[str, ...] = ("1", "2"), lockstep: bool = True,
                speed: float = 1.0, minutes: float | None = None, cases: tuple[str, ...] = (str(ROOT / "cases"),),
-               name: str = "blue", peer: bool = False, retrieval: RetrievalConfig | None = None) -> Path:
+               name: str = "blue", peer: bool = False, retrieval: RetrievalConfig | None = None,
+               sign: bool = True) -> Path:
     """A team config for daemons that connect to ``endpoint``, with its field and retrieval configs next to it
     (the retrieval config: the lab library's, so that both engines retrieve alike). ``peer``: the
     daemons are Zenoh peers that find each other through ``endpoint`` and then talk directly (one hop less than
-    through a router); else clients of the router at ``endpoint``."""
+    through a router); else clients of the router at ``endpoint``. ``sign``: a fresh random team key in
+    ``team.key`` (mode 0600) next to the config, and every message signed with it."""
     directory.mkdir(parents=True, exist_ok=True)
     (directory / "field.toml").write_text(toml_text((config or FieldConfig()).model_dump()))
     (directory / "retrieval.toml").write_text(toml_text({"retrieval": (retrieval or RetrievalConfig()).model_dump()}))
@@ -88,6 +93,11 @@ def write_team(directory: Path, endpoint: str, *, mode: str = "cbr", messaging: 
         "paths": {"field": "field.toml", "retrieval": "retrieval.toml", "cases": list(cases)},
         "channel": (channel or ChannelConfig(latency=0.0, jitter=0.0)).model_dump(),
     }
+    if sign:
+        key_file = directory / "team.key"
+        key_file.touch(mode=0o600)
+        key_file.write_text(secrets.token_hex(32) + "\n")
+        tables["auth"] = {"required": True, "key_file": "team.key"}
     path = directory / "team.toml"
     path.write_text(toml_text(tables))
     return path
@@ -176,10 +186,13 @@ class Router:
     """A Zenoh router session in this process, plus a client view of the team: the daemons' reports (kept by
     ``(daemon, request)``), liveliness, control messages."""
 
-    def __init__(self, listen: tuple[str, ...], team: str = "blue", mode: str = "router") -> None:
+    def __init__(self, listen: tuple[str, ...], team: str = "blue", mode: str = "router",
+                 key: bytes | None = None) -> None:
         self.bus = Bus(BusConfig(mode=mode, listen=listen))
         self.keys = Keys(team)
+        self.auth = ControlAuth(key) if key is not None else None  # the daemons take only signed control ops
         self._request = 0
+        self._nonce = 0
         self.got: dict[tuple[str, Any], dict[str, Any]] = {}
         self.alive: set[str] = set()
 
@@ -237,6 +250,15 @@ class Router:
                 return r
             self.got.pop(("fieldsim/field", None), None)  # a report someone else asked for, mid-game
 
+    def put_control(self, op: dict[str, Any]) -> None:
+        """A control op for every daemon, signed with the team key when there is one."""
+        if self.auth is None:
+            self.bus.put_json(self.keys.control, op)
+            return
+        self._nonce += 1  # the same op twice is two ops, not a replay
+        data = json.dumps({**op, "nonce": self._nonce}, separators=(",", ":")).encode()
+        self.bus.put(self.keys.control, self.auth.sign(self.keys.control, data, time.time()))
+
     async def control(self, op: dict[str, Any], want: set[str], request: Any, timeout: float = 10.0,
                       procs: Processes | None = None) -> dict[str, dict[str, Any]]:
         """Send a control message and gather the answer of every daemon in ``want`` (asked again every second:
@@ -249,7 +271,7 @@ class Router:
                 missing = [n for n in want if (n, request) not in self.got]
                 raise TimeoutError(f"no answer to {op.get('op')} from {', '.join(sorted(missing))}")
             if now - sent >= 1.0:
-                self.bus.put_json(self.keys.control, op)
+                self.put_control(op)
                 sent = now
             await self._poll(procs)
         return {name: self.got.pop((name, request)) for name in want}
@@ -283,7 +305,7 @@ def play_zenoh(config: FieldConfig, mode: str, minutes: float, seed: int, messag
         procs = Processes(base / mode / "logs")
 
         async def run() -> tuple[dict[str, Any], dict[str, dict[str, Any]], float]:
-            async with Router((endpoint,), team.name, mode="peer") as router:
+            async with Router((endpoint,), team.name, mode="peer", key=team.key) as router:
                 t0 = time.perf_counter()
                 procs.start(daemon_commands(path, robots))
                 final = await router.wait_final(timeout or 120 + minutes * 60, procs)
@@ -328,8 +350,9 @@ def status_line(state: dict[str, Any]) -> str:
             f"to_goal={kicks.get('to_goal', 0)} free={kicks.get('free', 0)}")
 
 
-async def watch_status(bus: Bus, keys: Keys, state: dict[str, Any]) -> None:
-    """Keep ``state`` current from the clock, the team states and the coordinator's status announcements."""
+async def watch_status(bus: Bus, keys: Keys, state: dict[str, Any], key: bytes | None = None) -> None:
+    """Keep ``state`` current from the clock, the team states and the coordinator's status announcements
+    (``key``: the team key, when messages are signed)."""
     clock = bus.subscribe(keys.clock)
     msgs = bus.subscribe(keys.team_state("*"))
     bus.subscribe(keys.coord("*", "*"), inbox=msgs)  # with a [channel], team states go per receiver here
@@ -338,8 +361,8 @@ async def watch_status(bus: Bus, keys: Keys, state: dict[str, Any]) -> None:
             with contextlib.suppress(ValueError):
                 c = json.loads(data)
                 state.update(t=c.get("t", 0.0), kicks=c.get("kicks", {}))
-        for _, data in await msgs.get(timeout=0.2):
-            m = decode(data)
+        for key_expr, data in await msgs.get(timeout=0.2):
+            m = decode_signed(key, key_expr, data)
             if isinstance(m, Rejected):
                 continue
             if isinstance(m, TeamState):
@@ -396,11 +419,12 @@ def up(args: Any) -> int:
             bus = await Bus(tf.bus).open()
             reports = bus.subscribe(Keys(team.name).report("*", "*"))
         else:
-            router_ = Router(tf.bus.connect or ("tcp/127.0.0.1:7447",), team.name)  # where the daemons connect
+            # where the daemons connect
+            router_ = Router(tf.bus.connect or ("tcp/127.0.0.1:7447",), team.name, key=team.key)
             await router_.__aenter__()
             bus, reports = router_.bus, router_.reports
         state: dict[str, Any] = {}
-        watcher = asyncio.create_task(watch_status(bus, Keys(team.name), state))
+        watcher = asyncio.create_task(watch_status(bus, Keys(team.name), state, team.key))
         code, last = 0, 0.0
         try:
             procs.start(commands)
@@ -464,7 +488,7 @@ def run_trials_zenoh(library: Any, config: FieldConfig, n: int, messaging: Messa
                                   "robots": [[s.id, s.x, s.y, s.theta] for s in specs], "limit": TRIAL_LIMIT},
                                  everyone, tid, procs=procs)
             for attempt in range(100_000):
-                router.bus.put_json(router.keys.control, {"op": "run"})
+                router.put_control({"op": "run"})
                 if attempt:  # the execution ended, the robots were still finishing: a little more play
                     await asyncio.sleep(0.02)
                 end = time.monotonic() + 60 + TRIAL_LIMIT
@@ -476,7 +500,7 @@ def run_trials_zenoh(library: Any, config: FieldConfig, n: int, messaging: Messa
                     except TimeoutError:
                         if time.monotonic() > end:
                             raise
-                        router.bus.put_json(router.keys.control, {"op": "run"})  # in case the run was lost
+                        router.put_control({"op": "run"})  # in case the run was lost
                 pid = f"{tid}:pause{attempt}"
                 got = await router.control({"op": "pause", "id": pid}, {"fieldsim/field"}, pid, procs=procs)
                 got.update(await router.collect(everyone - {"fieldsim/field"}))  # after the last frame
@@ -498,7 +522,7 @@ def run_trials_zenoh(library: Any, config: FieldConfig, n: int, messaging: Messa
                          rec[7] if rec else None)
 
         async def run() -> None:
-            async with Router((endpoint,), team.name, mode="peer") as router:
+            async with Router((endpoint,), team.name, mode="peer", key=team.key) as router:
                 procs.start(daemon_commands(path, robots, trials=True))
                 await router.wait_alive(everyone, 60, procs)
                 for k in range(n):

@@ -49,6 +49,9 @@ class RetrieverDaemon:
                            t.coord, Messenger(COORDINATOR, self.endpoints, t.messaging),
                            active=tf.play.mode == "cbr", max_executions=1 if trial else None)
 
+    def _rejected(self, reason: str, key: str) -> None:
+        self.throttle.warn(f"message rejected: {reason}", key=key)
+
     def report(self) -> dict:
         c = self.coordinator
         return {"role": "retriever", "id": self.me, "frames": self.frames, "state": c.state,
@@ -60,7 +63,7 @@ class RetrieverDaemon:
     def _control(self, samples: list[tuple[str, bytes]]) -> bool:
         """Control messages; True when a trial reset the coordinator (what was received before is the last's)."""
         reset = False
-        for op in control_ops(samples, self.throttle, self.trials, "retrieverd"):
+        for op in control_ops(samples, self.throttle, self.trials, "retrieverd", self.node.control_auth):
             if op["op"] == "trial":
                 self.coordinator = self._coordinator(trial=True)
                 self.transport.reset(op["seed"])
@@ -123,7 +126,8 @@ class RetrieverDaemon:
         try:
             tf = self.team.file
             self.transport = tr = Transport(bus, keys, COORDINATOR, self.endpoints, tf.channel, tf.play.seed,
-                                            self.me)
+                                            self.me, key=self.team.key,
+                                            reliable=self.team.messaging.mode == "reliable", on_reject=self._rejected)
             perceptions = bus.subscribe(keys.perception(self.me), maxlen=8)
             self.inboxes = [perceptions, *(bus.subscribe(k) for k in tr.subscriptions())]
             control = bus.subscribe(keys.control)

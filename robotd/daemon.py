@@ -68,6 +68,9 @@ class RobotDaemon:
                                               "unknown_case": "the case is not in our library"}.get(why, why))
             self._refused = dict(rejected)
 
+    def _rejected(self, reason: str, key: str) -> None:
+        self.throttle.warn(f"message rejected: {reason}", key=key)
+
     def report(self) -> dict:
         b = self.brain
         return {"role": "robot", "id": self.rid, "frames": self.frames, "state": b.state,
@@ -80,7 +83,7 @@ class RobotDaemon:
     def _control(self, samples: list[tuple[str, bytes]]) -> bool:
         """Control messages; True when a trial reset the brain (what was received before belongs to the last)."""
         reset = False
-        for op in control_ops(samples, self.throttle, self.trials, "robotd"):
+        for op in control_ops(samples, self.throttle, self.trials, "robotd", self.node.control_auth):
             if op["op"] == "trial":
                 # a new trial: a fresh brain and channel, nothing left of the last one
                 self.brain, self._logged, self._refused = self._brain(trial=True), 0, {}
@@ -133,7 +136,9 @@ class RobotDaemon:
         try:
             tf = self.team.file
             local = COORDINATOR if self.rid == tf.team.retriever else None
-            self.transport = tr = Transport(bus, keys, self.rid, self.endpoints, tf.channel, tf.play.seed, local)
+            self.transport = tr = Transport(bus, keys, self.rid, self.endpoints, tf.channel, tf.play.seed, local,
+                                            key=self.team.key, reliable=self.team.messaging.mode == "reliable",
+                                            on_reject=self._rejected)
             inbox = bus.subscribe(keys.perception(self.rid))  # perceptions and messages, in arrival order
             for k in tr.subscriptions():
                 bus.subscribe(k, inbox=inbox)

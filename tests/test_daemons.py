@@ -18,8 +18,9 @@ import pytest
 from casecoord.bus import Inbox, Keys
 from casecoord.cases import load_library
 from casecoord.config import FieldConfig
-from casecoord.protocol import Abort, Message, Rejected, Status, decode
-from casecoord.team import protocol_settings
+from casecoord.protocol import Abort, Message, Rejected, Status
+from casecoord.team import load_team, protocol_settings
+from casecoord.transport import decode_signed
 from lab.game import play
 from lab.processes import Processes, Router, daemon_commands, play_zenoh, unix_endpoint, write_team
 
@@ -35,11 +36,12 @@ def short_dir(tmp_path: Path) -> Path:
     return Path(tempfile.mkdtemp(prefix="cc-", dir="/tmp")) if len(str(tmp_path)) > 60 else tmp_path
 
 
-async def next_message(inbox: Inbox, match: Callable[[Message], bool], timeout: float) -> Message:
+async def next_message(inbox: Inbox, match: Callable[[Message], bool], timeout: float,
+                       key: bytes | None = None) -> Message:
     end = time.monotonic() + timeout
     while time.monotonic() < end:
-        for _, data in await inbox.get(timeout=0.2):
-            m = decode(data)
+        for key_expr, data in await inbox.get(timeout=0.2):
+            m = decode_signed(key, key_expr, data)
             if not isinstance(m, Rejected) and match(m):
                 return m
     raise AssertionError(f"no matching message within {timeout} s")
@@ -75,22 +77,23 @@ def test_sigkill_mid_case_aborts_fast_and_the_robot_rejoins(tmp_path: Path) -> N
     base = short_dir(tmp_path)
     endpoint = unix_endpoint(base)
     path = write_team(base / "team", endpoint)
+    key = load_team(path).key
     procs = Processes(base / "logs")
 
     async def scenario() -> float:
-        async with Router((endpoint,), "blue") as router:
+        async with Router((endpoint,), "blue", key=key) as router:
             coord = router.bus.subscribe(KEYS.coord("c", "*"))
             procs.start(daemon_commands(path, ("1", "2")))
             st = await next_message(coord, lambda m: isinstance(m, Status) and m.phase in ("assigned", "executing")
-                                    and "2" in m.robots, 90)
+                                    and "2" in m.robots, 90, key)
             killed = time.monotonic()
             procs.kill("robotd.2")
-            abort = await next_message(coord, lambda m: isinstance(m, Abort) and m.exec_id == st.exec_id, 10)
+            abort = await next_message(coord, lambda m: isinstance(m, Abort) and m.exec_id == st.exec_id, 10, key)
             latency = time.monotonic() - killed
             assert abort.reason == "network"
             procs.restart("robotd.2")
             await next_message(coord, lambda m: isinstance(m, Status) and m.phase == "executing" and "2" in m.robots
-                               and m.exec_id != st.exec_id, 90)  # it plays cases again
+                               and m.exec_id != st.exec_id, 90, key)  # it plays cases again
             return latency
 
     try:
@@ -105,11 +108,12 @@ def test_sigterm_stops_every_daemon_cleanly(tmp_path: Path) -> None:
     base = short_dir(tmp_path)
     endpoint = unix_endpoint(base)
     path = write_team(base / "team", endpoint, lockstep=False, speed=4.0)
+    key = load_team(path).key
     procs = Processes(base / "logs")
     want = {"robot/1", "robot/2", "retriever/1", "fieldsim/field"}
 
     async def scenario() -> dict[str, int]:
-        async with Router((endpoint,), "blue") as router:
+        async with Router((endpoint,), "blue", key=key) as router:
             alive = router.bus.watch(KEYS.alive("*", "*"))
             clock = router.bus.subscribe(KEYS.clock)
             procs.start(daemon_commands(path, ("1", "2"), fieldsim_args=("--realtime",)))
@@ -118,7 +122,10 @@ def test_sigterm_stops_every_daemon_cleanly(tmp_path: Path) -> None:
             for junk in (b"\x00\xff", b"[1, 2]", b'{"op": "explode"}', b'{"op": "trial", "id": 1, "seed": "x"}',
                          b'{"op": "trial", "id": "t", "seed": 1, "robots": [["1", 0]], "ball": [0, 0]}',
                          b'{"op": "report", "id": [1]}'):
-                router.bus.put(KEYS.control, junk)  # bad control messages are rejected, nobody crashes
+                router.bus.put(KEYS.control, junk)  # unsigned: refused
+                router.bus.put(KEYS.control, router.auth.sign(KEYS.control, junk, time.time()))  # signed, still bad
+            trial = b'{"op": "trial", "id": "t", "seed": 1, "robots": [["1", 0, 0, 0]], "ball": [0, 0]}'
+            router.bus.put(KEYS.control, trial)  # a well-formed trial op, unsigned: a forgery
             reports = await router.collect(want, timeout=10)
             assert {r["role"] for r in reports.values()} == {"robot", "retriever", "fieldsim"}
             assert reports["fieldsim/field"]["t"] > 0 and not procs.failed()
@@ -187,15 +194,17 @@ def test_a_robot_refuses_a_coordinator_with_another_library(tmp_path: Path) -> N
     (other / "single.yaml").unlink()
     path = write_team(base / "team", endpoint)
     path2 = write_team(base / "team-2", endpoint, cases=(str(other),))
+    key = load_team(path).key
+    (base / "team-2" / "team.key").write_bytes((base / "team" / "team.key").read_bytes())  # one team, one key
     procs = Processes(base / "logs")
     commands = daemon_commands(path, ("1", "2"))
     commands["robotd.2"] = daemon_commands(path2, ("2",))["robotd.2"]
 
     async def scenario() -> Message:
-        async with Router((endpoint,), "blue") as router:
+        async with Router((endpoint,), "blue", key=key) as router:
             coord = router.bus.subscribe(KEYS.coord("2", "*"))
             procs.start(commands)
-            return await next_message(coord, lambda m: isinstance(m, Abort) and m.reason == "refused", 90)
+            return await next_message(coord, lambda m: isinstance(m, Abort) and m.reason == "refused", 90, key)
 
     try:
         abort = asyncio.run(scenario())

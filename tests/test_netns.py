@@ -22,7 +22,9 @@ from pathlib import Path
 import pytest
 
 from casecoord.bus import Bus, BusConfig, Inbox, Keys
-from casecoord.protocol import ENDED_PHASES, Abort, Rejected, Status, decode
+from casecoord.protocol import ENDED_PHASES, Abort, Rejected, Status
+from casecoord.team import load_team
+from casecoord.transport import decode_signed
 from lab.processes import Processes, daemon_commands, write_team
 
 KEYS = Keys("blue")
@@ -147,15 +149,16 @@ def netns_of(pid: int) -> str:
     return ip("netns", "identify", str(pid)).stdout.strip()
 
 
-async def case_executed(coord: Inbox, procs: Processes, timeout: float) -> tuple[set[int], dict[int, str], int]:
+async def case_executed(coord: Inbox, procs: Processes, timeout: float, key: bytes | None = None
+                        ) -> tuple[set[int], dict[int, str], int]:
     """Follow the coordinator until an execution that was seen "executing" ends with a Status "ended"; the
     executions seen executing, the others' endings (abort reasons), and the successful one."""
     executing: set[int] = set()
     endings: dict[int, str] = {}
     end = time.monotonic() + timeout
     while time.monotonic() < end:
-        for _, data in await coord.get(timeout=0.2):
-            m = decode(data)
+        for key_expr, data in await coord.get(timeout=0.2):
+            m = decode_signed(key, key_expr, data)
             if isinstance(m, Rejected):
                 continue
             if isinstance(m, Status) and m.phase == "executing":
@@ -198,7 +201,7 @@ def test_a_team_over_network_namespaces_executes_a_case(tmp_path: Path) -> None:
                 coord = bus.subscribe(KEYS.coord("c", "*"))
                 for name, cmd in commands.items():
                     team.spawn(name, ["ip", "netns", "exec", fabric.ns[where[name]], *cmd])
-                return await case_executed(coord, team, 90)
+                return await case_executed(coord, team, 90, load_team(path).key)
             finally:
                 await bus.close()
 
