@@ -8,9 +8,11 @@ message to its sender, its receiver and its team: a copy put under another key d
 message (a Status with a 40-character case id) stays within 128 bytes signed.
 
 :class:`Verifier` keeps, per sender, the newest epoch and the sequence numbers seen in a window below the
-highest: a forged or corrupted message fails the tag, an old epoch or a sequence below the window is a replay,
-and a sequence already seen is a duplicate (the reliable protocol re-acks a retransmission whose first ack was
-lost, so the caller decides whether a duplicate may pass). Sans-IO: nothing here reads a clock or a socket.
+highest: a forged or corrupted message fails the tag, an old epoch or a sequence below the window is a replay.
+A sequence seen before is a duplicate while it could still be a retransmission (within ``retransmit`` seconds
+of its first copy: the reliable protocol re-acks a retransmission whose first ack was lost, so the caller
+decides whether such a duplicate may pass), and a replay after that. A replay inside that time is
+byte-for-byte a retransmission: it can only make the receiver ack again. Sans-IO: nothing here reads a clock.
 
 Limits (README, "Authentication"): a receiver that restarts has no window yet, so until the sender's next
 message it cannot tell a replay from the current epoch's unseen messages; keep team keys per event.
@@ -84,15 +86,16 @@ class Signer:
 class _Window:
     epoch: int
     highest: int = -1
-    seen: set[int] = field(default_factory=set)
+    seen: dict[int, float] = field(default_factory=dict)  # seq -> when its first copy came
 
 
 class Verifier:
     """Checks tags, and per sender the epoch and sequence (see the module's docstring)."""
 
-    def __init__(self, key: bytes, window: int = WINDOW) -> None:
+    def __init__(self, key: bytes, window: int = WINDOW, retransmit: float = 5.0) -> None:
         self.key = key
         self.window = window
+        self.retransmit = retransmit  # s: the sender's messenger gives up on a message after less than this
         self.senders: dict[str, _Window] = {}
 
     def open(self, key_expr: str, payload: bytes) -> tuple[bytes, int] | str:
@@ -105,23 +108,25 @@ class Verifier:
             return "bad tag (forged, corrupted or another team's key)"
         return data, int.from_bytes(e, "big")
 
-    def fresh(self, sender: str, epoch: int, seq: int) -> str:
-        """``"new"``, ``"duplicate"`` (seen in this epoch) or why it is a replay; records what is new."""
+    def fresh(self, sender: str, epoch: int, seq: int, now: float) -> str:
+        """``"new"``, ``"duplicate"`` (seen in this epoch, maybe a retransmission) or why it is a replay;
+        records what is new. ``now``: the receiver's clock, in seconds."""
         w = self.senders.get(sender)
         if w is None or epoch > w.epoch:  # first contact, or the sender restarted
             w = self.senders[sender] = _Window(epoch)
         elif epoch < w.epoch:
             return "replay: an old epoch"
-        if seq in w.seen:
-            return "duplicate"
+        first = w.seen.get(seq)
+        if first is not None:
+            return "duplicate" if now - first <= self.retransmit else "replay: seen before"
         if seq <= w.highest - self.window:
             return "replay: below the window"
-        w.seen.add(seq)
+        w.seen[seq] = now
         if seq > w.highest:
             w.highest = seq
             if len(w.seen) > 2 * self.window:
                 floor = seq - self.window
-                w.seen = {s for s in w.seen if s > floor}
+                w.seen = {s: at for s, at in w.seen.items() if s > floor}
         return "new"
 
 

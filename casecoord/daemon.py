@@ -13,6 +13,7 @@ import os
 import signal
 import sys
 import time
+from collections import Counter
 from collections.abc import Awaitable, Callable
 from typing import Any
 
@@ -112,25 +113,31 @@ def control_op(data: bytes) -> dict[str, Any]:
 
 
 def control_ops(samples: list[tuple[str, bytes]], throttle: Throttle, trials: bool, name: str,
-                auth: ControlAuth | None = None) -> list[dict[str, Any]]:
+                auth: ControlAuth | None = None, rejected: Counter[str] | None = None) -> list[dict[str, Any]]:
     """The well-formed control ops of a batch; the others, and trial ops for a daemon not started with
-    ``--trials`` (``name`` says which), are logged as rejected. With a team key (``auth``) only signed, fresh ops
-    are taken."""
+    ``--trials`` (``name`` says which), are logged as rejected (and counted by reason in ``rejected``). With a
+    team key (``auth``) only signed, fresh ops are taken."""
     ops = []
+
+    def refuse(why: str) -> None:
+        throttle.warn("control message rejected", why=why)
+        if rejected is not None:
+            rejected[why.split(":")[0][:60]] += 1
+
     for key, data in samples:
         if auth is not None:
             opened = auth.open(key, data, time.time())
             if isinstance(opened, str):
-                throttle.warn("control message rejected", why=opened)
+                refuse(opened)
                 continue
             data = opened
         try:
             op = control_op(data)
         except ValueError as exc:
-            throttle.warn("control message rejected", why=str(exc))
+            refuse(str(exc))
             continue
         if op["op"] == "trial" and not trials:
-            throttle.warn("control message rejected", why=f"a trial needs {name} --trials")
+            refuse(f"a trial needs {name} --trials")
             continue
         ops.append(op)
     return ops
@@ -184,6 +191,7 @@ class Node:
         self.bus = bus or Bus(team.file.bus)
         self.started = time.time()
         self.control_auth = ControlAuth(team.key) if team.key is not None else None  # signed control ops only
+        self.control_rejected: Counter[str] = Counter()
 
     @property
     def info(self) -> dict[str, Any]:

@@ -35,7 +35,7 @@ _UNACKED = (TeamState, Status, Ack)  # never acked, so a duplicate of one is onl
 class Transport:
     def __init__(self, bus: Bus, keys: Keys, me: str, endpoints: Iterable[str], channel: ChannelConfig,
                  seed: int, local: str | None = None, key: bytes | None = None, reliable: bool = True,
-                 clock: Callable[[], float] = time.time,
+                 clock: Callable[[], float] = time.time, retransmit: float = 5.0,
                  on_reject: Callable[[str, str], None] | None = None) -> None:
         self.bus, self.keys, self.me = bus, keys, me
         self.peers = [e for e in endpoints if e != me]
@@ -43,7 +43,7 @@ class Transport:
         self.config = channel
         self.key, self.reliable, self.clock = key, reliable, clock
         self.on_reject = on_reject  # (reason, key expression): the daemon logs it, once per burst
-        self.verifier = Verifier(key) if key is not None else None
+        self.verifier = Verifier(key, retransmit=retransmit) if key is not None else None
         self.signer: Signer | None = None
         self.reset(seed)
 
@@ -110,8 +110,9 @@ class Transport:
             _, _, key, data = heapq.heappop(held)
             self._put(key, data)
 
-    def receive(self, samples: Iterable[tuple[str, bytes]]) -> list[Message]:
-        """The valid messages among raw samples, in order; the others counted in :attr:`rejected`."""
+    def receive(self, samples: Iterable[tuple[str, bytes]], now: float = 0.0) -> list[Message]:
+        """The valid messages among raw samples, in order; the others counted in :attr:`rejected`. ``now``: this
+        endpoint's clock (its perceptions' time), for telling retransmissions from replays."""
         out = []
         verifier = self.verifier
         for key, data in samples:
@@ -146,7 +147,7 @@ class Transport:
                 self._reject("unknown sender", key)
                 continue
             if verifier is not None:
-                fresh = verifier.fresh(sender, epoch, msg.seq)
+                fresh = verifier.fresh(sender, epoch, msg.seq, now)
                 if fresh == "duplicate" and (not self.reliable or isinstance(msg, _UNACKED)):
                     fresh = "replay: a duplicate"
                 if fresh.startswith("replay"):

@@ -70,7 +70,8 @@ class FieldDaemon:
         return {"role": "fieldsim", "id": IDENT, "t": round(self.sim.t, 4), "frames": self.sim.world.frame,
                 "final": self.finished, "kicks": {k: own[k] for k in CLASSES}, "goals": own["to_goal"],
                 "wall_s": round(self.wall, 3), "lockstep": self.lockstep, "skipped": self.skipped,
-                "stale": self.stale, "rejected": self.rejected}
+                "stale": self.stale, "rejected": self.rejected,
+                "control_rejected": dict(self.node.control_rejected)}
 
     def _liveliness(self, samples: list[tuple[str, bytes]]) -> None:
         for key, change in samples:
@@ -86,7 +87,8 @@ class FieldDaemon:
             self.log.info("participant " + ("up" if change == b"+" else "gone"), who=who)
 
     def _control(self, samples: list[tuple[str, bytes]], answers: Inbox | None = None) -> None:
-        for op in control_ops(samples, self.throttle, self.trials, "fieldsim", self.node.control_auth):
+        for op in control_ops(samples, self.throttle, self.trials, "fieldsim", self.node.control_auth,
+                              self.node.control_rejected):
             kind = op["op"]
             if kind == "trial":
                 try:

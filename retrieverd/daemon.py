@@ -58,12 +58,14 @@ class RetrieverDaemon:
                 "records": [[r.exec_id, r.case_id, list(r.robots), round(r.started, 3), r.outcome, r.origin,
                              r.detail, round(r.ended, 3)] for r in c.records],
                 "traffic": self.transport.report() if self.transport else {}, "alive": sorted(self.alive),
-                "rejected_perceptions": self.rejected_perceptions, "step_failures": self.step_failures}
+                "rejected_perceptions": self.rejected_perceptions, "step_failures": self.step_failures,
+                "control_rejected": dict(self.node.control_rejected)}
 
     def _control(self, samples: list[tuple[str, bytes]]) -> bool:
         """Control messages; True when a trial reset the coordinator (what was received before is the last's)."""
         reset = False
-        for op in control_ops(samples, self.throttle, self.trials, "retrieverd", self.node.control_auth):
+        for op in control_ops(samples, self.throttle, self.trials, "retrieverd", self.node.control_auth,
+                              self.node.control_rejected):
             if op["op"] == "trial":
                 self.coordinator = self._coordinator(trial=True)
                 self.transport.reset(op["seed"])
@@ -106,7 +108,7 @@ class RetrieverDaemon:
             return
         tr, keys, bus = self.transport, self.keys, self.node.bus
         self.t = p.t
-        msgs = tr.receive([s for inbox in self.inboxes[1:] for s in inbox.drain()])
+        msgs = tr.receive([s for inbox in self.inboxes[1:] for s in inbox.drain()], p.t)
         before = self.coordinator.state
         out = self.coordinator.step(p, msgs)
         self.frames += 1
@@ -127,7 +129,8 @@ class RetrieverDaemon:
             tf = self.team.file
             self.transport = tr = Transport(bus, keys, COORDINATOR, self.endpoints, tf.channel, tf.play.seed,
                                             self.me, key=self.team.key,
-                                            reliable=self.team.messaging.mode == "reliable", on_reject=self._rejected)
+                                            reliable=self.team.messaging.mode == "reliable", on_reject=self._rejected,
+                                            retransmit=self.team.messaging.deadline + 1.0)
             perceptions = bus.subscribe(keys.perception(self.me), maxlen=8)
             self.inboxes = [perceptions, *(bus.subscribe(k) for k in tr.subscriptions())]
             control = bus.subscribe(keys.control)

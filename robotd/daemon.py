@@ -78,12 +78,14 @@ class RobotDaemon:
                              for o in b.outcomes],
                 "traffic": self.transport.report() if self.transport else {}, "rejected": dict(b.rejected),
                 "rejected_perceptions": self.rejected_perceptions, "step_failures": self.step_failures,
+                "control_rejected": dict(self.node.control_rejected),
                 "ready_frames": list(b.ready_frames)}
 
     def _control(self, samples: list[tuple[str, bytes]]) -> bool:
         """Control messages; True when a trial reset the brain (what was received before belongs to the last)."""
         reset = False
-        for op in control_ops(samples, self.throttle, self.trials, "robotd", self.node.control_auth):
+        for op in control_ops(samples, self.throttle, self.trials, "robotd", self.node.control_auth,
+                              self.node.control_rejected):
             if op["op"] == "trial":
                 # a new trial: a fresh brain and channel, nothing left of the last one
                 self.brain, self._logged, self._refused = self._brain(trial=True), 0, {}
@@ -100,7 +102,7 @@ class RobotDaemon:
         alone are answered at once."""
         tr, keys = self.transport, self.keys
         frames = [d for k, d in samples if k == self._perception_key]
-        msgs = tr.receive([s for s in samples if s[0] != self._perception_key])
+        msgs = tr.receive([s for s in samples if s[0] != self._perception_key], self.last_t)
         p = None
         if frames:
             if len(frames) > 1:
@@ -138,7 +140,7 @@ class RobotDaemon:
             local = COORDINATOR if self.rid == tf.team.retriever else None
             self.transport = tr = Transport(bus, keys, self.rid, self.endpoints, tf.channel, tf.play.seed, local,
                                             key=self.team.key, reliable=self.team.messaging.mode == "reliable",
-                                            on_reject=self._rejected)
+                                            retransmit=self.team.messaging.deadline + 1.0, on_reject=self._rejected)
             inbox = bus.subscribe(keys.perception(self.rid))  # perceptions and messages, in arrival order
             for k in tr.subscriptions():
                 bus.subscribe(k, inbox=inbox)

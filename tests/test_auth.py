@@ -63,18 +63,19 @@ def test_a_signed_message_verifies_and_every_changed_byte_is_refused() -> None:
 
 
 def test_replay_window_epochs_and_duplicates() -> None:
-    v = Verifier(KEY, window=8)
-    assert v.fresh("1", 10, 1) == "new"
-    assert v.fresh("1", 10, 1) == "duplicate"
-    assert v.fresh("1", 10, 30) == "new"
-    assert v.fresh("1", 10, 22) == "replay: below the window"  # 30 - 8
-    assert v.fresh("1", 10, 23) == "new"  # late but inside the window
-    assert v.fresh("1", 9, 100) == "replay: an old epoch"
-    assert v.fresh("1", 11, 1) == "new"  # the sender restarted: a newer epoch, its sequence starts again
-    assert v.fresh("1", 10, 31) == "replay: an old epoch"
-    assert v.fresh("2", 5, 1) == "new"  # per sender
+    v = Verifier(KEY, window=8, retransmit=5.0)
+    assert v.fresh("1", 10, 1, 0.0) == "new"
+    assert v.fresh("1", 10, 1, 4.0) == "duplicate"  # could be a retransmission: the messenger re-acks it
+    assert v.fresh("1", 10, 1, 5.5) == "replay: seen before"  # no sender retransmits that late
+    assert v.fresh("1", 10, 30, 6.0) == "new"
+    assert v.fresh("1", 10, 22, 6.0) == "replay: below the window"  # 30 - 8
+    assert v.fresh("1", 10, 23, 6.0) == "new"  # late but inside the window
+    assert v.fresh("1", 9, 100, 6.0) == "replay: an old epoch"
+    assert v.fresh("1", 11, 1, 6.0) == "new"  # the sender restarted: a newer epoch, its sequence starts again
+    assert v.fresh("1", 10, 31, 6.0) == "replay: an old epoch"
+    assert v.fresh("2", 5, 1, 6.0) == "new"  # per sender
     for s in range(2, 200):  # the window's memory stays bounded
-        v.fresh("2", 5, s)
+        v.fresh("2", 5, s, 6.0)
     assert len(v.senders["2"].seen) <= 2 * 8 + 1
 
 
@@ -106,14 +107,16 @@ def test_transport_signs_and_drops_forgeries_and_replays() -> None:
     forged = [(KEYS.coord("c", "1"), encode(Abort("c", 99, 2, "network", "c"))),  # unsigned
               (KEYS.coord("c", "1"), Signer(OTHER, 1).sign(KEYS.coord("c", "1"), encode(Go("c", 98, 2))))]
     assert robot.receive(forged) == []
-    # a replay of a real Abort is a duplicate the messenger would drop; a replayed team state is refused here
-    assert [type(m).__name__ for m in robot.receive(real[1:])] == ["Abort"]
+    # a replay of a real Abort soon after is a possible retransmission (the messenger re-acks and drops it),
+    # later it is refused here; a replayed team state is refused at once
+    assert [type(m).__name__ for m in robot.receive(real[1:], 2.0)] == ["Abort"]
+    assert robot.receive(real[1:], 9.0) == []
     ts = TeamState("c", 7, 1.0, 0.0, 0.0, 0.0, None, 66.0, "WAIT_INFO", 0)
     coordinator.send(1.0, [Outgoing(None, ts)])
     assert len(robot.receive(cbus.puts[-1:])) == 1
     assert robot.receive(cbus.puts[-1:]) == []
     assert robot.rejected == {"unsigned or truncated": 1, "bad tag (forged, corrupted or another team's key)": 1,
-                              "replay: a duplicate": 1}
+                              "replay: seen before": 1, "replay: a duplicate": 1}
 
 
 def test_simple_protocol_duplicates_are_replays() -> None:
