@@ -160,7 +160,8 @@ class Transport:
     def report(self) -> dict:
         return {"sent": sum(self.sent.values()), "bytes": self.bytes, "signed": self.key is not None,
                 "by_type": dict(self.sent), "dropped": self.dropped, "received": sum(self.received.values()),
-                "rejected": dict(self.rejected)}
+                "rejected": dict(self.rejected),
+                "highest_seq": {s: w.highest for s, w in self.verifier.senders.items()} if self.verifier else {}}
 
 
 def decode_signed(key: bytes | None, key_expr: str, data: bytes) -> Message | Rejected:

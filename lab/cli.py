@@ -502,6 +502,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help="e.g. tcp/0.0.0.0:7447 (repeatable; default tcp/0.0.0.0:7447)")
     p.set_defaults(func=cmd_router)
 
+    p = sub.add_parser("intrude", help="the other team on our network: forgeries and replays (testing defences)")
+    from lab.intruder import add_arguments, run
+
+    add_arguments(p)
+    p.set_defaults(func=run)
+
     p = sub.add_parser("up", help="start fieldsim, retrieverd and the robots as processes, with a live status")
     p.add_argument("--config", default="config/team.toml")
     pace = p.add_mutually_exclusive_group()

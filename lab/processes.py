@@ -20,6 +20,7 @@ import sys
 import tempfile
 import time
 from collections import Counter
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -124,6 +125,7 @@ class Processes:
     logs: Path
     procs: dict[str, subprocess.Popen] = field(default_factory=dict)
     commands: dict[str, list[str]] = field(default_factory=dict)
+    finite: set[str] = field(default_factory=set)  # children that end by themselves (not daemons)
 
     def spawn(self, name: str, cmd: list[str]) -> subprocess.Popen:
         self.logs.mkdir(parents=True, exist_ok=True)
@@ -158,8 +160,9 @@ class Processes:
         return out
 
     def failed(self) -> dict[str, int]:
-        """Children that exited on their own, with their exit codes."""
-        return {n: p.returncode for n, p in self.procs.items() if p.poll() is not None}
+        """Children that exited on their own, with their exit codes (a ``finite`` one only when it failed)."""
+        return {n: p.returncode for n, p in self.procs.items()
+                if p.poll() is not None and not (n in self.finite and p.returncode == 0)}
 
     def stop(self, grace: float = 5.0) -> dict[str, int]:
         """SIGTERM everyone, wait up to ``grace``, SIGKILL the rest; the exit codes."""
@@ -290,9 +293,11 @@ def unix_endpoint(directory: Path, name: str = "router") -> str:
 def play_zenoh(config: FieldConfig, mode: str, minutes: float, seed: int, messaging: MessagingConfig | None = None,
                channel: ChannelConfig | None = None, coord: CoordinationConfig | None = None,
                cases: tuple[str, ...] = (str(ROOT / "cases"),), workdir: Path | None = None,
-               timeout: float | None = None, retrieval: RetrievalConfig | None = None) -> Any:
+               timeout: float | None = None, retrieval: RetrievalConfig | None = None,
+               extra: Callable[[Path], dict[str, list[str]]] | None = None) -> Any:
     """One game in one mode over the daemons in lockstep; a :class:`lab.game.ModeResult` like the in-process
-    engine's."""
+    engine's. ``extra``: more processes to run beside the daemons (their commands, given the team config; e.g.
+    ``casecoord intrude``); they must end by themselves, before the game does."""
     from lab.game import ModeResult
 
     with tempfile.TemporaryDirectory(prefix="casecoord-") as tmp:
@@ -308,6 +313,9 @@ def play_zenoh(config: FieldConfig, mode: str, minutes: float, seed: int, messag
             async with Router((endpoint,), team.name, mode="peer", key=team.key) as router:
                 t0 = time.perf_counter()
                 procs.start(daemon_commands(path, robots))
+                for name, cmd in (extra(path) if extra else {}).items():
+                    procs.finite.add(name)
+                    procs.spawn(name, cmd)
                 final = await router.wait_final(timeout or 120 + minutes * 60, procs)
                 total = time.perf_counter() - t0
                 want = {f"robot/{r}" for r in robots} | {f"retriever/{team.file.team.retriever}"}
@@ -338,7 +346,12 @@ def play_zenoh(config: FieldConfig, mode: str, minutes: float, seed: int, messag
                         {"sent": sent, "bytes": size, "dropped": sum(t["dropped"] for t in traffic)},
                         final["wall_s"], per,
                         engine={"engine": "zenoh", "wall_total_s": round(total, 3), "skipped": final["skipped"],
-                                "stale": final["stale"], "frames": final["frames"], "peak_rss_mb": rss})
+                                "stale": final["stale"], "frames": final["frames"], "peak_rss_mb": rss,
+                                "rejected": {n: r["traffic"].get("rejected", {}) for n, r in reports.items()},
+                                "highest_seq": {n: r["traffic"].get("highest_seq", {}) for n, r in reports.items()},
+                                "inbox_overflow": {n: r.get("inbox_overflow", 0) for n, r in reports.items()},
+                                "control_rejected": {**{n: r.get("control_rejected", {}) for n, r in reports.items()},
+                                                     "fieldsim/field": final.get("control_rejected", {})}})
     return result
 
 

@@ -59,7 +59,8 @@ class RetrieverDaemon:
                              r.detail, round(r.ended, 3)] for r in c.records],
                 "traffic": self.transport.report() if self.transport else {}, "alive": sorted(self.alive),
                 "rejected_perceptions": self.rejected_perceptions, "step_failures": self.step_failures,
-                "control_rejected": dict(self.node.control_rejected)}
+                "control_rejected": dict(self.node.control_rejected),
+                "inbox_overflow": sum(i.overflow for i in self.inboxes)}
 
     def _control(self, samples: list[tuple[str, bytes]]) -> bool:
         """Control messages; True when a trial reset the coordinator (what was received before is the last's)."""

@@ -79,6 +79,7 @@ class RobotDaemon:
                 "traffic": self.transport.report() if self.transport else {}, "rejected": dict(b.rejected),
                 "rejected_perceptions": self.rejected_perceptions, "step_failures": self.step_failures,
                 "control_rejected": dict(self.node.control_rejected),
+                "inbox_overflow": sum(i.overflow for i in self.inboxes),
                 "ready_frames": list(b.ready_frames)}
 
     def _control(self, samples: list[tuple[str, bytes]]) -> bool:

@@ -1,0 +1,140 @@
+"""``casecoord intrude --config TEAM.toml``: the other team on our Zenoh network, for testing a team's defences.
+
+It reads only the ``[team]`` and ``[bus]`` tables of the config (never the team key), joins the network like a
+daemon, records the team's real messages and, while the game clock runs (``--from``/``--until``, simulated
+seconds), puts under the team's own keys:
+
+* forged coordination messages (Abort, Assign, Go, Status, Done, team states), unsigned and signed with a key of
+  its own, in the coordinator's and the robots' names;
+* replays of real messages, byte for byte, ``--replay-delay`` simulated seconds after they were sent;
+* forged control ops (a trial set-up, a pause), unsigned.
+
+It prints (and with ``--json FILE`` writes) what it put, per key, so that a test can check that every one of
+them was refused.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import contextlib
+import json
+import random
+import sys
+import time
+import tomllib
+from collections import Counter, deque
+from pathlib import Path
+from typing import Any
+
+from casecoord.auth import Signer
+from casecoord.bus import Bus, BusConfig, Keys
+from casecoord.protocol import Abort, Assign, Done, Go, Status, TeamState, encode
+from casecoord.team import COORDINATOR
+
+OWN_KEY = b"the other team's key, not ours!!"
+FORGED_SEQ = 2**30
+
+
+def forgeries(rng: random.Random, robots: list[str], exec_id: int) -> list[tuple[str, Any]]:
+    """(sender, message) pairs an attacker would like a team to believe."""
+    seq = rng.randrange(FORGED_SEQ, 2**31)  # far above any real sequence: a forgery that got in would show
+    c = COORDINATOR
+    r = rng.choice(robots)
+    return [
+        (c, Abort(c, seq, exec_id, "network", c)),
+        (c, Assign(c, seq + 1, exec_id + 1, "att-wing-cross", False, bytes(8), tuple(robots[:2]), (0.0, 0.0))),
+        (c, Go(c, seq + 2, exec_id)),
+        (c, Status(c, seq + 3, exec_id, "aborted", "att-wing-cross", False, bytes(8), tuple(robots[:2]), (0.0, 0.0))),
+        (r, Done(r, seq + 4, exec_id, True)),
+        (r, TeamState(r, seq + 5, 1.0, 4000.0, 0.0, 0.0, (4200.0, 0.0), 0.0, "WAIT_INFO", 0)),
+    ]
+
+
+async def intrude(cfg: dict[str, Any], start: float, until: float, replay_delay: float, period: float,
+                  seed: int, idle: float = 30.0) -> dict[str, Any]:
+    team = cfg.get("team", {})
+    robots = [str(r) for r in team.get("robots", ["1", "2"])]
+    keys = Keys(team.get("name", "blue"))
+    bus = Bus(BusConfig.model_validate(cfg.get("bus", {})))
+    await bus.open()
+    rng = random.Random(seed)
+    sent: dict[str, Counter[str]] = {}  # key -> {"forged": n, "replay": n, "control": n}
+    kinds: Counter[str] = Counter()
+    ours: set[bytes] = set()  # what we put comes back to our own subscriber: not a real message
+    try:
+        clock = bus.subscribe(keys.clock)
+        real = bus.subscribe(keys.coord("*", "*"))
+        bus.subscribe(keys.team_state("*"), inbox=real)
+        recorded: deque[tuple[float, str, bytes]] = deque(maxlen=4096)
+        t, exec_id, last = 0.0, 1, -1e9
+
+        def put(key: str, data: bytes, kind: str) -> None:
+            bus.put(key, data)
+            ours.add(data)
+            sent.setdefault(key, Counter())[kind.split()[0]] += 1
+            kinds[kind] += 1
+
+        ticked = time.monotonic()
+        while t < until and time.monotonic() - ticked < idle:  # the game ended early: stop too
+            for _, data in clock.drain():
+                with contextlib.suppress(ValueError, KeyError, TypeError):
+                    t = float(json.loads(data)["t"])
+                    ticked = time.monotonic()
+            for key, data in await real.get(timeout=0.05):
+                if data not in ours and len(recorded) < recorded.maxlen:
+                    recorded.append((t, key, data))
+            if t < start or t - last < period:
+                continue
+            last = t
+            for sender, msg in forgeries(rng, robots, exec_id):
+                dst = COORDINATOR if sender != COORDINATOR else rng.choice([*robots, "all"])
+                key = keys.team_state(sender) if isinstance(msg, TeamState) else keys.coord(sender, dst)
+                data = encode(msg)
+                put(key, data, f"forged {type(msg).__name__} (unsigned)")
+                put(key, Signer(OWN_KEY, 1).sign(key, data), f"forged {type(msg).__name__} (another key)")
+            while recorded and recorded[0][0] <= t - replay_delay:
+                _, key, data = recorded.popleft()
+                put(key, data, "replay")
+            for op in ({"op": "pause", "id": "x"}, {"op": "trial", "id": "x", "seed": 1, "ball": [0, 0],
+                                                     "robots": [[robots[0], 0, 0, 0]]}):
+                put(keys.control, json.dumps(op).encode(), f"control {op['op']} (forged)")
+            exec_id = rng.randrange(1, 50)
+    finally:
+        await bus.close()
+    return {"until": t, "put": sum(kinds.values()), "by_key": {k: dict(v) for k, v in sent.items()},
+            "by_kind": dict(kinds)}
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--config", required=True, help="the team config ([team] and [bus] are read, nothing else)")
+    p.add_argument("--from", dest="start", type=float, default=5.0, help="simulated s to start at (default 5)")
+    p.add_argument("--until", type=float, default=60.0, help="simulated s to stop at (default 60)")
+    p.add_argument("--replay-delay", type=float, default=6.0, help="simulated s between a message and its replay")
+    p.add_argument("--period", type=float, default=0.5, help="simulated s between two volleys of forgeries")
+    p.add_argument("--seed", type=int, default=7)
+    p.add_argument("--idle", type=float, default=30.0, help="wall s without a clock tick before giving up")
+    p.add_argument("--json", metavar="FILE")
+
+
+def run(args: argparse.Namespace) -> int:
+    with open(args.config, "rb") as fh:
+        cfg = tomllib.load(fh)
+    t0 = time.monotonic()
+    summary = asyncio.run(intrude(cfg, args.start, args.until, args.replay_delay, args.period, args.seed,
+                                  args.idle))
+    summary["wall_s"] = round(time.monotonic() - t0, 2)
+    print(json.dumps(summary))
+    if args.json:
+        Path(args.json).write_text(json.dumps(summary))
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="casecoord intrude", description=__doc__.split("\n")[0])
+    add_arguments(p)
+    return run(p.parse_args(argv))
+
+
+if __name__ == "__main__":
+    sys.exit(main())
