@@ -51,6 +51,7 @@ class Coordinator:
     messenger: Messenger
     state: str = INIT
     records: list[Record] = field(default_factory=list)
+    ignored: dict[str, int] = field(default_factory=dict)  # messages that did not concern an execution, by reason
     transitions: list[Transition] = field(default_factory=list)
     active: bool = True  # False: never retrieves (the implicit-only team)
     max_executions: int | None = None  # stop retrieving after this many (the trials run exactly one)
@@ -221,6 +222,11 @@ class Coordinator:
             return
         rec = self.record
         if rec is None or rec.outcome or getattr(m, "exec_id", None) != rec.exec_id:
+            if rec is None or getattr(m, "exec_id", None) != rec.exec_id:  # late ones of the last are expected
+                self.ignored["another execution"] = self.ignored.get("another execution", 0) + 1
+            return
+        if m.sender not in rec.robots:
+            self.ignored["not a robot of the execution"] = self.ignored.get("not a robot of the execution", 0) + 1
             return
         if isinstance(m, Abort):
             self._fail(t, m.reason, f"robot {m.origin} aborted", origin=m.origin)

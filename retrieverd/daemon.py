@@ -58,7 +58,8 @@ class RetrieverDaemon:
                 "records": [[r.exec_id, r.case_id, list(r.robots), round(r.started, 3), r.outcome, r.origin,
                              r.detail, round(r.ended, 3)] for r in c.records],
                 "traffic": self.transport.report() if self.transport else {}, "alive": sorted(self.alive),
-                "rejected_perceptions": self.rejected_perceptions, "step_failures": self.step_failures,
+                "ignored": dict(c.ignored), "rejected_perceptions": self.rejected_perceptions,
+                "step_failures": self.step_failures,
                 "control_rejected": dict(self.node.control_rejected),
                 "inbox_overflow": sum(i.overflow for i in self.inboxes)}
 

@@ -77,7 +77,8 @@ class RobotBrain:
     execution: Execution | None = None
     outcomes: list[Outcome] = field(default_factory=list)
     transitions: list[Transition] = field(default_factory=list)
-    rejected: dict[str, int] = field(default_factory=dict)
+    rejected: dict[str, int] = field(default_factory=dict)  # refused assignments, by reason
+    ignored: dict[str, int] = field(default_factory=dict)  # messages that did not concern us, by reason
 
     def __post_init__(self) -> None:
         self.ready_frames: deque[tuple[int, int]] = deque(maxlen=32)  # (execution, frames walked before ready)
@@ -137,11 +138,17 @@ class RobotBrain:
 
     # --- messages ---------------------------------------------------------------------------------------
 
+    def _ignore(self, why: str) -> None:
+        self.ignored[why] = self.ignored.get(why, 0) + 1
+
     def _on_message(self, t: float, m: Message) -> None:
         if isinstance(m, TeamState):
             self.mates[m.sender] = m
             return
         ex = self.execution
+        if isinstance(m, Assign | Go | Status) and m.sender != self.coordinator:
+            self._ignore(f"{type(m).__name__} not from the coordinator")
+            return
         if isinstance(m, Assign):
             self._assigned(t, m, executing=False)
             return
@@ -163,6 +170,8 @@ class RobotBrain:
                           f"caught up: the execution aborted ({outcome})")
             return
         if ex is None or getattr(m, "exec_id", None) != ex.exec_id:
+            if getattr(m, "exec_id", None) not in self.finished:  # a late message of an ended one is expected
+                self._ignore("another execution")
             return
         if isinstance(m, Go):
             ex.go_seen = True
@@ -182,7 +191,10 @@ class RobotBrain:
         self._send(t, Abort, self.coordinator, exec_id=m.exec_id, reason="refused", origin=self.me)
 
     def _assigned(self, t: float, m: Assign, executing: bool) -> None:
-        if self.me not in m.robots or m.exec_id in self.finished:
+        if self.me not in m.robots:
+            return  # a case for the others
+        if m.exec_id in self.finished:
+            self._ignore("an assignment of an ended execution")
             return
         if self.execution is not None:
             if self.execution.exec_id == m.exec_id:

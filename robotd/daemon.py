@@ -77,6 +77,7 @@ class RobotDaemon:
                 "outcomes": [[o.exec_id, o.case_id, o.outcome, o.origin, round(o.t, 3), o.detail]
                              for o in b.outcomes],
                 "traffic": self.transport.report() if self.transport else {}, "rejected": dict(b.rejected),
+                "ignored": dict(b.ignored),
                 "rejected_perceptions": self.rejected_perceptions, "step_failures": self.step_failures,
                 "control_rejected": dict(self.node.control_rejected),
                 "inbox_overflow": sum(i.overflow for i in self.inboxes),
