@@ -130,6 +130,24 @@ class Rejected:
 
     reason: str
 
+    @property
+    def kind(self) -> str:
+        """The reason's class, for counting (the reason itself has the details: sizes, values, fields)."""
+        r = self.reason
+        for prefix, kind in _REASON_KINDS:
+            if r.startswith(prefix):
+                return kind
+        if " bytes, over the " in r:
+            return "oversized"
+        name, _, rest = r.partition(": ")
+        if name in _NAMES.values():
+            return f"{name}: wrong field count" if rest.startswith("expected ") else f"{name}: bad field"
+        return r[:40]
+
+
+_REASON_KINDS = (("not bytes", "not bytes"), ("not msgpack", "not msgpack"), ("not a [", "not a message array"),
+                 ("unsupported version", "unsupported version"), ("unknown message type", "unknown message type"))
+
 
 _TYPES: dict[type, int] = {TeamState: 1, Assign: 2, Ready: 3, Go: 4, Done: 5, Abort: 6, Ack: 7, Status: 8}
 _NAMES = {v: k.__name__ for k, v in _TYPES.items()}

@@ -62,10 +62,10 @@ class Transport:
         if self.key is not None:  # a new epoch: our sequence numbers start again, and nobody mistakes them
             self.signer = Signer(self.key, epoch_at(self.clock(), self.signer.epoch if self.signer else -1))
 
-    def _reject(self, reason: str, key: str) -> None:
+    def _reject(self, reason: str, key: str, detail: str | None = None) -> None:
         self.rejected[reason] += 1
         if self.on_reject is not None:
-            self.on_reject(reason, key)
+            self.on_reject(reason, key if detail is None else f"{key} ({detail[:80]})")
 
     def _put(self, key: str, data: bytes) -> None:
         self.bus.put(key, self.signer.sign(key, data) if self.signer is not None else data)
@@ -125,7 +125,7 @@ class Transport:
                 data, epoch = opened
             msg = decode(data)
             if isinstance(msg, Rejected):
-                self._reject(msg.reason.split(":")[0], key)
+                self._reject(msg.kind, key, msg.reason)
                 continue
             parts = key.split("/")
             if len(parts) >= 4 and parts[-2] == "team":

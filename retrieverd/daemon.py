@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import asyncio
 import sys
+from typing import Any
 
 from casecoord.daemon import Log, Node, Throttle, base_parser, control_ops, load_or_exit, quit_on_signals, run
 from casecoord.messaging import Messenger
@@ -48,6 +49,13 @@ class RetrieverDaemon:
         return Coordinator(self.me, list(tf.team.robots), trial_library(t.library) if trial else t.library, t.field,
                            t.coord, Messenger(COORDINATOR, self.endpoints, t.messaging),
                            active=tf.play.mode == "cbr", max_executions=1 if trial else None)
+
+    def make_transport(self, bus: Any) -> Transport:
+        """The coordinator's messages over ``bus`` (the Zenoh bus, or a stand-in for the fuzzer)."""
+        tf, t = self.team.file, self.team
+        return Transport(bus, self.keys, COORDINATOR, self.endpoints, tf.channel, tf.play.seed, self.me, key=t.key,
+                         reliable=t.messaging.mode == "reliable", retransmit=t.messaging.deadline + 1.0,
+                         on_reject=self._rejected)
 
     def _rejected(self, reason: str, key: str) -> None:
         self.throttle.warn(f"message rejected: {reason}", key=key)
@@ -128,11 +136,7 @@ class RetrieverDaemon:
         await node.join()
         beat = watcher = None
         try:
-            tf = self.team.file
-            self.transport = tr = Transport(bus, keys, COORDINATOR, self.endpoints, tf.channel, tf.play.seed,
-                                            self.me, key=self.team.key,
-                                            reliable=self.team.messaging.mode == "reliable", on_reject=self._rejected,
-                                            retransmit=self.team.messaging.deadline + 1.0)
+            self.transport = tr = self.make_transport(bus)
             perceptions = bus.subscribe(keys.perception(self.me), maxlen=8)
             self.inboxes = [perceptions, *(bus.subscribe(k) for k in tr.subscriptions())]
             control = bus.subscribe(keys.control)

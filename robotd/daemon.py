@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import asyncio
 import sys
+from typing import Any
 
 from casecoord.daemon import Log, Node, Throttle, base_parser, control_ops, load_or_exit, quit_on_signals, run
 from casecoord.messaging import Messenger
@@ -67,6 +68,15 @@ class RobotDaemon:
                                      explain={"digest": "the coordinator's case library differs from ours",
                                               "unknown_case": "the case is not in our library"}.get(why, why))
             self._refused = dict(rejected)
+
+    def make_transport(self, bus: Any) -> Transport:
+        """This robot's messages over ``bus`` (the Zenoh bus, or a stand-in for the fuzzer)."""
+        tf, t = self.team.file, self.team
+        local = COORDINATOR if self.rid == tf.team.retriever else None
+        self._perception_key = self.keys.perception(self.rid)
+        return Transport(bus, self.keys, self.rid, self.endpoints, tf.channel, tf.play.seed, local, key=t.key,
+                         reliable=t.messaging.mode == "reliable", retransmit=t.messaging.deadline + 1.0,
+                         on_reject=self._rejected)
 
     def _rejected(self, reason: str, key: str) -> None:
         self.throttle.warn(f"message rejected: {reason}", key=key)
@@ -138,11 +148,7 @@ class RobotDaemon:
         await node.join()
         beat = None
         try:
-            tf = self.team.file
-            local = COORDINATOR if self.rid == tf.team.retriever else None
-            self.transport = tr = Transport(bus, keys, self.rid, self.endpoints, tf.channel, tf.play.seed, local,
-                                            key=self.team.key, reliable=self.team.messaging.mode == "reliable",
-                                            retransmit=self.team.messaging.deadline + 1.0, on_reject=self._rejected)
+            self.transport = tr = self.make_transport(bus)
             inbox = bus.subscribe(keys.perception(self.rid))  # perceptions and messages, in arrival order
             for k in tr.subscriptions():
                 bus.subscribe(k, inbox=inbox)
