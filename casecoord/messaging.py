@@ -111,6 +111,13 @@ class Messenger:
                 out.append(Outgoing(p.dst, p.msg))
         return out
 
+    def forget(self, peer: str) -> None:
+        """A peer that is gone (its daemon restarts with its sequence from 1): nothing more to it, nothing of it
+        remembered as seen."""
+        self._seen.pop(peer, None)
+        for key in [k for k in self.pending if k[0] == peer]:
+            del self.pending[key]
+
     def cancel(self, exec_id: int | None = None) -> None:
         """Stop retransmitting (messages of one execution, or all)."""
         if exec_id is None:

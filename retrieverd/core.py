@@ -103,6 +103,7 @@ class Coordinator:
         the execution it plays in. Returns the messages to send."""
         self._out = []
         self.mates.pop(robot, None)
+        self.messenger.forget(robot)
         rec = self.record
         if rec is not None and not rec.outcome and robot in rec.robots and self.state in (WAIT_SYNC, EXECUTE):
             self._fail(t, "network", f"robot {robot} is gone (its liveliness token vanished)")

@@ -10,11 +10,13 @@ from __future__ import annotations
 
 import asyncio
 import sys
+import time
 from typing import Any
 
 from casecoord.daemon import Log, Node, Throttle, base_parser, control_ops, load_or_exit, quit_on_signals, run
 from casecoord.messaging import Messenger
 from casecoord.percepts import ContractError, decode_perception
+from casecoord.presence import Presence
 from casecoord.team import COORDINATOR, Team
 from casecoord.transport import Transport
 from casecoord.trials import trial_library
@@ -40,6 +42,8 @@ class RetrieverDaemon:
         self.frames = 0
         self.t = 0.0
         self.alive: set[str] = set()
+        self.presence = Presence()
+        self.in_trial = False  # the coordinator is a trial's (experiment 1), not a game's
         self.transport: Transport | None = None
         self.inboxes: list = []
 
@@ -78,6 +82,7 @@ class RetrieverDaemon:
                               self.node.control_rejected):
             if op["op"] == "trial":
                 self.coordinator = self._coordinator(trial=True)
+                self.in_trial, self.t = True, 0.0
                 self.transport.reset(op["seed"])
                 for inbox in self.inboxes:
                     inbox.drain()
@@ -88,13 +93,21 @@ class RetrieverDaemon:
                                        {**self.report(), "request": op.get("id")})
         return reset
 
-    def _liveliness(self, samples: list[tuple[str, bytes]]) -> None:
+    def _liveliness(self, samples: list[tuple[str, bytes]], connected: bool = True) -> None:
+        """Robots' tokens through :class:`~casecoord.presence.Presence`: a robot that died is lost at once, a
+        router that restarted is not."""
+        now = time.monotonic()
+        changes = []
         for key, change in samples:
             rid = self.keys.last(key)
             if rid not in self.team.file.team.robots:
                 self.throttle.warn("liveliness of a robot not in the team", robot=rid)
                 continue
-            if change == b"+":
+            changes += self.presence.change(rid, change == b"+", now)
+            if change == b"-" and not connected:
+                self.log.warning("robot token gone with our link: held until the link is back", robot=rid)
+        for rid, up in changes + self.presence.tick(now, connected):
+            if up:
                 self.alive.add(rid)
                 self.log.info("robot up", robot=rid)
                 continue
@@ -117,6 +130,11 @@ class RetrieverDaemon:
             self.throttle.warn("perception of another robot", robot=p.robot)
             return
         tr, keys, bus = self.transport, self.keys, self.node.bus
+        if p.t < self.t - 1.0:  # the field's clock went back: fieldsim restarted, a new game
+            self.log.warning("the field's clock went back: a fresh coordinator", was=round(self.t, 2),
+                             now=round(p.t, 2))
+            self.coordinator = self._coordinator(trial=self.in_trial)
+            tr.reset(self.team.file.play.seed)
         self.t = p.t
         msgs = tr.receive([s for inbox in self.inboxes[1:] for s in inbox.drain()], p.t)
         before = self.coordinator.state
@@ -147,7 +165,8 @@ class RetrieverDaemon:
             async def watch() -> None:  # token losses act at once, not at the next frame
                 while True:
                     try:
-                        self._liveliness(await robots.get())
+                        samples = await robots.get(timeout=0.05)
+                        self._liveliness(samples, bus.connected())
                     except Exception as exc:
                         self.throttle.warn("liveliness handling failed", error=f"{type(exc).__name__}: {exc}"[:200])
 

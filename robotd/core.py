@@ -136,6 +136,17 @@ class RobotBrain:
                 ex.adapt_frames = 1  # not ready on arrival: it waits for the next frame at least
         return self._out
 
+    def coordinator_lost(self, t: float) -> list[Outgoing]:
+        """The coordinator is gone (its daemon's liveliness token vanished): the execution this robot plays in
+        ends at once (``network``) and the robot is back to its implicit behaviours in WAIT_INFO. A coordinator
+        that comes back starts afresh (its sequence and execution ids from 1): nothing of the old one is kept."""
+        self._out = []
+        self._end(t, "network", self.coordinator, "the coordinator is gone (its liveliness token vanished)")
+        self.messenger.forget(self.coordinator)
+        self.messenger.cancel()
+        self.finished.clear()
+        return self._out
+
     # --- messages ---------------------------------------------------------------------------------------
 
     def _ignore(self, why: str) -> None:

@@ -10,11 +10,13 @@ from __future__ import annotations
 
 import asyncio
 import sys
+import time
 from typing import Any
 
 from casecoord.daemon import Log, Node, Throttle, base_parser, control_ops, load_or_exit, quit_on_signals, run
 from casecoord.messaging import Messenger
 from casecoord.percepts import ContractError, decode_perception, encode_command
+from casecoord.presence import Presence
 from casecoord.team import COORDINATOR, Team
 from casecoord.transport import Transport
 from casecoord.trials import trial_library
@@ -43,6 +45,8 @@ class RobotDaemon:
         self.last_t = 0.0  # the latest perception's time: the robot's clock
         self._perception_key = ""
         self._refused: dict[str, int] = {}
+        self.presence = Presence()
+        self.in_trial = False  # the brain is a trial's (experiment 1), not a game's
 
     def _brain(self, trial: bool = False) -> RobotBrain:
         """A fresh brain: for play (implicit behaviours, the whole library), or for one trial of experiment 1
@@ -101,6 +105,7 @@ class RobotDaemon:
             if op["op"] == "trial":
                 # a new trial: a fresh brain and channel, nothing left of the last one
                 self.brain, self._logged, self._refused = self._brain(trial=True), 0, {}
+                self.in_trial, self.last_t = True, 0.0
                 self.transport.reset(op["seed"])
                 for inbox in self.inboxes:
                     inbox.drain()
@@ -108,6 +113,31 @@ class RobotDaemon:
             if op["op"] in ("report", "trial"):
                 self.node.bus.put_json(self.keys.report("robot", self.rid), {**self.report(), "request": op.get("id")})
         return reset
+
+    async def _watch(self, tokens: Any) -> None:
+        """The coordinator's token (``alive/retriever/<id>``): when it is gone for good, the case ends at once
+        and the robot plays on with its implicit behaviours; when it is back, it takes cases again."""
+        while True:
+            try:
+                self._coordinator_presence(await tokens.get(timeout=0.05), self.node.bus.connected())
+            except Exception as exc:
+                self.throttle.warn("liveliness handling failed", error=f"{type(exc).__name__}: {exc}"[:200])
+
+    def _coordinator_presence(self, samples: list[tuple[str, bytes]], connected: bool) -> None:
+        now = time.monotonic()
+        changes = []
+        for key, change in samples:
+            if self.keys.last(key) == self.team.file.team.retriever:
+                changes += self.presence.change(COORDINATOR, change == b"+", now)
+        for _, up in changes + self.presence.tick(now, connected):
+            if up:
+                self.log.info("coordinator up")
+                continue
+            out = self.brain.coordinator_lost(self.last_t)
+            self.log.warning("coordinator gone: back to the implicit behaviours", state=self.brain.state)
+            if self.transport is not None:
+                self.transport.send(self.last_t, out)
+            self._log_outcomes()
 
     def _handle(self, samples: list[tuple[str, bytes]]) -> None:
         """One batch from the inbox: the newest perception is a step of the brain (with the messages); messages
@@ -133,6 +163,11 @@ class RobotDaemon:
                 tr.send(self.last_t, self.brain.receive(self.last_t, msgs))
                 self._log_outcomes()
             return
+        if p.t < self.last_t - 1.0:  # the field's clock went back: fieldsim restarted, a new game
+            self.log.warning("the field's clock went back: a fresh brain", was=round(self.last_t, 2), now=round(p.t, 2))
+            self.brain, self._logged, self._refused = self._brain(trial=self.in_trial), 0, {}
+            tr.reset(self.team.file.play.seed)
+            msgs = []
         self.last_t = p.t
         before = self.brain.state
         cmd, out = self.brain.step(p, msgs)
@@ -146,7 +181,7 @@ class RobotDaemon:
     async def main(self, stop: asyncio.Event) -> None:
         node, keys, bus = self.node, self.keys, self.node.bus
         await node.join()
-        beat = None
+        beat = watcher = None
         try:
             self.transport = tr = self.make_transport(bus)
             inbox = bus.subscribe(keys.perception(self.rid))  # perceptions and messages, in arrival order
@@ -155,8 +190,10 @@ class RobotDaemon:
             control = bus.subscribe(keys.control)
             self.inboxes = [inbox]
             self._perception_key = keys.perception(self.rid)
+            coordinator = bus.watch(keys.alive("retriever", "*"))
             node.announce()
             beat = asyncio.create_task(node.heartbeat())
+            watcher = asyncio.create_task(self._watch(coordinator))
             while not stop.is_set():
                 samples = await inbox.get(timeout=0.1)
                 if self._control(control.drain()) or not samples:
@@ -167,8 +204,9 @@ class RobotDaemon:
                     self.step_failures += 1
                     self.throttle.warn("step failed", error=f"{type(exc).__name__}: {exc}"[:200])
         finally:
-            if beat is not None:
-                beat.cancel()
+            for task in (beat, watcher):
+                if task is not None:
+                    task.cancel()
             await node.leave()
             self.log.info("stopped", frames=self.frames)
 

@@ -1,5 +1,5 @@
 """The daemons as real processes over Zenoh (unix-socket endpoints): a lockstep game that executes cases, a
-robot killed mid-case and restarted, a clean SIGTERM of everyone, and daemons that refuse a bad config.
+clean SIGTERM of everyone, and daemons that refuse a bad config (crashes and restarts: tests/test_crashes.py).
 
 Every test has a timeout, and its children are stopped (SIGTERM, then SIGKILL) in a ``finally``."""
 
@@ -18,7 +18,7 @@ import pytest
 from casecoord.bus import Inbox, Keys
 from casecoord.cases import load_library
 from casecoord.config import FieldConfig
-from casecoord.protocol import Abort, Message, Rejected, Status
+from casecoord.protocol import Abort, Message, Rejected
 from casecoord.team import load_team, protocol_settings
 from casecoord.transport import decode_signed
 from lab.game import play
@@ -71,37 +71,6 @@ def test_lockstep_game_executes_cases_and_agrees_with_inproc(tmp_path: Path) -> 
     for a, b in ((sum(z.kicks.values()), sum(inproc.kicks.values())), (z.cases["started"], inproc.cases["started"])):
         assert abs(a - b) <= max(4, 0.5 * b), (z.kicks, inproc.kicks, z.cases, inproc.cases)
     assert z.messages["sent"] == pytest.approx(inproc.messages["sent"], rel=0.1)
-
-
-def test_sigkill_mid_case_aborts_fast_and_the_robot_rejoins(tmp_path: Path) -> None:
-    base = short_dir(tmp_path)
-    endpoint = unix_endpoint(base)
-    path = write_team(base / "team", endpoint)
-    key = load_team(path).key
-    procs = Processes(base / "logs")
-
-    async def scenario() -> float:
-        async with Router((endpoint,), "blue", key=key) as router:
-            coord = router.bus.subscribe(KEYS.coord("c", "*"))
-            procs.start(daemon_commands(path, ("1", "2")))
-            st = await next_message(coord, lambda m: isinstance(m, Status) and m.phase in ("assigned", "executing")
-                                    and "2" in m.robots, 90, key)
-            killed = time.monotonic()
-            procs.kill("robotd.2")
-            abort = await next_message(coord, lambda m: isinstance(m, Abort) and m.exec_id == st.exec_id, 10, key)
-            latency = time.monotonic() - killed
-            assert abort.reason == "network"
-            procs.restart("robotd.2")
-            await next_message(coord, lambda m: isinstance(m, Status) and m.phase == "executing" and "2" in m.robots
-                               and m.exec_id != st.exec_id, 90, key)  # it plays cases again
-            return latency
-
-    try:
-        latency = asyncio.run(scenario())
-    finally:
-        codes = procs.stop()
-    assert latency < 0.5, f"the abort came {latency * 1000:.0f} ms after the kill"
-    assert all(c == 0 for c in codes.values()), codes  # the restarted robot too
 
 
 def test_sigterm_stops_every_daemon_cleanly(tmp_path: Path) -> None:
