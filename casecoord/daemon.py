@@ -231,19 +231,68 @@ _UNCLEAN = False  # a session close timed out: its thread may hold the process, 
 
 
 def quit_on_signals() -> None:
-    """Until the event loop takes over: SIGTERM/SIGINT during start-up (loading the library) exit 0 as well."""
+    """Until the event loop takes over: SIGTERM/SIGINT during start-up (loading the library) exit 0 as well,
+    and a SIGHUP (a reload asked for too early) does not kill the daemon."""
     for sig in (signal.SIGTERM, signal.SIGINT):
         signal.signal(sig, lambda *_: sys.exit(0))
+    signal.signal(signal.SIGHUP, signal.SIG_IGN)
 
 
-def run(main: Callable[[asyncio.Event], Awaitable[None]]) -> int:
-    """Run a daemon's main coroutine until it returns or SIGTERM/SIGINT arrives; exit code 0 on a signal."""
+class Reload:
+    """SIGHUP: the team config and case library loaded again, off the event loop, and validated; a broken one is
+    refused with its report and the old library stays. The daemon takes :attr:`pending` when it is safe (not
+    in the middle of an execution) and calls :meth:`done`."""
+
+    def __init__(self, team: Team, log: Log) -> None:
+        self.team, self.log = team, log
+        self.pending: Team | None = None
+        self.refused = 0
+        self.reloads = 0
+
+    async def request(self) -> None:
+        try:
+            team = await asyncio.to_thread(load_team, self.team.path)
+        except TeamError as exc:
+            self.refused += 1
+            self.log.error("reload refused: the case library stays as it was", digest=self.team.library.digest[:16],
+                           report=str(exc).replace("\n", " | ")[:2000])
+            return
+        if team.library.digest == self.team.library.digest:
+            self.log.info("reload: the case library is unchanged", digest=team.library.digest[:16])
+            return
+        self.pending = team
+        self.log.info("reload: a new case library, taken between executions", digest=team.library.digest[:16],
+                      cases=len(team.library.entries))
+
+    def done(self) -> Team:
+        """The new team, now in use."""
+        team, self.pending = self.pending, None
+        assert team is not None
+        self.log.info("case library reloaded", old=self.team.library.digest[:16], new=team.library.digest[:16],
+                      cases=len(team.library.entries))
+        self.team = team
+        self.reloads += 1
+        return team
+
+
+def run(main: Callable[[asyncio.Event], Awaitable[None]], reload: Callable[[], Awaitable[None]] | None = None) -> int:
+    """Run a daemon's main coroutine until it returns or SIGTERM/SIGINT arrives; exit code 0 on a signal.
+    SIGHUP runs ``reload`` (when given)."""
 
     async def _wrapper() -> None:
         stop = asyncio.Event()
         loop = asyncio.get_running_loop()
         for sig in (signal.SIGTERM, signal.SIGINT):
             loop.add_signal_handler(sig, stop.set)
+        tasks: set[asyncio.Task] = set()
+
+        def hup() -> None:
+            if reload is not None:
+                task = asyncio.ensure_future(reload())
+                tasks.add(task)
+                task.add_done_callback(tasks.discard)
+
+        loop.add_signal_handler(signal.SIGHUP, hup)
         await main(stop)
 
     if uvloop is not None:

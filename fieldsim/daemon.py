@@ -22,7 +22,7 @@ import sys
 import time
 
 from casecoord.bus import Inbox
-from casecoord.daemon import Log, Node, Throttle, base_parser, control_ops, load_or_exit, quit_on_signals, run
+from casecoord.daemon import Log, Node, Reload, Throttle, base_parser, control_ops, load_or_exit, quit_on_signals, run
 from casecoord.percepts import Command, ContractError, decode_command, encode_perception
 from casecoord.team import Team
 from casecoord.trials import TRIAL_LIMIT
@@ -53,6 +53,7 @@ class FieldDaemon:
         self.robots = list(team.file.team.robots)
         self.sim = Simulation(team.field, lineup(team), seed=team.file.play.seed)
         self.node = Node(team, "fieldsim", IDENT, log)
+        self.reload = Reload(team, log)  # SIGHUP: fieldsim plays no case, it only announces the library it has
         self.keys = self.node.keys
         self.throttle = Throttle(log)
         self.alive: set[str] = set()  # robot ids, and "retriever"
@@ -226,6 +227,8 @@ class FieldDaemon:
                 await self._wait_start(watch, control, stop)
             t0 = time.perf_counter()
             while not stop.is_set():
+                if self.reload.pending is not None:
+                    self.team = self.node.team = self.reload.done()
                 self._liveliness(watch.drain())
                 self._control(control.drain(), answers)
                 if self.paused:
@@ -268,7 +271,8 @@ def main(argv: list[str] | None = None) -> int:
     if speed <= 0:
         parser.error("--speed must be > 0")
     minutes = args.minutes if args.minutes is not None else sim.minutes
-    return run(FieldDaemon(team, log, lockstep, speed, minutes, args.trials).main)
+    daemon = FieldDaemon(team, log, lockstep, speed, minutes, args.trials)
+    return run(daemon.main, daemon.reload.request)
 
 
 if __name__ == "__main__":

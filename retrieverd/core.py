@@ -98,6 +98,14 @@ class Coordinator:
         return self._out
 
 
+    def replace_library(self, library: Library) -> bool:
+        """Take a new case library (a reload), between executions only; False while one is running."""
+        if self.record is not None and not self.record.outcome:
+            return False
+        self.library, self.retriever = library, Retriever(library)
+        self.digest = bytes.fromhex(library.digest[:16])
+        return True
+
     def robot_lost(self, t: float, robot: str) -> list[Outgoing]:
         """A teammate is gone (its daemon's liveliness token vanished): forget its team state, and abort at once
         the execution it plays in. Returns the messages to send."""

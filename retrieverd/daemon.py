@@ -13,7 +13,7 @@ import sys
 import time
 from typing import Any
 
-from casecoord.daemon import Log, Node, Throttle, base_parser, control_ops, load_or_exit, quit_on_signals, run
+from casecoord.daemon import Log, Node, Reload, Throttle, base_parser, control_ops, load_or_exit, quit_on_signals, run
 from casecoord.messaging import Messenger
 from casecoord.percepts import ContractError, decode_perception
 from casecoord.presence import Presence
@@ -43,6 +43,7 @@ class RetrieverDaemon:
         self.t = 0.0
         self.alive: set[str] = set()
         self.presence = Presence()
+        self.reload = Reload(team, log)  # SIGHUP
         self.in_trial = False  # the coordinator is a trial's (experiment 1), not a game's
         self.transport: Transport | None = None
         self.inboxes: list = []
@@ -73,7 +74,9 @@ class RetrieverDaemon:
                 "ignored": dict(c.ignored), "rejected_perceptions": self.rejected_perceptions,
                 "step_failures": self.step_failures,
                 "control_rejected": dict(self.node.control_rejected),
-                "inbox_overflow": sum(i.overflow for i in self.inboxes)}
+                "inbox_overflow": sum(i.overflow for i in self.inboxes),
+                "digest": self.team.library.digest[:16], "reloads": self.reload.reloads,
+                "reloads_refused": self.reload.refused}
 
     def _control(self, samples: list[tuple[str, bytes]]) -> bool:
         """Control messages; True when a trial reset the coordinator (what was received before is the last's)."""
@@ -146,6 +149,10 @@ class RetrieverDaemon:
             bus.put_json(keys.report("retriever", self.me), {**self.report(), "request": f"{self.trial}:ended"})
             self.trial = None
         bus.put(keys.sync(SYNC_ID), p.frame.to_bytes(8, "little"))
+        new = self.reload.pending
+        if new is not None and self.coordinator.replace_library(trial_library(new.library) if self.in_trial else
+                                                                new.library):
+            self.team = self.node.team = self.reload.done()
         if self.coordinator.state != before:
             self.log.debug("transition", t=round(p.t, 3), old=before, new=self.coordinator.state)
 
@@ -195,7 +202,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     log = Log("retrieverd", args.log_format, args.log_level)
     team = load_or_exit(args.config, log)
-    return run(RetrieverDaemon(team, log, args.trials).main)
+    daemon = RetrieverDaemon(team, log, args.trials)
+    return run(daemon.main, daemon.reload.request)
 
 
 if __name__ == "__main__":

@@ -136,6 +136,14 @@ class RobotBrain:
                 ex.adapt_frames = 1  # not ready on arrival: it waits for the next frame at least
         return self._out
 
+    def replace_library(self, library: Library) -> bool:
+        """Take a new case library (a reload), outside an execution only; False while it plays one."""
+        if self.execution is not None:
+            return False
+        self.library = library
+        self.digest = bytes.fromhex(library.digest[:16])
+        return True
+
     def coordinator_lost(self, t: float) -> list[Outgoing]:
         """The coordinator is gone (its daemon's liveliness token vanished): the execution this robot plays in
         ends at once (``network``) and the robot is back to its implicit behaviours in WAIT_INFO. A coordinator

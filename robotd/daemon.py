@@ -13,7 +13,7 @@ import sys
 import time
 from typing import Any
 
-from casecoord.daemon import Log, Node, Throttle, base_parser, control_ops, load_or_exit, quit_on_signals, run
+from casecoord.daemon import Log, Node, Reload, Throttle, base_parser, control_ops, load_or_exit, quit_on_signals, run
 from casecoord.messaging import Messenger
 from casecoord.percepts import ContractError, decode_perception, encode_command
 from casecoord.presence import Presence
@@ -46,6 +46,7 @@ class RobotDaemon:
         self._perception_key = ""
         self._refused: dict[str, int] = {}
         self.presence = Presence()
+        self.reload = Reload(team, log)  # SIGHUP
         self.in_trial = False  # the brain is a trial's (experiment 1), not a game's
 
     def _brain(self, trial: bool = False) -> RobotBrain:
@@ -95,6 +96,8 @@ class RobotDaemon:
                 "rejected_perceptions": self.rejected_perceptions, "step_failures": self.step_failures,
                 "control_rejected": dict(self.node.control_rejected),
                 "inbox_overflow": sum(i.overflow for i in self.inboxes),
+                "digest": self.team.library.digest[:16], "reloads": self.reload.reloads,
+                "reloads_refused": self.reload.refused,
                 "ready_frames": list(b.ready_frames)}
 
     def _control(self, samples: list[tuple[str, bytes]]) -> bool:
@@ -177,6 +180,15 @@ class RobotDaemon:
         if self.brain.state != before:
             self.log.debug("transition", t=round(p.t, 3), old=before, new=self.brain.state)
         self._log_outcomes()
+        if self.reload.pending is not None:
+            self._take_reload()
+
+    def _take_reload(self) -> None:
+        """A reloaded library, once the robot plays no case (the one it plays stays the old library's)."""
+        new = self.reload.pending
+        if new is not None and self.brain.replace_library(trial_library(new.library) if self.in_trial else
+                                                          new.library):
+            self.team = self.node.team = self.reload.done()
 
     async def main(self, stop: asyncio.Event) -> None:
         node, keys, bus = self.node, self.keys, self.node.bus
@@ -220,7 +232,7 @@ def main(argv: list[str] | None = None) -> int:
     log = Log(f"robotd.{args.robot}", args.log_format, args.log_level)
     team = load_or_exit(args.config, log)
     daemon = RobotDaemon(team, args.robot, log, args.trials)
-    return run(daemon.main)
+    return run(daemon.main, daemon.reload.request)
 
 
 if __name__ == "__main__":
