@@ -16,6 +16,7 @@ from typing import Literal
 from pydantic import Field, ValidationError, model_validator
 
 from casecoord.auth import KEY_ENV, AuthKeyError, load_key
+from casecoord.budget import SPL, Budget, budget_settings
 from casecoord.bus import BusConfig
 from casecoord.cases import Library, LibraryError, load_library
 from casecoord.channel import ChannelConfig
@@ -66,6 +67,7 @@ class PlaySection(_Strict):
     mode: Literal["cbr", "implicit"] = "cbr"  # implicit: the retriever never retrieves
     protocol: Literal["simple", "reliable"] = "reliable"
     deadlines: Literal["fixed", "progress"] | None = None  # default: the protocol's
+    budget: Literal["off", "spl"] = "off"  # spl: the team within 1200 messages per 20-minute game
     seed: int = 1
 
 
@@ -118,6 +120,12 @@ class Team:
     @property
     def name(self) -> str:
         return self.file.team.name
+
+    def budget(self, local: str | None, coordinator: bool = False) -> Budget | None:
+        """A sender's share of the team's message budget (None without one)."""
+        if self.file.play.budget == "off":
+            return None
+        return Budget(SPL, len(self.file.team.robots), local, coordinator)
 
 
 def _resolve(base: Path, p: str) -> Path:
@@ -174,4 +182,6 @@ def load_team(path: str | Path) -> Team:
     if problems:
         raise TeamError("\n".join(problems))
     messaging, coord = protocol_settings(tf.play.protocol, tf.play.deadlines)
+    if tf.play.budget == "spl":
+        messaging, coord = budget_settings(messaging, coord, SPL)
     return Team(path, tf, field_cfg, library, messaging, coord, key)

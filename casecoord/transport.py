@@ -56,6 +56,7 @@ class Transport:
         self._order = 0
         self.sent: Counter[str] = Counter()  # transmissions by message type
         self.bytes = 0
+        self.packets = 0  # on the air: a broadcast once, to the endpoint on the same robot not at all (SPL)
         self.dropped = 0
         self.received: Counter[str] = Counter()
         self.rejected: Counter[str] = Counter()
@@ -81,6 +82,8 @@ class Transport:
             data = encode(msg)
             kind = type(msg).__name__
             dsts = [o.dst] if o.dst is not None else self.peers
+            if o.dst is None or o.dst != self.local:
+                self.packets += 1
             for dst in dsts:
                 if dst != self.local:
                     self.sent[kind] += 1
@@ -158,7 +161,8 @@ class Transport:
         return out
 
     def report(self) -> dict:
-        return {"sent": sum(self.sent.values()), "bytes": self.bytes, "signed": self.key is not None,
+        return {"sent": sum(self.sent.values()), "bytes": self.bytes, "packets": self.packets,
+                "signed": self.key is not None,
                 "by_type": dict(self.sent), "dropped": self.dropped, "received": sum(self.received.values()),
                 "rejected": dict(self.rejected),
                 "highest_seq": {s: w.highest for s, w in self.verifier.senders.items()} if self.verifier else {}}

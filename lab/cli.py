@@ -331,6 +331,7 @@ def cmd_trials(args: argparse.Namespace) -> int:
 
 
 def cmd_game(args: argparse.Namespace) -> int:
+    from casecoord.budget import SPL
     from casecoord.team import protocol_settings
     from lab.game import game_json, play, plot_game, print_game
 
@@ -349,10 +350,11 @@ def cmd_game(args: argparse.Namespace) -> int:
 
             cases = tuple(str(Path(f).resolve()) for f in lib.files)
             results.append(play_zenoh(config, mode, args.minutes, args.seed, messaging, channel, coord, cases,
-                                      retrieval=lib.retrieval))
+                                      retrieval=lib.retrieval, budget=args.budget))
             continue
         hook = (lambda m, mode=mode: log_rows.append({**m, "mode": mode})) if args.log else None
-        result, _ = play(lib, config, mode, args.minutes, args.seed, messaging, channel, coord, log=hook)
+        result, _ = play(lib, config, mode, args.minutes, args.seed, messaging, channel, coord, log=hook,
+                         budget=SPL if args.budget == "spl" else None)
         results.append(result)
     print_game(results)
     print()
@@ -495,6 +497,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--mode", choices=["cbr", "implicit", "both"], default="both")
     _experiment_args(p, "reliable")
     p.add_argument("--plot", metavar="FILE.png", help="draw the comparison of the paper's Figure 3")
+    p.add_argument("--budget", choices=["off", "spl"], default="off",
+                   help="spl: keep the team within 1200 messages per 20-minute game (team states on change only)")
     p.set_defaults(func=cmd_game)
 
     p = sub.add_parser("router", help="a Zenoh router for robots on several hosts")

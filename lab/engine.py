@@ -15,6 +15,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Any
 
+from casecoord.budget import Budget, BudgetConfig
 from casecoord.cases.library import Library
 from casecoord.channel import Channel, ChannelConfig
 from casecoord.config import CoordinationConfig, FieldConfig
@@ -51,6 +52,7 @@ class Traffic:
     delivered: int = 0
     dropped: int = 0
     by_type: dict[str, int] = field(default_factory=dict)
+    packets: int = 0  # messages on the air: a broadcast once, the robot <-> its own coordinator not at all (SPL)
 
     def add(self, sender: str, kind: str, size: int) -> None:
         self.sent[sender] = self.sent.get(sender, 0) + 1
@@ -73,20 +75,26 @@ class Engine:
     max_executions: int | None = None
     on_message: Callable[[dict[str, Any]], None] | None = None  # log hook: every send, delivery and drop
     fault: Callable[[float, str, str, Message], bool] | None = None  # fault injection: True drops the frame
+    budget: BudgetConfig | None = None  # a message budget for the team (casecoord.budget)
 
     def __post_init__(self) -> None:
         self.sim = Simulation(self.config, self.robots, seed=self.seed)
         self.team = [r.id for r in self.robots if r.team == OWN]
         self.retriever = self.retriever or self.team[0]
         endpoints = [*self.team, COORDINATOR]
+        def budget(local: str | None, coordinator: bool = False) -> Budget | None:
+            return Budget(self.budget, len(self.team), local, coordinator) if self.budget is not None else None
+
         self.brains = {
             rid: RobotBrain(rid, self.library, self.config, self.coord,
-                            Messenger(rid, endpoints, self.messaging), COORDINATOR, behaviours=self.behaviours)
+                            Messenger(rid, endpoints, self.messaging), COORDINATOR, behaviours=self.behaviours,
+                            budget=budget(COORDINATOR if rid == self.retriever else None))
             for rid in self.team
         }
         self.coordinator = Coordinator(self.retriever, self.team, self.library, self.config, self.coord,
                                        Messenger(COORDINATOR, endpoints, self.messaging), active=self.cbr,
-                                       max_executions=self.max_executions)
+                                       max_executions=self.max_executions,
+                                       budget=budget(self.retriever, coordinator=True))
         self.net = Channel(self.channel, self.seed)
         self.endpoints = endpoints
         self.inbox: dict[str, list[Message]] = {e: [] for e in endpoints}
@@ -109,6 +117,8 @@ class Engine:
             msg = o.msg
             size = len(encode(msg))  # also enforces the 128-byte limit
             kind = type(msg).__name__
+            if o.dst is None or not self._local(src, o.dst):
+                self.traffic.packets += 1
             for dst in ([o.dst] if o.dst is not None else [e for e in self.endpoints if e != src]):
                 if self._local(src, dst):
                     arrivals = [t + frame * 0.5]

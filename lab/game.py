@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from casecoord.budget import BudgetConfig, budget_settings
 from casecoord.cases.library import Library
 from casecoord.channel import ChannelConfig
 from casecoord.config import CoordinationConfig, FieldConfig
@@ -56,10 +57,14 @@ def play(
     library: Library, config: FieldConfig, mode: str, minutes: float, seed: int,
     messaging: MessagingConfig | None = None, channel: ChannelConfig | None = None,
     coord: CoordinationConfig | None = None, log: Callable[[dict[str, Any]], None] | None = None,
+    budget: BudgetConfig | None = None,
 ) -> tuple[ModeResult, Engine]:
-    """One game in one mode."""
-    eng = Engine(config, library, paper_lineup(2, 0), coord or CoordinationConfig(), messaging or MessagingConfig(),
-                 channel or ChannelConfig(), seed=seed, cbr=mode == "cbr", behaviours=True, on_message=log)
+    """One game in one mode (``budget``: under a message budget, with the protocol's settings for one)."""
+    messaging, coord = messaging or MessagingConfig(), coord or CoordinationConfig()
+    if budget is not None:
+        messaging, coord = budget_settings(messaging, coord, budget)
+    eng = Engine(config, library, paper_lineup(2, 0), coord, messaging, channel or ChannelConfig(), seed=seed,
+                 cbr=mode == "cbr", behaviours=True, on_message=log, budget=budget)
     frames = round(minutes * 60 / config.sim.dt)
     step = eng.step
     with long_run():
@@ -79,7 +84,9 @@ def play(
     robots = len(eng.team)
     per = {"messages": round(sent / robots / minutes, 1), "bytes": round(size / robots / minutes, 1)}
     result = ModeResult(mode, minutes, {k: own[k] for k in CLASSES}, own["to_goal"], cases,
-                        {"sent": sent, "bytes": size, "dropped": eng.traffic.dropped}, wall, per)
+                        {"sent": sent, "bytes": size, "dropped": eng.traffic.dropped,
+                         "packets": eng.traffic.packets, "budget": budget.messages * minutes / budget.minutes
+                         if budget is not None else None}, wall, per)
     return result, eng
 
 
@@ -101,6 +108,12 @@ def print_game(results: list[ModeResult]) -> None:
         print(f"  case executions: {c['started']} started, {c['succeeded']} succeeded; aborted: {ab}")
         print(f"  messages per robot per minute: {r.per_robot_minute['messages']:.0f} "
               f"({r.per_robot_minute['bytes']:.0f} bytes)")
+        if "packets" in r.messages:
+            per20 = r.messages["packets"] * 20 / r.minutes
+            budget = r.messages.get("budget")
+            within = f", budget {budget:.0f}: {'within' if r.messages['packets'] <= budget else 'OVER'}" \
+                if budget else ""
+            print(f"  team messages on the air: {r.messages['packets']} ({per20:.0f} per 20 minutes{within})")
 
 
 def plot_game(results: list[ModeResult], path: str | Path) -> Path:

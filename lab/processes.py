@@ -72,7 +72,7 @@ def write_team(directory: Path, endpoint: str, *, mode: str = "cbr", messaging: 
                config: FieldConfig | None = None, robots: tuple[str, ...] = ("1", "2"), lockstep: bool = True,
                speed: float = 1.0, minutes: float | None = None, cases: tuple[str, ...] = (str(ROOT / "cases"),),
                name: str = "blue", peer: bool = False, retrieval: RetrievalConfig | None = None,
-               sign: bool = True) -> Path:
+               sign: bool = True, budget: str = "off") -> Path:
     """A team config for daemons that connect to ``endpoint``, with its field and retrieval configs next to it
     (the retrieval config: the lab library's, so that both engines retrieve alike). ``peer``: the
     daemons are Zenoh peers that find each other through ``endpoint`` and then talk directly (one hop less than
@@ -89,7 +89,8 @@ def write_team(directory: Path, endpoint: str, *, mode: str = "cbr", messaging: 
         "team": {"name": name, "robots": list(robots), "retriever": robots[0]},
         "bus": ({"mode": "peer", "connect": [endpoint], "listen": ["tcp/127.0.0.1:0"], "lease_ms": 2000} if peer
                 else {"mode": "client", "connect": [endpoint], "lease_ms": 2000}),
-        "play": {"mode": mode, "protocol": messaging.mode, "deadlines": coord.deadlines, "seed": seed},
+        "play": {"mode": mode, "protocol": messaging.mode, "deadlines": coord.deadlines, "seed": seed,
+                 "budget": budget},
         "sim": sim,
         "paths": {"field": "field.toml", "retrieval": "retrieval.toml", "cases": list(cases)},
         "channel": (channel or ChannelConfig(latency=0.0, jitter=0.0)).model_dump(),
@@ -294,7 +295,7 @@ def play_zenoh(config: FieldConfig, mode: str, minutes: float, seed: int, messag
                channel: ChannelConfig | None = None, coord: CoordinationConfig | None = None,
                cases: tuple[str, ...] = (str(ROOT / "cases"),), workdir: Path | None = None,
                timeout: float | None = None, retrieval: RetrievalConfig | None = None,
-               extra: Callable[[Path], dict[str, list[str]]] | None = None) -> Any:
+               extra: Callable[[Path], dict[str, list[str]]] | None = None, budget: str = "off") -> Any:
     """One game in one mode over the daemons in lockstep; a :class:`lab.game.ModeResult` like the in-process
     engine's. ``extra``: more processes to run beside the daemons (their commands, given the team config; e.g.
     ``casecoord intrude``); they must end by themselves, before the game does."""
@@ -304,7 +305,8 @@ def play_zenoh(config: FieldConfig, mode: str, minutes: float, seed: int, messag
         base = Path(workdir or tmp)
         endpoint = unix_endpoint(Path(tmp))
         path = write_team(base / mode, endpoint, peer=True, mode=mode, messaging=messaging, coord=coord, seed=seed,
-                          channel=channel, config=config, minutes=minutes, cases=cases, retrieval=retrieval)
+                          channel=channel, config=config, minutes=minutes, cases=cases, retrieval=retrieval,
+                          budget=budget)
         team = load_team(path)
         robots = team.file.team.robots
         procs = Processes(base / mode / "logs")
@@ -342,8 +344,10 @@ def play_zenoh(config: FieldConfig, mode: str, minutes: float, seed: int, messag
     sent = sum(t["sent"] for t in traffic)
     size = sum(t["bytes"] for t in traffic)
     per = {"messages": round(sent / len(robots) / minutes, 1), "bytes": round(size / len(robots) / minutes, 1)}
+    packets = sum(t.get("packets", 0) for t in traffic)
     result = ModeResult(mode, minutes, final["kicks"], final["goals"], cases,
-                        {"sent": sent, "bytes": size, "dropped": sum(t["dropped"] for t in traffic)},
+                        {"sent": sent, "bytes": size, "dropped": sum(t["dropped"] for t in traffic), "packets": packets,
+                         "budget": 1200 * minutes / 20 if budget == "spl" else None},
                         final["wall_s"], per,
                         engine={"engine": "zenoh", "wall_total_s": round(total, 3), "skipped": final["skipped"],
                                 "stale": final["stale"], "frames": final["frames"], "peak_rss_mb": rss,

@@ -14,6 +14,7 @@ import math
 from dataclasses import dataclass, field
 
 from casecoord.ballmodel import BallModel, rotate
+from casecoord.budget import Budget
 from casecoord.cases.library import Library
 from casecoord.config import CoordinationConfig, FieldConfig
 from casecoord.execution import Transition, plan_case, walk_time, within_scope
@@ -55,6 +56,7 @@ class Coordinator:
     transitions: list[Transition] = field(default_factory=list)
     active: bool = True  # False: never retrieves (the implicit-only team)
     max_executions: int | None = None  # stop retrieving after this many (the trials run exactly one)
+    budget: Budget | None = None  # a message budget (casecoord.budget): a case starts only when it is affordable
 
     def __post_init__(self) -> None:
         self.retriever = Retriever(self.library)
@@ -95,6 +97,8 @@ class Coordinator:
         self._run(t, p)
         self._announce(t)
         self._out += self.messenger.tick(t)
+        if self.budget is not None:
+            self.budget.spend(t, self._out)
         return self._out
 
 
@@ -115,6 +119,8 @@ class Coordinator:
         rec = self.record
         if rec is not None and not rec.outcome and robot in rec.robots and self.state in (WAIT_SYNC, EXECUTE):
             self._fail(t, "network", f"robot {robot} is gone (its liveliness token vanished)")
+        if self.budget is not None:
+            self.budget.spend(t, self._out)
         return self._out
 
     def _ball(self, t: float, p: Perception) -> tuple[float, float] | None:
@@ -181,6 +187,8 @@ class Coordinator:
     def _retrieve(self, t: float, p: Perception, ball: tuple[float, float]) -> None:
         if math.hypot(*self._ball_model.velocity()) > self.coord.ball_still:
             return
+        if self.budget is not None and not self.budget.can_afford(t, self.budget.config.case_cost):
+            return
         robots = self._available(t, p)
         query = Query(ball, tuple(sorted(robots, key=lambda r: r.id)), tuple(p.opponents))
         best = self.retriever.retrieve(query, top=1)
@@ -189,6 +197,8 @@ class Coordinator:
         c = best[0]
         entry = self.library.get(c.case_id)
         self._goto(t, SEND_INFO, f"retrieved {c.case_id} (cost {c.cost:.0f} mm)")
+        if self.budget is not None:
+            self.budget.charge(t, self.budget.config.case_reserve)
         self.exec_id = self.exec_id % 65535 + 1
         robots_for = tuple(r for _, r in c.assignment)
         base = entry.base_id

@@ -53,7 +53,8 @@ class RetrieverDaemon:
         t, tf = self.team, self.team.file
         return Coordinator(self.me, list(tf.team.robots), trial_library(t.library) if trial else t.library, t.field,
                            t.coord, Messenger(COORDINATOR, self.endpoints, t.messaging),
-                           active=tf.play.mode == "cbr", max_executions=1 if trial else None)
+                           active=tf.play.mode == "cbr", max_executions=1 if trial else None,
+                           budget=t.budget(self.me, coordinator=True))
 
     def make_transport(self, bus: Any) -> Transport:
         """The coordinator's messages over ``bus`` (the Zenoh bus, or a stand-in for the fuzzer)."""

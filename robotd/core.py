@@ -16,6 +16,7 @@ import math
 from collections import deque
 from dataclasses import dataclass, field
 
+from casecoord.budget import Budget
 from casecoord.cases.library import Library
 from casecoord.cases.model import Dribble, GetBall, GoTo, Kick, Pass, Receive, Shoot, Wait
 from casecoord.config import CoordinationConfig, FieldConfig
@@ -73,6 +74,7 @@ class RobotBrain:
     messenger: Messenger
     coordinator: str
     behaviours: bool = True  # run the implicit behaviours in WAIT_INFO (False: stand still, as in the trials)
+    budget: Budget | None = None  # a message budget (casecoord.budget): team states only on significant change
     state: str = WAIT_INFO
     execution: Execution | None = None
     outcomes: list[Outcome] = field(default_factory=list)
@@ -108,9 +110,13 @@ class RobotBrain:
         if t >= self.next_team_state:
             self.next_team_state = t + self.messenger.config.team_state_period
             ex = self.execution
-            self._send(t, TeamState, None, t=t, x=p.x, y=p.y, theta=p.theta, ball=p.ball, ball_age=p.ball_age,
-                       state=self.state, exec_id=ex.exec_id if ex else 0)
+            fields = dict(t=t, x=p.x, y=p.y, theta=p.theta, ball=p.ball, ball_age=p.ball_age, state=self.state,
+                          exec_id=ex.exec_id if ex else 0)
+            if self.budget is None or self.budget.team_state_due(t, TeamState(self.me, 0, **fields)):
+                self._send(t, TeamState, None, **fields)
         self._out += self.messenger.tick(t)
+        if self.budget is not None:
+            self.budget.spend(t, self._out)
         return act.command(self.me, p.frame), self._out
 
     def _take(self, t: float, inbox: list[Message]) -> None:
@@ -134,6 +140,8 @@ class RobotBrain:
                 self._reached(t)
             else:
                 ex.adapt_frames = 1  # not ready on arrival: it waits for the next frame at least
+        if self.budget is not None:
+            self.budget.spend(t, self._out)
         return self._out
 
     def replace_library(self, library: Library) -> bool:

@@ -54,8 +54,9 @@ class RobotDaemon:
         (standing and watching outside the case, the trial library)."""
         t = self.team
         library = trial_library(t.library) if trial else t.library
+        local = COORDINATOR if self.rid == t.file.team.retriever else None
         return RobotBrain(self.rid, library, t.field, t.coord, Messenger(self.rid, self.endpoints, t.messaging),
-                          COORDINATOR, behaviours=not trial)
+                          COORDINATOR, behaviours=not trial, budget=t.budget(local))
 
     def _log_outcomes(self) -> None:
         """One line per execution this robot ended (a refused assignment says why: digest, unknown case)."""
