@@ -42,9 +42,25 @@ class BusConfig(BaseModel):
     namespace: str | None = None  # isolates sessions sharing a router (tests)
     inbox: int = Field(1024, ge=8)  # bounded inboxes: the oldest sample goes when a reader falls behind
     express: bool = True  # send each sample at once instead of batching it (latency over throughput)
+    # mutual TLS (``casecoord security init DIR``): DIR holds ca.pem and <identity>.pem/.key for every daemon;
+    # relative to the team config's directory
+    tls: str | None = None
 
-    def zenoh_config(self) -> zenoh.Config:
+    def zenoh_config(self, identity: str | None = None, acl: dict[str, Any] | None = None) -> zenoh.Config:
+        """The Zenoh config; ``identity``: whose certificate to use with ``tls``; ``acl``: access-control rules
+        (a router's)."""
         c = zenoh.Config()
+        if self.tls:
+            if identity is None:
+                raise ValueError("a TLS bus needs the identity of the daemon (its certificate's name)")
+            d = self.tls.rstrip("/")
+            for k, v in (("root_ca_certificate", f"{d}/ca.pem"), ("enable_mtls", True),
+                         ("listen_private_key", f"{d}/{identity}.key"), ("listen_certificate", f"{d}/{identity}.pem"),
+                         ("connect_private_key", f"{d}/{identity}.key"),
+                         ("connect_certificate", f"{d}/{identity}.pem")):
+                c.insert_json5(f"transport/link/tls/{k}", json.dumps(v))
+        if acl is not None:
+            c.insert_json5("access_control", json.dumps(acl))
         c.insert_json5("mode", json.dumps(self.mode))
         c.insert_json5("scouting/multicast/enabled", json.dumps(self.multicast_scouting))
         c.insert_json5("connect/endpoints", json.dumps(list(self.connect)))
@@ -154,9 +170,11 @@ SendHook = Callable[[str, bytes], bool]  # (key, payload) -> False drops the put
 class Bus:
     """One daemon's Zenoh session, used from the event loop's thread."""
 
-    def __init__(self, config: BusConfig, send_hook: SendHook | None = None) -> None:
+    def __init__(self, config: BusConfig, send_hook: SendHook | None = None, identity: str | None = None,
+                 acl: dict[str, Any] | None = None) -> None:
         self.config = config
         self.send_hook = send_hook
+        self.identity, self.acl = identity, acl
         self.session: Any = None
         self._loop: asyncio.AbstractEventLoop | None = None
         self._publishers: dict[str, Any] = {}
@@ -167,7 +185,7 @@ class Bus:
 
     async def open(self) -> Bus:
         self._loop = asyncio.get_running_loop()
-        self.session = await asyncio.to_thread(zenoh.open, self.config.zenoh_config())
+        self.session = await asyncio.to_thread(zenoh.open, self.config.zenoh_config(self.identity, self.acl))
         return self
 
     def connected(self) -> bool:

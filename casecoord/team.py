@@ -179,6 +179,11 @@ def load_team(path: str | Path) -> Team:
         problems.append(f"{path}: auth: {exc}")
     if key is None and tf.auth.required and not problems:
         problems.append(f"{path}: auth.required: no team key (set ${KEY_ENV} or auth.key_file)")
+    if tf.bus.tls:
+        tls = _resolve(base, tf.bus.tls)
+        if not (tls / "ca.pem").exists():
+            problems.append(f"{path}: bus.tls: {tls} has no ca.pem (make it with: casecoord security init {tls})")
+        tf = tf.model_copy(update={"bus": tf.bus.model_copy(update={"tls": str(tls)})})
     if problems:
         raise TeamError("\n".join(problems))
     messaging, coord = protocol_settings(tf.play.protocol, tf.play.deadlines)

@@ -367,7 +367,18 @@ def cmd_game(args: argparse.Namespace) -> int:
 def cmd_router(args: argparse.Namespace) -> int:
     from lab.processes import router
 
-    return router(tuple(args.listen or ["tcp/0.0.0.0:7447"]))
+    return router(tuple(args.listen or ["tcp/0.0.0.0:7447"]), Path(args.tls).resolve() if args.tls else None)
+
+
+def cmd_security(args: argparse.Namespace) -> int:
+    from lab.security import init
+
+    written = init(Path(args.dir), args.team, args.robots.split(","), args.retriever, args.host)
+    print(f"wrote {len(written)} files under {args.dir}: a CA, certificates for "
+          f"{', '.join(k for k in written if k not in ('ca', 'acl'))}, and the router's access control (acl.json5)")
+    print(f"use them: [bus] tls = \"{args.dir}\", connect = [\"tls/<router host>:7447\"]; "
+          f"casecoord router --listen tls/0.0.0.0:7447 --tls {args.dir}")
+    return 0
 
 
 def cmd_up(args: argparse.Namespace) -> int:
@@ -504,7 +515,18 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("router", help="a Zenoh router for robots on several hosts")
     p.add_argument("--listen", action="append", metavar="ENDPOINT",
                    help="e.g. tcp/0.0.0.0:7447 (repeatable; default tcp/0.0.0.0:7447)")
+    p.add_argument("--tls", metavar="DIR", help="mutual TLS and access control from `casecoord security init DIR`")
     p.set_defaults(func=cmd_router)
+
+    p = sub.add_parser("security", help="certificates and access control for a team over mutual TLS")
+    ssub = p.add_subparsers(dest="action", required=True)
+    s = ssub.add_parser("init", help="write a CA, a certificate per daemon and the router's access control")
+    s.add_argument("dir")
+    s.add_argument("--team", default="blue")
+    s.add_argument("--robots", default="1,2", help="comma-separated robot ids (default 1,2)")
+    s.add_argument("--retriever", help="the robot that runs the coordinator (default: the first)")
+    s.add_argument("--host", action="append", help="a name or address the router is reached at (repeatable)")
+    s.set_defaults(func=cmd_security)
 
     p = sub.add_parser("intrude", help="the other team on our network: forgeries and replays (testing defences)")
     from lab.intruder import add_arguments, run

@@ -72,7 +72,7 @@ def write_team(directory: Path, endpoint: str, *, mode: str = "cbr", messaging: 
                config: FieldConfig | None = None, robots: tuple[str, ...] = ("1", "2"), lockstep: bool = True,
                speed: float = 1.0, minutes: float | None = None, cases: tuple[str, ...] = (str(ROOT / "cases"),),
                name: str = "blue", peer: bool = False, retrieval: RetrievalConfig | None = None,
-               sign: bool = True, budget: str = "off") -> Path:
+               sign: bool = True, budget: str = "off", tls: Path | None = None) -> Path:
     """A team config for daemons that connect to ``endpoint``, with its field and retrieval configs next to it
     (the retrieval config: the lab library's, so that both engines retrieve alike). ``peer``: the
     daemons are Zenoh peers that find each other through ``endpoint`` and then talk directly (one hop less than
@@ -88,7 +88,7 @@ def write_team(directory: Path, endpoint: str, *, mode: str = "cbr", messaging: 
     tables: dict[str, Any] = {
         "team": {"name": name, "robots": list(robots), "retriever": robots[0]},
         "bus": ({"mode": "peer", "connect": [endpoint], "listen": ["tcp/127.0.0.1:0"], "lease_ms": 2000} if peer
-                else {"mode": "client", "connect": [endpoint], "lease_ms": 2000}),
+                else {"mode": "client", "connect": [endpoint], "lease_ms": 2000, "tls": str(tls) if tls else None}),
         "play": {"mode": mode, "protocol": messaging.mode, "deadlines": coord.deadlines, "seed": seed,
                  "budget": budget},
         "sim": sim,
@@ -388,16 +388,25 @@ async def watch_status(bus: Bus, keys: Keys, state: dict[str, Any], key: bytes |
                 state["case"] = m.case if m.phase in ("assigned", "executing") else None
 
 
-def router(listen: tuple[str, ...]) -> int:
-    """Run a Zenoh router until SIGTERM/SIGINT."""
+def router(listen: tuple[str, ...], tls: Path | None = None) -> int:
+    """Run a Zenoh router until SIGTERM/SIGINT; with ``tls`` (a ``casecoord security init`` directory) over
+    mutual TLS, enforcing the access control of ``tls/acl.json5``."""
     from casecoord.daemon import Log, run
 
     log = Log("router")
+    acl = None
+    if tls is not None:
+        try:
+            acl = json.loads((tls / "acl.json5").read_text())
+        except (OSError, ValueError) as exc:
+            log.error("refusing to start: no usable access control", file=str(tls / "acl.json5"), why=str(exc))
+            return 2
 
     async def main(stop: asyncio.Event) -> None:
-        bus = Bus(BusConfig(mode="router", listen=listen))
+        bus = Bus(BusConfig(mode="router", listen=listen, tls=str(tls) if tls else None), identity="router", acl=acl)
         await bus.open()
-        log.info("router up", listen=",".join(listen), zid=str(bus.session.info.zid()))
+        log.info("router up", listen=",".join(listen), zid=str(bus.session.info.zid()), tls=tls is not None,
+                 acl_rules=len(acl["rules"]) if acl else 0)
         try:
             await stop.wait()
         finally:
