@@ -151,4 +151,4 @@ def test_unsigned_peers_and_signed_peers_do_not_mix() -> None:
     unsigned_robot, _ = transport("1", key=None)
     signed.send(1.0, [Outgoing("1", Go("c", 5, 2))])
     assert unsigned_robot.receive(sbus.puts) == []
-    assert list(unsigned_robot.rejected) == ["not msgpack (ExtraData)"]  # the tag trails the msgpack array
+    assert list(unsigned_robot.rejected) == ["not msgpack"]  # the tag trails the msgpack array

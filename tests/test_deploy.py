@@ -102,7 +102,7 @@ def check_command(argv: list[str], config_map: ConfigMap, monkeypatch: pytest.Mo
     module = importlib.import_module(SCRIPTS[prog].split(":")[0])
     started: list[Any] = []
 
-    def fake_run(main: Callable[..., Any]) -> int:
+    def fake_run(main: Callable[..., Any], reload: Any = None) -> int:
         started.append(main.__self__)
         return 0
 
