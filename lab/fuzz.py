@@ -35,6 +35,11 @@ TARGETS = ("decode", "decode_perception", "decode_command", "control_op", "verif
            "robotd", "retrieverd", "fieldsim", "control")
 
 
+def _label(reason: str) -> str:
+    """A reason without its details (values, sizes, parenthesised causes), for counting."""
+    return reason.split(" (")[0].split(": ")[0].split(", got")[0][:48]
+
+
 class StandInBus:
     """What the daemons put, counted (the fuzzer needs no network)."""
 
@@ -232,7 +237,7 @@ class Fuzzer:
                 (decode_perception if target == "decode_perception" else decode_command)(data)
                 self._count(target, "accepted")
             except ValueError as exc:  # ContractError is a ValueError
-                self._count(target, re.sub(r"-?\d+", "N", ":".join(str(exc).split(":")[:2]))[:48])
+                self._count(target, _label(re.sub(r"-?\d+", "N", str(exc).split(": ", 1)[-1])))
             return self.keys.perception(self.me), data
         if target == "control_op":
             data = self._junk(b'{"op": "report"}') if r.random() < 0.5 else self._control()
@@ -245,12 +250,12 @@ class Fuzzer:
         if target == "verifier":
             key, data = self._coord_input(self.me)
             out = Verifier(self.team.key or bytes(16)).open(key, data)
-            self._count(target, out[:48] if isinstance(out, str) else "verified")
+            self._count(target, _label(out) if isinstance(out, str) else "verified")
             return key, data
         if target == "control_auth":
             data = self._control()
             out = ControlAuth(self.team.key or bytes(16)).open(self.keys.control, data, time.time())
-            self._count(target, out[:48] if isinstance(out, str) else "taken")
+            self._count(target, _label(out) if isinstance(out, str) else "taken")
             return self.keys.control, data
         if target == "robotd":
             batch = [self._coord_input(self.me) for _ in range(r.randint(0, 4))]
