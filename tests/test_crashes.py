@@ -19,8 +19,8 @@ from casecoord.bus import Bus, BusConfig, Inbox, Keys
 from casecoord.protocol import Abort, Status, TeamState
 from casecoord.team import load_team
 from casecoord.transport import decode_signed
-from lab.processes import Processes, Router, daemon_commands, unix_endpoint, write_team
-from tests.test_daemons import next_message, short_dir
+from lab.processes import Processes, Router, daemon_commands, write_team
+from tests.test_daemons import a_team, next_message, short_dir
 
 KEYS = Keys("blue")
 pytestmark = pytest.mark.timeout(240)
@@ -32,11 +32,7 @@ def playing(phase: str, robot: str = "2"):
 
 @pytest.mark.parametrize(("phase", "state"), [("assigned", "ADAPT"), ("executing", "EXECUTE")])
 def test_a_robot_killed_mid_case_aborts_it_and_rejoins(tmp_path: Path, phase: str, state: str) -> None:
-    base = short_dir(tmp_path)
-    endpoint = unix_endpoint(base)
-    path = write_team(base / "team", endpoint)
-    key = load_team(path).key
-    procs = Processes(base / "logs")
+    _, endpoint, path, key, procs = a_team(tmp_path)
 
     async def scenario() -> tuple[float, int, dict]:
         async with Router((endpoint,), "blue", key=key) as router:
@@ -68,11 +64,7 @@ def test_a_robot_killed_mid_case_aborts_it_and_rejoins(tmp_path: Path, phase: st
 
 
 def test_the_retriever_killed_robots_fall_back_within_a_second_and_resume(tmp_path: Path) -> None:
-    base = short_dir(tmp_path)
-    endpoint = unix_endpoint(base)
-    path = write_team(base / "team", endpoint, lockstep=False, speed=4.0)
-    key = load_team(path).key
-    procs = Processes(base / "logs")
+    _, endpoint, path, key, procs = a_team(tmp_path, lockstep=False, speed=4.0)
 
     async def scenario() -> tuple[float, list, dict]:
         async with Router((endpoint,), "blue", key=key) as router:
@@ -113,11 +105,7 @@ def test_the_retriever_killed_robots_fall_back_within_a_second_and_resume(tmp_pa
 
 
 def test_fieldsim_restarted_is_a_new_game_for_everyone(tmp_path: Path) -> None:
-    base = short_dir(tmp_path)
-    endpoint = unix_endpoint(base)
-    path = write_team(base / "team", endpoint)
-    key = load_team(path).key
-    procs = Processes(base / "logs")
+    _, endpoint, path, key, procs = a_team(tmp_path)
 
     async def scenario() -> None:
         async with Router((endpoint,), "blue", key=key) as router:

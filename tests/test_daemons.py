@@ -36,6 +36,14 @@ def short_dir(tmp_path: Path) -> Path:
     return Path(tempfile.mkdtemp(prefix="cc-", dir="/tmp")) if len(str(tmp_path)) > 60 else tmp_path
 
 
+def a_team(tmp_path: Path, **team: object) -> tuple[Path, str, Path, bytes | None, Processes]:
+    """A team config on a unix-socket endpoint in a short directory: (dir, endpoint, config, key, processes)."""
+    base = short_dir(tmp_path)
+    endpoint = unix_endpoint(base)
+    path = write_team(base / "team", endpoint, **team)
+    return base, endpoint, path, load_team(path).key, Processes(base / "logs")
+
+
 async def next_message(inbox: Inbox, match: Callable[[Message], bool], timeout: float,
                        key: bytes | None = None) -> Message:
     end = time.monotonic() + timeout
@@ -74,11 +82,7 @@ def test_lockstep_game_executes_cases_and_agrees_with_inproc(tmp_path: Path) -> 
 
 
 def test_sigterm_stops_every_daemon_cleanly(tmp_path: Path) -> None:
-    base = short_dir(tmp_path)
-    endpoint = unix_endpoint(base)
-    path = write_team(base / "team", endpoint, lockstep=False, speed=4.0)
-    key = load_team(path).key
-    procs = Processes(base / "logs")
+    _, endpoint, path, key, procs = a_team(tmp_path, lockstep=False, speed=4.0)
     want = {"robot/1", "robot/2", "retriever/1", "fieldsim/field"}
 
     async def scenario() -> dict[str, int]:
