@@ -60,6 +60,7 @@ class Transport:
         self.dropped = 0
         self.received: Counter[str] = Counter()
         self.rejected: Counter[str] = Counter()
+        self.duplicates = 0  # signed copies seen before, passed on for a re-ack (retransmissions, or early replays)
         if self.key is not None:  # a new epoch: our sequence numbers start again, and nobody mistakes them
             self.signer = Signer(self.key, epoch_at(self.clock(), self.signer.epoch if self.signer else -1))
 
@@ -156,6 +157,8 @@ class Transport:
                 if fresh.startswith("replay"):
                     self._reject(fresh, key)
                     continue
+                if fresh == "duplicate":
+                    self.duplicates += 1  # the messenger re-acks it and drops it
             self.received[type(msg).__name__] += 1
             out.append(msg)
         return out
@@ -164,7 +167,7 @@ class Transport:
         return {"sent": sum(self.sent.values()), "bytes": self.bytes, "packets": self.packets,
                 "signed": self.key is not None,
                 "by_type": dict(self.sent), "dropped": self.dropped, "received": sum(self.received.values()),
-                "rejected": dict(self.rejected),
+                "rejected": dict(self.rejected), "duplicates": self.duplicates,
                 "highest_seq": {s: w.highest for s, w in self.verifier.senders.items()} if self.verifier else {}}
 
 

@@ -6,7 +6,8 @@ seconds), puts under the team's own keys:
 
 * forged coordination messages (Abort, Assign, Go, Status, Done, team states), unsigned and signed with a key of
   its own, in the coordinator's and the robots' names;
-* replays of real messages, byte for byte, ``--replay-delay`` simulated seconds after they were sent;
+* replays of real messages, byte for byte, ``--replay-delay`` simulated seconds after they were sent (a replay
+  within the sender's retransmission time is a duplicate: the receiver acks it again and drops it);
 * forged control ops (a trial set-up, a pause), unsigned.
 
 It prints (and with ``--json FILE`` writes) what it put, per key, so that a test can check that every one of
@@ -110,7 +111,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--config", required=True, help="the team config ([team] and [bus] are read, nothing else)")
     p.add_argument("--from", dest="start", type=float, default=5.0, help="simulated s to start at (default 5)")
     p.add_argument("--until", type=float, default=60.0, help="simulated s to stop at (default 60)")
-    p.add_argument("--replay-delay", type=float, default=6.0, help="simulated s between a message and its replay")
+    p.add_argument("--replay-delay", type=float, default=8.0, help="simulated s between a message and its replay")
     p.add_argument("--period", type=float, default=0.5, help="simulated s between two volleys of forgeries")
     p.add_argument("--seed", type=int, default=7)
     p.add_argument("--idle", type=float, default=30.0, help="wall s without a clock tick before giving up")

@@ -352,6 +352,7 @@ def play_zenoh(config: FieldConfig, mode: str, minutes: float, seed: int, messag
                         engine={"engine": "zenoh", "wall_total_s": round(total, 3), "skipped": final["skipped"],
                                 "stale": final["stale"], "frames": final["frames"], "peak_rss_mb": rss,
                                 "rejected": {n: r["traffic"].get("rejected", {}) for n, r in reports.items()},
+                                "duplicates": {n: r["traffic"].get("duplicates", 0) for n, r in reports.items()},
                                 "highest_seq": {n: r["traffic"].get("highest_seq", {}) for n, r in reports.items()},
                                 "inbox_overflow": {n: r.get("inbox_overflow", 0) for n, r in reports.items()},
                                 "control_rejected": {**{n: r.get("control_rejected", {}) for n, r in reports.items()},

@@ -65,13 +65,14 @@ def test_an_intruder_is_refused_every_time_and_changes_nothing(tmp_path: Path) -
             forged[NAMES[r]] += counts.get("forged", 0)
             if r != sender:  # one's own message, replayed, is skipped as one's own
                 replayed[NAMES[r]] += counts.get("replay", 0)
-    rejected = z.engine["rejected"]
+    rejected, duplicates = z.engine["rejected"], z.engine["duplicates"]
     # every forgery refused by its tag, every replay as a replay. Not to the message: while the intruder's peer
     # joins, Zenoh's routes change and a few of its puts arrive twice or not at all (the same either way)
     for name in NAMES.values():
         got = rejected[name]
         tags = sum(v for k, v in got.items() if k.startswith(("bad tag", "unsigned")))
         replays = sum(v for k, v in got.items() if k.startswith("replay"))
+        replays += duplicates[name]  # a replay inside the retransmission time: re-acked and dropped as a duplicate
         assert abs(tags - forged[name]) <= max(10, 0.01 * forged[name]), (name, got, forged)
         assert abs(replays - replayed[name]) <= max(10, 0.01 * replayed[name]), (name, got, replayed)
     # no forgery was ever verified: the highest sequence taken from anyone is a real one
