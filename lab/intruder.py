@@ -64,6 +64,14 @@ async def intrude(cfg: dict[str, Any], start: float, until: float, replay_delay:
     kinds: Counter[str] = Counter()
     ours: set[bytes] = set()  # what we put comes back to our own subscriber: not a real message
     try:
+        # first reach every daemon (in peer mode the links to each form one by one, and peers do not relay)
+        tokens = bus.watch(keys.alive("*", "*"))
+        want = {*(f"robot/{r}" for r in robots), f"retriever/{team.get('retriever', robots[0])}", "fieldsim/field"}
+        seen: set[str] = set()
+        end = time.monotonic() + 20
+        while not want <= seen and time.monotonic() < end:
+            for key, change in await tokens.get(timeout=0.2):
+                (seen.add if change == b"+" else seen.discard)("/".join(key.split("/")[-2:]))
         clock = bus.subscribe(keys.clock)
         real = bus.subscribe(keys.coord("*", "*"))
         bus.subscribe(keys.team_state("*"), inbox=real)

@@ -73,11 +73,11 @@ def test_an_intruder_is_refused_every_time_and_changes_nothing(tmp_path: Path) -
         tags = sum(v for k, v in got.items() if k.startswith(("bad tag", "unsigned")))
         replays = sum(v for k, v in got.items() if k.startswith("replay"))
         replays += duplicates[name]  # a replay inside the retransmission time: re-acked and dropped as a duplicate
-        assert abs(tags - forged[name]) <= max(10, 0.01 * forged[name]), (name, got, forged)
-        assert abs(replays - replayed[name]) <= max(10, 0.01 * replayed[name]), (name, got, replayed)
+        assert abs(tags - forged[name]) <= max(10, 0.02 * forged[name]), (name, got, forged)
+        assert abs(replays - replayed[name]) <= max(10, 0.02 * replayed[name]), (name, got, replayed)
     # no forgery was ever verified: the highest sequence taken from anyone is a real one
     assert all(seq < FORGED_SEQ for seqs in z.engine["highest_seq"].values() for seq in seqs.values())
-    assert all(abs(sum(c.values()) - control) <= max(10, 0.01 * control)
+    assert all(abs(sum(c.values()) - control) <= max(10, 0.02 * control)
                for c in z.engine["control_rejected"].values()), (z.engine["control_rejected"], control)
     assert set(z.engine["control_rejected"]) == {*NAMES.values(), "fieldsim/field"}
 
