@@ -10,6 +10,7 @@ lasts longer than ``max_outage``: then this node is cut off, and the others are 
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 
 
@@ -41,6 +42,11 @@ class Presence:
         if ident in self.alive and ident not in self._pending:
             self._pending[ident] = _Loss(now, outage=self._down_since is not None)
         return []
+
+    def feed(self, changes: Iterable[tuple[str, bool]], now: float, connected: bool) -> list[tuple[str, bool]]:
+        """Token changes ``(ident, up)`` seen now, then a :meth:`tick`: every change confirmed by now."""
+        out = [c for ident, up in changes for c in self.change(ident, up, now)]
+        return out + self.tick(now, connected)
 
     def tick(self, now: float, connected: bool) -> list[tuple[str, bool]]:
         """The losses confirmed by ``now``; ``connected``: whether this node has any link at the moment."""

@@ -83,7 +83,6 @@ class Fuzzer:
         self.rng = random.Random(self.seed)
         self.log_stream = io.StringIO()
         t = self.team
-        self.keys = None
         self.robot = RobotDaemon(t, t.file.team.robots[-1], self._log("robotd"))
         self.retriever = RetrieverDaemon(t, self._log("retrieverd"))
         self.field = FieldDaemon(t, self._log("fieldsim"), lockstep=True, speed=1.0, minutes=None)

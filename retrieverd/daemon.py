@@ -100,17 +100,16 @@ class RetrieverDaemon:
     def _liveliness(self, samples: list[tuple[str, bytes]], connected: bool = True) -> None:
         """Robots' tokens through :class:`~casecoord.presence.Presence`: a robot that died is lost at once, a
         router that restarted is not."""
-        now = time.monotonic()
-        changes = []
+        seen = []
         for key, change in samples:
             rid = self.keys.last(key)
             if rid not in self.team.file.team.robots:
                 self.throttle.warn("liveliness of a robot not in the team", robot=rid)
                 continue
-            changes += self.presence.change(rid, change == b"+", now)
+            seen.append((rid, change == b"+"))
             if change == b"-" and not connected:
                 self.log.warning("robot token gone with our link: held until the link is back", robot=rid)
-        for rid, up in changes + self.presence.tick(now, connected):
+        for rid, up in self.presence.feed(seen, time.monotonic(), connected):
             if up:
                 self.alive.add(rid)
                 self.log.info("robot up", robot=rid)

@@ -128,12 +128,9 @@ class RobotDaemon:
                 self.throttle.warn("liveliness handling failed", error=f"{type(exc).__name__}: {exc}"[:200])
 
     def _coordinator_presence(self, samples: list[tuple[str, bytes]], connected: bool) -> None:
-        now = time.monotonic()
-        changes = []
-        for key, change in samples:
-            if self.keys.last(key) == self.team.file.team.retriever:
-                changes += self.presence.change(COORDINATOR, change == b"+", now)
-        for _, up in changes + self.presence.tick(now, connected):
+        mine = self.team.file.team.retriever
+        seen = ((COORDINATOR, change == b"+") for key, change in samples if self.keys.last(key) == mine)
+        for _, up in self.presence.feed(seen, time.monotonic(), connected):
             if up:
                 self.log.info("coordinator up")
                 continue

@@ -42,3 +42,10 @@ def test_cut_off_for_too_long_everyone_else_is_gone() -> None:
     p.change("c", False, 1.0)
     assert p.tick(1.2, connected=False) == []
     assert p.tick(6.3, connected=False) == [("c", False)]
+
+
+def test_feed_is_changes_then_a_tick() -> None:
+    p = Presence(hold=0.1)
+    assert p.feed([("1", True), ("2", True)], 0.0, connected=True) == [("1", True), ("2", True)]
+    assert p.feed([("2", False)], 1.0, connected=True) == []
+    assert p.feed([], 1.2, connected=True) == [("2", False)]
