@@ -24,7 +24,8 @@ except ImportError:  # not on this platform: the standard loop
 
 from casecoord.auth import ControlAuth
 from casecoord.bus import Bus, Keys
-from casecoord.team import Team, TeamError, load_team
+from casecoord.team import COORDINATOR, Team, TeamError, load_team
+from casecoord.transport import Transport
 
 VERSION = "0.5"
 
@@ -192,6 +193,34 @@ class Node:
         self.started = time.time()
         self.control_auth = ControlAuth(team.key) if team.key is not None else None  # signed control ops only
         self.control_rejected: Counter[str] = Counter()
+
+    def transport(self, bus: Any, me: str, local: str | None, throttle: Throttle) -> Transport:
+        """Endpoint ``me``'s team and coordination messages over ``bus`` (the Zenoh bus, or a fuzzer's stand-in),
+        signed with the team key, each rejection logged once per burst; ``local``: the endpoint on this robot."""
+        t = self.team
+
+        def rejected(reason: str, key: str) -> None:
+            throttle.warn(f"message rejected: {reason}", key=key)
+
+        return Transport(bus, self.keys, me, [*t.file.team.robots, COORDINATOR], t.file.channel, t.file.play.seed,
+                         local, key=t.key, reliable=t.messaging.mode == "reliable",
+                         retransmit=t.messaging.deadline + 1.0, on_reject=rejected)
+
+    async def follow(self, tokens: Any, handle: Callable[[list[tuple[str, bytes]], bool], None],
+                     throttle: Throttle) -> None:
+        """Liveliness changes as they come (and every 50 ms, for debounce timers) into ``handle(samples,
+        connected)``; a fault in it is logged, and the watch goes on."""
+        while True:
+            try:
+                handle(await tokens.get(timeout=0.05), self.bus.connected())
+            except Exception as exc:
+                throttle.warn("liveliness handling failed", error=f"{type(exc).__name__}: {exc}"[:200])
+
+    def health(self, inboxes: list[Any], reload: Reload) -> dict[str, Any]:
+        """What robotd and retrieverd report alike: rejected control ops, inbox overflows, the library and its
+        reloads."""
+        return {"control_rejected": dict(self.control_rejected), "inbox_overflow": sum(i.overflow for i in inboxes),
+                "digest": self.team.library.digest[:16], "reloads": reload.reloads, "reloads_refused": reload.refused}
 
     @property
     def info(self) -> dict[str, Any]:

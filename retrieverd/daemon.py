@@ -58,13 +58,7 @@ class RetrieverDaemon:
 
     def make_transport(self, bus: Any) -> Transport:
         """The coordinator's messages over ``bus`` (the Zenoh bus, or a stand-in for the fuzzer)."""
-        tf, t = self.team.file, self.team
-        return Transport(bus, self.keys, COORDINATOR, self.endpoints, tf.channel, tf.play.seed, self.me, key=t.key,
-                         reliable=t.messaging.mode == "reliable", retransmit=t.messaging.deadline + 1.0,
-                         on_reject=self._rejected)
-
-    def _rejected(self, reason: str, key: str) -> None:
-        self.throttle.warn(f"message rejected: {reason}", key=key)
+        return self.node.transport(bus, COORDINATOR, self.me, self.throttle)
 
     def report(self) -> dict:
         c = self.coordinator
@@ -73,11 +67,7 @@ class RetrieverDaemon:
                              r.detail, round(r.ended, 3)] for r in c.records],
                 "traffic": self.transport.report() if self.transport else {}, "alive": sorted(self.alive),
                 "ignored": dict(c.ignored), "rejected_perceptions": self.rejected_perceptions,
-                "step_failures": self.step_failures,
-                "control_rejected": dict(self.node.control_rejected),
-                "inbox_overflow": sum(i.overflow for i in self.inboxes),
-                "digest": self.team.library.digest[:16], "reloads": self.reload.reloads,
-                "reloads_refused": self.reload.refused}
+                "step_failures": self.step_failures, **self.node.health(self.inboxes, self.reload)}
 
     def _control(self, samples: list[tuple[str, bytes]]) -> bool:
         """Control messages; True when a trial reset the coordinator (what was received before is the last's)."""
@@ -168,16 +158,8 @@ class RetrieverDaemon:
             robots = bus.watch(keys.alive("robot", "*"))
             node.announce()
             beat = asyncio.create_task(node.heartbeat())
-
-            async def watch() -> None:  # token losses act at once, not at the next frame
-                while True:
-                    try:
-                        samples = await robots.get(timeout=0.05)
-                        self._liveliness(samples, bus.connected())
-                    except Exception as exc:
-                        self.throttle.warn("liveliness handling failed", error=f"{type(exc).__name__}: {exc}"[:200])
-
-            watcher = asyncio.create_task(watch())
+            # token losses act at once, not at the next frame
+            watcher = asyncio.create_task(node.follow(robots, self._liveliness, self.throttle))
             while not stop.is_set():
                 samples = await perceptions.get(timeout=0.1)
                 if self._control(control.drain()) or not samples:

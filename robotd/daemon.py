@@ -77,15 +77,9 @@ class RobotDaemon:
 
     def make_transport(self, bus: Any) -> Transport:
         """This robot's messages over ``bus`` (the Zenoh bus, or a stand-in for the fuzzer)."""
-        tf, t = self.team.file, self.team
-        local = COORDINATOR if self.rid == tf.team.retriever else None
+        local = COORDINATOR if self.rid == self.team.file.team.retriever else None
         self._perception_key = self.keys.perception(self.rid)
-        return Transport(bus, self.keys, self.rid, self.endpoints, tf.channel, tf.play.seed, local, key=t.key,
-                         reliable=t.messaging.mode == "reliable", retransmit=t.messaging.deadline + 1.0,
-                         on_reject=self._rejected)
-
-    def _rejected(self, reason: str, key: str) -> None:
-        self.throttle.warn(f"message rejected: {reason}", key=key)
+        return self.node.transport(bus, self.rid, local, self.throttle)
 
     def report(self) -> dict:
         b = self.brain
@@ -95,10 +89,7 @@ class RobotDaemon:
                 "traffic": self.transport.report() if self.transport else {}, "rejected": dict(b.rejected),
                 "ignored": dict(b.ignored),
                 "rejected_perceptions": self.rejected_perceptions, "step_failures": self.step_failures,
-                "control_rejected": dict(self.node.control_rejected),
-                "inbox_overflow": sum(i.overflow for i in self.inboxes),
-                "digest": self.team.library.digest[:16], "reloads": self.reload.reloads,
-                "reloads_refused": self.reload.refused,
+                **self.node.health(self.inboxes, self.reload),
                 "ready_frames": list(b.ready_frames)}
 
     def _control(self, samples: list[tuple[str, bytes]]) -> bool:
@@ -118,16 +109,9 @@ class RobotDaemon:
                 self.node.bus.put_json(self.keys.report("robot", self.rid), {**self.report(), "request": op.get("id")})
         return reset
 
-    async def _watch(self, tokens: Any) -> None:
+    def _coordinator_presence(self, samples: list[tuple[str, bytes]], connected: bool) -> None:
         """The coordinator's token (``alive/retriever/<id>``): when it is gone for good, the case ends at once
         and the robot plays on with its implicit behaviours; when it is back, it takes cases again."""
-        while True:
-            try:
-                self._coordinator_presence(await tokens.get(timeout=0.05), self.node.bus.connected())
-            except Exception as exc:
-                self.throttle.warn("liveliness handling failed", error=f"{type(exc).__name__}: {exc}"[:200])
-
-    def _coordinator_presence(self, samples: list[tuple[str, bytes]], connected: bool) -> None:
         mine = self.team.file.team.retriever
         seen = ((COORDINATOR, change == b"+") for key, change in samples if self.keys.last(key) == mine)
         for _, up in self.presence.feed(seen, time.monotonic(), connected):
@@ -203,7 +187,7 @@ class RobotDaemon:
             coordinator = bus.watch(keys.alive("retriever", "*"))
             node.announce()
             beat = asyncio.create_task(node.heartbeat())
-            watcher = asyncio.create_task(self._watch(coordinator))
+            watcher = asyncio.create_task(node.follow(coordinator, self._coordinator_presence, self.throttle))
             while not stop.is_set():
                 samples = await inbox.get(timeout=0.1)
                 if self._control(control.drain()) or not samples:
