@@ -28,6 +28,8 @@ from collections import Counter, deque
 from pathlib import Path
 from typing import Any
 
+import zenoh
+
 from casecoord.auth import Signer
 from casecoord.bus import Bus, BusConfig, Keys
 from casecoord.protocol import Abort, Assign, Done, Go, Status, TeamState, encode
@@ -79,7 +81,9 @@ async def intrude(cfg: dict[str, Any], start: float, until: float, replay_delay:
         t, exec_id, last = 0.0, 1, -1e9
 
         def put(key: str, data: bytes, kind: str) -> None:
-            bus.put(key, data)
+            # blocking: none of the intruder's puts is dropped on its own side, so the daemons' counts can be
+            # checked against what it sent (the daemons' own puts stay best effort)
+            bus.session.put(key, data, congestion_control=zenoh.CongestionControl.BLOCK, express=True)
             ours.add(data)
             sent.setdefault(key, Counter())[kind.split()[0]] += 1
             kinds[kind] += 1

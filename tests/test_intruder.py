@@ -65,20 +65,20 @@ def test_an_intruder_is_refused_every_time_and_changes_nothing(tmp_path: Path) -
             forged[NAMES[r]] += counts.get("forged", 0)
             if r != sender:  # one's own message, replayed, is skipped as one's own
                 replayed[NAMES[r]] += counts.get("replay", 0)
-    rejected, duplicates = z.engine["rejected"], z.engine["duplicates"]
-    # every forgery refused by its tag, every replay as a replay. Not to the message: while the intruder's peer
-    # joins, Zenoh's routes change and a few of its puts arrive twice or not at all (the same either way)
+    rejected = z.engine["rejected"]
+    # every forgery refused by its tag, every replay as a replay, to the message (the intruder's puts block
+    # rather than drop, so each one reaches every daemon subscribed to its key; its replays come 8 s late, past
+    # any retransmission, so none of them passes as a duplicate)
+    refused = {}
     for name in NAMES.values():
         got = rejected[name]
-        tags = sum(v for k, v in got.items() if k.startswith(("bad tag", "unsigned")))
-        replays = sum(v for k, v in got.items() if k.startswith("replay"))
-        replays += duplicates[name]  # a replay inside the retransmission time: re-acked and dropped as a duplicate
-        assert abs(tags - forged[name]) <= max(10, 0.02 * forged[name]), (name, got, forged)
-        assert abs(replays - replayed[name]) <= max(10, 0.02 * replayed[name]), (name, got, replayed)
+        refused[name] = (sum(v for k, v in got.items() if k.startswith(("bad tag", "unsigned"))),
+                         sum(v for k, v in got.items() if k.startswith("replay")))
+    assert refused == {n: (forged[n], replayed[n]) for n in NAMES.values()}, (rejected, forged, replayed)
     # no forgery was ever verified: the highest sequence taken from anyone is a real one
     assert all(seq < FORGED_SEQ for seqs in z.engine["highest_seq"].values() for seq in seqs.values())
-    assert all(abs(sum(c.values()) - control) <= max(10, 0.02 * control)
-               for c in z.engine["control_rejected"].values()), (z.engine["control_rejected"], control)
+    assert all(sum(c.values()) == control for c in z.engine["control_rejected"].values()), \
+        (z.engine["control_rejected"], control)
     assert set(z.engine["control_rejected"]) == {*NAMES.values(), "fieldsim/field"}
 
     # the game went on as without the intruder
