@@ -56,12 +56,15 @@ def test_sighup_reloads_the_library_and_refuses_a_broken_one(tmp_path: Path) -> 
             info = router.bus.subscribe(KEYS.info("*", "*"))
             coord = router.bus.subscribe(KEYS.coord("c", "*"))
             procs.start(daemon_commands(path, ("1", "2")))
-            old = await digests(info, WHO, 60)
+            old = await digests(info, WHO | {"fieldsim/field"}, 60)  # every daemon up, its SIGHUP handler too
             assert len(set(old.values())) == 1
             (cases / "broken.yaml").write_text("cases:\n  - id: [unclosed\n")
             hup()
-            await asyncio.sleep(2.0)
-            assert all("reload refused" in procs.log_tail(n, 200) for n in RELOADING)
+            end = time.monotonic() + 30  # the reload runs off the event loop; a busy machine takes its time
+            while not all("reload refused" in procs.log_tail(n, 200) for n in RELOADING) and time.monotonic() < end:
+                await asyncio.sleep(0.2)
+            assert all("reload refused" in procs.log_tail(n, 200) for n in RELOADING), \
+                {n: procs.log_tail(n, 5) for n in RELOADING}
             assert set((await digests(info, WHO, 5)).values()) == set(old.values())  # the old one stays
             assert not procs.failed()
             (cases / "broken.yaml").unlink()
