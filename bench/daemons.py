@@ -1,7 +1,10 @@
 """The daemons' speed: fieldsim + retrieverd + 2 robotd as processes over Zenoh (Zenoh peers that find each other
 through this process and then talk directly over loopback TCP).
 
-1. Lockstep: a game of ``--minutes`` simulated minutes; frames per second and real-time factor (30 frames/s).
+1. Lockstep: a game of ``--minutes`` simulated minutes; frames per second and real-time factor (30 frames/s),
+   as configured (``[sim] low_latency`` on: fieldsim holds the PM QoS request when it may) and with it off. Its
+   peer in the same run: the messaging floor (``bench/floor.py``), the same exchange over the same bus with no
+   work, with the request on and off.
 2. Real time (``--speed 1``): assignment -> all READY latency, walking excluded. The robots are put exactly at
    the planned initial positions of a case the retriever then picks (one whose initial poses face the ball,
    which the waiting robots watch), and localisation has no drift episodes (a drifting robot believes itself
@@ -30,6 +33,9 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "bench"))  # its peer, bench/floor.py
+
+from floor import floor  # noqa: E402
 
 from casecoord.cases import load_library  # noqa: E402
 from casecoord.config import FieldConfig  # noqa: E402
@@ -42,13 +48,15 @@ from casecoord.trials import trial_library  # noqa: E402
 from lab.processes import Processes, Router, daemon_commands, play_zenoh, unix_endpoint, write_team  # noqa: E402
 
 
-def lockstep(minutes: float) -> dict:
+def lockstep(minutes: float, low_latency: bool = True) -> dict:
+    """``low_latency``: ``[sim] low_latency`` (fieldsim's PM QoS request; whether it was granted is in the row)."""
     messaging, coord = protocol_settings("reliable")
-    r = play_zenoh(FieldConfig(), "cbr", minutes, 1, messaging, coord=coord)
+    r = play_zenoh(FieldConfig(), "cbr", minutes, 1, messaging, coord=coord, low_latency=low_latency)
     frames = r.engine["frames"]
     return {"minutes": minutes, "frames": frames, "wall_s": round(r.wall_s, 3),
             "frames_per_s": round(frames / r.wall_s, 1), "realtime_factor": round(minutes * 60 / r.wall_s, 1),
-            "cases": r.cases["started"], "peak_rss_mb": r.engine["peak_rss_mb"]}
+            "cases": r.cases["started"], "low_latency": r.engine["low_latency"],
+            "peak_rss_mb": r.engine["peak_rss_mb"]}
 
 
 def facing_cases(config: FieldConfig) -> list:
@@ -144,11 +152,19 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args(argv)
     ls = lockstep(args.minutes)
+    ls_off = lockstep(args.minutes, low_latency=False)
+    peers = [floor(round(args.minutes * 1800), ll) for ll in (True, False)]
     rt = ready_latency(args.samples, args.seed)
-    rss = {n: max(ls["peak_rss_mb"].get(n, 0.0), rt["peak_rss_mb"].get(n, 0.0))
+    rss = {n: max(ls["peak_rss_mb"].get(n, 0.0), ls_off["peak_rss_mb"].get(n, 0.0), rt["peak_rss_mb"].get(n, 0.0))
            for n in sorted(set(ls["peak_rss_mb"]) | set(rt["peak_rss_mb"]))}
-    print(f"lockstep: {ls['minutes']:g} simulated minutes, {ls['frames']} frames in {ls['wall_s']:.2f} s: "
-          f"{ls['frames_per_s']:.0f} frames/s = {ls['realtime_factor']:.1f}x real time ({ls['cases']} cases)")
+    print(f"lockstep, {ls['minutes']:g} simulated minutes ({ls['frames']} frames):")
+    print(f"  {'run':<34} {'low latency':>11} {'frames/s':>9} {'x real time':>12} {'cases':>6}")
+    for name, r in (("daemons, as configured", ls), ("daemons, [sim] low_latency = false", ls_off)):
+        print(f"  {name:<34} {'on' if r['low_latency'] else 'off':>11} {r['frames_per_s']:>9.0f} "
+              f"{r['realtime_factor']:>11.1f}x {r['cases']:>6}")
+    for r in peers:
+        print(f"  {'floor: the exchange, no work':<34} {'on' if r['low_latency'] else 'off':>11} "
+              f"{r['frames_per_s']:>9.0f} {r['realtime_factor']:>11.1f}x {'-':>6}")
     print(f"real time: assignment -> all READY over {rt['samples']} assignments ({rt['other_case']} left out): "
           f"p50 {rt['p50_ms']} ms, p99 {rt['p99_ms']} ms, max {rt['max_ms']} ms")
     print(f"\n{'daemon':<12} {'peak RSS':>9}")
@@ -159,7 +175,8 @@ def main(argv: list[str] | None = None) -> int:
                "rss_le_80mb": bool(rss) and max(rss.values()) <= 80.0}
     print("\ntargets: " + ", ".join(f"{k} {'PASS' if v else 'FAIL'}" for k, v in targets.items()))
     if args.json:
-        print(json.dumps({"lockstep": ls, "ready": rt, "peak_rss_mb": rss, "targets": targets}))
+        print(json.dumps({"lockstep": ls, "lockstep_low_latency_off": ls_off, "floor": peers, "ready": rt,
+                          "peak_rss_mb": rss, "targets": targets}))
     return 0
 
 

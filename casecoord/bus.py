@@ -5,6 +5,10 @@
 * :class:`Bus`: publishers, subscribers that feed bounded :class:`Inbox` es (the Zenoh callback thread only
   appends and wakes the event loop when the inbox goes from empty to non-empty), liveliness tokens and watchers,
   and a close with a timeout (run in a thread: ``close()`` can block under loss).
+* A daemon's *hot* inbox (its frames: ``subscribe(..., hot=True)``) is waited for on the loop's thread itself,
+  blocked on a :class:`Doorbell` in slices of at most :data:`SLICE` seconds, instead of through the event loop's
+  self-pipe: a sample then costs one thread wake-up instead of three, which is most of a lockstep frame's time.
+  Between slices, and whenever another inbox of the bus gets a sample, the other tasks run.
 * :class:`Keys`: every key expression of a team. One writer per key.
 
 Everything Zenoh does on its own threads stays in this module; the daemons only ever see asyncio.
@@ -15,7 +19,10 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import json
+import os
+import queue
 import threading
+import time
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -42,6 +49,9 @@ class BusConfig(BaseModel):
     namespace: str | None = None  # isolates sessions sharing a router (tests)
     inbox: int = Field(1024, ge=8)  # bounded inboxes: the oldest sample goes when a reader falls behind
     express: bool = True  # send each sample at once instead of batching it (latency over throughput)
+    # worker threads of each of Zenoh's runtimes in this process (``ZENOH_RUNTIME``, unless it is set); 0: Zenoh's
+    # own default (more threads than a small robot CPU or a lockstep game on a few cores gains from)
+    threads: int = Field(1, ge=0, le=64)
     # mutual TLS (``casecoord security init DIR``): DIR holds ca.pem and <identity>.pem/.key for every daemon;
     # relative to the team config's directory
     tls: str | None = None
@@ -69,6 +79,15 @@ class BusConfig(BaseModel):
         if self.namespace:
             c.insert_json5("namespace", json.dumps(self.namespace))
         return c
+
+    def runtime(self) -> str | None:
+        """The ``ZENOH_RUNTIME`` value for :attr:`threads` (None: Zenoh's default)."""
+        if not self.threads:
+            return None
+        return "(" + ",".join(f"{r}:(worker_threads:{self.threads})" for r in ZENOH_RUNTIMES) + ")"
+
+
+ZENOH_RUNTIMES = ("app", "acc", "tx", "rx", "net")
 
 
 @dataclass(frozen=True)
@@ -118,18 +137,37 @@ class Keys:
         return key.rsplit("/", 1)[-1]
 
 
+SLICE = 0.005  # the longest a hot inbox blocks the loop's thread before the other tasks get a turn
+
+
+class Doorbell:
+    """What the hot inbox of a bus waits on while it blocks the loop's thread: every inbox of the bus rings it
+    (with itself) when it goes from empty to non-empty during such a wait."""
+
+    def __init__(self) -> None:
+        self.rings: queue.SimpleQueue[Inbox] = queue.SimpleQueue()
+        self.waiting = False  # the hot inbox is blocked on it now (set and cleared on the loop's thread)
+
+
 @dataclass
 class Inbox:
-    """Samples ``(key, payload)`` from a subscriber, bounded; :meth:`get` waits on the event loop."""
+    """Samples ``(key, payload)`` from a subscriber, bounded; :meth:`get` waits on the event loop, or, for the
+    ``hot`` inbox, blocks the loop's thread on the ``bell`` in short slices. A ``passive`` inbox wakes nobody:
+    it is only drained."""
 
     maxlen: int
     loop: asyncio.AbstractEventLoop
+    bell: Doorbell | None = None
+    hot: bool = False
+    passive: bool = False
     items: deque[tuple[str, bytes]] = field(init=False)
     overflow: int = 0
     _event: asyncio.Event = field(init=False)
     _lock: threading.Lock = field(default_factory=threading.Lock, init=False)
 
     def __post_init__(self) -> None:
+        if self.hot and self.bell is None:
+            raise ValueError("a hot inbox needs its bus's doorbell")
         self.items = deque()
         self._event = asyncio.Event()
 
@@ -140,9 +178,15 @@ class Inbox:
                 self.items.popleft()
                 self.overflow += 1
             self.items.append(item)
-        if was_empty:
-            with contextlib.suppress(RuntimeError):  # the loop closed during shutdown
-                self.loop.call_soon_threadsafe(self._event.set)
+            ring = was_empty and self.bell is not None and self.bell.waiting
+        if not was_empty or self.passive:
+            return
+        if ring:
+            self.bell.rings.put(self)
+        if self.hot:  # its reader looks at the items before it blocks: it never needs the event loop's wake-up
+            return
+        with contextlib.suppress(RuntimeError):  # the loop closed during shutdown
+            self.loop.call_soon_threadsafe(self._event.set)
 
     def drain(self) -> list[tuple[str, bytes]]:
         with self._lock:
@@ -153,6 +197,8 @@ class Inbox:
 
     async def get(self, timeout: float | None = None) -> list[tuple[str, bytes]]:
         """Everything waiting, after waiting for at least one sample (empty on timeout)."""
+        if self.hot:
+            return await self._get_blocking(timeout)
         if not self.items:
             try:
                 async with asyncio.timeout(timeout):  # cheaper than wait_for, which makes a task per call
@@ -161,6 +207,29 @@ class Inbox:
                         await self._event.wait()
             except TimeoutError:
                 return []
+        return self.drain()
+
+    async def _get_blocking(self, timeout: float | None) -> list[tuple[str, bytes]]:
+        loop, bell = self.loop, self.bell
+        end = None if timeout is None else time.monotonic() + timeout
+        while not self.items:
+            if getattr(loop, "_ready", None):  # other tasks are ready to run: let them first
+                await asyncio.sleep(0)
+                continue
+            left = SLICE if end is None else min(SLICE, end - time.monotonic())
+            if left <= 0:
+                return []
+            bell.waiting = True
+            try:
+                with self._lock:
+                    empty = not self.items
+                rang = bell.rings.get(timeout=left) if empty else self
+            except queue.Empty:
+                rang = None
+            finally:
+                bell.waiting = False
+            if rang is not self:  # a slice ended, or another inbox got a sample: the other tasks' turn
+                await asyncio.sleep(0)
         return self.drain()
 
 
@@ -179,12 +248,17 @@ class Bus:
         self._loop: asyncio.AbstractEventLoop | None = None
         self._publishers: dict[str, Any] = {}
         self._declared: list[Any] = []
+        self.bell = Doorbell()
+        self._hot: Inbox | None = None
         self.sent = 0
         self.sent_bytes = 0
         self.dropped = 0
 
     async def open(self) -> Bus:
         self._loop = asyncio.get_running_loop()
+        runtime = self.config.runtime()
+        if runtime is not None:  # read once, when the process's first session starts Zenoh's runtimes
+            os.environ.setdefault("ZENOH_RUNTIME", runtime)
         self.session = await asyncio.to_thread(zenoh.open, self.config.zenoh_config(self.identity, self.acl))
         return self
 
@@ -216,9 +290,16 @@ class Bus:
     def put_json(self, key: str, value: Any) -> None:
         self.put(key, json.dumps(value, separators=(",", ":")).encode())
 
-    def subscribe(self, key: str, maxlen: int | None = None, inbox: Inbox | None = None) -> Inbox:
-        """Samples of ``key`` into a new inbox (or into ``inbox``, shared with other subscriptions)."""
-        inbox = inbox or Inbox(maxlen or self.config.inbox, self._loop)
+    def subscribe(self, key: str, maxlen: int | None = None, inbox: Inbox | None = None, hot: bool = False,
+                  passive: bool = False) -> Inbox:
+        """Samples of ``key`` into a new inbox (or into ``inbox``, shared with other subscriptions); ``hot``: the
+        daemon's frames (one per bus), waited for on the loop's thread; ``passive``: only ever drained."""
+        if inbox is None:
+            if hot and self._hot is not None:
+                raise ValueError("a bus has one hot inbox")
+            inbox = Inbox(maxlen or self.config.inbox, self._loop, self.bell, hot, passive)
+            if hot:
+                self._hot = inbox
 
         def on_sample(sample: Any) -> None:
             inbox._push((str(sample.key_expr), sample.payload.to_bytes()))
@@ -234,7 +315,7 @@ class Bus:
     def watch(self, key: str, inbox: Inbox | None = None) -> Inbox:
         """Liveliness changes under ``key`` as ``(key, b"+")`` (alive, also for tokens that already exist) and
         ``(key, b"-")`` (gone)."""
-        inbox = inbox or Inbox(self.config.inbox, self._loop)
+        inbox = inbox or Inbox(self.config.inbox, self._loop, self.bell)
 
         def on_sample(sample: Any) -> None:
             inbox._push((str(sample.key_expr), b"+" if sample.kind == zenoh.SampleKind.PUT else b"-"))

@@ -259,6 +259,46 @@ class Node:
 _UNCLEAN = False  # a session close timed out: its thread may hold the process, so leave with os._exit
 
 
+class WakeLatency:
+    """A PM QoS request for no CPU wake-up latency, held while its file is open (``/dev/cpu_dma_latency``): idle
+    CPUs poll instead of sleeping, so a thread woken by another runs at once. The kernel drops the request when
+    the file closes, also when the process dies. It takes write access to the file (root); without it,
+    :meth:`hold` says why and the daemon runs on without."""
+
+    PATH = "/dev/cpu_dma_latency"
+
+    def __init__(self, log: Log, path: str = PATH) -> None:
+        self.log, self.path = log, path
+        self._fd: int | None = None
+        self.taken = False  # held at some time (what the reports say)
+
+    @property
+    def held(self) -> bool:
+        return self._fd is not None
+
+    def hold(self) -> bool:
+        if self._fd is None:
+            try:
+                fd = os.open(self.path, os.O_WRONLY | os.O_CLOEXEC)
+            except OSError as exc:
+                self.log.info("CPU wake-up latency left to the kernel", path=self.path, why=exc.strerror or str(exc))
+                return False
+            try:
+                os.write(fd, (0).to_bytes(4, sys.byteorder, signed=True))  # a 32-bit latency, in microseconds
+            except OSError as exc:
+                os.close(fd)
+                self.log.info("CPU wake-up latency left to the kernel", path=self.path, why=exc.strerror or str(exc))
+                return False
+            self._fd, self.taken = fd, True
+            self.log.info("holding no CPU wake-up latency (PM QoS) while playing", path=self.path)
+        return True
+
+    def release(self) -> None:
+        if self._fd is not None:
+            os.close(self._fd)
+            self._fd = None
+
+
 def quit_on_signals() -> None:
     """Until the event loop takes over: SIGTERM/SIGINT during start-up (loading the library) exit 0 as well,
     and a SIGHUP (a reload asked for too early) does not kill the daemon."""

@@ -22,7 +22,18 @@ import sys
 import time
 
 from casecoord.bus import Inbox
-from casecoord.daemon import Log, Node, Reload, Throttle, base_parser, control_ops, load_or_exit, quit_on_signals, run
+from casecoord.daemon import (
+    Log,
+    Node,
+    Reload,
+    Throttle,
+    WakeLatency,
+    base_parser,
+    control_ops,
+    load_or_exit,
+    quit_on_signals,
+    run,
+)
 from casecoord.percepts import Command, ContractError, decode_command, encode_perception
 from casecoord.team import Team
 from casecoord.trials import TRIAL_LIMIT
@@ -65,13 +76,14 @@ class FieldDaemon:
         self._last_cmd: dict[str, float] = {}
         self._due = 0.0  # real time: when the next frame is due (perf_counter)
         self._sync_key = self.keys.sync("retriever")
+        self.wake = WakeLatency(log)
 
     def report(self) -> dict:
         own = self.sim.referee.counts["own"]
         return {"role": "fieldsim", "id": IDENT, "t": round(self.sim.t, 4), "frames": self.sim.world.frame,
                 "final": self.finished, "kicks": {k: own[k] for k in CLASSES}, "goals": own["to_goal"],
                 "wall_s": round(self.wall, 3), "lockstep": self.lockstep, "skipped": self.skipped,
-                "stale": self.stale, "rejected": self.rejected,
+                "stale": self.stale, "rejected": self.rejected, "low_latency": self.wake.taken,
                 "control_rejected": dict(self.node.control_rejected)}
 
     def _liveliness(self, samples: list[tuple[str, bytes]]) -> None:
@@ -215,7 +227,7 @@ class FieldDaemon:
     async def main(self, stop: asyncio.Event) -> None:
         node, keys, bus = self.node, self.keys, self.node.bus
         await node.join()
-        answers = bus.subscribe(keys.command("*"), maxlen=4096)
+        answers = bus.subscribe(keys.command("*"), maxlen=4096, hot=True)
         bus.subscribe(keys.sync("*"), inbox=answers)
         control = bus.subscribe(keys.control)
         watch = bus.watch(keys.alive("robot", "*"))
@@ -225,6 +237,8 @@ class FieldDaemon:
         try:
             if not self.trials:
                 await self._wait_start(watch, control, stop)
+            if self.lockstep and self.team.file.sim.low_latency:
+                self.wake.hold()
             t0 = time.perf_counter()
             while not stop.is_set():
                 if self.reload.pending is not None:
@@ -240,6 +254,7 @@ class FieldDaemon:
                     continue
                 if self._done():
                     self.finished, self.paused = True, True
+                    self.wake.release()
                     bus.put_json(keys.report("fieldsim", IDENT), {**self.report(), "request": None})
                     self.log.info("finished", t=round(self.sim.t, 1), wall_s=round(self.wall, 2),
                                   realtime_factor=round(self.sim.t / max(self.wall, 1e-9), 1))
@@ -247,6 +262,7 @@ class FieldDaemon:
                 await self._frame(answers, watch, stop)
                 self.wall = time.perf_counter() - t0
         finally:
+            self.wake.release()
             beat.cancel()
             await node.leave()
             self.log.info("stopped", frames=self.sim.world.frame)

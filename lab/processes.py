@@ -72,7 +72,7 @@ def write_team(directory: Path, endpoint: str, *, mode: str = "cbr", messaging: 
                config: FieldConfig | None = None, robots: tuple[str, ...] = ("1", "2"), lockstep: bool = True,
                speed: float = 1.0, minutes: float | None = None, cases: tuple[str, ...] = (str(ROOT / "cases"),),
                name: str = "blue", peer: bool = False, retrieval: RetrievalConfig | None = None,
-               sign: bool = True, budget: str = "off", tls: Path | None = None) -> Path:
+               sign: bool = True, budget: str = "off", tls: Path | None = None, low_latency: bool = True) -> Path:
     """A team config for daemons that connect to ``endpoint``, with its field and retrieval configs next to it
     (the retrieval config: the lab library's, so that both engines retrieve alike). ``peer``: the
     daemons are Zenoh peers that find each other through ``endpoint`` and then talk directly (one hop less than
@@ -82,7 +82,7 @@ def write_team(directory: Path, endpoint: str, *, mode: str = "cbr", messaging: 
     (directory / "field.toml").write_text(toml_text((config or FieldConfig()).model_dump()))
     (directory / "retrieval.toml").write_text(toml_text({"retrieval": (retrieval or RetrievalConfig()).model_dump()}))
     messaging, coord = messaging or MessagingConfig(mode="reliable"), coord or CoordinationConfig()
-    sim: dict[str, Any] = {"lockstep": lockstep, "speed": speed}
+    sim: dict[str, Any] = {"lockstep": lockstep, "speed": speed, "low_latency": low_latency}
     if minutes is not None:
         sim["minutes"] = minutes
     tables: dict[str, Any] = {
@@ -295,10 +295,12 @@ def play_zenoh(config: FieldConfig, mode: str, minutes: float, seed: int, messag
                channel: ChannelConfig | None = None, coord: CoordinationConfig | None = None,
                cases: tuple[str, ...] = (str(ROOT / "cases"),), workdir: Path | None = None,
                timeout: float | None = None, retrieval: RetrievalConfig | None = None,
-               extra: Callable[[Path], dict[str, list[str]]] | None = None, budget: str = "off") -> Any:
+               extra: Callable[[Path], dict[str, list[str]]] | None = None, budget: str = "off",
+               low_latency: bool = True) -> Any:
     """One game in one mode over the daemons in lockstep; a :class:`lab.game.ModeResult` like the in-process
     engine's. ``extra``: more processes to run beside the daemons (their commands, given the team config; e.g.
-    ``casecoord intrude``); they must end by themselves, before the game does."""
+    ``casecoord intrude``); they must end by themselves, before the game does. ``low_latency``: ``[sim]
+    low_latency``."""
     from lab.game import ModeResult
 
     with tempfile.TemporaryDirectory(prefix="casecoord-") as tmp:
@@ -306,7 +308,7 @@ def play_zenoh(config: FieldConfig, mode: str, minutes: float, seed: int, messag
         endpoint = unix_endpoint(Path(tmp))
         path = write_team(base / mode, endpoint, peer=True, mode=mode, messaging=messaging, coord=coord, seed=seed,
                           channel=channel, config=config, minutes=minutes, cases=cases, retrieval=retrieval,
-                          budget=budget)
+                          budget=budget, low_latency=low_latency)
         team = load_team(path)
         robots = team.file.team.robots
         procs = Processes(base / mode / "logs")
@@ -351,6 +353,7 @@ def play_zenoh(config: FieldConfig, mode: str, minutes: float, seed: int, messag
                         final["wall_s"], per,
                         engine={"engine": "zenoh", "wall_total_s": round(total, 3), "skipped": final["skipped"],
                                 "stale": final["stale"], "frames": final["frames"], "peak_rss_mb": rss,
+                                "low_latency": final.get("low_latency", False),
                                 "rejected": {n: r["traffic"].get("rejected", {}) for n, r in reports.items()},
                                 "duplicates": {n: r["traffic"].get("duplicates", 0) for n, r in reports.items()},
                                 "highest_seq": {n: r["traffic"].get("highest_seq", {}) for n, r in reports.items()},

@@ -152,8 +152,8 @@ class RetrieverDaemon:
         beat = watcher = None
         try:
             self.transport = tr = self.make_transport(bus)
-            perceptions = bus.subscribe(keys.perception(self.me), maxlen=8)
-            self.inboxes = [perceptions, *(bus.subscribe(k) for k in tr.subscriptions())]
+            perceptions = bus.subscribe(keys.perception(self.me), maxlen=8, hot=True)
+            self.inboxes = [perceptions, *(bus.subscribe(k, passive=True) for k in tr.subscriptions())]
             control = bus.subscribe(keys.control)
             robots = bus.watch(keys.alive("robot", "*"))
             node.announce()

@@ -178,7 +178,7 @@ class RobotDaemon:
         beat = watcher = None
         try:
             self.transport = tr = self.make_transport(bus)
-            inbox = bus.subscribe(keys.perception(self.rid))  # perceptions and messages, in arrival order
+            inbox = bus.subscribe(keys.perception(self.rid), hot=True)  # perceptions and messages, in arrival order
             for k in tr.subscriptions():
                 bus.subscribe(k, inbox=inbox)
             control = bus.subscribe(keys.control)

@@ -4,6 +4,7 @@ hook, bounded inboxes, liveliness, and a clean close."""
 from __future__ import annotations
 
 import asyncio
+import itertools
 import tempfile
 from pathlib import Path
 
@@ -71,3 +72,98 @@ async def test_a_stale_wake_up_does_not_end_the_wait_early() -> None:
     assert time.monotonic() - t0 >= 0.15  # it waited for its timeout
     asyncio.get_running_loop().call_later(0.05, inbox._push, ("k", b"y"))
     assert await inbox.get(timeout=2.0) == [("k", b"y")]
+
+
+async def test_a_hot_inbox_blocks_for_its_samples_and_lets_the_other_tasks_run() -> None:
+    """The hot inbox waits on the loop's thread: it returns its own samples without the event loop's wake-up,
+    returns on its timeout, and a sample for another inbox of the bus (or a slice's end) gives the other tasks
+    their turn while it waits."""
+    import threading
+    import time
+
+    from casecoord.bus import SLICE, Doorbell, Inbox
+
+    loop = asyncio.get_running_loop()
+    bell = Doorbell()
+    hot, other = Inbox(8, loop, bell, hot=True), Inbox(8, loop, bell)
+    with pytest.raises(ValueError, match="doorbell"):
+        Inbox(8, loop, hot=True)
+
+    threading.Timer(0.05, hot._push, (("k", b"a"),)).start()  # a Zenoh thread's sample
+    t0 = time.monotonic()
+    assert await hot.get(timeout=2.0) == [("k", b"a")]
+    assert time.monotonic() - t0 < 1.0 and not bell.waiting
+
+    t0 = time.monotonic()
+    assert await hot.get(timeout=0.05) == []  # its timeout, in slices
+    assert 0.04 <= time.monotonic() - t0 < 1.0
+
+    seen: list[tuple[float, list]] = []
+
+    async def reader() -> None:
+        got = await other.get(timeout=2.0)
+        seen.append((time.monotonic(), got))
+
+    task = asyncio.create_task(reader())
+    await asyncio.sleep(0)  # the reader waits on the event loop
+    threading.Timer(0.05, other._push, (("o", b"b"),)).start()
+    threading.Timer(0.3, hot._push, (("k", b"c"),)).start()
+    t0 = time.monotonic()
+    assert await hot.get(timeout=2.0) == [("k", b"c")]
+    await task
+    assert seen and seen[0][1] == [("o", b"b")]
+    assert seen[0][0] - t0 < 0.2  # the other inbox's reader ran while the hot one waited (not after it)
+
+    ticks: list[float] = []
+
+    async def ticker() -> None:  # a timer task (a heartbeat) is late by at most a slice
+        for _ in range(5):
+            await asyncio.sleep(0.01)
+            ticks.append(time.monotonic())
+
+    task = asyncio.create_task(ticker())
+    assert await hot.get(timeout=0.2) == []
+    await task
+    assert len(ticks) == 5 and max(b - a for a, b in itertools.pairwise(ticks)) < 0.01 + SLICE + 0.05
+
+
+async def test_a_passive_inbox_wakes_nobody() -> None:
+    from casecoord.bus import Doorbell, Inbox
+
+    loop = asyncio.get_running_loop()
+    bell = Doorbell()
+    passive = Inbox(8, loop, bell, passive=True)
+    bell.waiting = True
+    passive._push(("k", b"x"))
+    assert bell.rings.empty() and not passive._event.is_set()
+    assert passive.drain() == [("k", b"x")]
+
+
+def test_zenoh_runtime_threads() -> None:
+    assert BusConfig().runtime() == ("(app:(worker_threads:1),acc:(worker_threads:1),tx:(worker_threads:1),"
+                                     "rx:(worker_threads:1),net:(worker_threads:1))")
+    assert BusConfig(threads=3).runtime().count("worker_threads:3") == 5
+    assert BusConfig(threads=0).runtime() is None
+    with pytest.raises(ValueError):
+        BusConfig(threads=-1)
+
+
+def test_wake_latency_request_is_held_while_open_and_refused_without_access(tmp_path: Path) -> None:
+    """The PM QoS request: a 32-bit 0 written to the file, held until released; no file (or no right to it):
+    the daemon runs on and says why."""
+    import sys
+
+    from casecoord.daemon import Log, WakeLatency
+
+    target = tmp_path / "cpu_dma_latency"
+    target.write_bytes(b"")
+    w = WakeLatency(Log("test", "text", "warning"), str(target))
+    assert not w.held and not w.taken
+    assert w.hold() and w.held and w.hold()  # a second hold keeps the one request
+    assert target.read_bytes() == (0).to_bytes(4, sys.byteorder, signed=True)
+    w.release()
+    assert not w.held and w.taken
+    w.release()  # twice is harmless
+
+    missing = WakeLatency(Log("test", "text", "warning"), str(tmp_path / "none"))
+    assert not missing.hold() and not missing.held and not missing.taken

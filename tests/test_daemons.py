@@ -18,6 +18,7 @@ import pytest
 from casecoord.bus import Inbox, Keys
 from casecoord.cases import load_library
 from casecoord.config import FieldConfig
+from casecoord.daemon import WakeLatency
 from casecoord.protocol import Abort, Message, Rejected
 from casecoord.team import load_team, protocol_settings
 from casecoord.transport import decode_signed
@@ -74,6 +75,8 @@ def test_lockstep_game_executes_cases_and_agrees_with_inproc(tmp_path: Path) -> 
     assert z.cases["started"] >= 1 and z.cases["succeeded"] >= 1, z.cases
     assert z.cases["aborted"]["network"] == 0  # lossless: nothing may be lost between the processes
     assert z.engine["skipped"] == 0  # every participant answered every frame
+    # fieldsim held the PM QoS request exactly when it may write the kernel's file ([sim] low_latency is on)
+    assert z.engine["low_latency"] == os.access(WakeLatency.PATH, os.W_OK)
     inproc, _ = play(load_library([ROOT / "cases"]), FieldConfig(), "cbr", minutes, 1, messaging, coord=coord)
     # the same settings on both engines: the same game up to message timing, so close figures
     for a, b in ((sum(z.kicks.values()), sum(inproc.kicks.values())), (z.cases["started"], inproc.cases["started"])):

@@ -1,0 +1,150 @@
+"""The messaging floor of a lockstep frame: the daemons' exchange with no work in it.
+
+Four processes over :mod:`casecoord.bus`, configured as the daemons are (Zenoh peers over loopback TCP that find
+each other through this process, the same hot inboxes and Zenoh threads): a field that puts two perceptions
+per frame (one read by robot 1 and the retriever, one by robot 2) and waits for three answers, two robots that
+answer with a command, and a retriever that answers on ``sync``. Payloads have the sizes of the real ones. No
+physics, no brains, no signing: what is left is what Zenoh and the asyncio bridge cost on this machine, the
+ceiling of any daemon over this bus. ``bench/daemons.py`` runs it as its peer.
+
+Prints a table and, with ``--json``, one JSON object of the figures as the last line.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from casecoord.bus import Bus, BusConfig, Keys  # noqa: E402
+from casecoord.daemon import Log, WakeLatency  # noqa: E402
+from lab.processes import unix_endpoint  # noqa: E402
+
+PERCEPTION_BYTES = 120
+COMMAND_BYTES = 40
+END = (2**63 - 1).to_bytes(8, "little")
+KEYS = Keys("floor")
+
+
+def _config(endpoint: str) -> BusConfig:
+    return BusConfig(mode="peer", connect=(endpoint,), listen=("tcp/127.0.0.1:0",))
+
+
+async def _field(bus: Bus, frames: int, warmup: int, low_latency: bool) -> dict:
+    answers = bus.subscribe(KEYS.command("*"), hot=True)
+    bus.subscribe(KEYS.sync("*"), inbox=answers)
+    wake = WakeLatency(Log("floor", "text", "warning"))
+    if low_latency:
+        wake.hold()
+    pad = bytes(PERCEPTION_BYTES - 8)
+    t0 = 0.0
+    frame = 0
+    try:
+        while frame < warmup + frames:
+            if frame == warmup:
+                t0 = time.perf_counter()
+            tag = frame.to_bytes(8, "little")
+            bus.put(KEYS.perception("1"), tag + pad)
+            bus.put(KEYS.perception("2"), tag + pad)
+            got: set[str] = set()
+            end = time.monotonic() + (30.0 if frame < warmup else 2.0)  # the first frames wait for the peers
+            while len(got) < 3 and time.monotonic() < end:
+                got |= {k for k, d in await answers.get(timeout=0.05) if d[:8] == tag}
+            if len(got) < 3:
+                if frame >= warmup:
+                    raise RuntimeError(f"frame {frame}: answers from {sorted(got)} only")
+                continue  # a peer is not there yet: this frame again
+            frame += 1
+        wall = time.perf_counter() - t0
+    finally:
+        wake.release()
+        for rid in ("1", "2"):
+            bus.put(KEYS.perception(rid), END)
+    return {"frames": frames, "wall_s": round(wall, 3), "frames_per_s": round(frames / wall, 1),
+            "realtime_factor": round(frames / wall / 30, 1), "low_latency": wake.taken}
+
+
+async def _participant(bus: Bus, role: str) -> None:
+    reads = KEYS.perception("2" if role == "robot2" else "1")
+    answer = {"robot1": KEYS.command("1"), "robot2": KEYS.command("2"), "retriever": KEYS.sync("retriever")}[role]
+    inbox = bus.subscribe(reads, hot=True)
+    pad = bytes(COMMAND_BYTES - 8) if role != "retriever" else b""
+    end = time.monotonic() + 600
+    while time.monotonic() < end:
+        for _, data in await inbox.get(timeout=1.0):
+            if data[:8] == END:
+                return
+            bus.put(answer, data[:8] + pad)
+
+
+async def _role(role: str, endpoint: str, frames: int, warmup: int, low_latency: bool) -> None:
+    bus = await Bus(_config(endpoint)).open()
+    try:
+        if role == "field":
+            print(json.dumps(await _field(bus, frames, warmup, low_latency)), flush=True)
+        else:
+            await _participant(bus, role)
+    finally:
+        await bus.close()
+
+
+def floor(frames: int = 6000, low_latency: bool = True, warmup: int = 300) -> dict:
+    """One run of the four processes; the field's figures."""
+
+    async def run(tmp: Path) -> dict:
+        endpoint = unix_endpoint(tmp)
+        rendezvous = await Bus(BusConfig(mode="peer", listen=(endpoint,))).open()
+        procs = [subprocess.Popen([sys.executable, __file__, "--role", role, "--endpoint", endpoint,
+                                   "--frames", str(frames), "--warmup", str(warmup),
+                                   *(["--low-latency"] if low_latency else [])],
+                                  stdout=subprocess.PIPE if role == "field" else subprocess.DEVNULL, text=True)
+                 for role in ("robot1", "robot2", "retriever", "field")]
+        try:
+            out, _ = await asyncio.to_thread(procs[-1].communicate, timeout=300)
+            for p in procs[:-1]:
+                await asyncio.to_thread(p.wait, 30)
+        finally:
+            for p in procs:
+                if p.poll() is None:
+                    p.kill()
+            await rendezvous.close()
+        if procs[-1].returncode != 0:
+            raise RuntimeError(f"the floor's field process failed ({procs[-1].returncode})")
+        return json.loads(out.strip().splitlines()[-1])
+
+    with tempfile.TemporaryDirectory(prefix="cc-floor-") as tmp:
+        return asyncio.run(run(Path(tmp)))
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--frames", type=int, default=6000)
+    parser.add_argument("--warmup", type=int, default=300)
+    parser.add_argument("--json", action="store_true")
+    parser.add_argument("--role", choices=("field", "robot1", "robot2", "retriever"), help=argparse.SUPPRESS)
+    parser.add_argument("--endpoint", help=argparse.SUPPRESS)
+    parser.add_argument("--low-latency", action="store_true", help=argparse.SUPPRESS)
+    args = parser.parse_args(argv)
+    if args.role:
+        asyncio.run(_role(args.role, args.endpoint, args.frames, args.warmup, args.low_latency))
+        return 0
+    rows = [floor(args.frames, ll, args.warmup) for ll in (True, False)]
+    print(f"{'low latency':<12} {'frames':>7} {'frames/s':>9} {'x real time':>12}")
+    for r in rows:
+        print(f"{'on' if r['low_latency'] else 'off':<12} {r['frames']:>7} {r['frames_per_s']:>9.0f} "
+              f"{r['realtime_factor']:>11.1f}x")
+    if args.json:
+        print(json.dumps({"floor": rows}))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
