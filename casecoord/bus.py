@@ -212,8 +212,11 @@ class Inbox:
     async def _get_blocking(self, timeout: float | None) -> list[tuple[str, bytes]]:
         loop, bell = self.loop, self.bell
         end = None if timeout is None else time.monotonic() + timeout
+        # the other tasks' turn first, on every call: samples that keep coming (a lockstep game) must not starve
+        # the signal handlers, timers and watchers, which run only when this task yields
+        await asyncio.sleep(0)
         while not self.items:
-            if getattr(loop, "_ready", None):  # other tasks are ready to run: let them first
+            if getattr(loop, "_ready", None):  # other tasks are ready to run (the standard loop says): let them
                 await asyncio.sleep(0)
                 continue
             left = SLICE if end is None else min(SLICE, end - time.monotonic())

@@ -130,7 +130,9 @@ class Processes:
 
     def spawn(self, name: str, cmd: list[str]) -> subprocess.Popen:
         self.logs.mkdir(parents=True, exist_ok=True)
-        env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
+        # this checkout's code, whatever the working directory (``python -m`` would put it first on the path)
+        env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]),
+               "PYTHONSAFEPATH": "1"}
         with open(self.logs / f"{name}.log", "ab") as err:
             p = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=err, stderr=err, env=env,
                                  start_new_session=True)  # Ctrl-C reaches the launcher, which stops them

@@ -167,3 +167,47 @@ def test_wake_latency_request_is_held_while_open_and_refused_without_access(tmp_
 
     missing = WakeLatency(Log("test", "text", "warning"), str(tmp_path / "none"))
     assert not missing.hold() and not missing.held and not missing.taken
+
+
+async def test_samples_that_keep_coming_do_not_starve_the_other_tasks() -> None:
+    """A lockstep game: the hot inbox has a sample every time its reader comes back. The timers and the signal
+    handlers must still run (they run only when the reader yields)."""
+    import threading
+    import time
+
+    from casecoord.bus import Doorbell, Inbox
+
+    loop = asyncio.get_running_loop()
+    hot = Inbox(1024, loop, Doorbell(), hot=True)
+    stop = threading.Event()
+
+    def feed() -> None:  # a Zenoh thread
+        while not stop.is_set():
+            hot._push(("k", b"frame"))
+            time.sleep(0.0002)
+
+    ticks = 0
+
+    async def ticker() -> None:
+        nonlocal ticks
+        while True:
+            await asyncio.sleep(0.01)
+            ticks += 1
+
+    called = asyncio.Event()
+    loop.call_soon_threadsafe(called.set)  # what a signal handler or a to_thread completion does
+    feeder = threading.Thread(target=feed)
+    feeder.start()
+    task = asyncio.create_task(ticker())
+    try:
+        end = time.monotonic() + 0.5
+        frames = 0
+        while time.monotonic() < end:
+            frames += len(await hot.get(timeout=1.0))
+            sum(range(2000))  # a frame's work
+    finally:
+        stop.set()
+        feeder.join()
+        task.cancel()
+    assert frames > 100 and called.is_set()
+    assert ticks >= 20, ticks  # about 50 when nothing starves it
