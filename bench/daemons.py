@@ -84,7 +84,7 @@ def ready_latency(samples: int, seed: int) -> dict:
         path = write_team(Path(tmp) / "team", endpoint, lockstep=False, speed=1.0, coord=coordination, peer=True,
                           config=config)
         team = load_team(path)
-        procs = Processes(Path(tmp) / "logs")
+        procs = Processes(Path(tmp) / "logs", pin=team.file.sim.pin)
         everyone = {"robot/1", "robot/2", "retriever/1", "fieldsim/field"}
         rss: dict[str, float] = {}
 

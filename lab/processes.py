@@ -20,7 +20,7 @@ import sys
 import tempfile
 import time
 from collections import Counter
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -119,14 +119,34 @@ def daemon_commands(config: Path, robots: tuple[str, ...], fieldsim: bool = True
     return out
 
 
+def cpu_plan(names: Iterable[str], cpus: Iterable[int]) -> dict[str, set[int]]:
+    """The CPUs of a one-host team's daemons (by process name, as :func:`daemon_commands` names them). With a CPU
+    for each, each has its own. With fewer, fieldsim and retrieverd share the first (in lockstep one works while
+    the other waits for the frame) and the robots take the others in turn. With one CPU, nobody is pinned."""
+    cpus = sorted(cpus)
+    daemons = [n for n in names if n in ("fieldsim", "retrieverd") or n.startswith("robotd.")]
+    if len(cpus) < 2:
+        return {}
+    if len(cpus) >= len(daemons):
+        return {n: {c} for n, c in zip(daemons, cpus, strict=False)}
+    robots = [n for n in daemons if n.startswith("robotd.")]
+    plan = {n: {cpus[0]} for n in daemons if n in ("fieldsim", "retrieverd")}
+    rest = cpus[1:]
+    plan.update({n: {rest[i % len(rest)]} for i, n in enumerate(robots)})
+    return plan
+
+
 @dataclass
 class Processes:
-    """Children daemons, each with its log file; stopped with SIGTERM, then SIGKILL after ``grace``."""
+    """Children daemons, each with its log file; stopped with SIGTERM, then SIGKILL after ``grace``. ``pin``: the
+    daemons run on the CPUs of :func:`cpu_plan` (``[sim] pin``)."""
 
     logs: Path
     procs: dict[str, subprocess.Popen] = field(default_factory=dict)
     commands: dict[str, list[str]] = field(default_factory=dict)
     finite: set[str] = field(default_factory=set)  # children that end by themselves (not daemons)
+    pin: bool = False
+    plan: dict[str, set[int]] = field(default_factory=dict)
 
     def spawn(self, name: str, cmd: list[str]) -> subprocess.Popen:
         self.logs.mkdir(parents=True, exist_ok=True)
@@ -137,9 +157,14 @@ class Processes:
             p = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=err, stderr=err, env=env,
                                  start_new_session=True)  # Ctrl-C reaches the launcher, which stops them
         self.procs[name], self.commands[name] = p, cmd
+        if name in self.plan:  # before the child starts any thread (its threads inherit it)
+            with contextlib.suppress(OSError):  # already gone, or a CPU taken away: it runs unpinned
+                os.sched_setaffinity(p.pid, self.plan[name])
         return p
 
     def start(self, commands: dict[str, list[str]]) -> None:
+        if self.pin:
+            self.plan = cpu_plan([*self.commands, *commands], os.sched_getaffinity(0))
         for name, cmd in commands.items():
             self.spawn(name, cmd)
 
@@ -313,7 +338,7 @@ def play_zenoh(config: FieldConfig, mode: str, minutes: float, seed: int, messag
                           budget=budget, low_latency=low_latency)
         team = load_team(path)
         robots = team.file.team.robots
-        procs = Processes(base / mode / "logs")
+        procs = Processes(base / mode / "logs", pin=team.file.sim.pin)
 
         async def run() -> tuple[dict[str, Any], dict[str, dict[str, Any]], float]:
             async with Router((endpoint,), team.name, mode="peer", key=team.key) as router:
@@ -439,7 +464,7 @@ def up(args: Any) -> int:
         fs_args += ["--minutes", str(args.minutes)]
     commands = daemon_commands(Path(args.config).resolve(), tf.team.robots, fieldsim=not args.no_fieldsim,
                                fieldsim_args=tuple(fs_args))
-    procs = Processes(Path(args.logs))
+    procs = Processes(Path(args.logs), pin=tf.sim.pin)
     tty = sys.stdout.isatty()
 
     async def main() -> int:
@@ -509,7 +534,7 @@ def run_trials_zenoh(library: Any, config: FieldConfig, n: int, messaging: Messa
                           channel=channel, config=config, cases=cases, retrieval=library.retrieval)
         team = load_team(path)
         robots, me = team.file.team.robots, team.file.team.retriever
-        procs = Processes(base / "trials" / "logs")
+        procs = Processes(base / "trials" / "logs", pin=team.file.sim.pin)
         everyone = {f"robot/{r}" for r in robots} | {f"retriever/{me}", "fieldsim/field"}
         results, traffic = [], Counter()
 

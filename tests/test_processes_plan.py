@@ -1,0 +1,45 @@
+"""Where the lab puts a one-host team's daemons (lab.processes.cpu_plan), and that it does."""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from lab.processes import Processes, cpu_plan
+
+TEAM = ["fieldsim", "retrieverd", "robotd.1", "robotd.2"]
+
+
+def test_cpu_plan() -> None:
+    assert cpu_plan(TEAM, [0]) == {}  # one CPU: nobody pinned
+    assert cpu_plan(TEAM, [1, 0]) == {"fieldsim": {0}, "retrieverd": {0}, "robotd.1": {1}, "robotd.2": {1}}
+    assert cpu_plan([*TEAM, "robotd.3"], [0, 1, 2]) == {"fieldsim": {0}, "retrieverd": {0}, "robotd.1": {1},
+                                                       "robotd.2": {2}, "robotd.3": {1}}
+    assert cpu_plan(TEAM, range(8)) == {"fieldsim": {0}, "retrieverd": {1}, "robotd.1": {2}, "robotd.2": {3}}
+    assert "intruder" not in cpu_plan([*TEAM, "intruder"], [0, 1])  # only the team's daemons
+
+
+@pytest.mark.skipif(len(os.sched_getaffinity(0)) < 2, reason="needs two CPUs to pin to")
+def test_the_children_run_where_the_plan_says(tmp_path: Path) -> None:
+    procs = Processes(tmp_path, pin=True)
+    sleeper = [sys.executable, "-c", "import time; time.sleep(30)"]
+    procs.start({"fieldsim": sleeper, "robotd.1": sleeper})
+    try:
+        want = cpu_plan(["fieldsim", "robotd.1"], os.sched_getaffinity(0))
+        assert {n: os.sched_getaffinity(p.pid) for n, p in procs.procs.items()} == want
+        procs.kill("robotd.1")
+        p = procs.restart("robotd.1")  # a restarted daemon goes back to its CPU
+        assert os.sched_getaffinity(p.pid) == want["robotd.1"]
+        time.sleep(0.1)
+    finally:
+        procs.stop()
+    unpinned = Processes(tmp_path)
+    unpinned.start({"fieldsim": sleeper})
+    try:
+        assert os.sched_getaffinity(unpinned.procs["fieldsim"].pid) == os.sched_getaffinity(0)
+    finally:
+        unpinned.stop()
