@@ -84,7 +84,7 @@ def ready_latency(samples: int, seed: int) -> dict:
         path = write_team(Path(tmp) / "team", endpoint, lockstep=False, speed=1.0, coord=coordination, peer=True,
                           config=config)
         team = load_team(path)
-        procs = Processes(Path(tmp) / "logs", pin=team.file.sim.pin)
+        procs = Processes(Path(tmp) / "logs")  # real time: not pinned (the robots would take turns on one CPU)
         everyone = {"robot/1", "robot/2", "retriever/1", "fieldsim/field"}
         rss: dict[str, float] = {}
 

@@ -80,8 +80,8 @@ class SimSection(_Strict):
     # lockstep: fieldsim asks the kernel for no CPU wake-up latency while it plays (PM QoS, /dev/cpu_dma_latency;
     # needs root): a lockstep frame is mostly threads waking each other, and idle CPUs wake slowly
     low_latency: bool = True
-    # the lab and ``casecoord up`` pin the daemons they start on one host to CPUs (lab.processes.cpu_plan): each
-    # keeps its caches, instead of all of them taking turns on every CPU
+    # lockstep: the lab and ``casecoord up`` pin the daemons they start on one host to CPUs (lab.processes.cpu_plan):
+    # each keeps its caches, instead of all of them taking turns on every CPU (in real time it would add latency)
     pin: bool = True
 
 

@@ -139,7 +139,8 @@ def cpu_plan(names: Iterable[str], cpus: Iterable[int]) -> dict[str, set[int]]:
 @dataclass
 class Processes:
     """Children daemons, each with its log file; stopped with SIGTERM, then SIGKILL after ``grace``. ``pin``: the
-    daemons run on the CPUs of :func:`cpu_plan` (``[sim] pin``)."""
+    daemons run on the CPUs of :func:`cpu_plan` (``[sim] pin``, for lockstep games: in real time it would only
+    add latency, the robots taking turns on one CPU)."""
 
     logs: Path
     procs: dict[str, subprocess.Popen] = field(default_factory=dict)
@@ -457,6 +458,7 @@ def up(args: Any) -> int:
         print(f"casecoord up: invalid configuration\n{exc}", file=sys.stderr)
         return 2
     tf = team.file
+    lockstep = args.lockstep or (tf.sim.lockstep and not args.realtime)
     fs_args: list[str] = ["--lockstep"] if args.lockstep else (["--realtime"] if args.realtime else [])
     if args.speed is not None:
         fs_args += ["--speed", str(args.speed)]
@@ -464,7 +466,7 @@ def up(args: Any) -> int:
         fs_args += ["--minutes", str(args.minutes)]
     commands = daemon_commands(Path(args.config).resolve(), tf.team.robots, fieldsim=not args.no_fieldsim,
                                fieldsim_args=tuple(fs_args))
-    procs = Processes(Path(args.logs), pin=tf.sim.pin)
+    procs = Processes(Path(args.logs), pin=tf.sim.pin and lockstep and not args.no_fieldsim)
     tty = sys.stdout.isatty()
 
     async def main() -> int:
