@@ -6,9 +6,9 @@
   appends and wakes the event loop when the inbox goes from empty to non-empty), liveliness tokens and watchers,
   and a close with a timeout (run in a thread: ``close()`` can block under loss).
 * A daemon's *hot* inbox (its frames: ``subscribe(..., hot=True)``) is waited for on the loop's thread itself,
-  blocked on a :class:`Doorbell` in slices of at most :data:`SLICE` seconds, instead of through the event loop's
-  self-pipe: a sample then costs one thread wake-up instead of three, which is most of a lockstep frame's time.
-  Between slices, and whenever another inbox of the bus gets a sample, the other tasks run.
+  blocked on a :class:`Doorbell` in slices of at most :data:`SLICE` seconds: the callback thread wakes it
+  directly, without the event loop's self-pipe, poll and task hand-off. The other tasks run at every call, between
+  slices, and whenever another inbox of the bus gets a sample.
 * :class:`Keys`: every key expression of a team. One writer per key.
 
 Everything Zenoh does on its own threads stays in this module; the daemons only ever see asyncio.

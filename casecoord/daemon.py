@@ -278,15 +278,13 @@ class WakeLatency:
 
     def hold(self) -> bool:
         if self._fd is None:
+            fd = None
             try:
                 fd = os.open(self.path, os.O_WRONLY | os.O_CLOEXEC)
-            except OSError as exc:
-                self.log.info("CPU wake-up latency left to the kernel", path=self.path, why=exc.strerror or str(exc))
-                return False
-            try:
                 os.write(fd, (0).to_bytes(4, sys.byteorder, signed=True))  # a 32-bit latency, in microseconds
             except OSError as exc:
-                os.close(fd)
+                if fd is not None:
+                    os.close(fd)
                 self.log.info("CPU wake-up latency left to the kernel", path=self.path, why=exc.strerror or str(exc))
                 return False
             self._fd, self.taken = fd, True
