@@ -20,7 +20,6 @@ import asyncio
 import contextlib
 import json
 import os
-import queue
 import threading
 import time
 from collections import deque
@@ -142,11 +141,25 @@ SLICE = 0.005  # the longest a hot inbox blocks the loop's thread before the oth
 
 class Doorbell:
     """What the hot inbox of a bus waits on while it blocks the loop's thread: every inbox of the bus rings it
-    (with itself) when it goes from empty to non-empty during such a wait."""
+    when it goes from empty to non-empty during such a wait.
+
+    A binary semaphore on a :class:`threading.Lock`, held while nobody has rung. Not a ``queue.SimpleQueue``:
+    on Python 3.11 its ``get(timeout=...)``, interrupted by a signal near the end of its timeout, goes on to
+    wait forever (its timeout turns negative, which means "no timeout"). A daemon that got SIGTERM there never
+    woke again once the traffic stopped. ``Lock.acquire`` rechecks its deadline after a signal."""
 
     def __init__(self) -> None:
-        self.rings: queue.SimpleQueue[Inbox] = queue.SimpleQueue()
+        self._lock = threading.Lock()
+        self._lock.acquire()
         self.waiting = False  # the hot inbox is blocked on it now (set and cleared on the loop's thread)
+
+    def ring(self) -> None:  # any thread
+        with contextlib.suppress(RuntimeError):  # already rung, not yet answered
+            self._lock.release()
+
+    def wait(self, timeout: float) -> bool:
+        """Until a ring (True; a ring that came before the call counts) or ``timeout`` seconds (False)."""
+        return self._lock.acquire(timeout=timeout)
 
 
 @dataclass
@@ -182,7 +195,7 @@ class Inbox:
         if not was_empty or self.passive:
             return
         if ring:
-            self.bell.rings.put(self)
+            self.bell.ring()
         if self.hot:  # its reader looks at the items before it blocks: it never needs the event loop's wake-up
             return
         with contextlib.suppress(RuntimeError):  # the loop closed during shutdown
@@ -226,12 +239,11 @@ class Inbox:
             try:
                 with self._lock:
                     empty = not self.items
-                rang = bell.rings.get(timeout=left) if empty else self
-            except queue.Empty:
-                rang = None
+                if empty:
+                    bell.wait(left)
             finally:
                 bell.waiting = False
-            if rang is not self:  # a slice ended, or another inbox got a sample: the other tasks' turn
+            if not self.items:  # a slice ended, or another inbox got a sample: the other tasks' turn
                 await asyncio.sleep(0)
         return self.drain()
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import faulthandler
 import gc
 import json
 import logging
@@ -299,10 +300,12 @@ class WakeLatency:
 
 def quit_on_signals() -> None:
     """Until the event loop takes over: SIGTERM/SIGINT during start-up (loading the library) exit 0 as well,
-    and a SIGHUP (a reload asked for too early) does not kill the daemon."""
+    and a SIGHUP (a reload asked for too early) does not kill the daemon. For good: SIGUSR1 writes every
+    Python thread's stack to stderr (a daemon that hangs can be asked where; the lab does before it kills one)."""
     for sig in (signal.SIGTERM, signal.SIGINT):
         signal.signal(sig, lambda *_: sys.exit(0))
     signal.signal(signal.SIGHUP, signal.SIG_IGN)
+    faulthandler.register(signal.SIGUSR1, all_threads=True)
 
 
 class Reload:

@@ -148,6 +148,7 @@ class Processes:
     finite: set[str] = field(default_factory=set)  # children that end by themselves (not daemons)
     pin: bool = False
     plan: dict[str, set[int]] = field(default_factory=dict)
+    hung: set[str] = field(default_factory=set)  # still running after stop()'s grace: killed
 
     def spawn(self, name: str, cmd: list[str]) -> subprocess.Popen:
         self.logs.mkdir(parents=True, exist_ok=True)
@@ -194,7 +195,9 @@ class Processes:
                 if p.poll() is not None and not (n in self.finite and p.returncode == 0)}
 
     def stop(self, grace: float = 5.0) -> dict[str, int]:
-        """SIGTERM everyone, wait up to ``grace``, SIGKILL the rest; the exit codes."""
+        """SIGTERM everyone, wait up to ``grace``, SIGKILL the rest; the exit codes. A daemon still running
+        after ``grace`` is first asked for its threads' stacks (SIGUSR1: ``faulthandler`` writes them to its
+        log), so that its log says where it hung; such daemons are kept in :attr:`hung`."""
         for p in self.procs.values():
             if p.poll() is None:
                 with contextlib.suppress(ProcessLookupError):
@@ -205,9 +208,20 @@ class Processes:
             try:
                 codes[name] = p.wait(max(0.0, end - time.monotonic()))
             except subprocess.TimeoutExpired:
+                self.hung.add(name)
+                with contextlib.suppress(ProcessLookupError):
+                    p.send_signal(signal.SIGUSR1)
+                with contextlib.suppress(subprocess.TimeoutExpired):
+                    p.wait(0.5)
                 p.kill()
                 codes[name] = p.wait()
         return codes
+
+    def explain(self, codes: dict[str, int], lines: int = 40) -> str:
+        """The exit codes, and the end of the log of each child that did not exit 0 (for a failed assertion)."""
+        tails = [f"--- {n} ({'hung, killed' if n in self.hung else f'exit {c}'}):\n{self.log_tail(n, lines)}"
+                 for n, c in codes.items() if c != 0]
+        return "\n".join([str(codes), *tails])
 
     def log_tail(self, name: str, lines: int = 20) -> str:
         path = self.logs / f"{name}.log"

@@ -135,7 +135,7 @@ async def test_a_passive_inbox_wakes_nobody() -> None:
     passive = Inbox(8, loop, bell, passive=True)
     bell.waiting = True
     passive._push(("k", b"x"))
-    assert bell.rings.empty() and not passive._event.is_set()
+    assert not bell.wait(0) and not passive._event.is_set()
     assert passive.drain() == [("k", b"x")]
 
 
@@ -211,3 +211,76 @@ async def test_samples_that_keep_coming_do_not_starve_the_other_tasks() -> None:
         task.cancel()
     assert frames > 100 and called.is_set()
     assert ticks >= 20, ticks  # about 50 when nothing starves it
+
+
+def test_the_doorbell_keeps_a_ring_that_came_first_and_times_out() -> None:
+    import threading
+    import time
+
+    from casecoord.bus import Doorbell
+
+    bell = Doorbell()
+    t0 = time.monotonic()
+    assert not bell.wait(0.02) and time.monotonic() - t0 >= 0.015
+    bell.ring()
+    bell.ring()  # twice before an answer: one wake-up
+    assert bell.wait(1.0) and not bell.wait(0)
+    threading.Timer(0.02, bell.ring).start()
+    assert bell.wait(2.0)
+
+
+CHILD = """
+import asyncio, signal, sys, time
+from casecoord.bus import Doorbell, Inbox
+
+async def main():
+    signal.signal(signal.SIGUSR2, lambda *_: None)
+    hot = Inbox(8, asyncio.get_running_loop(), Doorbell(), hot=True)
+    print("up", flush=True)
+    last = time.monotonic()
+    while True:
+        await hot.get(timeout=0.0005)  # short waits: a signal often lands near the end of one
+        if time.monotonic() - last > 0.05:
+            print("alive", flush=True)
+            last = time.monotonic()
+
+asyncio.run(main())
+"""
+
+
+def test_a_storm_of_signals_never_wedges_the_hot_inbox(tmp_path: Path) -> None:
+    """On Python 3.11 ``queue.SimpleQueue.get(timeout=...)`` waits forever when a signal lands near its
+    deadline; a daemon that got its SIGTERM there never woke again (CI saw robots killed after the grace).
+    The hot inbox must come back from every wait, however many signals arrive."""
+    import os
+    import select
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    child = tmp_path / "child.py"
+    child.write_text(CHILD)
+    root = Path(__file__).resolve().parents[1]
+    p = subprocess.Popen([sys.executable, str(child)], stdout=subprocess.PIPE,
+                         env={**os.environ, "PYTHONPATH": str(root)})
+    out = p.stdout.fileno()
+
+    def alive(within: float) -> bool:
+        """It wrote within ``within`` seconds (what it wrote is read)."""
+        ready, _, _ = select.select([out], [], [], within)
+        return bool(ready) and bool(os.read(out, 1 << 16))
+
+    try:
+        assert alive(20.0)
+        end = time.monotonic() + 3.0
+        while time.monotonic() < end:
+            for _ in range(20):
+                os.kill(p.pid, signal.SIGUSR2)
+                time.sleep(0.0001)
+            alive(0)
+        alive(0)
+        assert alive(2.0) and alive(2.0), "the hot inbox stopped coming back from its waits"
+    finally:
+        p.kill()
+        p.wait()

@@ -60,7 +60,7 @@ def test_a_robot_killed_mid_case_aborts_it_and_rejoins(tmp_path: Path, phase: st
     records = {r[0]: r for r in reports["retriever/1"]["records"]}
     assert records[exec_id][4] == "network" and "robot 2 is gone" in records[exec_id][6]
     assert "robot/2" in reports and reports["again"] > exec_id  # the restarted robot plays cases again
-    assert all(c == 0 for c in codes.values()), codes
+    assert all(c == 0 for c in codes.values()), procs.explain(codes)
 
 
 def test_the_retriever_killed_robots_fall_back_within_a_second_and_resume(tmp_path: Path) -> None:
@@ -101,7 +101,7 @@ def test_the_retriever_killed_robots_fall_back_within_a_second_and_resume(tmp_pa
         assert ends and ends[-1][2] == "network", reports[f"robot/{r}"]["outcomes"]
         assert ends[-1][4] - t_kill <= 1.0, f"robot {r} fell back {ends[-1][4] - t_kill:.2f} s (sim) after"
     assert reports["again"] >= 1  # a new coordinator, new cases
-    assert all(c == 0 for c in codes.values()), codes
+    assert all(c == 0 for c in codes.values()), procs.explain(codes)
 
 
 def test_fieldsim_restarted_is_a_new_game_for_everyone(tmp_path: Path) -> None:
@@ -124,7 +124,7 @@ def test_fieldsim_restarted_is_a_new_game_for_everyone(tmp_path: Path) -> None:
         codes = procs.stop()
     for name in ("robotd.1", "robotd.2", "retrieverd"):
         assert "clock went back" in procs.log_tail(name, 400), procs.log_tail(name)
-    assert all(c == 0 for c in codes.values()), codes
+    assert all(c == 0 for c in codes.values()), procs.explain(codes)
 
 
 def free_port() -> int:
@@ -200,4 +200,4 @@ def test_a_router_restart_is_not_a_robot_loss(tmp_path: Path) -> None:
     assert "robot gone" not in procs.log_tail("retrieverd", 400), procs.log_tail("retrieverd")
     for r in ("robotd.1", "robotd.2"):
         assert "coordinator gone" not in procs.log_tail(r, 400), procs.log_tail(r)
-    assert all(c == 0 for c in codes.values()), codes
+    assert all(c == 0 for c in codes.values()), procs.explain(codes)

@@ -32,9 +32,15 @@ pytestmark = pytest.mark.timeout(180)
 
 def short_dir(tmp_path: Path) -> Path:
     """Unix socket paths are limited to 107 bytes; pytest's tmp paths can be long."""
+    import atexit
+    import shutil
     import tempfile
 
-    return Path(tempfile.mkdtemp(prefix="cc-", dir="/tmp")) if len(str(tmp_path)) > 60 else tmp_path
+    if len(str(tmp_path)) <= 60:
+        return tmp_path
+    path = tempfile.mkdtemp(prefix="cc-", dir="/tmp")
+    atexit.register(shutil.rmtree, path, ignore_errors=True)  # pytest keeps its own tmp dirs, not this one
+    return Path(path)
 
 
 def a_team(tmp_path: Path, **team: object) -> tuple[Path, str, Path, bytes | None, Processes]:
@@ -189,7 +195,7 @@ def test_a_robot_refuses_a_coordinator_with_another_library(tmp_path: Path) -> N
     assert abort.origin == "2"
     log = procs.log_tail("robotd.2", 400)
     assert "assignment refused" in log and "why=digest" in log
-    assert all(c == 0 for c in codes.values()), codes
+    assert all(c == 0 for c in codes.values()), procs.explain(codes)
 
 
 def test_casecoord_up_runs_the_team_and_stops_it(tmp_path: Path) -> None:

@@ -18,6 +18,7 @@ from casecoord.team import COORDINATOR, protocol_settings
 from lab.game import play
 from lab.intruder import FORGED_SEQ
 from lab.processes import play_zenoh
+from tests.test_daemons import short_dir
 
 ROOT = Path(__file__).resolve().parent.parent
 pytestmark = pytest.mark.timeout(240)
@@ -42,9 +43,7 @@ def test_an_intruder_is_refused_every_time_and_changes_nothing(tmp_path: Path) -
         return {"intruder": [sys.executable, "-m", "lab.cli", "intrude", "--config", str(config), "--from", "5",
                              "--until", "90", "--json", str(out)]}
 
-    import tempfile
-
-    work = Path(tempfile.mkdtemp(prefix="cc-", dir="/tmp"))
+    work = short_dir(tmp_path)
     z = play_zenoh(FieldConfig(), "cbr", minutes, 1, messaging, coord=coord, workdir=work, extra=intruder)
     attack = json.loads(out.read_text())
     kinds = attack["by_kind"]

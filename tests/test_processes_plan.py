@@ -1,4 +1,5 @@
-"""Where the lab puts a one-host team's daemons (lab.processes.cpu_plan), and that it does."""
+"""Where the lab puts a one-host team's daemons (lab.processes.cpu_plan), and that it does; what it does with a
+daemon that will not stop."""
 
 from __future__ import annotations
 
@@ -43,3 +44,21 @@ def test_the_children_run_where_the_plan_says(tmp_path: Path) -> None:
         assert os.sched_getaffinity(unpinned.procs["fieldsim"].pid) == os.sched_getaffinity(0)
     finally:
         unpinned.stop()
+
+
+def test_a_child_that_does_not_stop_leaves_its_stacks_in_its_log(tmp_path: Path) -> None:
+    procs = Processes(tmp_path)
+    stuck = [sys.executable, "-c", "import signal, time\nfrom casecoord.daemon import quit_on_signals\n"
+             "quit_on_signals()\nsignal.signal(signal.SIGTERM, signal.SIG_IGN)\nprint('up', flush=True)\n"
+             "def wedged():\n    time.sleep(60)\nwedged()"]
+    procs.start({"robotd.1": stuck, "robotd.2": [sys.executable, "-c", "import time; time.sleep(60)"]})
+    try:
+        end = time.monotonic() + 20
+        while "up" not in procs.log_tail("robotd.1") and time.monotonic() < end:
+            time.sleep(0.05)
+    finally:
+        codes = procs.stop(grace=1.0)
+    assert codes == {"robotd.1": -9, "robotd.2": -15} and procs.hung == {"robotd.1"}
+    why = procs.explain(codes)
+    assert "robotd.1 (hung, killed)" in why and "robotd.2 (exit -15)" in why
+    assert "most recent call first" in why and "in wedged" in why  # where it hung

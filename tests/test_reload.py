@@ -88,4 +88,4 @@ def test_sighup_reloads_the_library_and_refuses_a_broken_one(tmp_path: Path) -> 
         log = procs.log_tail(name, 400)
         assert "broken.yaml" in log and "case library reloaded" in log, log
         assert "assignment refused" not in log  # everyone switched together: no digest mismatch
-    assert all(c == 0 for c in codes.values()), codes
+    assert all(c == 0 for c in codes.values()), procs.explain(codes)

@@ -105,4 +105,4 @@ def test_a_team_over_mutual_tls_and_nobody_publishes_as_another(tmp_path: Path) 
     assert len(got) >= 3  # its own get through (a busy router may drop one: best effort, like any put)
     assert tokens == [], tokens
     assert not let_in, "a certificate from another CA was let in"
-    assert all(c == 0 for c in codes.values()), codes
+    assert all(c == 0 for c in codes.values()), procs.explain(codes)
