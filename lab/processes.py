@@ -528,6 +528,8 @@ def up(args: Any) -> int:
             codes = procs.stop()
             await bus.close()
         print(("\n" if tty and code == 0 else "") + "stopped: " + ", ".join(f"{n} {c}" for n, c in codes.items()))
+        for n in sorted(procs.hung):
+            print(f"{n} did not stop within 5 s and was killed; its threads' stacks are in {procs.logs / n}.log")
         return code if all(c == 0 for c in codes.values()) else 1
 
     return asyncio.run(main())
