@@ -1,11 +1,12 @@
 """The messaging floor of a lockstep frame: the daemons' exchange with no work in it.
 
 Four processes over :mod:`casecoord.bus`, configured as the daemons are (Zenoh peers over loopback TCP that find
-each other through this process, the same hot inboxes and Zenoh threads): a field that puts two perceptions
-per frame (one read by robot 1 and the retriever, one by robot 2) and waits for three answers, two robots that
-answer with a command, and a retriever that answers on ``sync``. Payloads have the sizes of the real ones. No
-physics, no brains, no signing: what is left is what Zenoh and the asyncio bridge cost on this machine, the
-ceiling of any daemon over this bus. ``bench/daemons.py`` runs it as its peer.
+each other through this process, the same handlers on Zenoh's callback threads, the same Zenoh threads): a field
+that puts two perceptions per frame (one read by robot 1 and the retriever, one by robot 2) and, on the third
+answer, puts the next frame's; two robots that answer with a command, and a retriever that answers on
+``sync``. Payloads have the sizes of the real ones. No physics, no brains, no signing: what is left is what
+Zenoh and the handlers cost on this machine, the ceiling of any daemon over this bus. ``bench/daemons.py`` runs
+it as its peer.
 
 Prints a table and, with ``--json``, one JSON object of the figures as the last line.
 """
@@ -14,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import contextlib
 import json
 import subprocess
 import sys
@@ -39,35 +41,53 @@ def _config(endpoint: str) -> BusConfig:
 
 
 async def _field(bus: Bus, frames: int, warmup: int, low_latency: bool) -> dict:
-    answers = bus.subscribe(KEYS.command("*"), hot=True)
-    bus.subscribe(KEYS.sync("*"), inbox=answers)
     wake = WakeLatency(Log("floor", "text", "warning"))
+    pad = bytes(PERCEPTION_BYTES - 8)
+    loop = asyncio.get_running_loop()
+    done = asyncio.Event()
+    state = {"frame": 0, "got": set(), "t0": 0.0, "wall": 0.0}
+
+    def publish() -> None:
+        tag = state["frame"].to_bytes(8, "little")
+        bus.put(KEYS.perception("1"), tag + pad)
+        bus.put(KEYS.perception("2"), tag + pad)
+
+    def answer(key: str, data: bytes) -> None:  # Zenoh's thread, under the bus's lock
+        if int.from_bytes(data[:8], "little") != state["frame"] or state["wall"]:
+            return
+        state["got"].add(key)
+        if len(state["got"]) < 3:
+            return
+        state["got"] = set()
+        state["frame"] += 1
+        if state["frame"] == warmup:
+            state["t0"] = time.perf_counter()
+        if state["frame"] == warmup + frames:
+            state["wall"] = time.perf_counter() - state["t0"]
+            loop.call_soon_threadsafe(done.set)
+            return
+        publish()
+
+    bus.handle(KEYS.command("*"), answer)
+    bus.handle(KEYS.sync("*"), answer)
     if low_latency:
         wake.hold()
-    pad = bytes(PERCEPTION_BYTES - 8)
-    t0 = 0.0
-    frame = 0
     try:
-        while frame < warmup + frames:
-            if frame == warmup:
-                t0 = time.perf_counter()
-            tag = frame.to_bytes(8, "little")
-            bus.put(KEYS.perception("1"), tag + pad)
-            bus.put(KEYS.perception("2"), tag + pad)
-            got: set[str] = set()
-            end = time.monotonic() + (30.0 if frame < warmup else 2.0)  # the first frames wait for the peers
-            while len(got) < 3 and time.monotonic() < end:
-                got |= {k for k, d in await answers.get(timeout=0.05) if d[:8] == tag}
-            if len(got) < 3:
-                if frame >= warmup:
-                    raise RuntimeError(f"frame {frame}: answers from {sorted(got)} only")
-                continue  # a peer is not there yet: this frame again
-            frame += 1
-        wall = time.perf_counter() - t0
+        end = time.monotonic() + 30.0
+        while not done.is_set():  # the first frame again until every peer is there and answers
+            with bus.lock:
+                if state["frame"] == 0:
+                    state["got"] = set()
+                    publish()
+            with contextlib.suppress(TimeoutError):
+                await asyncio.wait_for(done.wait(), 0.2 if state["frame"] == 0 else 5.0)
+            if time.monotonic() > end + 300 or (state["frame"] == 0 and time.monotonic() > end):
+                raise RuntimeError(f"frame {state['frame']}: the peers did not answer")
     finally:
         wake.release()
         for rid in ("1", "2"):
             bus.put(KEYS.perception(rid), END)
+    wall = state["wall"]
     return {"frames": frames, "wall_s": round(wall, 3), "frames_per_s": round(frames / wall, 1),
             "realtime_factor": round(frames / wall / 30, 1), "low_latency": wake.taken}
 
@@ -75,14 +95,19 @@ async def _field(bus: Bus, frames: int, warmup: int, low_latency: bool) -> dict:
 async def _participant(bus: Bus, role: str) -> None:
     reads = KEYS.perception("2" if role == "robot2" else "1")
     answer = {"robot1": KEYS.command("1"), "robot2": KEYS.command("2"), "retriever": KEYS.sync("retriever")}[role]
-    inbox = bus.subscribe(reads, hot=True)
     pad = bytes(COMMAND_BYTES - 8) if role != "retriever" else b""
-    end = time.monotonic() + 600
-    while time.monotonic() < end:
-        for _, data in await inbox.get(timeout=1.0):
-            if data[:8] == END:
-                return
-            bus.put(answer, data[:8] + pad)
+    loop = asyncio.get_running_loop()
+    ended = asyncio.Event()
+
+    def perceive(key: str, data: bytes) -> None:  # Zenoh's thread, under the bus's lock
+        if data[:8] == END:
+            loop.call_soon_threadsafe(ended.set)
+            return
+        bus.put(answer, data[:8] + pad)
+
+    bus.handle(reads, perceive)
+    with contextlib.suppress(TimeoutError):
+        await asyncio.wait_for(ended.wait(), 600)
 
 
 async def _role(role: str, endpoint: str, frames: int, warmup: int, low_latency: bool) -> None:

@@ -5,13 +5,15 @@
 * :class:`Bus`: publishers, subscribers that feed bounded :class:`Inbox` es (the Zenoh callback thread only
   appends and wakes the event loop when the inbox goes from empty to non-empty), liveliness tokens and watchers,
   and a close with a timeout (run in a thread: ``close()`` can block under loss).
-* A daemon's *hot* inbox (its frames: ``subscribe(..., hot=True)``) is waited for on the loop's thread itself,
-  blocked on a :class:`Doorbell` in slices of at most :data:`SLICE` seconds: the callback thread wakes it
-  directly, without the event loop's self-pipe, poll and task hand-off. The other tasks run at every call, between
-  slices, and whenever another inbox of the bus gets a sample.
+* A daemon's *frames* (``Bus.handle``): a handler that runs on the Zenoh callback thread itself, under the bus's
+  :attr:`Bus.lock`, so a perception is stepped and answered without waking the event loop's thread at all. The
+  daemon's loop takes the same lock whenever it touches what the handlers touch (its sans-IO core). The handler's
+  subscription takes remote samples only: a put made under the lock never waits for a callback of its own
+  session that waits for the lock (Zenoh's callback channel is bounded, and a full one blocks the put).
 * :class:`Keys`: every key expression of a team. One writer per key.
 
-Everything Zenoh does on its own threads stays in this module; the daemons only ever see asyncio.
+Zenoh's threads stay in this module: the daemons see asyncio, and handlers that are plain functions called
+under a lock.
 """
 
 from __future__ import annotations
@@ -21,7 +23,6 @@ import contextlib
 import json
 import os
 import threading
-import time
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -136,51 +137,21 @@ class Keys:
         return key.rsplit("/", 1)[-1]
 
 
-SLICE = 0.005  # the longest a hot inbox blocks the loop's thread before the other tasks get a turn
-
-
-class Doorbell:
-    """What the hot inbox of a bus waits on while it blocks the loop's thread: every inbox of the bus rings it
-    when it goes from empty to non-empty during such a wait.
-
-    A binary semaphore on a :class:`threading.Lock`, held while nobody has rung. Not a ``queue.SimpleQueue``:
-    on Python 3.11 its ``get(timeout=...)``, interrupted by a signal near the end of its timeout, goes on to
-    wait forever (its timeout turns negative, which means "no timeout"). A daemon that got SIGTERM there never
-    woke again once the traffic stopped. ``Lock.acquire`` rechecks its deadline after a signal."""
-
-    def __init__(self) -> None:
-        self._lock = threading.Lock()
-        self._lock.acquire()
-        self.waiting = False  # the hot inbox is blocked on it now (set and cleared on the loop's thread)
-
-    def ring(self) -> None:  # any thread
-        with contextlib.suppress(RuntimeError):  # already rung, not yet answered
-            self._lock.release()
-
-    def wait(self, timeout: float) -> bool:
-        """Until a ring (True; a ring that came before the call counts) or ``timeout`` seconds (False)."""
-        return self._lock.acquire(timeout=timeout)
-
-
 @dataclass
 class Inbox:
-    """Samples ``(key, payload)`` from a subscriber, bounded; :meth:`get` waits on the event loop, or, for the
-    ``hot`` inbox, blocks the loop's thread on the ``bell`` in short slices. A ``passive`` inbox wakes nobody:
-    it is only drained."""
+    """Samples ``(key, payload)`` from a subscriber, bounded; :meth:`get` waits on the event loop. A ``passive``
+    inbox wakes nobody: it is only drained (a daemon's frame handler reads it)."""
 
     maxlen: int
     loop: asyncio.AbstractEventLoop
-    bell: Doorbell | None = None
-    hot: bool = False
     passive: bool = False
     items: deque[tuple[str, bytes]] = field(init=False)
     overflow: int = 0
     _event: asyncio.Event = field(init=False)
     _lock: threading.Lock = field(default_factory=threading.Lock, init=False)
+    _woken: bool = field(default=False, init=False)
 
     def __post_init__(self) -> None:
-        if self.hot and self.bell is None:
-            raise ValueError("a hot inbox needs its bus's doorbell")
         self.items = deque()
         self._event = asyncio.Event()
 
@@ -191,15 +162,17 @@ class Inbox:
                 self.items.popleft()
                 self.overflow += 1
             self.items.append(item)
-            ring = was_empty and self.bell is not None and self.bell.waiting
-        if not was_empty or self.passive:
-            return
-        if ring:
-            self.bell.ring()
-        if self.hot:  # its reader looks at the items before it blocks: it never needs the event loop's wake-up
-            return
+        if was_empty and not self.passive:
+            self._set()
+
+    def _set(self) -> None:
         with contextlib.suppress(RuntimeError):  # the loop closed during shutdown
             self.loop.call_soon_threadsafe(self._event.set)
+
+    def wake(self) -> None:
+        """End a :meth:`get` that waits now (or the next one) with what there is, perhaps nothing; any thread."""
+        self._woken = True
+        self._set()
 
     def drain(self) -> list[tuple[str, bytes]]:
         with self._lock:
@@ -209,50 +182,25 @@ class Inbox:
         return out
 
     async def get(self, timeout: float | None = None) -> list[tuple[str, bytes]]:
-        """Everything waiting, after waiting for at least one sample (empty on timeout)."""
-        if self.hot:
-            return await self._get_blocking(timeout)
-        if not self.items:
+        """Everything waiting, after waiting for at least one sample or a :meth:`wake` (empty on timeout)."""
+        if not self.items and not self._woken:
             try:
                 async with asyncio.timeout(timeout):  # cheaper than wait_for, which makes a task per call
-                    while not self.items:  # a wake-up for samples an earlier drain already took: wait on
+                    while not self.items and not self._woken:  # a wake-up for samples an earlier drain took
                         self._event.clear()  # (set only on this thread, by call_soon_threadsafe: no race)
                         await self._event.wait()
             except TimeoutError:
                 return []
-        return self.drain()
-
-    async def _get_blocking(self, timeout: float | None) -> list[tuple[str, bytes]]:
-        loop, bell = self.loop, self.bell
-        end = None if timeout is None else time.monotonic() + timeout
-        # the other tasks' turn first, on every call: samples that keep coming (a lockstep game) must not starve
-        # the signal handlers, timers and watchers, which run only when this task yields
-        await asyncio.sleep(0)
-        while not self.items:
-            if getattr(loop, "_ready", None):  # other tasks are ready to run (the standard loop says): let them
-                await asyncio.sleep(0)
-                continue
-            left = SLICE if end is None else min(SLICE, end - time.monotonic())
-            if left <= 0:
-                return []
-            bell.waiting = True
-            try:
-                with self._lock:
-                    empty = not self.items
-                if empty:
-                    bell.wait(left)
-            finally:
-                bell.waiting = False
-            if not self.items:  # a slice ended, or another inbox got a sample: the other tasks' turn
-                await asyncio.sleep(0)
+        self._woken = False
         return self.drain()
 
 
+Handler = Callable[[str, bytes], None]  # (key, payload), on Zenoh's callback thread, under Bus.lock
 SendHook = Callable[[str, bytes], bool]  # (key, payload) -> False drops the put (fault injection)
 
 
 class Bus:
-    """One daemon's Zenoh session, used from the event loop's thread."""
+    """One daemon's Zenoh session, used from the event loop's thread and from its handlers (:meth:`handle`)."""
 
     def __init__(self, config: BusConfig, send_hook: SendHook | None = None, identity: str | None = None,
                  acl: dict[str, Any] | None = None) -> None:
@@ -263,8 +211,11 @@ class Bus:
         self._loop: asyncio.AbstractEventLoop | None = None
         self._publishers: dict[str, Any] = {}
         self._declared: list[Any] = []
-        self.bell = Doorbell()
-        self._hot: Inbox | None = None
+        self.lock = threading.Lock()  # held while a handler runs; the daemon takes it to touch the same state
+        self._closing = False
+        self._declaring = threading.Lock()
+        self.on_handler_error: Callable[[str, BaseException], None] | None = None
+        self.handler_errors = 0
         self.sent = 0
         self.sent_bytes = 0
         self.dropped = 0
@@ -297,7 +248,10 @@ class Bus:
             return
         pub = self._publishers.get(key)
         if pub is None:
-            pub = self._publishers[key] = self.session.declare_publisher(key, express=self.config.express)
+            with self._declaring:  # a handler's thread and the loop's may both put first on a key
+                pub = self._publishers.get(key)
+                if pub is None:
+                    pub = self._publishers[key] = self.session.declare_publisher(key, express=self.config.express)
         pub.put(payload)
         self.sent += 1
         self.sent_bytes += len(payload)
@@ -305,22 +259,39 @@ class Bus:
     def put_json(self, key: str, value: Any) -> None:
         self.put(key, json.dumps(value, separators=(",", ":")).encode())
 
-    def subscribe(self, key: str, maxlen: int | None = None, inbox: Inbox | None = None, hot: bool = False,
+    def subscribe(self, key: str, maxlen: int | None = None, inbox: Inbox | None = None,
                   passive: bool = False) -> Inbox:
-        """Samples of ``key`` into a new inbox (or into ``inbox``, shared with other subscriptions); ``hot``: the
-        daemon's frames (one per bus), waited for on the loop's thread; ``passive``: only ever drained."""
+        """Samples of ``key`` into a new inbox (or into ``inbox``, shared with other subscriptions); ``passive``:
+        only ever drained."""
         if inbox is None:
-            if hot and self._hot is not None:
-                raise ValueError("a bus has one hot inbox")
-            inbox = Inbox(maxlen or self.config.inbox, self._loop, self.bell, hot, passive)
-            if hot:
-                self._hot = inbox
+            inbox = Inbox(maxlen or self.config.inbox, self._loop, passive)
 
         def on_sample(sample: Any) -> None:
             inbox._push((str(sample.key_expr), sample.payload.to_bytes()))
 
         self._declared.append(self.session.declare_subscriber(key, on_sample))
         return inbox
+
+    def handle(self, key: str, handler: Handler) -> None:
+        """``handler(key, payload)`` for every sample of ``key`` from another session, on Zenoh's callback thread,
+        under :attr:`lock`; never once :meth:`close` began. What it raises is counted in :attr:`handler_errors`
+        and given to :attr:`on_handler_error`; it never reaches Zenoh."""
+        lock = self.lock
+
+        def on_sample(sample: Any) -> None:
+            k, data = str(sample.key_expr), sample.payload.to_bytes()
+            with lock:
+                if self._closing:
+                    return
+                try:
+                    handler(k, data)
+                except Exception as exc:
+                    self.handler_errors += 1
+                    if self.on_handler_error is not None:
+                        with contextlib.suppress(Exception):
+                            self.on_handler_error(k, exc)
+
+        self._declared.append(self.session.declare_subscriber(key, on_sample, allowed_origin=zenoh.Locality.REMOTE))
 
     def token(self, key: str) -> Any:
         tok = self.session.liveliness().declare_token(key)
@@ -330,7 +301,7 @@ class Bus:
     def watch(self, key: str, inbox: Inbox | None = None) -> Inbox:
         """Liveliness changes under ``key`` as ``(key, b"+")`` (alive, also for tokens that already exist) and
         ``(key, b"-")`` (gone)."""
-        inbox = inbox or Inbox(self.config.inbox, self._loop, self.bell)
+        inbox = inbox or Inbox(self.config.inbox, self._loop)
 
         def on_sample(sample: Any) -> None:
             inbox._push((str(sample.key_expr), b"+" if sample.kind == zenoh.SampleKind.PUT else b"-"))
@@ -343,6 +314,8 @@ class Bus:
         False when the close did not finish in time (it goes on in a daemon thread; exit with ``os._exit``)."""
         if self.session is None:
             return True
+        with self.lock:  # a handler that runs now finishes first; none runs after
+            self._closing = True
         session, declared = self.session, self._declared
         self.session, self._declared = None, []
 

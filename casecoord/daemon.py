@@ -210,10 +210,13 @@ class Node:
     async def follow(self, tokens: Any, handle: Callable[[list[tuple[str, bytes]], bool], None],
                      throttle: Throttle) -> None:
         """Liveliness changes as they come (and every 50 ms, for debounce timers) into ``handle(samples,
-        connected)``; a fault in it is logged, and the watch goes on."""
+        connected)``, under the bus's lock (the handlers' state); a fault in it is logged, and the watch goes on."""
         while True:
             try:
-                handle(await tokens.get(timeout=0.05), self.bus.connected())
+                samples = await tokens.get(timeout=0.05)
+                connected = self.bus.connected()
+                with self.bus.lock:
+                    handle(samples, connected)
             except Exception as exc:
                 throttle.warn("liveliness handling failed", error=f"{type(exc).__name__}: {exc}"[:200])
 

@@ -7,7 +7,11 @@ Each frame it publishes every robot's perception on ``perception/<id>`` and take
 * Lockstep (like rcssserver's synch mode): a frame advances only once every registered participant answered
   the previous one. The participants are the robots and the retriever whose liveliness tokens are alive. A robot
   answers with its command, the retriever on ``sync/retriever``. A participant silent for ``answer_timeout``
-  is skipped for that frame, and a robot without a command stands. So games run as fast as the processes allow.
+  is skipped for that frame, and a robot without a command stands. So games run as fast as the processes allow:
+  the answer that completes a frame steps the world and puts the next frame's perceptions at once, on Zenoh's
+  callback thread (:meth:`casecoord.bus.Bus.handle`, under the bus's lock). The event loop takes over whenever
+  the next frame cannot follow at once (a pause, a trial's end, the game's end, a reload, nobody up), and it
+  watches the deadline and the participants' tokens.
 * Real time: frames are paced by the wall clock times ``--speed``; the latest command of each robot applies,
   and a robot silent for half a second stands.
 
@@ -77,6 +81,16 @@ class FieldDaemon:
         self._due = 0.0  # real time: when the next frame is due (perf_counter)
         self._sync_key = self.keys.sync("retriever")
         self.wake = WakeLatency(log)
+        # lockstep: the frame whose perceptions are out (None: none is), who was up for it, who answered, and how
+        self.open_frame: int | None = None
+        self.expected: set[str] = set()
+        self.answered: set[str] = set()
+        self.cmds: dict[str, Command] = {}
+        self.deadline = 0.0
+        self.stopping = False
+        self._latest: dict[str, Command] = {}  # real time: each robot's newest command since the last frame
+        self._t0 = 0.0
+        self._events: Inbox | None = None  # the loop's: control ops and tokens; woken when a frame cannot follow
 
     def report(self) -> dict:
         own = self.sim.referee.counts["own"]
@@ -99,7 +113,7 @@ class FieldDaemon:
                 self.alive.discard(who)
             self.log.info("participant " + ("up" if change == b"+" else "gone"), who=who)
 
-    def _control(self, samples: list[tuple[str, bytes]], answers: Inbox | None = None) -> None:
+    def _control(self, samples: list[tuple[str, bytes]]) -> None:
         for op in control_ops(samples, self.throttle, self.trials, "fieldsim", self.node.control_auth,
                               self.node.control_rejected):
             kind = op["op"]
@@ -109,8 +123,8 @@ class FieldDaemon:
                 except ValueError as exc:  # placements that are not this team's
                     self.throttle.warn("control message rejected", why=str(exc)[:120])
                     continue
-                if answers is not None:
-                    answers.drain()  # the last trial's late answers
+                self.open_frame = None  # the last trial's late answers find no frame to join
+                self._latest.clear()
             elif kind == "run" and self.trials:
                 self.paused = False
             elif kind == "pause" and self.trials:
@@ -185,87 +199,163 @@ class FieldDaemon:
     def _done(self) -> bool:
         return self.minutes is not None and self.sim.t >= self.minutes * 60 - 1e-9
 
-    async def _wait_start(self, watch, control, stop: asyncio.Event) -> None:
+    async def _wait_start(self, events: Inbox, stop: asyncio.Event) -> None:
         want = {*self.robots, "retriever"}
         end = time.monotonic() + self.team.file.sim.start_timeout
         while not stop.is_set() and not want <= self.alive and time.monotonic() < end:
-            self._liveliness(await watch.get(timeout=0.1))
-            self._control(control.drain())
+            samples = await events.get(timeout=0.1)
+            with self.node.bus.lock:
+                self._take(samples)
         if not want <= self.alive:
             self.log.warning("starting without every participant", missing=",".join(sorted(want - self.alive)))
 
-    async def _frame(self, answers: Inbox, watch: Inbox, stop: asyncio.Event) -> None:
-        """Publish one frame's perceptions, gather the answers (lockstep) or pace (real time), step."""
-        if self.lockstep and not self.alive:  # nobody to wait for: the world waits too (and signals get through)
-            self.throttle.warn("lockstep: no participant is up, the simulation waits")
-            self._liveliness(await watch.get(timeout=0.1))
+    # --- lockstep: the frames -----------------------------------------------------------------------------
+
+    def _answer(self, key: str, data: bytes) -> None:
+        """An answer (Zenoh's thread, under the bus's lock). In lockstep the one that completes the frame steps
+        the world and opens the next; in real time each robot's newest command waits for the next frame."""
+        if not self.lockstep:
+            self._latest.update(self._commands([(key, data)], None)[0])
             return
-        frame = self._publish()
-        if self.lockstep:
-            cmds, answered = {}, set()
-            expected = set(self.alive)  # who was there for this frame's perceptions (a newcomer joins the next)
-            deadline = time.monotonic() + self.team.file.sim.answer_timeout
-            while not (expected & self.alive) <= answered and not stop.is_set():
-                left = deadline - time.monotonic()
-                if left <= 0:
-                    missing = (expected & self.alive) - answered
-                    self.skipped += len(missing)
-                    self.throttle.warn("participants did not answer the frame", missing=",".join(sorted(missing)),
-                                       frame=frame)
-                    break
-                got, who = self._commands(await answers.get(timeout=min(left, 0.1)), frame)
-                cmds.update(got)
-                answered |= who
-                self._liveliness(watch.drain())
-        else:
-            now = time.perf_counter()
-            self._due = max(self._due, now - 0.25) + self.team.field.sim.dt / self.speed  # late: no catching up
-            await asyncio.sleep(max(0.0, self._due - now))
-            cmds, _ = self._commands(answers.drain(), None)
-        self._apply(cmds, time.monotonic())
+        if self.open_frame is None:  # paused, or between trials: a late answer
+            return
+        got, who = self._commands([(key, data)], self.open_frame)
+        self.cmds.update(got)
+        self.answered |= who
+        if self._complete():
+            self._close_frame()
+
+    def _complete(self) -> bool:
+        return (self.expected & self.alive) <= self.answered
+
+    def _open_frame(self) -> None:
+        """Put this frame's perceptions; its answers are awaited from those up now (a newcomer joins the next)."""
+        self.cmds, self.answered = {}, set()
+        self.expected = set(self.alive)
+        self.deadline = time.monotonic() + self.team.file.sim.answer_timeout
+        self.open_frame = self._publish()
+
+    def _close_frame(self) -> None:
+        """Step the world with the answers; open the next frame at once when nothing stands in the way, else wake
+        the loop."""
+        self.open_frame = None
+        self._apply(self.cmds, time.monotonic())
+        self.wall = time.perf_counter() - self._t0
+        if self._may_follow():
+            self._open_frame()
+        elif self._events is not None:
+            self._events.wake()
+
+    def _may_follow(self) -> bool:
+        return not (self.stopping or self.paused or self.finished or self._done() or self.reload.pending is not None
+                    or not self.alive or (self.trials and self.sim.t >= self.limit - 1e-9))
+
+    def _overdue(self) -> None:
+        """The loop's watch over the open frame: a participant whose token vanished is not waited for, and one
+        silent past the deadline is skipped."""
+        if self._complete():
+            self._close_frame()
+        elif time.monotonic() >= self.deadline:
+            missing = (self.expected & self.alive) - self.answered
+            self.skipped += len(missing)
+            self.throttle.warn("participants did not answer the frame", missing=",".join(sorted(missing)),
+                               frame=self.open_frame)
+            self._close_frame()
+
+    def _between_frames(self) -> bool:
+        """What the loop does when no frame is open: the trial's and the game's end, a reload; True when the next
+        frame may open."""
+        keys, bus = self.keys, self.node.bus
+        if self.reload.pending is not None:
+            self.team = self.node.team = self.reload.done()
+        if self.paused or self.finished:
+            return False
+        if self.trials and self.sim.t >= self.limit - 1e-9:  # the trial ran out of time
+            self.paused = True
+            bus.put_json(keys.report("fieldsim", IDENT), {**self.report(), "request": f"{self.trial}:limit"})
+            return False
+        if self._done():
+            self.finished, self.paused = True, True
+            self.wake.release()
+            bus.put_json(keys.report("fieldsim", IDENT), {**self.report(), "request": None})
+            self.log.info("finished", t=round(self.sim.t, 1), wall_s=round(self.wall, 2),
+                          realtime_factor=round(self.sim.t / max(self.wall, 1e-9), 1))
+            return False
+        if self.lockstep and not self.alive:  # nobody to wait for: the world waits too
+            self.throttle.warn("lockstep: no participant is up, the simulation waits")
+            return False
+        return True
+
+    async def _realtime_frame(self, stop: asyncio.Event) -> None:
+        """Publish a frame, wait for its time (wall clock x speed), step with each robot's newest command."""
+        lock = self.node.bus.lock
+        with lock:
+            self._publish()
+        now = time.perf_counter()
+        self._due = max(self._due, now - 0.25) + self.team.field.sim.dt / self.speed  # late: no catching up
+        await asyncio.sleep(max(0.0, self._due - now))
+        with lock:
+            cmds, self._latest = self._latest, {}
+            self._apply(cmds, time.monotonic())
+            self.wall = time.perf_counter() - self._t0
 
     async def main(self, stop: asyncio.Event) -> None:
         node, keys, bus = self.node, self.keys, self.node.bus
         await node.join()
-        answers = bus.subscribe(keys.command("*"), maxlen=4096, hot=True)
-        bus.subscribe(keys.sync("*"), inbox=answers)
-        control = bus.subscribe(keys.control)
-        watch = bus.watch(keys.alive("robot", "*"))
-        bus.watch(keys.alive("retriever", "*"), inbox=watch)
+        bus.on_handler_error = self._handler_error
+        bus.handle(keys.command("*"), self._answer)
+        bus.handle(keys.sync("*"), self._answer)
+        events = self._events = bus.subscribe(keys.control)  # control ops and tokens, told apart by their keys
+        bus.watch(keys.alive("robot", "*"), inbox=events)
+        bus.watch(keys.alive("retriever", "*"), inbox=events)
         node.announce()
         beat = asyncio.create_task(node.heartbeat())
+        lock = bus.lock
         try:
             if not self.trials:
-                await self._wait_start(watch, control, stop)
+                await self._wait_start(events, stop)
             if self.lockstep and self.team.file.sim.low_latency:
                 self.wake.hold()
-            t0 = time.perf_counter()
+            self._t0 = time.perf_counter()
             while not stop.is_set():
-                if self.reload.pending is not None:
-                    self.team = self.node.team = self.reload.done()
-                self._liveliness(watch.drain())
-                self._control(control.drain(), answers)
-                if self.paused:
-                    self._control(await control.get(timeout=0.2), answers)
+                if not self.lockstep:
+                    with lock:
+                        self._take(events.drain())
+                        go = self._between_frames()
+                    if go:
+                        await self._realtime_frame(stop)
+                    else:
+                        samples = await events.get(timeout=0.2)
+                        with lock:
+                            self._take(samples)
                     continue
-                if self.trials and self.sim.t >= self.limit - 1e-9:  # the trial ran out of time
-                    self.paused = True
-                    bus.put_json(keys.report("fieldsim", IDENT), {**self.report(), "request": f"{self.trial}:limit"})
-                    continue
-                if self._done():
-                    self.finished, self.paused = True, True
-                    self.wake.release()
-                    bus.put_json(keys.report("fieldsim", IDENT), {**self.report(), "request": None})
-                    self.log.info("finished", t=round(self.sim.t, 1), wall_s=round(self.wall, 2),
-                                  realtime_factor=round(self.sim.t / max(self.wall, 1e-9), 1))
-                    continue
-                await self._frame(answers, watch, stop)
-                self.wall = time.perf_counter() - t0
+                with lock:
+                    if self.open_frame is not None:
+                        self._overdue()
+                    elif self._between_frames():
+                        self._open_frame()
+                    left = self.deadline - time.monotonic() if self.open_frame is not None else 0.2
+                samples = await events.get(timeout=min(max(left, 0.001), 0.2))
+                with lock:
+                    self._take(samples)
         finally:
+            with lock:
+                self.stopping = True
+                self.open_frame = None
             self.wake.release()
             beat.cancel()
             await node.leave()
             self.log.info("stopped", frames=self.sim.world.frame)
+
+    def _take(self, samples: list[tuple[str, bytes]]) -> None:
+        """The loop's samples: control ops and the participants' tokens (under the bus's lock)."""
+        control = self.keys.control
+        self._liveliness([s for s in samples if s[0] != control])
+        self._control([s for s in samples if s[0] == control])
+
+    def _handler_error(self, key: str, exc: BaseException) -> None:
+        self.rejected += 1
+        self.throttle.warn("answer handling failed", key=key, error=f"{type(exc).__name__}: {exc}"[:200])
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -93,7 +93,7 @@ class Fuzzer:
         self.robot.transport = self.robot.make_transport(bus)
         self.retriever.transport = self.retriever.make_transport(bus)
         self.retriever_inbox = ListInbox()
-        self.retriever.inboxes = [ListInbox(), self.retriever_inbox]
+        self.retriever.inboxes = [self.retriever_inbox]
         self.me, self.ret = self.robot.rid, self.retriever.me
         self.digest = bytes.fromhex(t.library.digest[:16])
         self.cases = [e.id for e in t.library.entries]

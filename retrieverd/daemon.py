@@ -1,9 +1,11 @@
 """``retrieverd --config config/team.toml``: the retriever/coordinator as a daemon.
 
 It runs on the retriever robot: it reads that robot's perceptions (``perception/<retriever>``), and each one is
-a step of the sans-IO :class:`~retrieverd.core.Coordinator`. After the step it answers fieldsim's lockstep frame
-on ``sync/retriever``. It watches the robots' liveliness tokens: a robot whose token vanishes while it plays a
-case aborts that case at once.
+a step of the sans-IO :class:`~retrieverd.core.Coordinator` with the messages received since the last. After the
+step it answers fieldsim's lockstep frame on ``sync/retriever``. The step runs on Zenoh's callback thread
+(:meth:`casecoord.bus.Bus.handle`), under the bus's lock, which the event loop takes for control ops and
+liveliness. It watches the robots' liveliness tokens: a robot whose token vanishes while it plays a case aborts
+that case at once.
 """
 
 from __future__ import annotations
@@ -129,7 +131,7 @@ class RetrieverDaemon:
             self.coordinator = self._coordinator(trial=self.in_trial)
             tr.reset(self.team.file.play.seed)
         self.t = p.t
-        msgs = tr.receive([s for inbox in self.inboxes[1:] for s in inbox.drain()], p.t)
+        msgs = tr.receive([s for inbox in self.inboxes for s in inbox.drain()], p.t)
         before = self.coordinator.state
         out = self.coordinator.step(p, msgs)
         self.frames += 1
@@ -146,14 +148,24 @@ class RetrieverDaemon:
         if self.coordinator.state != before:
             self.log.debug("transition", t=round(p.t, 3), old=before, new=self.coordinator.state)
 
+    def _perception(self, key: str, data: bytes) -> None:  # Zenoh's thread, under the bus's lock
+        self._handle(data)
+
+    def _handler_error(self, key: str, exc: BaseException) -> None:
+        """A fault of ours must not take the coordinator down: counted and logged, and it goes on."""
+        self.step_failures += 1
+        self.throttle.warn("step failed", key=key, error=f"{type(exc).__name__}: {exc}"[:200])
+
     async def main(self, stop: asyncio.Event) -> None:
         node, keys, bus = self.node, self.keys, self.node.bus
         await node.join()
         beat = watcher = None
         try:
-            self.transport = tr = self.make_transport(bus)
-            perceptions = bus.subscribe(keys.perception(self.me), maxlen=8, hot=True)
-            self.inboxes = [perceptions, *(bus.subscribe(k, passive=True) for k in tr.subscriptions())]
+            with bus.lock:
+                self.transport = tr = self.make_transport(bus)
+                self.inboxes = [bus.subscribe(k, passive=True) for k in tr.subscriptions()]  # read at each step
+            bus.on_handler_error = self._handler_error
+            bus.handle(keys.perception(self.me), self._perception)
             control = bus.subscribe(keys.control)
             robots = bus.watch(keys.alive("robot", "*"))
             node.announce()
@@ -161,14 +173,10 @@ class RetrieverDaemon:
             # token losses act at once, not at the next frame
             watcher = asyncio.create_task(node.follow(robots, self._liveliness, self.throttle))
             while not stop.is_set():
-                samples = await perceptions.get(timeout=0.1)
-                if self._control(control.drain()) or not samples:
-                    continue
-                try:
-                    self._handle(samples[-1][1])
-                except Exception as exc:  # a fault of ours must not take the coordinator down: log it, go on
-                    self.step_failures += 1
-                    self.throttle.warn("step failed", error=f"{type(exc).__name__}: {exc}"[:200])
+                samples = await control.get(timeout=0.5)
+                if samples:
+                    with bus.lock:
+                        self._control(samples)
         finally:
             for task in (beat, watcher):
                 if task is not None:

@@ -1,9 +1,11 @@
 """``robotd --config config/team.toml --robot ID``: one robot's brain as a daemon.
 
 Each perception on ``perception/<id>`` (from fieldsim, or a real robot's perception layer) is one step of the
-sans-IO :class:`~robotd.core.RobotBrain`: the messages received since the last step go in, the messages to send
-go out on the bus, then the command on ``command/<id>`` (which also answers fieldsim's lockstep frame). The
-robot's clock is its perceptions' time.
+sans-IO :class:`~robotd.core.RobotBrain`: the messages to send go out on the bus, then the command on
+``command/<id>`` (which also answers fieldsim's lockstep frame). Team and coordination messages are handled as
+they arrive (an assignment is answered without waiting for the next frame). Both run on Zenoh's callback thread
+(:meth:`casecoord.bus.Bus.handle`), under the bus's lock, which the event loop takes for control ops and the
+coordinator's liveliness. The robot's clock is its perceptions' time.
 """
 
 from __future__ import annotations
@@ -38,7 +40,6 @@ class RobotDaemon:
         self.throttle = Throttle(log)
         self.frames = 0
         self.transport: Transport | None = None
-        self.inboxes: list = []
         self._logged = 0
         self.rejected_perceptions = 0
         self.step_failures = 0
@@ -89,7 +90,7 @@ class RobotDaemon:
                 "traffic": self.transport.report() if self.transport else {}, "rejected": dict(b.rejected),
                 "ignored": dict(b.ignored),
                 "rejected_perceptions": self.rejected_perceptions, "step_failures": self.step_failures,
-                **self.node.health(self.inboxes, self.reload),
+                **self.node.health([], self.reload),
                 "ready_frames": list(b.ready_frames)}
 
     def _control(self, samples: list[tuple[str, bytes]]) -> bool:
@@ -102,8 +103,6 @@ class RobotDaemon:
                 self.brain, self._logged, self._refused = self._brain(trial=True), 0, {}
                 self.in_trial, self.last_t = True, 0.0
                 self.transport.reset(op["seed"])
-                for inbox in self.inboxes:
-                    inbox.drain()
                 reset = True
             if op["op"] in ("report", "trial"):
                 self.node.bus.put_json(self.keys.report("robot", self.rid), {**self.report(), "request": op.get("id")})
@@ -125,8 +124,8 @@ class RobotDaemon:
             self._log_outcomes()
 
     def _handle(self, samples: list[tuple[str, bytes]]) -> None:
-        """One batch from the inbox: the newest perception is a step of the brain (with the messages); messages
-        alone are answered at once."""
+        """Samples (one from the handler, a batch from the fuzzer): the newest perception is a step of the brain
+        (with the messages); messages alone are answered at once."""
         tr, keys = self.transport, self.keys
         frames = [d for k, d in samples if k == self._perception_key]
         msgs = tr.receive([s for s in samples if s[0] != self._perception_key], self.last_t)
@@ -165,6 +164,15 @@ class RobotDaemon:
         if self.reload.pending is not None:
             self._take_reload()
 
+    def _sample(self, key: str, data: bytes) -> None:
+        """A perception or a message (Zenoh's thread, under the bus's lock)."""
+        self._handle([(key, data)])
+
+    def _handler_error(self, key: str, exc: BaseException) -> None:
+        """A fault of ours in a step must not take the robot down: counted and logged, and it goes on."""
+        self.step_failures += 1
+        self.throttle.warn("step failed", key=key, error=f"{type(exc).__name__}: {exc}"[:200])
+
     def _take_reload(self) -> None:
         """A reloaded library, once the robot plays no case (the one it plays stays the old library's)."""
         new = self.reload.pending
@@ -177,26 +185,21 @@ class RobotDaemon:
         await node.join()
         beat = watcher = None
         try:
-            self.transport = tr = self.make_transport(bus)
-            inbox = bus.subscribe(keys.perception(self.rid), hot=True)  # perceptions and messages, in arrival order
-            for k in tr.subscriptions():
-                bus.subscribe(k, inbox=inbox)
+            with bus.lock:
+                self.transport = tr = self.make_transport(bus)
+            bus.on_handler_error = self._handler_error
+            for k in (keys.perception(self.rid), *tr.subscriptions()):  # perceptions and messages, as they come
+                bus.handle(k, self._sample)
             control = bus.subscribe(keys.control)
-            self.inboxes = [inbox]
-            self._perception_key = keys.perception(self.rid)
             coordinator = bus.watch(keys.alive("retriever", "*"))
             node.announce()
             beat = asyncio.create_task(node.heartbeat())
             watcher = asyncio.create_task(node.follow(coordinator, self._coordinator_presence, self.throttle))
             while not stop.is_set():
-                samples = await inbox.get(timeout=0.1)
-                if self._control(control.drain()) or not samples:
-                    continue
-                try:
-                    self._handle(samples)
-                except Exception as exc:  # a fault of ours must not take the robot down: log it, go on
-                    self.step_failures += 1
-                    self.throttle.warn("step failed", error=f"{type(exc).__name__}: {exc}"[:200])
+                samples = await control.get(timeout=0.5)
+                if samples:
+                    with bus.lock:
+                        self._control(samples)
         finally:
             for task in (beat, watcher):
                 if task is not None:

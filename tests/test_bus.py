@@ -4,7 +4,6 @@ hook, bounded inboxes, liveliness, and a clean close."""
 from __future__ import annotations
 
 import asyncio
-import itertools
 import tempfile
 from pathlib import Path
 
@@ -74,69 +73,107 @@ async def test_a_stale_wake_up_does_not_end_the_wait_early() -> None:
     assert await inbox.get(timeout=2.0) == [("k", b"y")]
 
 
-async def test_a_hot_inbox_blocks_for_its_samples_and_lets_the_other_tasks_run() -> None:
-    """The hot inbox waits on the loop's thread: it returns its own samples without the event loop's wake-up,
-    returns on its timeout, and a sample for another inbox of the bus (or a slice's end) gives the other tasks
-    their turn while it waits."""
+async def test_a_wake_ends_a_wait_at_once_and_a_passive_inbox_wakes_nobody() -> None:
     import threading
     import time
 
-    from casecoord.bus import SLICE, Doorbell, Inbox
+    from casecoord.bus import Inbox
 
     loop = asyncio.get_running_loop()
-    bell = Doorbell()
-    hot, other = Inbox(8, loop, bell, hot=True), Inbox(8, loop, bell)
-    with pytest.raises(ValueError, match="doorbell"):
-        Inbox(8, loop, hot=True)
-
-    threading.Timer(0.05, hot._push, (("k", b"a"),)).start()  # a Zenoh thread's sample
+    inbox = Inbox(8, loop)
+    threading.Timer(0.05, inbox.wake).start()  # a handler's thread: "the next frame cannot follow"
     t0 = time.monotonic()
-    assert await hot.get(timeout=2.0) == [("k", b"a")]
-    assert time.monotonic() - t0 < 1.0 and not bell.waiting
-
+    assert await inbox.get(timeout=5.0) == [] and time.monotonic() - t0 < 2.0
+    inbox.wake()  # before the wait: the next get returns at once, with what there is
+    inbox._push(("k", b"x"))
+    assert await inbox.get(timeout=5.0) == [("k", b"x")]
     t0 = time.monotonic()
-    assert await hot.get(timeout=0.05) == []  # its timeout, in slices
-    assert 0.04 <= time.monotonic() - t0 < 1.0
+    assert await inbox.get(timeout=0.1) == [] and time.monotonic() - t0 >= 0.08  # the wake was used up
 
-    seen: list[tuple[float, list]] = []
-
-    async def reader() -> None:
-        got = await other.get(timeout=2.0)
-        seen.append((time.monotonic(), got))
-
-    task = asyncio.create_task(reader())
-    await asyncio.sleep(0)  # the reader waits on the event loop
-    threading.Timer(0.05, other._push, (("o", b"b"),)).start()
-    threading.Timer(0.3, hot._push, (("k", b"c"),)).start()
-    t0 = time.monotonic()
-    assert await hot.get(timeout=2.0) == [("k", b"c")]
-    await task
-    assert seen and seen[0][1] == [("o", b"b")]
-    assert seen[0][0] - t0 < 0.2  # the other inbox's reader ran while the hot one waited (not after it)
-
-    ticks: list[float] = []
-
-    async def ticker() -> None:  # a timer task (a heartbeat) is late by at most a slice
-        for _ in range(5):
-            await asyncio.sleep(0.01)
-            ticks.append(time.monotonic())
-
-    task = asyncio.create_task(ticker())
-    assert await hot.get(timeout=0.2) == []
-    await task
-    assert len(ticks) == 5 and max(b - a for a, b in itertools.pairwise(ticks)) < 0.01 + SLICE + 0.05
-
-
-async def test_a_passive_inbox_wakes_nobody() -> None:
-    from casecoord.bus import Doorbell, Inbox
-
-    loop = asyncio.get_running_loop()
-    bell = Doorbell()
-    passive = Inbox(8, loop, bell, passive=True)
-    bell.waiting = True
+    passive = Inbox(8, loop, passive=True)
     passive._push(("k", b"x"))
-    assert not bell.wait(0) and not passive._event.is_set()
+    await asyncio.sleep(0.01)
+    assert not passive._event.is_set()
     assert passive.drain() == [("k", b"x")]
+
+
+async def test_a_handler_runs_on_zenohs_thread_under_the_bus_lock_for_remote_samples_only() -> None:
+    """``Bus.handle``: the handler runs on a thread of Zenoh's, holding the bus's lock (so the loop's thread,
+    holding it, keeps it out); the bus's own puts never reach it; a fault in it is counted and reported, and
+    the next sample is handled; once the bus closes, it never runs again."""
+    import threading
+    import time
+
+    keys = Keys("t")
+    with tempfile.TemporaryDirectory(prefix="cc-bus-", dir="/tmp") as d:
+        sock = f"unixsock-stream/{Path(d) / 'a.sock'}"
+        a, b = await pair(sock)
+        calls: list[tuple[bytes, bool, bool]] = []
+        errors: list[tuple[str, str]] = []
+
+        def handler(key: str, data: bytes) -> None:
+            calls.append((data, b.lock.locked(), threading.get_ident() != threading.main_thread().ident))
+            if data == b"boom":
+                raise RuntimeError("a fault of ours")
+
+        b.on_handler_error = lambda key, exc: errors.append((key, str(exc)))
+        try:
+            b.handle(keys.command("*"), handler)
+            await asyncio.sleep(0.3)  # the subscription reaches the other session
+
+            async def until(n: int) -> None:
+                end = time.monotonic() + 5.0
+                while len(calls) < n and time.monotonic() < end:
+                    await asyncio.sleep(0.01)
+
+            b.put(keys.command("2"), b"mine")  # our own put: not for our handler
+            a.put(keys.command("1"), b"one")
+            await until(1)
+            assert calls == [(b"one", True, True)]
+
+            with b.lock:  # the loop's thread holds it: the handler waits for it
+                a.put(keys.command("1"), b"two")
+                time.sleep(0.3)
+                assert len(calls) == 1
+            await until(2)
+            assert calls[1] == (b"two", True, True)
+
+            a.put(keys.command("1"), b"boom")
+            a.put(keys.command("1"), b"after")
+            await until(4)
+            assert [c[0] for c in calls] == [b"one", b"two", b"boom", b"after"]
+            assert b.handler_errors == 1 and errors == [(keys.command("1"), "a fault of ours")]
+        finally:
+            assert await b.close()
+        a.put(keys.command("1"), b"late")
+        await asyncio.sleep(0.3)
+        assert len(calls) == 4
+        assert await a.close()
+
+
+async def test_puts_made_under_the_lock_never_wait_for_our_own_handlers() -> None:
+    """Zenoh's callback channel is bounded and a full one blocks the put. A handler's subscription takes no
+    local samples, so a daemon that puts on a key it also handles, holding the lock, never deadlocks."""
+    import threading
+
+    keys = Keys("t")
+    with tempfile.TemporaryDirectory(prefix="cc-bus-", dir="/tmp") as d:
+        sock = f"unixsock-stream/{Path(d) / 'a.sock'}"
+        a, b = await pair(sock)
+        try:
+            b.handle(keys.team_state("*"), lambda key, data: None)
+
+            def burst() -> None:
+                with b.lock:
+                    for _ in range(20_000):
+                        b.put(keys.team_state("1"), b"x")
+
+            t = threading.Thread(target=burst, daemon=True)
+            t.start()
+            await asyncio.to_thread(t.join, 30.0)
+            assert not t.is_alive(), "a put under the lock waited for our own handler"
+        finally:
+            assert await b.close() and await a.close()
 
 
 def test_zenoh_runtime_threads() -> None:
@@ -167,120 +204,3 @@ def test_wake_latency_request_is_held_while_open_and_refused_without_access(tmp_
 
     missing = WakeLatency(Log("test", "text", "warning"), str(tmp_path / "none"))
     assert not missing.hold() and not missing.held and not missing.taken
-
-
-async def test_samples_that_keep_coming_do_not_starve_the_other_tasks() -> None:
-    """A lockstep game: the hot inbox has a sample every time its reader comes back. The timers and the signal
-    handlers must still run (they run only when the reader yields)."""
-    import threading
-    import time
-
-    from casecoord.bus import Doorbell, Inbox
-
-    loop = asyncio.get_running_loop()
-    hot = Inbox(1024, loop, Doorbell(), hot=True)
-    stop = threading.Event()
-
-    def feed() -> None:  # a Zenoh thread
-        while not stop.is_set():
-            hot._push(("k", b"frame"))
-            time.sleep(0.0002)
-
-    ticks = 0
-
-    async def ticker() -> None:
-        nonlocal ticks
-        while True:
-            await asyncio.sleep(0.01)
-            ticks += 1
-
-    called = asyncio.Event()
-    loop.call_soon_threadsafe(called.set)  # what a signal handler or a to_thread completion does
-    feeder = threading.Thread(target=feed)
-    feeder.start()
-    task = asyncio.create_task(ticker())
-    try:
-        end = time.monotonic() + 0.5
-        frames = 0
-        while time.monotonic() < end:
-            frames += len(await hot.get(timeout=1.0))
-            sum(range(2000))  # a frame's work
-    finally:
-        stop.set()
-        feeder.join()
-        task.cancel()
-    assert frames > 100 and called.is_set()
-    assert ticks >= 20, ticks  # about 50 when nothing starves it
-
-
-def test_the_doorbell_keeps_a_ring_that_came_first_and_times_out() -> None:
-    import threading
-    import time
-
-    from casecoord.bus import Doorbell
-
-    bell = Doorbell()
-    t0 = time.monotonic()
-    assert not bell.wait(0.02) and time.monotonic() - t0 >= 0.015
-    bell.ring()
-    bell.ring()  # twice before an answer: one wake-up
-    assert bell.wait(1.0) and not bell.wait(0)
-    threading.Timer(0.02, bell.ring).start()
-    assert bell.wait(2.0)
-
-
-CHILD = """
-import asyncio, signal, sys, time
-from casecoord.bus import Doorbell, Inbox
-
-async def main():
-    signal.signal(signal.SIGUSR2, lambda *_: None)
-    hot = Inbox(8, asyncio.get_running_loop(), Doorbell(), hot=True)
-    print("up", flush=True)
-    last = time.monotonic()
-    while True:
-        await hot.get(timeout=0.0005)  # short waits: a signal often lands near the end of one
-        if time.monotonic() - last > 0.05:
-            print("alive", flush=True)
-            last = time.monotonic()
-
-asyncio.run(main())
-"""
-
-
-def test_a_storm_of_signals_never_wedges_the_hot_inbox(tmp_path: Path) -> None:
-    """On Python 3.11 ``queue.SimpleQueue.get(timeout=...)`` waits forever when a signal lands near its
-    deadline; a daemon that got its SIGTERM there never woke again (CI saw robots killed after the grace).
-    The hot inbox must come back from every wait, however many signals arrive."""
-    import os
-    import select
-    import signal
-    import subprocess
-    import sys
-    import time
-
-    child = tmp_path / "child.py"
-    child.write_text(CHILD)
-    root = Path(__file__).resolve().parents[1]
-    p = subprocess.Popen([sys.executable, str(child)], stdout=subprocess.PIPE,
-                         env={**os.environ, "PYTHONPATH": str(root)})
-    out = p.stdout.fileno()
-
-    def alive(within: float) -> bool:
-        """It wrote within ``within`` seconds (what it wrote is read)."""
-        ready, _, _ = select.select([out], [], [], within)
-        return bool(ready) and bool(os.read(out, 1 << 16))
-
-    try:
-        assert alive(20.0)
-        end = time.monotonic() + 3.0
-        while time.monotonic() < end:
-            for _ in range(20):
-                os.kill(p.pid, signal.SIGUSR2)
-                time.sleep(0.0001)
-            alive(0)
-        alive(0)
-        assert alive(2.0) and alive(2.0), "the hot inbox stopped coming back from its waits"
-    finally:
-        p.kill()
-        p.wait()
