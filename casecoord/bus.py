@@ -49,6 +49,11 @@ class BusConfig(BaseModel):
     namespace: str | None = None  # isolates sessions sharing a router (tests)
     inbox: int = Field(1024, ge=8)  # bounded inboxes: the oldest sample goes when a reader falls behind
     express: bool = True  # send each sample at once instead of batching it (latency over throughput)
+    # Zenoh's LowLatency transport on the links whose other end allows it too (no QoS priorities, which the
+    # daemons do not use): a put is written out without the batching pipeline. Peers that learn of each other
+    # through gossip dial one way only (the greater Zenoh id): with this transport, two peers that dialled each
+    # other at once could keep a link that carried nothing
+    low_latency: bool = True
     # worker threads of each of Zenoh's runtimes in this process (``ZENOH_RUNTIME``, unless it is set); 0: Zenoh's
     # own default (more threads than a small robot CPU or a lockstep game on a few cores gains from)
     threads: int = Field(1, ge=0, le=64)
@@ -76,6 +81,11 @@ class BusConfig(BaseModel):
         c.insert_json5("connect/endpoints", json.dumps(list(self.connect)))
         c.insert_json5("listen/endpoints", json.dumps(list(self.listen)))
         c.insert_json5("transport/link/tx/lease", json.dumps(self.lease_ms))
+        c.insert_json5("scouting/gossip/autoconnect_strategy",
+                       json.dumps({"peer": {"to_router": "always", "to_peer": "greater-zid"}}))
+        if self.low_latency:
+            c.insert_json5("transport/unicast/lowlatency", "true")
+            c.insert_json5("transport/unicast/qos/enabled", "false")
         if self.namespace:
             c.insert_json5("namespace", json.dumps(self.namespace))
         return c

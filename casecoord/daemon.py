@@ -301,6 +301,14 @@ class WakeLatency:
             self._fd = None
 
 
+def wake_on(stop: asyncio.Event, inbox: Any) -> asyncio.Task:
+    """A task that wakes ``inbox``'s reader once ``stop`` is set: a daemon whose loop waits on its control ops
+    stops at once on SIGTERM (a daemon that lingered would see the others' tokens vanish and call them lost)."""
+    task = asyncio.ensure_future(stop.wait())
+    task.add_done_callback(lambda t: t.cancelled() or inbox.wake())
+    return task
+
+
 def quit_on_signals() -> None:
     """Until the event loop takes over: SIGTERM/SIGINT during start-up (loading the library) exit 0 as well,
     and a SIGHUP (a reload asked for too early) does not kill the daemon. For good: SIGUSR1 writes every

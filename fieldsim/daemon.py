@@ -37,6 +37,7 @@ from casecoord.daemon import (
     load_or_exit,
     quit_on_signals,
     run,
+    wake_on,
 )
 from casecoord.percepts import Command, ContractError, decode_command, encode_perception
 from casecoord.team import Team
@@ -310,6 +311,7 @@ class FieldDaemon:
         bus.watch(keys.alive("retriever", "*"), inbox=events)
         node.announce()
         beat = asyncio.create_task(node.heartbeat())
+        stopper = wake_on(stop, events)
         lock = bus.lock
         try:
             if not self.trials:
@@ -344,6 +346,7 @@ class FieldDaemon:
                 self.open_frame = None
             self.wake.release()
             beat.cancel()
+            stopper.cancel()
             await node.leave()
             self.log.info("stopped", frames=self.sim.world.frame)
 

@@ -15,7 +15,18 @@ import sys
 import time
 from typing import Any
 
-from casecoord.daemon import Log, Node, Reload, Throttle, base_parser, control_ops, load_or_exit, quit_on_signals, run
+from casecoord.daemon import (
+    Log,
+    Node,
+    Reload,
+    Throttle,
+    base_parser,
+    control_ops,
+    load_or_exit,
+    quit_on_signals,
+    run,
+    wake_on,
+)
 from casecoord.messaging import Messenger
 from casecoord.percepts import ContractError, decode_perception, encode_command
 from casecoord.presence import Presence
@@ -183,7 +194,7 @@ class RobotDaemon:
     async def main(self, stop: asyncio.Event) -> None:
         node, keys, bus = self.node, self.keys, self.node.bus
         await node.join()
-        beat = watcher = None
+        beat = watcher = stopper = None
         try:
             with bus.lock:
                 self.transport = tr = self.make_transport(bus)
@@ -195,13 +206,14 @@ class RobotDaemon:
             node.announce()
             beat = asyncio.create_task(node.heartbeat())
             watcher = asyncio.create_task(node.follow(coordinator, self._coordinator_presence, self.throttle))
+            stopper = wake_on(stop, control)
             while not stop.is_set():
                 samples = await control.get(timeout=0.5)
                 if samples:
                     with bus.lock:
                         self._control(samples)
         finally:
-            for task in (beat, watcher):
+            for task in (beat, watcher, stopper):
                 if task is not None:
                     task.cancel()
             await node.leave()

@@ -204,3 +204,40 @@ def test_wake_latency_request_is_held_while_open_and_refused_without_access(tmp_
 
     missing = WakeLatency(Log("test", "text", "warning"), str(tmp_path / "none"))
     assert not missing.hold() and not missing.held and not missing.taken
+
+
+def test_the_zenoh_config_asks_for_the_low_latency_transport_and_one_way_gossip_dials() -> None:
+    on, off = BusConfig(mode="peer"), BusConfig(mode="peer", low_latency=False)
+    assert on.zenoh_config().get_json("transport/unicast/lowlatency") == "true"
+    assert on.zenoh_config().get_json("transport/unicast/qos/enabled") == "false"
+    assert off.zenoh_config().get_json("transport/unicast/lowlatency") == "false"
+    assert '"greater-zid"' in off.zenoh_config().get_json("scouting/gossip/autoconnect_strategy")
+
+
+async def test_peers_that_meet_through_gossip_all_hear_each_other() -> None:
+    """Four peers that know only a rendezvous find each other through gossip and talk directly. Over the
+    LowLatency transport, two peers that dialled each other at the same time kept, now and then, a link that
+    carried nothing (2 of every 5 meshes here); with one-way dials, none does."""
+    import time
+
+    keys = Keys("t")
+    for _ in range(3):
+        with tempfile.TemporaryDirectory(prefix="cc-bus-", dir="/tmp") as d:
+            sock = f"unixsock-stream/{Path(d) / 'r.sock'}"
+            rendezvous = await Bus(BusConfig(mode="peer", listen=(sock,))).open()
+            peers = [await Bus(BusConfig(mode="peer", connect=(sock,), listen=("tcp/127.0.0.1:0",))).open()
+                     for _ in range(4)]
+            try:
+                inboxes = [p.subscribe(keys.team_state("*")) for p in peers]
+                heard: list[set[str]] = [set() for _ in peers]
+                end = time.monotonic() + 10.0
+                while time.monotonic() < end and any(len(h) < 3 for h in heard):
+                    for i, p in enumerate(peers):
+                        p.put(keys.team_state(str(i)), b"x")
+                    await asyncio.sleep(0.05)
+                    for i, inbox in enumerate(inboxes):
+                        heard[i] |= {k.rsplit("/", 1)[-1] for k, _ in inbox.drain()} - {str(i)}
+                assert all(len(h) == 3 for h in heard), f"who heard whom: {heard}"
+            finally:
+                for p in (*peers, rendezvous):
+                    await p.close()
