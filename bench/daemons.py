@@ -1,10 +1,12 @@
 """The daemons' speed: fieldsim + retrieverd + 2 robotd as processes over Zenoh (Zenoh peers that find each other
 through this process and then talk directly over loopback TCP).
 
-1. Lockstep: a game of ``--minutes`` simulated minutes; frames per second and real-time factor (30 frames/s),
-   as configured (``[sim] low_latency`` on: fieldsim holds the PM QoS request when it may) and with it off. Its
-   peer in the same run: the messaging floor (``bench/floor.py``), the same exchange over the same bus with no
-   work, with the request on and off.
+1. Lockstep: games of ``--minutes`` simulated minutes, ``--repeat`` of each setting, interleaved; frames per
+   second and real-time factor (30 frames/s) of the median game, and the best. As configured (``[sim]
+   low_latency`` on: fieldsim holds the PM QoS request when it may) and with it off. Its peer in the same run:
+   the messaging floor (``bench/floor.py``), the same exchange over the same bus with no work, with the request
+   on and off. The target is judged on the median: this machine's speed drifts by half from one minute to the
+   next, and one game does not tell the build from the moment.
 2. Real time (``--speed 1``): assignment -> all READY latency, walking excluded. The robots are put exactly at
    the planned initial positions of a case the retriever then picks (one whose initial poses face the ball,
    which the waiting robots watch), and localisation has no drift episodes (a drifting robot believes itself
@@ -14,8 +16,8 @@ through this process and then talk directly over loopback TCP).
    adapted positions a little) or where the retriever picked another case are left out and counted.
 3. Peak RSS of every daemon (VmHWM).
 
-Prints a table and, with ``--json``, one JSON object of the figures as the last line. Targets: >= 60x real time,
-p99 <= 5 ms, <= 80 MB per daemon.
+Prints a table and, with ``--json``, one JSON object of the figures as the last line. Targets: >= 60x real time
+(the median game), p99 <= 5 ms, <= 80 MB per daemon.
 """
 
 from __future__ import annotations
@@ -57,6 +59,15 @@ def lockstep(minutes: float, low_latency: bool = True) -> dict:
             "frames_per_s": round(frames / r.wall_s, 1), "realtime_factor": round(minutes * 60 / r.wall_s, 1),
             "cases": r.cases["started"], "low_latency": r.engine["low_latency"],
             "peak_rss_mb": r.engine["peak_rss_mb"]}
+
+
+def median_run(runs: list[dict]) -> dict:
+    """The median run by frames/s (the lower middle one of an even count), with every run's figure and the best."""
+    ranked = sorted(runs, key=lambda r: r["frames_per_s"])
+    mid = ranked[(len(ranked) - 1) // 2]
+    return {**mid, "runs_frames_per_s": [r["frames_per_s"] for r in runs],
+            "best_frames_per_s": ranked[-1]["frames_per_s"],
+            "peak_rss_mb": {n: max(r["peak_rss_mb"].get(n, 0.0) for r in runs) for n in mid["peak_rss_mb"]}}
 
 
 def facing_cases(config: FieldConfig) -> list:
@@ -140,7 +151,7 @@ def ready_latency(samples: int, seed: int) -> dict:
     lat.sort()
     return {"samples": len(lat), "other_case": other,
             "p50_ms": round(1000 * statistics.median(lat), 2) if lat else None,
-            "p99_ms": round(1000 * lat[min(len(lat) - 1, int(0.99 * len(lat)))], 2) if lat else None,
+            "p99_ms": round(1000 * lat[math.ceil(0.99 * len(lat)) - 1], 2) if lat else None,  # nearest rank
             "max_ms": round(1000 * lat[-1], 2) if lat else None, "peak_rss_mb": rss}
 
 
@@ -149,22 +160,27 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--minutes", type=float, default=3.0, help="lockstep game length (simulated)")
     parser.add_argument("--samples", type=int, default=100, help="assignments measured in real time")
     parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--repeat", type=int, default=3, help="lockstep games (and floor runs) per setting")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args(argv)
-    ls = lockstep(args.minutes)
-    ls_off = lockstep(args.minutes, low_latency=False)
-    peers = [floor(round(args.minutes * 1800), ll) for ll in (True, False)]
+    on, off, floor_on, floor_off = [], [], [], []
+    for _ in range(max(1, args.repeat)):  # interleaved: a slow spell of the machine hits every setting
+        on.append(lockstep(args.minutes))
+        off.append(lockstep(args.minutes, low_latency=False))
+        floor_on.append(floor(round(args.minutes * 1800), True))
+        floor_off.append(floor(round(args.minutes * 1800), False))
+    ls, ls_off = median_run(on), median_run(off)
+    peers = [median_run([{**r, "peak_rss_mb": {}} for r in runs]) for runs in (floor_on, floor_off)]
     rt = ready_latency(args.samples, args.seed)
     rss = {n: max(ls["peak_rss_mb"].get(n, 0.0), ls_off["peak_rss_mb"].get(n, 0.0), rt["peak_rss_mb"].get(n, 0.0))
            for n in sorted(set(ls["peak_rss_mb"]) | set(rt["peak_rss_mb"]))}
-    print(f"lockstep, {ls['minutes']:g} simulated minutes ({ls['frames']} frames):")
-    print(f"  {'run':<34} {'low latency':>11} {'frames/s':>9} {'x real time':>12} {'cases':>6}")
-    for name, r in (("daemons, as configured", ls), ("daemons, [sim] low_latency = false", ls_off)):
+    print(f"lockstep, {ls['minutes']:g} simulated minutes ({ls['frames']} frames), the median of {len(on)} runs:")
+    print(f"  {'run':<34} {'low latency':>11} {'frames/s':>9} {'x real time':>12} {'cases':>6} {'best':>6}  runs")
+    for name, r in (("daemons, as configured", ls), ("daemons, [sim] low_latency = false", ls_off),
+                    *(("floor: the exchange, no work", p) for p in peers)):
         print(f"  {name:<34} {'on' if r['low_latency'] else 'off':>11} {r['frames_per_s']:>9.0f} "
-              f"{r['realtime_factor']:>11.1f}x {r['cases']:>6}")
-    for r in peers:
-        print(f"  {'floor: the exchange, no work':<34} {'on' if r['low_latency'] else 'off':>11} "
-              f"{r['frames_per_s']:>9.0f} {r['realtime_factor']:>11.1f}x {'-':>6}")
+              f"{r['realtime_factor']:>11.1f}x {r.get('cases', '-'):>6} {r['best_frames_per_s']:>6.0f}  "
+              + " ".join(f"{v:.0f}" for v in r["runs_frames_per_s"]))
     print(f"real time: assignment -> all READY over {rt['samples']} assignments ({rt['other_case']} left out): "
           f"p50 {rt['p50_ms']} ms, p99 {rt['p99_ms']} ms, max {rt['max_ms']} ms")
     print(f"\n{'daemon':<12} {'peak RSS':>9}")

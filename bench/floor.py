@@ -17,6 +17,7 @@ import argparse
 import asyncio
 import contextlib
 import json
+import os
 import subprocess
 import sys
 import tempfile
@@ -118,7 +119,9 @@ async def _role(role: str, endpoint: str, frames: int, warmup: int, low_latency:
         else:
             await _participant(bus, role)
     finally:
-        await bus.close()
+        if not await bus.close():  # as a daemon does: a close still running must not meet the interpreter's exit
+            sys.stdout.flush()
+            os._exit(0)
 
 
 def floor(frames: int = 6000, low_latency: bool = True, warmup: int = 300) -> dict:

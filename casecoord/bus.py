@@ -53,7 +53,7 @@ class BusConfig(BaseModel):
     # daemons do not use): a put is written out without the batching pipeline. Peers that learn of each other
     # through gossip dial one way only (the greater Zenoh id): with this transport, two peers that dialled each
     # other at once could keep a link that carried nothing
-    low_latency: bool = True
+    transport: Literal["lowlatency", "universal"] = "lowlatency"
     # worker threads of each of Zenoh's runtimes in this process (``ZENOH_RUNTIME``, unless it is set); 0: Zenoh's
     # own default (more threads than a small robot CPU or a lockstep game on a few cores gains from)
     threads: int = Field(1, ge=0, le=64)
@@ -83,7 +83,7 @@ class BusConfig(BaseModel):
         c.insert_json5("transport/link/tx/lease", json.dumps(self.lease_ms))
         c.insert_json5("scouting/gossip/autoconnect_strategy",
                        json.dumps({"peer": {"to_router": "always", "to_peer": "greater-zid"}}))
-        if self.low_latency:
+        if self.transport == "lowlatency":
             c.insert_json5("transport/unicast/lowlatency", "true")
             c.insert_json5("transport/unicast/qos/enabled", "false")
         if self.namespace:

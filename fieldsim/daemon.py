@@ -287,7 +287,7 @@ class FieldDaemon:
             return False
         return True
 
-    async def _realtime_frame(self, stop: asyncio.Event) -> None:
+    async def _realtime_frame(self) -> None:
         """Publish a frame, wait for its time (wall clock x speed), step with each robot's newest command."""
         lock = self.node.bus.lock
         with lock:
@@ -325,7 +325,7 @@ class FieldDaemon:
                         self._take(events.drain())
                         go = self._between_frames()
                     if go:
-                        await self._realtime_frame(stop)
+                        await self._realtime_frame()
                     else:
                         samples = await events.get(timeout=0.2)
                         with lock:

@@ -207,7 +207,7 @@ def test_wake_latency_request_is_held_while_open_and_refused_without_access(tmp_
 
 
 def test_the_zenoh_config_asks_for_the_low_latency_transport_and_one_way_gossip_dials() -> None:
-    on, off = BusConfig(mode="peer"), BusConfig(mode="peer", low_latency=False)
+    on, off = BusConfig(mode="peer"), BusConfig(mode="peer", transport="universal")
     assert on.zenoh_config().get_json("transport/unicast/lowlatency") == "true"
     assert on.zenoh_config().get_json("transport/unicast/qos/enabled") == "false"
     assert off.zenoh_config().get_json("transport/unicast/lowlatency") == "false"
