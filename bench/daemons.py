@@ -67,7 +67,7 @@ def median_run(runs: list[dict]) -> dict:
     mid = ranked[(len(ranked) - 1) // 2]
     return {**mid, "runs_frames_per_s": [r["frames_per_s"] for r in runs],
             "best_frames_per_s": ranked[-1]["frames_per_s"],
-            "peak_rss_mb": {n: max(r["peak_rss_mb"].get(n, 0.0) for r in runs) for n in mid["peak_rss_mb"]}}
+            "peak_rss_mb": {n: max(r["peak_rss_mb"].get(n, 0.0) for r in runs) for n in mid.get("peak_rss_mb", {})}}
 
 
 def facing_cases(config: FieldConfig) -> list:
@@ -170,7 +170,7 @@ def main(argv: list[str] | None = None) -> int:
         floor_on.append(floor(round(args.minutes * 1800), True))
         floor_off.append(floor(round(args.minutes * 1800), False))
     ls, ls_off = median_run(on), median_run(off)
-    peers = [median_run([{**r, "peak_rss_mb": {}} for r in runs]) for runs in (floor_on, floor_off)]
+    peers = [median_run(runs) for runs in (floor_on, floor_off)]
     rt = ready_latency(args.samples, args.seed)
     rss = {n: max(ls["peak_rss_mb"].get(n, 0.0), ls_off["peak_rss_mb"].get(n, 0.0), rt["peak_rss_mb"].get(n, 0.0))
            for n in sorted(set(ls["peak_rss_mb"]) | set(rt["peak_rss_mb"]))}

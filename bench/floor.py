@@ -77,12 +77,14 @@ async def _field(bus: Bus, frames: int, warmup: int, low_latency: bool) -> dict:
         end = time.monotonic() + 30.0
         while not done.is_set():  # the first frame again until every peer is there and answers
             with bus.lock:
-                if state["frame"] == 0:
+                before = state["frame"]
+                if before == 0:
                     state["got"] = set()
                     publish()
             with contextlib.suppress(TimeoutError):
-                await asyncio.wait_for(done.wait(), 0.2 if state["frame"] == 0 else 5.0)
-            if time.monotonic() > end + 300 or (state["frame"] == 0 and time.monotonic() > end):
+                await asyncio.wait_for(done.wait(), 0.2 if before == 0 else 5.0)
+            stalled = before > 0 and state["frame"] == before and not done.is_set()  # no frame in 5 s
+            if stalled or (before == 0 and time.monotonic() > end):
                 raise RuntimeError(f"frame {state['frame']}: the peers did not answer")
     finally:
         wake.release()

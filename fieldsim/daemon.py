@@ -247,9 +247,22 @@ class FieldDaemon:
         elif self._events is not None:
             self._events.wake()
 
+    def _held(self) -> str | None:
+        """Why the next frame cannot open now (None: it can); the loop deals with it."""
+        if self.reload.pending is not None:
+            return "reload"
+        if self.paused or self.finished:
+            return "paused"
+        if self.trials and self.sim.t >= self.limit - 1e-9:
+            return "limit"
+        if self._done():
+            return "done"
+        if self.lockstep and not self.alive:
+            return "nobody"
+        return None
+
     def _may_follow(self) -> bool:
-        return not (self.stopping or self.paused or self.finished or self._done() or self.reload.pending is not None
-                    or not self.alive or (self.trials and self.sim.t >= self.limit - 1e-9))
+        return not self.stopping and self._held() is None
 
     def _overdue(self) -> None:
         """The loop's watch over the open frame: a participant whose token vanished is not waited for, and one
@@ -269,23 +282,19 @@ class FieldDaemon:
         keys, bus = self.keys, self.node.bus
         if self.reload.pending is not None:
             self.team = self.node.team = self.reload.done()
-        if self.paused or self.finished:
-            return False
-        if self.trials and self.sim.t >= self.limit - 1e-9:  # the trial ran out of time
+        why = self._held()
+        if why == "limit":  # the trial ran out of time
             self.paused = True
             bus.put_json(keys.report("fieldsim", IDENT), {**self.report(), "request": f"{self.trial}:limit"})
-            return False
-        if self._done():
+        elif why == "done":
             self.finished, self.paused = True, True
             self.wake.release()
             bus.put_json(keys.report("fieldsim", IDENT), {**self.report(), "request": None})
             self.log.info("finished", t=round(self.sim.t, 1), wall_s=round(self.wall, 2),
                           realtime_factor=round(self.sim.t / max(self.wall, 1e-9), 1))
-            return False
-        if self.lockstep and not self.alive:  # nobody to wait for: the world waits too
+        elif why == "nobody":  # nobody to wait for: the world waits too
             self.throttle.warn("lockstep: no participant is up, the simulation waits")
-            return False
-        return True
+        return why is None
 
     async def _realtime_frame(self) -> None:
         """Publish a frame, wait for its time (wall clock x speed), step with each robot's newest command."""
