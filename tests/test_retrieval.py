@@ -154,3 +154,26 @@ def test_shot_lanes_end_on_the_goal_and_are_not_moved():
     # ball moved up 300: the lane runs from (1500, 300) to the goal centre (2700, 0), not to (2700, 300)
     assert both(lib, Query.make((1500, 300), robots, [(2400, 50)])) == []
     assert len(both(lib, Query.make((1500, 300), robots, [(2400, 420)]))) == 1
+
+
+def test_mathematically_equal_costs_compare_equal_and_fall_to_the_id():
+    """A 3-robot case whose two receivers stand symmetric in y has the same cost as its mirrored twin for any
+    query (the roles are swapped); summed in role order the two costs differed in the last bit, and the twin
+    came first. Both implementations sum the terms in ascending order, so the tie goes to the id."""
+    sol = {"tm1": ["get_ball", {"kick": {"type": "forward"}}], "tm2": [{"go_to": {"x": -300, "y": 300}}],
+           "tm3": [{"go_to": {"x": 0, "y": -700}}]}
+    lib = library_from_cases([case("trio", (-2300, 0), [(-2500, 0), (-1000, 800), (-1000, -800)], sol,
+                                   tau=(600, 500), mirror=True)])
+    queries = [
+        Query.make((-1820.0213586703067, -121.76181953507125),
+                   [("1", -1949.8471632032629, -695.9931326484354), ("2", 284.73445196092007, -1377.6093768706678),
+                    ("3", -1762.1884462700389, 1377.1659516201594), ("4", -374.00022334256346, 1065.523311976906)]),
+        Query.make((-2449.2948074219357, -236.6484101649213),
+                   [("1", 1254.0955558436845, -1052.5350213535312), ("2", -1059.559433253478, -1177.4803010119738),
+                    ("3", -1791.197878676252, -61.28210038965449), ("4", -1570.7553016896713, 1118.8821942724744)]),
+    ]
+    for query in queries:
+        for cost in ("total", "max"):
+            found = both(lib, query, RetrievalConfig(cost=cost))
+            assert [c.case_id for c in found] == ["trio", "trio~m"]
+            assert found[0].cost == found[1].cost and found[0].q == found[1].q

@@ -11,7 +11,9 @@ Rules (SPEC §3):
 * opponents: each case opponent (adapted) must be matched to a distinct problem opponent inside its ellipse
   (least summed ``q``); every pass and shot lane must be clear of all problem opponents.
 * order: more roles first (as many robots as available, then fewer), then cost, then ``q`` (ball plus
-  matched opponents; that is, similarity ``exp(-q)`` descending), then case id.
+  matched opponents; that is, similarity ``exp(-q)`` descending), then case id. A cost (and an opponent match's
+  ``q``) is summed over its terms in ascending order, so mathematically equal costs are bit-equal and the
+  tie-break holds exactly (a case and its mirrored twin with y-symmetric roles, for example).
 """
 
 from __future__ import annotations

@@ -66,8 +66,8 @@ def evaluate(entry: CaseEntry, query: Query, library: Library, config: Retrieval
         best = math.inf
         for perm in permutations(len(query.opponents), k).tolist():
             total = 0.0
-            for j, p in enumerate(perm):
-                total = total + (qo[j][p] if qo[j][p] < 1.0 else math.inf)
+            for term in sorted(qo[j][p] if qo[j][p] < 1.0 else math.inf for j, p in enumerate(perm)):
+                total = total + term
             if total < best:
                 best, match = total, tuple(perm)
         if best == math.inf:
@@ -91,8 +91,8 @@ def evaluate(entry: CaseEntry, query: Query, library: Library, config: Retrieval
     best_cost, best_perm = math.inf, None
     for perm in permutations(len(query.robots), n).tolist():
         cost = 0.0
-        for j, p in enumerate(perm):
-            cost = cost + dist[j][p] if config.cost == "total" else max(cost, dist[j][p])
+        for d in sorted(dist[j][p] for j, p in enumerate(perm)):  # ascending: equal terms give equal sums
+            cost = cost + d if config.cost == "total" else max(cost, d)
         if cost < best_cost:
             best_cost, best_perm = cost, perm
     assert best_perm is not None

@@ -4,7 +4,9 @@ Arrays are built once per library: for each robot count R a layout holds every c
 groups of equal opponent count, each group sorted by the x of its case ball. A query evaluates a small group
 whole; in a large one it binary-searches the window of cases whose ball is within reach in x and gathers only
 the ball candidates, so the cost grows gently with library size. The arithmetic follows the reference
-implementation operation by operation, so both give bit-identical costs and the same ranking.
+implementation operation by operation, so both give bit-identical costs and the same ranking; both sum a cost's
+(and an opponent match's) terms in ascending order, so that cases whose costs are mathematically equal (a case
+and its mirrored twin whose roles are symmetric, say) get bit-equal costs and fall to the documented tie-break.
 """
 
 from __future__ import annotations
@@ -40,6 +42,19 @@ class _Group:
     lane_start: np.ndarray  # (2, L) relative to the case ball
     lane_end: np.ndarray  # (2, L) relative, or absolute where ``lane_fixed``
     lane_fixed: np.ndarray  # (L,) bool: the end is a goal point, not adapted
+
+
+# compare-exchange pairs of optimal sorting networks for 3 and 4 values; one or two values need none for a sum
+# (a + b == b + a exactly)
+_NETWORKS = {1: (), 2: (), 3: ((0, 1), (1, 2), (0, 1)), 4: ((0, 1), (2, 3), (0, 2), (1, 3), (1, 2))}
+
+
+def _ascending(cols: list[np.ndarray]) -> list[np.ndarray]:
+    """The arrays in an order whose left-to-right sum equals the sum of the values sorted ascending, element-wise
+    (1 to 4 arrays): equal sets of terms give bit-equal sums whatever order the roles came in."""
+    for i, j in _NETWORKS[len(cols)]:
+        cols[i], cols[j] = np.minimum(cols[i], cols[j]), np.maximum(cols[i], cols[j])
+    return cols
 
 
 @dataclass(slots=True)
@@ -235,10 +250,15 @@ class Retriever:
             diff = adapted[:, :, None, :] - robots  # (2, R roles, R robots, m)
             diff = diff * diff
             dist = np.sqrt(diff[0] + diff[1]) * _pick(g.slot, rows)
-            acc = dist[0, perms[:, 0]]  # (P, m)
-            for j in range(1, n_robots):
-                col = dist[j, perms[:, j]]
-                acc = acc + col if total else np.maximum(acc, col)
+            if total:  # summed in ascending order, as the reference: equal terms give bit-equal sums
+                cols = _ascending([dist[j, perms[:, j]] for j in range(n_robots)])  # R x (P, m)
+                acc = cols[0]
+                for j in range(1, n_robots):
+                    acc = acc + cols[j]
+            else:
+                acc = dist[0, perms[:, 0]]  # (P, m)
+                for j in range(1, n_robots):
+                    acc = np.maximum(acc, dist[j, perms[:, j]])
             best = acc.argmin(axis=0)
             cost = acc.min(axis=0)
             keep = cost <= cfg.max_cost
@@ -254,9 +274,10 @@ class Retriever:
                 qo = w[0] + w[1]
                 qo = np.where(qo < 1.0, qo, np.inf)
                 operms = permutations(n_opp, g.k)
-                tot = 0.0 + qo[0, operms[:, 0]]  # (Pk, m)
+                terms = _ascending([qo[j, operms[:, j]] for j in range(g.k)])  # k x (Pk, m)
+                tot = 0.0 + terms[0]
                 for j in range(1, g.k):
-                    tot = tot + qo[j, operms[:, j]]
+                    tot = tot + terms[j]
                 opp_best = tot.argmin(axis=0)
                 q_opp = tot.min(axis=0)
                 keep &= np.isfinite(q_opp)
