@@ -39,6 +39,16 @@ def test_kick_travels_along_the_heading(shipped):
     assert get[1].role == "tm2" and get[1].end == kick.ball_to  # the runner collects where it lands
 
 
+def test_a_follow_up_shot_starts_where_the_shooter_stands(shipped):
+    """After a shot nobody knows where the ball goes: the rebound is taken where the teammate waits, and its shot
+    lane starts there (not on the goal line, where the first shot was aimed)."""
+    play = shipped.get("att-centre-shot-follow-up").play
+    lanes = [(ln.kind, ln.role, ln.start, ln.end) for ln in play.lanes]
+    assert lanes == [("shot", "tm1", (1550.0, 0.0), (2700.0, -250.0)), ("shot", "tm2", (2200.0, 700.0), (2700.0, 0.0))]
+    rebound = [s for s in play.steps if s.action.kind == "get_ball"][1]
+    assert rebound.role == "tm2" and rebound.end == (2200.0, 700.0)
+
+
 def test_a_receiver_may_act_before_or_after_the_pass():
     case = make(solution={
         "tm1": ["get_ball", {"pass": {"to": "tm2"}}],

@@ -5,6 +5,13 @@ The ball is a token: ``get_ball`` takes a free ball, ``pass``/``kick``/``shoot``
 interleaving of the robots' lists finishes every list. The first such interleaving (robots tried in role order)
 is the canonical play: it gives every robot's path, every ball movement, and the pass and shot lanes that
 retrieval checks for opponents.
+
+Where the play plans the ball (and so where later lanes start): a ``kick`` sends it its nominal travel
+(``[plays] kick_forward_distance`` / ``kick_side_distance`` of ``config/field.toml``) along the kicker's heading,
+turned 90° for a side kick; a ``pass`` to the receiver's spot (where it stands at its ``receive``); a ``dribble``
+to its target. After a ``shoot`` nobody can say where the ball goes (in, out, or a rebound), so a teammate's
+``get_ball`` after it takes the ball where that teammate stands (its last ``go_to``): a follow-up shot's lane
+starts there. Every other ``get_ball`` walks to the planned ball.
 """
 
 from __future__ import annotations
@@ -301,6 +308,7 @@ def plan(
     heading = {r: p.theta for r, p in case.problem.teammates.items()}
     ball_pos: XY = (case.problem.ball.x, case.problem.ball.y)
     ball: tuple = _REST
+    after_shot = False  # the ball's place is unknown: a rebound is taken where the robot stands
     done = {r: 0 for r in case.roles}
     steps: list[Step] = []
     lanes_out: list[Lane] = []
@@ -329,6 +337,8 @@ def plan(
                 pos[role] = (x, y)
                 heading[role] = theta if theta is not None else _heading_to(pos[role], ball_pos, heading[role])
             case GetBall():
+                if after_shot:
+                    ball_pos, after_shot = start, False
                 pos[role] = ball_pos
             case Wait(seconds=s) if holding and s is not None and s > 2.0:
                 problems.append((path, f"{role} would hold the ball {s:g} s; the holding limit is 3 s"))
@@ -368,6 +378,7 @@ def plan(
                 heading[role] = _heading_to(start, target, heading[role])
                 ball_from, ball_to = ball_pos, target
                 lanes_out.append(Lane("shot", role, i, start, target, end_fixed=True))
+                after_shot = True
             case Dribble(to=to):
                 length = _dist(start, to)
                 if length > limits.dribble_max:
