@@ -27,7 +27,7 @@ from casecoord.protocol import TeamState
 
 
 class BudgetConfig(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     messages: int = Field(1200, gt=0)  # per game, for the whole team
     minutes: float = Field(20.0, gt=0)  # the game's length those are for

@@ -13,7 +13,7 @@ from pydantic import BaseModel, ConfigDict, Field
 class ChannelConfig(BaseModel):
     """Per-link behaviour. ``burst_*`` is a Gilbert-Elliott chain stepped once per frame sent on the link."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     loss: float = Field(0.0, ge=0, le=1)  # independent loss probability
     burst_enter: float = Field(0.0, ge=0, le=1)  # P(good -> bad) per frame

@@ -9,13 +9,13 @@ from __future__ import annotations
 import os
 import tomllib
 from pathlib import Path
-from typing import Literal
+from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 
 class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 class FieldGeometry(_Strict):
@@ -200,12 +200,25 @@ def config_dir() -> Path:
     return Path(os.environ.get("CASECOORD_CONFIG", "config"))
 
 
-def _load(path: Path, model: type[_Strict]) -> _Strict:
+def read_toml(path: Path) -> dict[str, Any]:
+    """A TOML file as a dict; every way it can be unusable is a :class:`ConfigError` that names the file."""
     try:
+        if path.is_dir():
+            raise ConfigError(f"{path}: a folder, not a TOML file")
         with path.open("rb") as fh:
-            raw = tomllib.load(fh)
+            return tomllib.load(fh)
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: no such file") from None
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read it ({exc.strerror or exc})") from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{path}: not a text file (TOML is UTF-8; byte {exc.start} is not)") from None
     except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: {exc}") from None
+        raise ConfigError(f"{path}: not valid TOML: {exc}") from None
+
+
+def _load(path: Path, model: type[_Strict]) -> _Strict:
+    raw = read_toml(path)
     try:
         return model.model_validate(raw)
     except ValidationError as exc:

@@ -23,6 +23,7 @@ try:
 except ImportError:  # not on this platform: the standard loop
     uvloop = None
 
+from casecoord.args import Parser, input_file
 from casecoord.auth import ControlAuth
 from casecoord.bus import Bus, Keys
 from casecoord.team import COORDINATOR, Team, TeamError, load_team
@@ -166,19 +167,22 @@ def _check_trial(op: dict[str, Any]) -> None:
 
 
 def base_parser(prog: str, description: str) -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog=prog, description=description)
-    p.add_argument("--config", default="config/team.toml", help="the team config (default config/team.toml)")
+    p = Parser(prog=prog, description=description,
+               epilog="exit status: 0 stopped cleanly (SIGTERM, SIGINT, or the game's end), 1 a fault, 2 an invalid "
+                      "command line or config, 3 the Zenoh network could not be reached")
+    p.add_argument("--config", default="config/team.toml", type=input_file(),
+                   help="the team config (default config/team.toml)")
     p.add_argument("--log-format", choices=("text", "json"), default="text")
     p.add_argument("--log-level", choices=("debug", "info", "warning", "error"), default="info")
     return p
 
 
-def load_or_exit(path: str, log: Log) -> Team:
+def load_or_exit(path: str | os.PathLike[str], log: Log) -> Team:
     """The team config, or exit 2 with the full report of what is wrong."""
     try:
         return load_team(path)
     except TeamError as exc:
-        log.error("refusing to start: invalid configuration", config=path)
+        log.error("refusing to start: invalid configuration", config=str(path))
         print(str(exc), file=sys.stderr)
         raise SystemExit(2) from None
 

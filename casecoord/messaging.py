@@ -22,7 +22,7 @@ _UNACKED = (TeamState, Ack, Status)
 
 
 class MessagingConfig(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     mode: Literal["simple", "reliable"] = "simple"
     rto: float = Field(0.05, gt=0)  # first retransmission after this long without an ack

@@ -8,13 +8,13 @@ daemon can refuse to start with the full report.
 from __future__ import annotations
 
 import re
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
 
 from pydantic import Field, ValidationError, model_validator
 
+from casecoord.args import ROBOT, TEAM
 from casecoord.auth import KEY_ENV, AuthKeyError, load_key
 from casecoord.budget import SPL, Budget, budget_settings
 from casecoord.bus import BusConfig
@@ -28,12 +28,13 @@ from casecoord.config import (
     _Strict,
     load_field_config,
     load_retrieval_config,
+    read_toml,
 )
 from casecoord.messaging import MessagingConfig
 from casecoord.protocol import MAX_ROBOT_ID
 
 COORDINATOR = "c"  # the coordinator's message endpoint (it runs on the retriever robot)
-ROBOT_ID = re.compile(rf"[A-Za-z0-9]{{1,{MAX_ROBOT_ID}}}")
+ROBOT_ID = re.compile(ROBOT.pattern)
 RESERVED = frozenset((COORDINATOR, "all", "team", "retriever", "field"))
 
 
@@ -46,7 +47,7 @@ def protocol_settings(protocol: str, deadlines: str | None = None) -> tuple[Mess
 
 
 class TeamSection(_Strict):
-    name: str = Field("blue", pattern=r"^[A-Za-z0-9_-]{1,32}$")  # the key-expression chunk casecoord/<name>/...
+    name: str = Field("blue", pattern=f"^{TEAM.pattern}$")  # the key-expression chunk casecoord/<name>/...
     robots: tuple[str, ...] = ("1", "2")
     retriever: str = "1"  # the robot that runs the coordinator
 
@@ -142,12 +143,9 @@ def _resolve(base: Path, p: str) -> Path:
 def load_team(path: str | Path) -> Team:
     path = Path(path)
     try:
-        with path.open("rb") as fh:
-            raw = tomllib.load(fh)
-    except FileNotFoundError:
-        raise TeamError(f"{path}: no such file") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise TeamError(f"{path}: {exc}") from None
+        raw = read_toml(path)
+    except ConfigError as exc:
+        raise TeamError(str(exc)) from None
     try:
         tf = TeamFile.model_validate(raw)
     except ValidationError as exc:

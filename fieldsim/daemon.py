@@ -21,10 +21,12 @@ waits for SIGTERM.
 
 from __future__ import annotations
 
+import argparse
 import asyncio
 import sys
 import time
 
+from casecoord.args import MINUTES, SPEED
 from casecoord.bus import Inbox
 from casecoord.daemon import (
     Log,
@@ -370,24 +372,26 @@ class FieldDaemon:
         self.throttle.warn("answer handling failed", key=key, error=f"{type(exc).__name__}: {exc}"[:200])
 
 
-def main(argv: list[str] | None = None) -> int:
-    quit_on_signals()
+def build_parser() -> argparse.ArgumentParser:
     parser = base_parser("fieldsim", "The simulated field over Zenoh (experiment 2's setting).")
     pace = parser.add_mutually_exclusive_group()
     pace.add_argument("--lockstep", action="store_true", help="advance once every participant answered (default "
                       "from [sim] lockstep)")
     pace.add_argument("--realtime", action="store_true", help="pace frames by the wall clock")
-    parser.add_argument("--speed", type=float, help="real-time mode: sim seconds per wall second")
-    parser.add_argument("--minutes", type=float, help="stop after this much simulated time")
+    parser.add_argument("--speed", type=SPEED, help="real-time mode: sim seconds per wall second")
+    parser.add_argument("--minutes", type=MINUTES, help="stop after this many simulated minutes")
     parser.add_argument("--trials", action="store_true", help="experiment 1: wait for the lab's trials")
-    args = parser.parse_args(argv)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    quit_on_signals()
+    args = build_parser().parse_args(argv)
     log = Log("fieldsim", args.log_format, args.log_level)
     team = load_or_exit(args.config, log)
     sim = team.file.sim
     lockstep = True if args.lockstep else (False if args.realtime else sim.lockstep)
     speed = args.speed if args.speed is not None else sim.speed
-    if speed <= 0:
-        parser.error("--speed must be > 0")
     minutes = args.minutes if args.minutes is not None else sim.minutes
     daemon = FieldDaemon(team, log, lockstep, speed, minutes, args.trials)
     return run(daemon.main, daemon.reload.request)

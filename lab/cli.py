@@ -4,12 +4,15 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from collections import Counter
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from casecoord import args as A
+from casecoord.args import UsageError
 from casecoord.cases import Library, LibraryError, load_library
 from casecoord.cases.model import action_to_file, describe_action
 from casecoord.cases.schema import file_schema
@@ -17,6 +20,8 @@ from casecoord.config import ConfigError, config_dir, load_field_config, load_re
 from casecoord.retrieval import Query, Retriever, Robot, adapted_actions, adapted_positions, evaluate
 
 DEFAULT_LIBRARY = "cases"
+IMAGE = (".png", ".svg", ".pdf")
+CARPET = 300.0  # mm of carpet beyond the field lines, where a robot may still stand
 
 
 class CliError(Exception):
@@ -25,7 +30,13 @@ class CliError(Exception):
 
 def _config_file(args: argparse.Namespace, name: str) -> Path | None:
     """``name`` in the configuration directory, or None (the built-in defaults) when it is not there."""
-    path = (Path(args.config) if args.config else config_dir()) / name
+    if args.config:
+        folder = Path(args.config)
+    else:
+        folder = config_dir()
+        if "CASECOORD_CONFIG" in os.environ and not folder.is_dir():
+            raise CliError(f"CASECOORD_CONFIG={os.environ['CASECOORD_CONFIG']}: no such folder")
+    path = folder / name
     return path if path.exists() else None
 
 
@@ -165,28 +176,39 @@ def cmd_render(args: argparse.Namespace) -> int:
 # --- retrieve -------------------------------------------------------------------------------------------
 
 
-def _query(args: argparse.Namespace) -> Query:
+def _query(args: argparse.Namespace, geometry: Any) -> Query:
+    """The situation given on the command line; positions must be on the field (robots and opponents may stand
+    on the carpet, up to CARPET mm beyond the lines)."""
     if not args.robot:
-        raise CliError("give at least one --robot ID X Y THETA")
+        raise UsageError("give at least one --robot ID X Y THETA (1 to 4 robots)")
+    hl, hw = geometry.half_length, geometry.half_width
+    bx, by = args.ball
+    if not geometry.inside(bx, by):
+        raise UsageError(f"--ball {bx:g} {by:g}: the ball is out of play; the field lines are |x| <= {hl:g}, "
+                         f"|y| <= {hw:g} mm")
+
+    def on_carpet(what: str, x: float, y: float) -> None:
+        if abs(x) > hl + CARPET or abs(y) > hw + CARPET:
+            raise UsageError(f"{what}: ({x:g}, {y:g}) is off the field; it must be within {CARPET:g} mm of the "
+                             f"lines (|x| <= {hl + CARPET:g}, |y| <= {hw + CARPET:g} mm)")
+
     robots = []
-    for r in args.robot:
-        rid, *nums = r
-        try:
-            x, y, theta = map(float, nums)
-        except ValueError:
-            raise CliError(f"--robot {' '.join(r)}: X, Y and THETA must be numbers") from None
+    for rid, x, y, theta in args.robot:
+        on_carpet(f"--robot {rid} {x:g} {y:g} {theta:g}", x, y)
         robots.append(Robot(rid, x, y, theta))
+    for ox, oy in args.opponent or []:
+        on_carpet(f"--opponent {ox:g} {oy:g}", ox, oy)
     try:
         return Query.make(args.ball, robots, args.opponent or [])
     except ValueError as exc:
-        raise CliError(str(exc)) from None
+        raise UsageError(f"--robot: {exc}") from None
 
 
 def cmd_retrieve(args: argparse.Namespace) -> int:
     lib = _load(args)
     updates = {k: v for k, v in (("cost", args.cost), ("max_cost", args.max_cost)) if v is not None}
     config = lib.retrieval.model_copy(update=updates)
-    query = _query(args)
+    query = _query(args, lib.config.field)
     candidates = Retriever(lib, config).retrieve(query)
     shown = candidates[: args.top]
     geometry = lib.config.field
@@ -261,8 +283,6 @@ def cmd_sim(args: argparse.Namespace) -> int:
     from lab.simrun import print_summary, run_scripted_game, write_log
 
     config = _field_config(args)
-    if args.minutes <= 0:
-        raise CliError("--minutes must be positive")
     want_trace = bool(args.replay or args.gif)
     result = run_scripted_game(config, args.minutes, args.robots, args.opponents, args.seed,
                                reset_on_out=not args.no_reset, record_every=6 if want_trace else None)
@@ -336,8 +356,6 @@ def cmd_game(args: argparse.Namespace) -> int:
     from lab.game import game_json, play, plot_game, print_game
 
     lib, config, channel = _setting(args)
-    if args.minutes <= 0:
-        raise CliError("--minutes must be positive")
     modes = ["cbr", "implicit"] if args.mode == "both" else [args.mode]
     log_rows: list[dict[str, Any]] = []
     results = []
@@ -367,13 +385,27 @@ def cmd_game(args: argparse.Namespace) -> int:
 def cmd_router(args: argparse.Namespace) -> int:
     from lab.processes import router
 
+    if args.tls:
+        missing = [n for n in ("ca.pem", "router.pem", "router.key", "acl.json5") if not (args.tls / n).is_file()]
+        if missing:
+            raise UsageError(f"--tls {args.tls}: no {', '.join(missing)} there; write them with "
+                             f"`casecoord security init {args.tls}`")
+
     return router(tuple(args.listen or ["tcp/0.0.0.0:7447"]), Path(args.tls).resolve() if args.tls else None)
 
 
 def cmd_security(args: argparse.Namespace) -> int:
+    from pydantic import ValidationError
+
+    from casecoord.team import TeamSection
     from lab.security import init
 
-    written = init(Path(args.dir), args.team, args.robots.split(","), args.retriever, args.host)
+    robots = list(args.robots)
+    try:
+        TeamSection(name=args.team, robots=tuple(robots), retriever=args.retriever or robots[0])
+    except ValidationError as exc:
+        raise UsageError("; ".join(e["msg"].removeprefix("Value error, ") for e in exc.errors())) from None
+    written = init(Path(args.dir), args.team, robots, args.retriever, args.host)
     print(f"wrote {len(written)} files under {args.dir}: a CA, certificates for "
           f"{', '.join(k for k in written if k not in ('ca', 'acl'))}, and the router's access control (acl.json5)")
     print(f"use them: [bus] tls = \"{args.dir}\", connect = [\"tls/<router host>:7447\"]; "
@@ -392,9 +424,17 @@ def cmd_analyze(args: argparse.Namespace) -> int:
 
     try:
         rows = read_log(args.file)
-    except (OSError, ValueError) as exc:
-        raise CliError(f"{args.file}: cannot read the log ({exc})") from None
+    except Exception as exc:  # whatever the file holds: JSON, MCAP or garbage, its reader's complaint is the answer
+        raise CliError(f"{args.file}: not a log of casecoord's (.mcap, or JSON lines): {type(exc).__name__}: "
+                       f"{str(exc)[:200]}") from None
+    if not any(isinstance(r, dict) and "trial" in r for r in rows):
+        kind = "a game log" if any(isinstance(r, dict) and "mode" in r for r in rows) else "not a trials log"
+        raise CliError(f"{args.file}: {kind}, with no trial records; analyze reads what "
+                       "`casecoord trials --log FILE` writes")
     result = analyze(rows)
+    if args.json:
+        print(json.dumps(result))
+        return 0
     n = result["trials"]
     print(f"{args.file}: {len(rows)} records, {n} trials")
     print(f"{'outcome':<10} {'trials':>7} {'share':>8}")
@@ -402,8 +442,6 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     for k, v in rows_out:
         print(f"{k:<10} {v:>7} {100 * v / n if n else 0:>7.2f} %")
     print(f"messages sent {result['messages'].get('sent', 0)}, dropped {result['messages'].get('dropped', 0)}")
-    if args.json:
-        print(json.dumps(result))
     return 0
 
 
@@ -417,23 +455,27 @@ def _protocol_args(p: argparse.ArgumentParser, default: str) -> None:
 def _experiment_args(p: argparse.ArgumentParser, protocol: str) -> None:
     """What both experiments take: the protocol, the seed, the channel, the outputs and the engine."""
     _protocol_args(p, protocol)
-    p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--seed", type=A.SEED, default=1)
     _channel_args(p)
-    p.add_argument("--json", metavar="FILE", help="write the results as JSON")
-    p.add_argument("--log", metavar="FILE", help="write every message and transition (.mcap, or .jsonl)")
+    p.add_argument("--json", metavar="FILE", type=A.output_file(), help="write the results as JSON")
+    p.add_argument("--log", metavar="FILE", type=A.output_file(),
+                   help="write every message and transition (.mcap, or JSON lines for any other name)")
     p.add_argument("--engine", choices=["inproc", "zenoh"], default="inproc",
                    help="inproc: one process, simulated time; zenoh: fieldsim, retrieverd and robotd as processes "
                         "over Zenoh, in lockstep")
 
 
 def _channel_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--loss", type=float, default=0.0, metavar="P", help="independent loss probability per frame")
-    p.add_argument("--burst", nargs=3, type=float, metavar=("ENTER", "LEAVE", "LOSS"),
+    p.add_argument("--loss", type=A.PROBABILITY, default=0.0, metavar="P",
+                   help="independent loss probability per frame, 0 to 1")
+    p.add_argument("--burst", nargs=3, type=A.PROBABILITY, metavar=("ENTER", "LEAVE", "LOSS"),
                    help="bursty loss (Gilbert-Elliott): P(good->bad), P(bad->good), loss in the bad state")
-    p.add_argument("--latency", type=float, default=0.004, metavar="S")
-    p.add_argument("--jitter", type=float, default=0.002, metavar="S")
-    p.add_argument("--duplicate", type=float, default=0.0, metavar="P")
-    p.add_argument("--reorder", type=float, default=0.0, metavar="P")
+    p.add_argument("--latency", type=A.seconds(0.0, 10.0), default=0.004, metavar="S",
+                   help="one-way latency, seconds (default 0.004)")
+    p.add_argument("--jitter", type=A.seconds(0.0, 10.0), default=0.002, metavar="S",
+                   help="latency jitter, seconds (default 0.002)")
+    p.add_argument("--duplicate", type=A.PROBABILITY, default=0.0, metavar="P", help="duplication probability")
+    p.add_argument("--reorder", type=A.PROBABILITY, default=0.0, metavar="P", help="reordering probability")
     p.add_argument("--paper", action="store_true",
                    help="the channel and localisation calibrated so that 'simple' gives about the paper's figures")
 
@@ -442,19 +484,22 @@ def _channel_args(p: argparse.ArgumentParser) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="casecoord", description="Case-based multi-robot coordination for robot soccer."
+    parser = A.Parser(
+        prog="casecoord", description="Case-based multi-robot coordination for robot soccer.",
+        epilog="exit status: 0 success, 1 bad input (a file, the library, the config, an unknown case id), "
+               "2 usage (an option or a value out of range)",
     )
-    parser.add_argument("--config", metavar="DIR",
+    parser.add_argument("--config", metavar="DIR", type=A.input_dir(),
                         help="configuration directory (default: $CASECOORD_CONFIG or ./config)")
-    parser.add_argument("--library", metavar="PATH", action="append",
+    parser.add_argument("--library", metavar="PATH", action="append", type=A.input_path(),
                         help=f"case file or directory; repeatable (default: {DEFAULT_LIBRARY}/)")
     sub = parser.add_subparsers(dest="command", required=True)
 
     cases = sub.add_parser("cases", help="the case library")
     csub = cases.add_subparsers(dest="cases_command", required=True)
     p = csub.add_parser("validate", help="check case files; every error as file:line:column: field: message")
-    p.add_argument("paths", nargs="*", metavar="PATH", help="case files or directories (default: the library)")
+    p.add_argument("paths", nargs="*", metavar="PATH", type=A.input_path(),
+                   help="case files or directories (default: the library)")
     p.set_defaults(func=cmd_validate)
     p = csub.add_parser("list", help="table of the cases")
     p.add_argument("--json", action="store_true", help="a JSON list of objects instead")
@@ -463,69 +508,84 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_schema)
     p = csub.add_parser("show", help="one case as text (and optionally its picture)")
     p.add_argument("id")
-    p.add_argument("--png", metavar="FILE", help="also draw it to this PNG")
+    p.add_argument("--png", metavar="FILE", type=A.output_file(*IMAGE), help="also draw it to this PNG")
     p.add_argument("--yaml", action="store_true", help="also print it in the file format (normalised)")
     p.set_defaults(func=cmd_show)
     p = csub.add_parser("render", help="one PNG per case")
     p.add_argument("ids", nargs="*", metavar="ID", help="case ids (default: all)")
-    p.add_argument("--out", default="out/cases", metavar="DIR", help="output directory (default: out/cases)")
+    p.add_argument("--out", default="out/cases", metavar="DIR", type=A.output_dir(),
+                   help="output directory (default: out/cases)")
     p.set_defaults(func=cmd_render)
 
     p = sub.add_parser("retrieve", help="rank the cases for a situation, with explanations")
-    p.add_argument("--ball", nargs=2, type=float, required=True, metavar=("X", "Y"))
-    p.add_argument("--robot", nargs=4, action="append", metavar=("ID", "X", "Y", "THETA"),
-                   help="an available robot (THETA in degrees); repeat for each")
-    p.add_argument("--opponent", nargs=2, type=float, action="append", metavar=("X", "Y"))
-    p.add_argument("--top", type=int, default=5, metavar="K", help="show the first K candidates (default 5)")
+    p.add_argument("--ball", nargs=2, type=A.COORDINATE, required=True, metavar=("X", "Y"),
+                   help="the ball (mm, inside the field lines)")
+    p.add_argument("--robot", action=A.Fields, slots=(A.ROBOT, A.COORDINATE, A.COORDINATE, A.DEGREES),
+                   metavar=("ID", "X", "Y", "THETA"),
+                   help="an available robot (mm, THETA in degrees); repeat for each, 1 to 4")
+    p.add_argument("--opponent", nargs=2, type=A.COORDINATE, action="append", metavar=("X", "Y"),
+                   help="an opponent (mm); repeatable")
+    p.add_argument("--top", type=A.integer("candidates", 1, 10_000), default=5, metavar="K",
+                   help="show the first K candidates (default 5)")
     p.add_argument("--why-not", metavar="ID", help="explain which filter rejected this case and by how much")
     p.add_argument("--cost", choices=["total", "max"], help="assignment cost (default from retrieval.toml)")
-    p.add_argument("--max-cost", type=float, metavar="MM", help="cost threshold (default from retrieval.toml)")
+    p.add_argument("--max-cost", type=A.number("mm", 0.0, 1e6, lo_open=True), metavar="MM",
+                   help="cost threshold (default from retrieval.toml)")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_retrieve)
 
     p = sub.add_parser("sim", help="a scripted game on the simulated field (fieldsim), with a replay")
-    p.add_argument("--minutes", type=float, default=60.0, help="simulated minutes (default 60)")
-    p.add_argument("--robots", type=int, choices=[1, 2, 3, 4], default=2)
-    p.add_argument("--opponents", type=int, choices=[0, 1, 2], default=0, help="scripted goalie, then defender")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--minutes", type=A.MINUTES, default=60.0, help="simulated minutes (default 60)")
+    p.add_argument("--robots", type=A.integer("robots", 1, 4), default=2, help="1 to 4 (default 2)")
+    p.add_argument("--opponents", type=A.integer("opponents", 0, 2), default=0,
+                   help="0 to 2: a scripted goalie, then a defender (default 0)")
+    p.add_argument("--seed", type=A.SEED, default=0)
     p.add_argument("--no-reset", action="store_true", help="no reset after a ball out")
-    p.add_argument("--json", metavar="FILE", help="write the summary as JSON")
-    p.add_argument("--log", metavar="FILE", help="write the event log as JSON lines")
-    p.add_argument("--replay", metavar="FILE.html", help="write a self-contained HTML replay")
-    p.add_argument("--gif", metavar="FILE.gif", help="write an animated GIF of a window of the run")
-    p.add_argument("--gif-start", type=float, default=0.0, metavar="S")
-    p.add_argument("--gif-seconds", type=float, default=30.0, metavar="S")
+    p.add_argument("--json", metavar="FILE", type=A.output_file(), help="write the summary as JSON")
+    p.add_argument("--log", metavar="FILE", type=A.output_file(), help="write the event log as JSON lines")
+    p.add_argument("--replay", metavar="FILE.html", type=A.output_file(".html", ".htm"),
+                   help="write a self-contained HTML replay")
+    p.add_argument("--gif", metavar="FILE.gif", type=A.output_file(".gif"),
+                   help="write an animated GIF of a window of the run")
+    p.add_argument("--gif-start", type=A.seconds(0.0, A.MAX_MINUTES * 60), default=0.0, metavar="S",
+                   help="simulated second the GIF starts at (default 0)")
+    p.add_argument("--gif-seconds", type=A.seconds(0.0, 600.0, lo_open=True), default=30.0, metavar="S",
+                   help="seconds of play in the GIF (default 30)")
     p.set_defaults(func=cmd_sim)
 
     p = sub.add_parser("trials", help="experiment 1: single case executions by two robots, classified")
-    p.add_argument("--n", type=int, default=210, help="number of trials (default 210, as the paper)")
+    p.add_argument("--n", type=A.integer("trials", 1, 100_000), default=210,
+                   help="number of trials (default 210, as the paper)")
     _experiment_args(p, "simple")
     p.add_argument("--progress", action="store_true", help="show the progress bar even when not on a terminal")
     p.set_defaults(func=cmd_trials)
 
     p = sub.add_parser("game", help="experiment 2: a game with cases and implicit behaviours, or implicit only")
-    p.add_argument("--minutes", type=float, default=60.0)
+    p.add_argument("--minutes", type=A.MINUTES, default=60.0, help="simulated minutes per mode (default 60)")
     p.add_argument("--mode", choices=["cbr", "implicit", "both"], default="both")
     _experiment_args(p, "reliable")
-    p.add_argument("--plot", metavar="FILE.png", help="draw the comparison of the paper's Figure 3")
+    p.add_argument("--plot", metavar="FILE.png", type=A.output_file(*IMAGE),
+                   help="draw the comparison of the paper's Figure 3 (.png, .svg or .pdf)")
     p.add_argument("--budget", choices=["off", "spl"], default="off",
                    help="spl: keep the team within 1200 messages per 20-minute game (team states on change only)")
     p.set_defaults(func=cmd_game)
 
     p = sub.add_parser("router", help="a Zenoh router for robots on several hosts")
-    p.add_argument("--listen", action="append", metavar="ENDPOINT",
+    p.add_argument("--listen", action="append", metavar="ENDPOINT", type=A.ENDPOINT,
                    help="e.g. tcp/0.0.0.0:7447 (repeatable; default tcp/0.0.0.0:7447)")
-    p.add_argument("--tls", metavar="DIR", help="mutual TLS and access control from `casecoord security init DIR`")
+    p.add_argument("--tls", metavar="DIR", type=A.input_dir(),
+                   help="mutual TLS and access control from `casecoord security init DIR`")
     p.set_defaults(func=cmd_router)
 
     p = sub.add_parser("security", help="certificates and access control for a team over mutual TLS")
     ssub = p.add_subparsers(dest="action", required=True)
     s = ssub.add_parser("init", help="write a CA, a certificate per daemon and the router's access control")
-    s.add_argument("dir")
-    s.add_argument("--team", default="blue")
-    s.add_argument("--robots", default="1,2", help="comma-separated robot ids (default 1,2)")
-    s.add_argument("--retriever", help="the robot that runs the coordinator (default: the first)")
-    s.add_argument("--host", action="append", help="a name or address the router is reached at (repeatable)")
+    s.add_argument("dir", type=A.output_dir())
+    s.add_argument("--team", default="blue", type=A.TEAM, help="the team's name (default blue)")
+    s.add_argument("--robots", default=("1", "2"), type=A.ROBOTS, help="comma-separated robot ids (default 1,2)")
+    s.add_argument("--retriever", type=A.ROBOT, help="the robot that runs the coordinator (default: the first)")
+    s.add_argument("--host", action="append", type=A.HOST,
+                   help="a name or address the router is reached at (repeatable)")
     s.set_defaults(func=cmd_security)
 
     p = sub.add_parser("intrude", help="the other team on our network: forgeries and replays (testing defences)")
@@ -535,21 +595,23 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=run)
 
     p = sub.add_parser("up", help="start fieldsim, retrieverd and the robots as processes, with a live status")
-    p.add_argument("--config", default="config/team.toml")
+    p.add_argument("--config", default="config/team.toml", type=A.input_file(),
+                   help="the team config (default config/team.toml)")
     pace = p.add_mutually_exclusive_group()
     pace.add_argument("--lockstep", action="store_true", help="as fast as the processes allow")
     pace.add_argument("--realtime", action="store_true", help="paced by the wall clock (default from the config)")
-    p.add_argument("--speed", type=float, help="real-time mode: sim seconds per wall second")
-    p.add_argument("--minutes", type=float, help="stop after this much simulated time")
+    p.add_argument("--speed", type=A.SPEED, help="real-time mode: sim seconds per wall second")
+    p.add_argument("--minutes", type=A.MINUTES, help="stop after this many simulated minutes")
     p.add_argument("--no-router", action="store_true",
                    help="do not run a router here (the config connects to one elsewhere)")
     p.add_argument("--no-fieldsim", action="store_true", help="a real field: no simulator")
-    p.add_argument("--logs", default="out/logs", help="the daemons' log files (default out/logs)")
+    p.add_argument("--logs", default="out/logs", type=A.output_dir(),
+                   help="the daemons' log files (default out/logs)")
     p.set_defaults(func=cmd_up)
 
     p = sub.add_parser("analyze", help="recompute experiment 1's table from a trials log (.mcap or .jsonl)")
-    p.add_argument("file")
-    p.add_argument("--json", action="store_true", help="also print the result as one JSON object")
+    p.add_argument("file", type=A.input_file())
+    p.add_argument("--json", action="store_true", help="print the result as one JSON object instead")
     p.set_defaults(func=cmd_analyze)
     return parser
 
@@ -564,6 +626,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (CliError, ConfigError) as exc:
         print(f"casecoord: {exc}", file=sys.stderr)
         return 1
+    except UsageError as exc:
+        print(f"casecoord {args.command}: {exc}", file=sys.stderr)
+        return 2
     except BrokenPipeError:
         return 0
 

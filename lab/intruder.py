@@ -30,6 +30,7 @@ from typing import Any
 
 import zenoh
 
+from casecoord import args as A
 from casecoord.auth import Signer
 from casecoord.bus import Bus, BusConfig, Keys
 from casecoord.protocol import Abort, Assign, Done, Go, Status, TeamState, encode
@@ -120,19 +121,32 @@ async def intrude(cfg: dict[str, Any], start: float, until: float, replay_delay:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--config", required=True, help="the team config ([team] and [bus] are read, nothing else)")
-    p.add_argument("--from", dest="start", type=float, default=5.0, help="simulated s to start at (default 5)")
-    p.add_argument("--until", type=float, default=60.0, help="simulated s to stop at (default 60)")
-    p.add_argument("--replay-delay", type=float, default=8.0, help="simulated s between a message and its replay")
-    p.add_argument("--period", type=float, default=0.5, help="simulated s between two volleys of forgeries")
-    p.add_argument("--seed", type=int, default=7)
-    p.add_argument("--idle", type=float, default=30.0, help="wall s without a clock tick before giving up")
-    p.add_argument("--json", metavar="FILE")
+    day = A.MAX_MINUTES * 60
+    p.add_argument("--config", required=True, type=A.input_file(),
+                   help="the team config ([team] and [bus] are read, nothing else)")
+    p.add_argument("--from", dest="start", type=A.seconds(0.0, day), default=5.0,
+                   help="simulated s to start at (default 5)")
+    p.add_argument("--until", type=A.seconds(0.0, day, lo_open=True), default=60.0,
+                   help="simulated s to stop at (default 60)")
+    p.add_argument("--replay-delay", type=A.seconds(0.0, 600.0), default=8.0,
+                   help="simulated s between a message and its replay (default 8)")
+    p.add_argument("--period", type=A.seconds(0.01, 600.0), default=0.5,
+                   help="simulated s between two volleys of forgeries (default 0.5)")
+    p.add_argument("--seed", type=A.SEED, default=7)
+    p.add_argument("--idle", type=A.seconds(0.0, 3600.0, lo_open=True), default=30.0,
+                   help="wall s without a clock tick before giving up (default 30)")
+    p.add_argument("--json", metavar="FILE", type=A.output_file())
 
 
 def run(args: argparse.Namespace) -> int:
-    with open(args.config, "rb") as fh:
-        cfg = tomllib.load(fh)
+    if args.until <= args.start:
+        raise A.UsageError(f"--until {args.until:g} must come after --from {args.start:g}")
+    try:
+        with open(args.config, "rb") as fh:
+            cfg = tomllib.load(fh)
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        print(f"casecoord intrude: {args.config}: not a readable team config ({exc})", file=sys.stderr)
+        return 1
     t0 = time.monotonic()
     summary = asyncio.run(intrude(cfg, args.start, args.until, args.replay_delay, args.period, args.seed,
                                   args.idle))
@@ -144,9 +158,13 @@ def run(args: argparse.Namespace) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="casecoord intrude", description=__doc__.split("\n")[0])
+    p = A.Parser(prog="casecoord intrude", description=__doc__.split("\n")[0])
     add_arguments(p)
-    return run(p.parse_args(argv))
+    args = p.parse_args(argv)
+    try:
+        return run(args)
+    except A.UsageError as exc:
+        p.error(str(exc))
 
 
 if __name__ == "__main__":

@@ -10,6 +10,7 @@ that case at once.
 
 from __future__ import annotations
 
+import argparse
 import asyncio
 import sys
 import time
@@ -197,11 +198,15 @@ class RetrieverDaemon:
             self.log.info("stopped", frames=self.frames, executions=len(self.coordinator.records))
 
 
-def main(argv: list[str] | None = None) -> int:
-    quit_on_signals()
+def build_parser() -> argparse.ArgumentParser:
     parser = base_parser("retrieverd", "The retriever/coordinator of a team over Zenoh.")
     parser.add_argument("--trials", action="store_true", help="experiment 1: accept the lab's trial resets")
-    args = parser.parse_args(argv)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    quit_on_signals()
+    args = build_parser().parse_args(argv)
     log = Log("retrieverd", args.log_format, args.log_level)
     team = load_or_exit(args.config, log)
     daemon = RetrieverDaemon(team, log, args.trials)

@@ -10,6 +10,7 @@ coordinator's liveliness. The robot's clock is its perceptions' time.
 
 from __future__ import annotations
 
+import argparse
 import asyncio
 import sys
 import time
@@ -220,12 +221,16 @@ class RobotDaemon:
             self.log.info("stopped", frames=self.frames)
 
 
-def main(argv: list[str] | None = None) -> int:
-    quit_on_signals()
+def build_parser() -> argparse.ArgumentParser:
     parser = base_parser("robotd", "One robot's brain (state machine, skills, implicit behaviours) over Zenoh.")
     parser.add_argument("--robot", required=True, help="this robot's id (one of [team] robots)")
     parser.add_argument("--trials", action="store_true", help="experiment 1: accept the lab's trial resets")
-    args = parser.parse_args(argv)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    quit_on_signals()
+    args = build_parser().parse_args(argv)
     log = Log(f"robotd.{args.robot}", args.log_format, args.log_level)
     team = load_or_exit(args.config, log)
     daemon = RobotDaemon(team, args.robot, log, args.trials)

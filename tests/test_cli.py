@@ -135,10 +135,16 @@ def test_retrieve_options_and_bad_input(capsys):
     assert all(c["cost"] <= 100 for c in json.loads(out)["candidates"])
     code, out, _ = run(capsys, "retrieve", *ROBOTS, "--opponent", "300", "200", "--cost", "max")
     assert code == 0 and "opponents (300, 200)" in out and "cost max" in out
-    code, _, err = run(capsys, "retrieve", "--ball", "0", "0", "--robot", "1", "x", "0", "0")
-    assert code == 1 and "X, Y and THETA must be numbers" in err
+    with pytest.raises(SystemExit) as info:
+        main(["retrieve", "--ball", "0", "0", "--robot", "1", "x", "0", "0"])
+    assert info.value.code == 2 and "argument --robot: '1' 'x' '0' '0': 'x' is not a number (mm)" in \
+        capsys.readouterr().err
     code, _, err = run(capsys, "retrieve", "--ball", "0", "0")
-    assert code == 1 and "give at least one --robot" in err
+    assert code == 2 and "give at least one --robot" in err
+    code, _, err = run(capsys, "retrieve", "--ball", "0", "0", "--robot", "1", "0", "2500", "0")
+    assert code == 2 and "(0, 2500) is off the field; it must be within 300 mm of the lines" in err
+    code, _, err = run(capsys, "retrieve", "--ball", "2750", "0", "--robot", "1", "0", "0", "0")
+    assert code == 2 and "the ball is out of play" in err
     code, _, err = run(capsys, "retrieve", *ROBOTS, "--why-not", "nope")
     assert code == 1 and "unknown case id 'nope'" in err
     with pytest.raises(SystemExit) as info:

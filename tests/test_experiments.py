@@ -2,6 +2,8 @@
 
 import json
 
+import pytest
+
 from casecoord.config import FieldConfig
 from lab.cli import main
 from lab.game import play
@@ -56,7 +58,7 @@ def test_analyze_recomputes_the_trials_table_from_an_mcap_log(tmp_path, capsys):
     capsys.readouterr()
     assert log.read_bytes()[:8] == b"\x89MCAP0\r\n"
     assert main(["analyze", str(log), "--json"]) == 0
-    analysed = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    analysed = json.loads(capsys.readouterr().out)  # nothing but the JSON
     expected = json.loads(out.read_text())
     assert analysed["trials"] == expected["trials"] == 10
     assert analysed["succeeded"] == expected["succeeded"] and analysed["failed"] == expected["failed"]
@@ -64,4 +66,15 @@ def test_analyze_recomputes_the_trials_table_from_an_mcap_log(tmp_path, capsys):
 
     topics = {r["event"] for r in read_log(log)}
     assert {"sent", "received", "dropped", "transition", "trial"} <= topics
-    assert main(["analyze", str(tmp_path / "missing.mcap")]) == 1
+    with pytest.raises(SystemExit) as info:
+        main(["analyze", str(tmp_path / "missing.mcap")])
+    assert info.value.code == 2 and "missing.mcap: no such file" in capsys.readouterr().err
+    game = tmp_path / "game.jsonl"
+    assert main(["game", "--minutes", "0.5", "--mode", "cbr", "--log", str(game)]) == 0
+    capsys.readouterr()
+    assert main(["analyze", str(game)]) == 1
+    assert "a game log, with no trial records" in capsys.readouterr().err
+    garbage = tmp_path / "garbage.mcap"
+    garbage.write_bytes(b"\x89MCAP0\r\n" + bytes(range(256)))
+    assert main(["analyze", str(garbage)]) == 1
+    assert "not a log of casecoord's" in capsys.readouterr().err

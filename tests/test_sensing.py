@@ -177,7 +177,9 @@ def test_casecoord_sim_cli(tmp_path, capsys):
     log = [json.loads(line) for line in (tmp_path / "e.jsonl").read_text().splitlines()]
     assert {"kick", "shot"} <= {e["kind"] for e in log} and all("t" in e for e in log)
     assert (tmp_path / "r.html").stat().st_size > 10_000
-    assert main(["sim", "--minutes", "0"]) == 1
+    with pytest.raises(SystemExit) as info:
+        main(["sim", "--minutes", "0"])
+    assert info.value.code == 2
 
 
 _wire_value = st.one_of(st.none(), st.booleans(), st.integers(-3, 2**63), st.floats(allow_nan=True),
