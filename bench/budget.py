@@ -1,7 +1,7 @@
 """Experiment 2 under the SPL message budget (SPEC §7: 1200 messages per team per 20-minute game): the same
 seeded cbr games with and without ``--budget spl``, in process. Per row: team messages on the air (a broadcast
 once; the retriever robot and its coordinator talk without the air), cases started and succeeded, passes and the
-pass share, goals. Prints a table and, with ``--json``, one JSON object of the figures as the last line.
+pass share, kicks to goal. Prints a table and, with ``--json``, one JSON object of the figures as the last line.
 Target: the budgeted games within 1200 messages per 20 minutes, and still executing cases."""
 
 from __future__ import annotations
@@ -39,20 +39,20 @@ def main(argv: list[str] | None = None) -> int:
                          "messages_per_20_min": round(r.messages["packets"] * 20 / args.minutes),
                          "cases": r.cases["started"], "succeeded": r.cases["succeeded"], "passes": r.kicks["pass"],
                          "pass_share": round(100 * r.kicks["pass"] / total, 1) if total else 0.0,
-                         "goals": r.goals, "kicks": total})
+                         "to_goal": r.kicks_to_goal, "kicks": total})
     print(f"{'budget':<7} {'seed':>4} {'msgs/20min':>10} {'cases':>6} {'ok':>4} {'passes':>7} {'pass %':>7} "
-          f"{'goals':>6}")
+          f"{'to goal':>7}")
     for r in rows:
         print(f"{r['budget']:<7} {r['seed']:>4} {r['messages_per_20_min']:>10} {r['cases']:>6} {r['succeeded']:>4} "
-              f"{r['passes']:>7} {r['pass_share']:>6.1f}% {r['goals']:>6}")
+              f"{r['passes']:>7} {r['pass_share']:>6.1f}% {r['to_goal']:>7}")
     summary = {}
     for b in ("off", "spl"):
         sel = [r for r in rows if r["budget"] == b]
         summary[b] = {k: round(sum(r[k] for r in sel) / len(sel), 1)
-                      for k in ("messages_per_20_min", "cases", "succeeded", "passes", "pass_share", "goals")}
+                      for k in ("messages_per_20_min", "cases", "succeeded", "passes", "pass_share", "to_goal")}
         s = summary[b]
         print(f"{b:<7} {'mean':>4} {s['messages_per_20_min']:>10.0f} {s['cases']:>6.1f} {s['succeeded']:>4.0f} "
-              f"{s['passes']:>7.1f} {s['pass_share']:>6.1f}% {s['goals']:>6.1f}")
+              f"{s['passes']:>7.1f} {s['pass_share']:>6.1f}% {s['to_goal']:>7.1f}")
     within = all(r["messages_per_20_min"] <= SPL.messages for r in rows if r["budget"] == "spl")
     working = all(r["succeeded"] > 0 for r in rows if r["budget"] == "spl")
     print(f"\ntarget: within {SPL.messages} messages per 20 minutes under the budget: {'PASS' if within else 'FAIL'}")

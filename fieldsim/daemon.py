@@ -98,7 +98,7 @@ class FieldDaemon:
     def report(self) -> dict:
         own = self.sim.referee.counts["own"]
         return {"role": "fieldsim", "id": IDENT, "t": round(self.sim.t, 4), "frames": self.sim.world.frame,
-                "final": self.finished, "kicks": {k: own[k] for k in CLASSES}, "goals": own["to_goal"],
+                "final": self.finished, "kicks": {k: own[k] for k in CLASSES},
                 "wall_s": round(self.wall, 3), "lockstep": self.lockstep, "skipped": self.skipped,
                 "stale": self.stale, "rejected": self.rejected, "low_latency": self.wake.taken,
                 "control_rejected": dict(self.node.control_rejected)}

@@ -21,6 +21,7 @@ from casecoord.config import RefereeConfig
 from fieldsim.world import OPPONENT, OWN, Event, World
 
 CLASSES = ("pass", "to_goal", "free")
+CLASS_NAMES = {"pass": "kick to pass", "to_goal": "kick to goal", "free": "free ball"}  # the paper's words
 TEAM_NAMES = {OWN: "own", OPPONENT: "opponent"}
 
 
@@ -124,7 +125,7 @@ class Referee:
         self._pending = None
         self._stopped_at = None
         self.counts[TEAM_NAMES[self._team_of_last]][cls] += 1
-        out.append(Event(self.world.t, "shot", (kicker, *others), {
+        out.append(Event(self.world.t, "classified", (kicker, *others), {
             "class": cls, "kick": kick_type, "kicked_at": round(t_kick, 4), "why": why,
             "ball": [round(self.world.bx, 1), round(self.world.by, 1)]}))
 
@@ -135,8 +136,8 @@ class Referee:
         self.totals["resets"] += 1
         out.append(Event(self.world.t, "reset", (), {"ball": [0.0, 0.0]}))
 
-    def shot_table(self, team: str = "own") -> dict[str, dict[str, float]]:
-        """Counts and shares of the three shot classes for a team."""
+    def class_table(self, team: str = "own") -> dict[str, dict[str, float]]:
+        """Counts and shares of the three kick classes for a team."""
         c = self.counts[team]
         total = sum(c[k] for k in CLASSES)
         return {k: {"count": c[k], "share": (c[k] / total if total else 0.0)} for k in CLASSES}

@@ -41,7 +41,7 @@ class Recorder:
                      "class": None}
                 self.kicks.append(k)
                 self._open[round(d["t"], 4)] = k
-            elif e.kind == "shot":
+            elif e.kind == "classified":
                 k = self._open.pop(round(e.data["kicked_at"], 4), None)
                 if k is not None:
                     k["class"], k["to"], k["until"] = e.data["class"], e.data["ball"], d["t"]

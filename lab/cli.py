@@ -318,33 +318,28 @@ def _setting(args: argparse.Namespace) -> tuple[Library, Any, Any]:
 def cmd_trials(args: argparse.Namespace) -> int:
     from casecoord.team import protocol_settings
     from lab.experiments import print_trials
+    from lab.progress import TrialsProgress, wanted
     from lab.trials import OUTCOMES, run_trials
 
+    if args.engine == "zenoh" and args.log:
+        raise UsageError("--log needs --engine inproc (the daemons log to their own files)")
     lib, config, channel = _setting(args)
     messaging, coord = protocol_settings(args.protocol, args.deadlines)
     log_rows: list[dict[str, Any]] = []
-    width = 40
-    done = {"n": 0}
+    bar = TrialsProgress(args.n, wanted(args.progress))
+    try:
+        if args.engine == "zenoh":
+            from lab.processes import run_trials_zenoh
 
-    def progress(k: int, r: Any) -> None:
-        done["n"] += 1
-        if sys.stderr.isatty() or args.progress:
-            filled = round(width * done["n"] / args.n)
-            sys.stderr.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {done['n']}/{args.n} trials")
-            sys.stderr.flush()
-
-    if args.engine == "zenoh":
-        from lab.processes import run_trials_zenoh
-
-        if args.log:
-            raise CliError("--log needs --engine inproc (the daemons log to their own files)")
-        cases = tuple(str(Path(f).resolve()) for f in lib.files)
-        report = run_trials_zenoh(lib, config, args.n, messaging, channel, args.seed, coord, progress, cases)
-    else:
-        report = run_trials(lib, config, args.n, messaging, channel, args.seed, coord, progress=progress,
-                            log=log_rows.append if args.log else None)
-    if sys.stderr.isatty() or args.progress:
-        sys.stderr.write("\n")
+            cases = tuple(str(Path(f).resolve()) for f in lib.files)
+            report = run_trials_zenoh(lib, config, args.n, messaging, channel, args.seed, coord,
+                                      lambda k, r: bar.update(r.outcome), cases)
+        else:
+            report = run_trials(lib, config, args.n, messaging, channel, args.seed, coord,
+                                progress=lambda k, r: bar.update(r.outcome),
+                                log=log_rows.append if args.log else None)
+    finally:
+        bar.close()
     print_trials(report, OUTCOMES)
     _write_outputs(args, report.as_json(), log_rows)
     return 0
@@ -354,31 +349,40 @@ def cmd_game(args: argparse.Namespace) -> int:
     from casecoord.budget import SPL
     from casecoord.team import protocol_settings
     from lab.game import game_json, play, plot_game, print_game
+    from lab.progress import GameProgress, wanted
 
+    if args.engine == "zenoh" and args.log:
+        raise UsageError("--log needs --engine inproc (the daemons log to their own files)")
     lib, config, channel = _setting(args)
     modes = ["cbr", "implicit"] if args.mode == "both" else [args.mode]
     log_rows: list[dict[str, Any]] = []
     results = []
     messaging, coord = protocol_settings(args.protocol, args.deadlines)
-    if args.engine == "zenoh" and args.log:
-        raise CliError("--log needs --engine inproc (the daemons log to their own files)")
     for mode in modes:
-        if args.engine == "zenoh":
-            from lab.processes import play_zenoh
+        bar = GameProgress(f"{mode} ({args.engine})", args.minutes, wanted(args.progress))
+        try:
+            if args.engine == "zenoh":
+                from lab.processes import play_zenoh
 
-            cases = tuple(str(Path(f).resolve()) for f in lib.files)
-            results.append(play_zenoh(config, mode, args.minutes, args.seed, messaging, channel, coord, cases,
-                                      retrieval=lib.retrieval, budget=args.budget))
-            continue
-        hook = (lambda m, mode=mode: log_rows.append({**m, "mode": mode})) if args.log else None
-        result, _ = play(lib, config, mode, args.minutes, args.seed, messaging, channel, coord, log=hook,
-                         budget=SPL if args.budget == "spl" else None)
-        results.append(result)
+                cases = tuple(str(Path(f).resolve()) for f in lib.files)
+                result = play_zenoh(config, mode, args.minutes, args.seed, messaging, channel, coord, cases,
+                                    retrieval=lib.retrieval, budget=args.budget, progress=bar.update)
+            else:
+                hook = (lambda m, mode=mode: log_rows.append({**m, "mode": mode})) if args.log else None
+                result, _ = play(lib, config, mode, args.minutes, args.seed, messaging, channel, coord, log=hook,
+                                 budget=SPL if args.budget == "spl" else None, progress=bar.update)
+            bar.finish(result)
+            results.append(result)
+        finally:
+            bar.close()
     print_game(results)
     print()
-    _write_outputs(args, game_json(results, args.minutes, args.seed), log_rows)
+    setting = {"engine": args.engine, "protocol": args.protocol, "deadlines": coord.deadlines,
+               "budget": args.budget, "paper_preset": args.paper,
+               "library": {"digest": lib.digest, "cases": len(lib), "files": [str(f) for f in lib.files]}}
+    _write_outputs(args, game_json(results, args.minutes, args.seed, setting), log_rows)
     if args.plot:
-        print(f"plot: {plot_game(results, args.plot)}")
+        print(f"plot: {plot_game(results, args.plot, args.seed, args.engine, lib.digest)}")
     return 0
 
 
@@ -568,6 +572,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="draw the comparison of the paper's Figure 3 (.png, .svg or .pdf)")
     p.add_argument("--budget", choices=["off", "spl"], default="off",
                    help="spl: keep the team within 1200 messages per 20-minute game (team states on change only)")
+    p.add_argument("--progress", action="store_true", help="show the progress bar even when not on a terminal")
     p.set_defaults(func=cmd_game)
 
     p = sub.add_parser("router", help="a Zenoh router for robots on several hosts")

@@ -20,7 +20,7 @@ from casecoord.cases.library import Library
 from casecoord.channel import ChannelConfig
 from casecoord.config import CoordinationConfig, FieldConfig
 from casecoord.messaging import MessagingConfig
-from fieldsim.referee import CLASSES
+from fieldsim.referee import CLASS_NAMES, CLASSES
 from fieldsim.sim import paper_lineup
 from lab.engine import Engine, long_run
 
@@ -32,13 +32,17 @@ PAPER_PERCENT = {"cbr": {"pass": 43.0, "to_goal": 31.0, "free": 26.0},
 class ModeResult:
     mode: str
     minutes: float
-    kicks: dict[str, int]
-    goals: int
+    kicks: dict[str, int]  # by the referee's classes: pass, to_goal, free
     cases: dict[str, Any]
     messages: dict[str, int]
     wall_s: float
     per_robot_minute: dict[str, float] = field(default_factory=dict)
     engine: dict[str, Any] = field(default_factory=lambda: {"engine": "inproc"})
+
+    @property
+    def kicks_to_goal(self) -> int:
+        """Kicks to goal: the paper's "goals" (the ball entered the opponent penalty area)."""
+        return self.kicks["to_goal"]
 
     @property
     def percent(self) -> dict[str, float]:
@@ -47,7 +51,8 @@ class ModeResult:
 
     def as_json(self) -> dict[str, Any]:
         return {"kicks": self.kicks, "percent": {k: round(v, 2) for k, v in self.percent.items()},
-                "goals": self.goals, "goals_per_hour": round(self.goals * 60 / self.minutes, 2),
+                "kicks_to_goal": self.kicks_to_goal,
+                "kicks_to_goal_per_hour": round(self.kicks_to_goal * 60 / self.minutes, 2),
                 "cases": self.cases, "messages": self.messages, "per_robot_minute": self.per_robot_minute,
                 "wall_s": round(self.wall_s, 3), "realtime_factor": round(self.minutes * 60 / self.wall_s, 1),
                 **self.engine}
@@ -57,22 +62,27 @@ def play(
     library: Library, config: FieldConfig, mode: str, minutes: float, seed: int,
     messaging: MessagingConfig | None = None, channel: ChannelConfig | None = None,
     coord: CoordinationConfig | None = None, log: Callable[[dict[str, Any]], None] | None = None,
-    budget: BudgetConfig | None = None,
+    budget: BudgetConfig | None = None, progress: Callable[[float, int, int], None] | None = None,
 ) -> tuple[ModeResult, Engine]:
-    """One game in one mode (``budget``: under a message budget, with the protocol's settings for one)."""
+    """One game in one mode (``budget``: under a message budget, with the protocol's settings for one;
+    ``progress(sim seconds, cases started, kicks)``: called every simulated second)."""
     messaging, coord = messaging or MessagingConfig(), coord or CoordinationConfig()
     if budget is not None:
         messaging, coord = budget_settings(messaging, coord, budget)
     eng = Engine(config, library, paper_lineup(2, 0), coord, messaging, channel or ChannelConfig(), seed=seed,
                  cbr=mode == "cbr", behaviours=True, on_message=log, budget=budget)
     frames = round(minutes * 60 / config.sim.dt)
+    chunk = max(1, round(1.0 / config.sim.dt))
     step = eng.step
+    own = eng.sim.referee.counts["own"]
     with long_run():
         t0 = time.perf_counter()
-        for _ in range(frames):
-            step()
+        for start in range(0, frames, chunk):
+            for _ in range(min(chunk, frames - start)):
+                step()
+            if progress is not None:
+                progress(eng.t, len(eng.coordinator.records), sum(own[k] for k in CLASSES))
         wall = time.perf_counter() - t0
-    own = eng.sim.referee.counts["own"]
     records = eng.coordinator.records
     outcomes = Counter(r.outcome or "running" for r in records)
     cases = {"started": len(records), "succeeded": outcomes["success"],
@@ -83,29 +93,35 @@ def play(
     size = sum(eng.traffic.bytes.values())
     robots = len(eng.team)
     per = {"messages": round(sent / robots / minutes, 1), "bytes": round(size / robots / minutes, 1)}
-    result = ModeResult(mode, minutes, {k: own[k] for k in CLASSES}, own["to_goal"], cases,
+    result = ModeResult(mode, minutes, {k: own[k] for k in CLASSES}, cases,
                         {"sent": sent, "bytes": size, "dropped": eng.traffic.dropped,
                          "packets": eng.traffic.packets, "budget": budget.messages * minutes / budget.minutes
                          if budget is not None else None}, wall, per)
     return result, eng
 
 
-def game_json(results: list[ModeResult], minutes: float, seed: int) -> dict[str, Any]:
-    return {"minutes": minutes, "seed": seed, "modes": {r.mode: r.as_json() for r in results}}
+def game_json(results: list[ModeResult], minutes: float, seed: int, setting: dict[str, Any] | None = None
+              ) -> dict[str, Any]:
+    """``setting``: what else says which game this was (the library digest, the engine, the protocol)."""
+    return {"minutes": minutes, "seed": seed, **(setting or {}), "modes": {r.mode: r.as_json() for r in results}}
 
 
 def print_game(results: list[ModeResult]) -> None:
     for r in results:
         total = sum(r.kicks.values())
         print(f"\n{r.mode}: {r.minutes:g} minutes in {r.wall_s:.1f} s ({r.minutes * 60 / r.wall_s:.0f}x real time)")
-        print(f"  {'shot':<8} {'kicks':>6} {'share':>8}   paper")
+        print(f"  {'kick class':<13} {'kicks':>6} {'share':>8}   paper")
         for k in CLASSES:
-            print(f"  {k:<8} {r.kicks[k]:>6} {r.percent[k]:>7.1f} %   {PAPER_PERCENT[r.mode][k]:.0f} %")
-        print(f"  {'total':<8} {total:>6}")
-        print(f"  goals (kicks to goal): {r.goals} = {r.goals * 60 / r.minutes:.1f} per hour")
+            print(f"  {CLASS_NAMES[k]:<13} {r.kicks[k]:>6} {r.percent[k]:>7.1f} %   {PAPER_PERCENT[r.mode][k]:.0f} %")
+        print(f"  {'total':<13} {total:>6}")
+        per_hour = r.kicks_to_goal * 60 / r.minutes
+        print(f"  kicks to goal (the paper's goals): {r.kicks_to_goal}, {per_hour:.1f} per hour")
         c = r.cases
         ab = ", ".join(f"{k} {v}" for k, v in c["aborted"].items())
-        print(f"  case executions: {c['started']} started, {c['succeeded']} succeeded; aborted: {ab}")
+        if r.mode == "implicit":
+            print("  case executions: none (the implicit behaviours alone)")
+        else:
+            print(f"  case executions: {c['started']} started, {c['succeeded']} succeeded; aborted: {ab}")
         print(f"  messages per robot per minute: {r.per_robot_minute['messages']:.0f} "
               f"({r.per_robot_minute['bytes']:.0f} bytes)")
         if "packets" in r.messages:
@@ -116,29 +132,40 @@ def print_game(results: list[ModeResult]) -> None:
             print(f"  team messages on the air: {r.messages['packets']} ({per20:.0f} per 20 minutes{within})")
 
 
-def plot_game(results: list[ModeResult], path: str | Path) -> Path:
-    """The comparison of the paper's Figure 3: the share of each shot type per approach, with the paper's."""
+def plot_game(results: list[ModeResult], path: str | Path, seed: int | None = None, engine: str = "inproc",
+              digest: str | None = None) -> Path:
+    """The comparison of the paper's Figure 3: the share of each kick class per approach, beside the paper's."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
 
-    fig = Figure(figsize=(7.5, 4.2))
+    fig = Figure(figsize=(8.0, 4.8))
     FigureCanvasAgg(fig)
     ax = fig.add_subplot(1, 1, 1)
-    colours = {"pass": "#43a047", "to_goal": "#e53935", "free": "#90a4ae"}
-    width = 0.36
+    colours = {"cbr": "#1e88e5", "implicit": "#fb8c00"}
+    names = {"cbr": "case-based + implicit (cbr)", "implicit": "implicit only"}
+    width = 0.38
+    top = 0.0
     for m, r in enumerate(results):
         for c, cls in enumerate(CLASSES):
             x = c + (m - (len(results) - 1) / 2) * width
-            ax.bar(x, r.percent[cls], width * 0.9, color=colours[cls], alpha=1.0 if r.mode == "cbr" else 0.55,
-                   edgecolor="black", linewidth=0.6)
-            ax.text(x, r.percent[cls] + 1, f"{r.mode}\n{r.percent[cls]:.0f} %", ha="center", va="bottom", fontsize=7)
-            ax.plot([x - width * 0.45, x + width * 0.45], [PAPER_PERCENT[r.mode][cls]] * 2, color="black",
-                    linestyle="--", linewidth=1.2)
-    ax.set_xticks(range(len(CLASSES)), ["kick to pass", "kick to goal", "free ball"])
-    ax.set_ylabel("share of kicks (%)")
-    ax.set_ylim(0, 100)
+            share, paper = r.percent[cls], PAPER_PERCENT[r.mode][cls]
+            ax.bar(x, share, width * 0.9, color=colours[r.mode], edgecolor="black", linewidth=0.6)
+            ax.plot([x - width * 0.45, x + width * 0.45], [paper] * 2, color="black", linestyle="--", linewidth=1.3)
+            label_y = max(share, paper) + 1.5  # above both the bar and the paper's line
+            top = max(top, label_y)
+            ax.text(x, label_y, f"{share:.0f} %\n{r.kicks[cls]} kicks", ha="center", va="bottom", fontsize=7.5)
+    ax.set_xticks(range(len(CLASSES)), [CLASS_NAMES[c] for c in CLASSES])
+    ax.set_ylabel("share of the team's kicks (%)")
+    ax.set_ylim(0, max(100.0, top + 12))
+    handles = [Patch(facecolor=colours[r.mode], edgecolor="black", label=f"ours: {names[r.mode]}") for r in results]
+    handles.append(Line2D([], [], color="black", linestyle="--", label="the paper (Ros & Veloso), Figure 3"))
+    ax.legend(handles=handles, loc="upper right", fontsize=8, frameon=False)
     minutes = results[0].minutes if results else 0
-    ax.set_title(f"Shot types in a {minutes:g}-minute game (dashed: the paper's Figure 3)", fontsize=9)
+    where = f"seed {seed}, " if seed is not None else ""
+    lib = f", library {digest[:12]}" if digest else ""
+    ax.set_title(f"Kick classes in a {minutes:g}-minute game ({where}{engine} engine{lib})", fontsize=9)
     fig.tight_layout()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

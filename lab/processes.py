@@ -338,11 +338,12 @@ def play_zenoh(config: FieldConfig, mode: str, minutes: float, seed: int, messag
                cases: tuple[str, ...] = (str(ROOT / "cases"),), workdir: Path | None = None,
                timeout: float | None = None, retrieval: RetrievalConfig | None = None,
                extra: Callable[[Path], dict[str, list[str]]] | None = None, budget: str = "off",
-               low_latency: bool = True) -> Any:
+               low_latency: bool = True, progress: Callable[[float, int, int], None] | None = None) -> Any:
     """One game in one mode over the daemons in lockstep; a :class:`lab.game.ModeResult` like the in-process
     engine's. ``extra``: more processes to run beside the daemons (their commands, given the team config; e.g.
     ``casecoord intrude``); they must end by themselves, before the game does. ``low_latency``: ``[sim]
-    low_latency``."""
+    low_latency``. ``progress(sim seconds, cases started, kicks)``: called twice a second (wall) from fieldsim's
+    clock and the coordinator's announcements."""
     from lab.game import ModeResult
 
     with tempfile.TemporaryDirectory(prefix="casecoord-") as tmp:
@@ -362,7 +363,13 @@ def play_zenoh(config: FieldConfig, mode: str, minutes: float, seed: int, messag
                 for name, cmd in (extra(path) if extra else {}).items():
                     procs.finite.add(name)
                     procs.spawn(name, cmd)
-                final = await router.wait_final(timeout or 120 + minutes * 60, procs)
+                watch = asyncio.create_task(_report_progress(router.bus, Keys(team.name), team.key, progress)) \
+                    if progress is not None else None
+                try:
+                    final = await router.wait_final(timeout or 120 + minutes * 60, procs)
+                finally:
+                    if watch is not None:
+                        watch.cancel()
                 total = time.perf_counter() - t0
                 want = {f"robot/{r}" for r in robots} | {f"retriever/{team.file.team.retriever}"}
                 reports = await router.collect(want)
@@ -389,7 +396,7 @@ def play_zenoh(config: FieldConfig, mode: str, minutes: float, seed: int, messag
     size = sum(t["bytes"] for t in traffic)
     per = {"messages": round(sent / len(robots) / minutes, 1), "bytes": round(size / len(robots) / minutes, 1)}
     packets = sum(t.get("packets", 0) for t in traffic)
-    result = ModeResult(mode, minutes, final["kicks"], final["goals"], cases,
+    result = ModeResult(mode, minutes, final["kicks"], cases,
                         {"sent": sent, "bytes": size, "dropped": sum(t["dropped"] for t in traffic), "packets": packets,
                          "budget": 1200 * minutes / 20 if budget == "spl" else None},
                         final["wall_s"], per,
@@ -403,6 +410,18 @@ def play_zenoh(config: FieldConfig, mode: str, minutes: float, seed: int, messag
                                 "control_rejected": {**{n: r.get("control_rejected", {}) for n, r in reports.items()},
                                                      "fieldsim/field": final.get("control_rejected", {})}})
     return result
+
+
+async def _report_progress(bus: Bus, keys: Keys, key: bytes | None, progress: Callable[[float, int, int], None]
+                           ) -> None:
+    state: dict[str, Any] = {}
+    watcher = asyncio.create_task(watch_status(bus, keys, state, key))
+    try:
+        while True:
+            await asyncio.sleep(0.5)
+            progress(state.get("t", 0.0), len(state.get("executions", ())), sum(state.get("kicks", {}).values()))
+    finally:
+        watcher.cancel()
 
 
 def status_line(state: dict[str, Any]) -> str:
@@ -432,6 +451,7 @@ async def watch_status(bus: Bus, keys: Keys, state: dict[str, Any], key: bytes |
                 state.setdefault("robots", {})[m.sender] = m.state
             elif isinstance(m, Status):
                 state["case"] = m.case if m.phase in ("assigned", "executing") else None
+                state.setdefault("executions", set()).add(m.exec_id)
 
 
 def router(listen: tuple[str, ...], tls: Path | None = None) -> int:

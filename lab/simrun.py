@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from casecoord.config import FieldConfig
-from fieldsim.referee import CLASSES, Referee
+from fieldsim.referee import CLASS_NAMES, CLASSES, Referee
 from fieldsim.replay import Recorder
 from fieldsim.scripted import ScriptedTeam
 from fieldsim.sim import Simulation, paper_lineup
@@ -35,7 +35,7 @@ class SimResult:
             if not sum(c.values()):
                 continue
             teams[team] = {
-                "shots": ref.shot_table(team),
+                "classes": ref.class_table(team),
                 "kicks": {k.removeprefix("kick_"): v for k, v in sorted(c.items()) if k.startswith("kick_")},
                 "goals": c["goals"],
             }
@@ -77,16 +77,16 @@ def print_summary(result: SimResult) -> None:
     print(f"{s['minutes']:g} simulated minutes, {s['frames']} frames in {s['wall_s']:.1f} s "
           f"({s['realtime_factor']:.0f}x real time)")
     for team, t in s["teams"].items():
-        total = sum(v["count"] for v in t["shots"].values())
+        total = sum(v["count"] for v in t["classes"].values())
         if not total:
             continue
         print(f"\n{team} team: {total} classified kicks")
         for cls in CLASSES:
-            v = t["shots"][cls]
-            print(f"  {cls:<8} {v['count']:>5}  {100 * v['share']:5.1f} %")
+            v = t["classes"][cls]
+            print(f"  {CLASS_NAMES[cls]:<13} {v['count']:>5}  {100 * v['share']:5.1f} %")
         print("  kicks by type: " + ", ".join(f"{k} {v}" for k, v in t["kicks"].items()))
     goals = ", ".join(f"{team} {t['goals']}" for team, t in s["teams"].items())
-    print(f"\nreal goals (into the goal each team attacks): {goals}")
+    print(f"\ngoals (the ball over the goal line, between the posts): {goals}")
     print("\n" + ", ".join(f"{k} {v}" for k, v in s["totals"].items()))
     print("localisation drift episodes: " + ", ".join(f"robot {k}: {v}" for k, v in s["drift_episodes"].items()))
 

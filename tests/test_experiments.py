@@ -36,14 +36,30 @@ def test_game_modes_differ_and_the_json_has_the_promised_shape(shipped, tmp_path
     assert code == 0
     data = json.loads((tmp_path / "g.json").read_text())
     assert data["minutes"] == 2 and data["seed"] == 3 and set(data["modes"]) == {"cbr", "implicit"}
+    assert data["library"]["digest"] == shipped.digest and data["engine"] == "inproc"
+    assert data["protocol"] == "reliable" and data["deadlines"] == "progress"
     m = data["modes"]["cbr"]
-    assert set(m) >= {"kicks", "percent", "goals", "cases", "messages"}
+    assert set(m) >= {"kicks", "percent", "kicks_to_goal", "kicks_to_goal_per_hour", "cases", "messages"}
+    assert m["kicks_to_goal"] == m["kicks"]["to_goal"] and "goals" not in m
     assert set(m["kicks"]) == {"pass", "to_goal", "free"} and set(m["cases"]) >= {"started", "succeeded", "aborted"}
     assert set(m["cases"]["aborted"]) >= {"timeout", "network", "lost_case"}
     assert set(m["messages"]) >= {"sent", "bytes"}
     assert (tmp_path / "g.png").read_bytes()[:4] == b"\x89PNG"
     text = capsys.readouterr().out
     assert "cbr: 2 minutes" in text and "implicit: 2 minutes" in text and "per robot per minute" in text
+
+
+def test_progress_goes_to_stderr_when_asked_and_never_to_stdout(capsys, tmp_path):
+    assert main(["game", "--minutes", "2", "--mode", "cbr", "--progress"]) == 0
+    out, err = capsys.readouterr()
+    last = err.replace("\r", "\n").strip().splitlines()[-1]
+    assert "cbr (inproc): 100%" in last and "2.0/2 sim min" in last and "x real time" in last and "cases" in last
+    assert "sim min" not in out and "kick to pass" in out
+    assert main(["game", "--minutes", "0.5", "--mode", "cbr"]) == 0  # stderr is not a terminal here: no bar
+    assert "sim min" not in capsys.readouterr().err
+    assert main(["trials", "--n", "3", "--progress"]) == 0
+    last = capsys.readouterr().err.replace("\r", "\n").strip().splitlines()[-1]
+    assert "trials: 100%" in last and "3/3" in last and "succeeded" in last
 
 
 def test_same_seed_same_game(shipped):

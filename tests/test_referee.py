@@ -32,7 +32,7 @@ def play(w, ref, frames, grabbers=(), walkers=None):
                 w.grab(i)
         if walkers:
             walkers(w)
-        shots += [e for e in ref.observe(w.step()) if e.kind == "shot"]
+        shots += [e for e in ref.observe(w.step()) if e.kind == "classified"]
     return shots
 
 
@@ -47,7 +47,7 @@ def test_a_pass():
     w.kick(0, "pass", (300 - w.half_l - 60, 0.0))
     shot = only_shot(play(w, ref, 150, grabbers=[1]))
     assert shot.data["class"] == "pass" and shot.robots == ("a", "b")
-    assert ref.shot_table()["pass"] == {"count": 1, "share": 1.0}
+    assert ref.class_table()["pass"] == {"count": 1, "share": 1.0}
 
 
 def test_a_shot_into_the_penalty_area_scores_and_resets():
@@ -58,7 +58,7 @@ def test_a_shot_into_the_penalty_area_scores_and_resets():
     for _ in range(120):
         out += ref.observe(w.step())
     kinds = [e.kind for e in out]
-    assert kinds[:3] == ["shot", "score", "reset"]
+    assert kinds[:3] == ["classified", "score", "reset"]
     assert out[0].data["class"] == "to_goal" and out[0].data["why"] == "entered the penalty area"
     assert (w.bx, w.by) == (0.0, 0.0) and w.ball_speed() == 0.0
     assert ref.totals["scores"] == 1 and (w.x[0], w.y[0]) != (0.0, 0.0)  # the robot stays
@@ -73,8 +73,8 @@ def test_without_reset_a_goal_is_a_goal():
     out = []
     for _ in range(150):
         out += ref.observe(w.step())
-    assert [e.kind for e in out if e.kind in ("goal_scored", "shot", "score", "reset")] == [
-        "shot", "goal_scored", "reset"]  # to goal on entering the area, then a real goal, then the reset
+    assert [e.kind for e in out if e.kind in ("goal_scored", "classified", "score", "reset")] == [
+        "classified", "goal_scored", "reset"]  # to goal on entering the area, then a real goal, then the reset
     assert out[0].data["class"] == "to_goal"
     assert ref.counts["own"]["goals"] == 1 and ref.totals["scores"] == 0
 

@@ -171,11 +171,11 @@ def test_casecoord_sim_cli(tmp_path, capsys):
     out = capsys.readouterr().out
     assert code == 0 and "3 simulated minutes, 5400 frames" in out and "own team:" in out
     summary = json.loads((tmp_path / "s.json").read_text())
-    shots = summary["teams"]["own"]["shots"]
+    shots = summary["teams"]["own"]["classes"]
     assert sum(v["count"] for v in shots.values()) >= 5
     assert sum(v["share"] for v in shots.values()) == pytest.approx(1.0)
     log = [json.loads(line) for line in (tmp_path / "e.jsonl").read_text().splitlines()]
-    assert {"kick", "shot"} <= {e["kind"] for e in log} and all("t" in e for e in log)
+    assert {"kick", "classified"} <= {e["kind"] for e in log} and all("t" in e for e in log)
     assert (tmp_path / "r.html").stat().st_size > 10_000
     with pytest.raises(SystemExit) as info:
         main(["sim", "--minutes", "0"])
