@@ -4,14 +4,16 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: run test lint bench clean
+.PHONY: run test lint bench lock clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 
-$(STAMP): pyproject.toml | $(BIN)/python
-	$(BIN)/python -m pip install --quiet -e '.[dev]'
+# The exact, hashed versions of requirements-dev.lock, then casecoord itself (editable) on top of them.
+$(STAMP): pyproject.toml requirements-dev.lock | $(BIN)/python
+	$(BIN)/python -m pip install --quiet -r requirements-dev.lock
+	$(BIN)/python -m pip install --quiet --no-deps -e .
 	touch $(STAMP)
 
 # The main job: the paper's experiment 2, an hour of play with case-based coordination and with the implicit
@@ -29,10 +31,12 @@ test: $(STAMP) lint
 
 # Benchmarks run in their own environment, which also holds the peer library they compare against (cbrkit).
 BENCH_VENV := .venv-bench
-$(BENCH_VENV)/.installed: pyproject.toml
+$(BENCH_VENV)/.installed: pyproject.toml requirements.lock
 	$(PYTHON) -m venv $(BENCH_VENV)
 	$(BENCH_VENV)/bin/python -m pip install --quiet --upgrade pip
-	$(BENCH_VENV)/bin/python -m pip install --quiet -e . cbrkit==0.14.2
+	$(BENCH_VENV)/bin/python -m pip install --quiet -r requirements.lock
+	$(BENCH_VENV)/bin/python -m pip install --quiet --no-deps -e .
+	$(BENCH_VENV)/bin/python -m pip install --quiet cbrkit==0.14.2
 	touch $@
 
 bench: $(BENCH_VENV)/.installed
@@ -44,5 +48,19 @@ bench: $(BENCH_VENV)/.installed
 	$(BENCH_VENV)/bin/python bench/budget.py
 	$(BENCH_VENV)/bin/python bench/reliability.py
 
+# requirements.lock (run time) and requirements-dev.lock (with the dev tools) from pyproject.toml's ranges, with
+# pip-tools in a venv of its own; the versions already locked are kept while pyproject allows them. Upgrade one:
+# make lock UPGRADE="--upgrade-package numpy".
+LOCK_VENV := .venv-lock
+LOCK_HEAD := \# The exact versions casecoord is tested and shipped with, with their hashes. make, CI and the deploy images\n\# install these; pyproject.toml holds the compatible ranges. Regenerate with `make lock` (pip-tools, from\n\# pyproject.toml; versions already here are kept unless pyproject rules them out).\n\n
+LOCK_ARGS = --quiet --strip-extras --generate-hashes --allow-unsafe --no-header --no-emit-index-url \
+            --no-emit-find-links $(UPGRADE)
+lock:
+	test -x $(LOCK_VENV)/bin/pip-compile || ($(PYTHON) -m venv $(LOCK_VENV) && \
+		$(LOCK_VENV)/bin/python -m pip install --quiet pip-tools==7.7.0)
+	$(LOCK_VENV)/bin/pip-compile $(LOCK_ARGS) -o requirements.lock pyproject.toml
+	$(LOCK_VENV)/bin/pip-compile $(LOCK_ARGS) --extra dev -o requirements-dev.lock pyproject.toml
+	for f in requirements.lock requirements-dev.lock; do printf '$(LOCK_HEAD)' | cat - $$f > $$f.new && mv $$f.new $$f; done
+
 clean:
-	rm -rf $(VENV) $(BENCH_VENV) out .pytest_cache .ruff_cache .hypothesis
+	rm -rf $(VENV) $(BENCH_VENV) $(LOCK_VENV) out .pytest_cache .ruff_cache .hypothesis

@@ -363,7 +363,8 @@ def test_compose_layout() -> None:
             assert s["depends_on"]["router"]["condition"] == "service_healthy", name
     first = dockerfile()[0]
     assert first == ["FROM", "python:3.11-slim"]
-    assert any(ins[0] == "RUN" and "pip install ." in ins[1] for ins in dockerfile())
+    assert any(ins[0] == "RUN" and "pip install -r requirements.lock" in ins[1] and "pip install --no-deps ." in ins[1]
+               for ins in dockerfile())  # the locked versions, then casecoord itself
 
 
 def test_compose_team(scratch: Path) -> None:

@@ -1,5 +1,5 @@
-# The casecoord image: the repository in /app, installed with pip (console scripts casecoord, robotd,
-# retrieverd, fieldsim on the PATH). Build from the repository root:
+# The casecoord image: the repository in /app, installed with pip at the exact versions of requirements.lock
+# (console scripts casecoord, robotd, retrieverd, fieldsim on the PATH). Build from the repository root:
 #   docker build -f deploy/compose/Dockerfile -t casecoord .
 # (docker-compose.yml next to this file does that, with context ../..). Dockerfile.dockerignore keeps the
 # local virtualenvs, outputs and caches out of the build context.
@@ -12,7 +12,8 @@ ENV PYTHONUNBUFFERED=1 \
 
 WORKDIR /app
 COPY . /app
-RUN pip install . \
+RUN pip install -r requirements.lock \
+    && pip install --no-deps . \
     && useradd --system --no-create-home --home-dir /app --shell /usr/sbin/nologin casecoord
 
 USER casecoord
