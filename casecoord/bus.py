@@ -1,7 +1,11 @@
 """A thin asyncio layer over Eclipse Zenoh for the daemons (see ../shared/notes/zenoh.md for the pitfalls).
 
-* :class:`BusConfig` (the ``[bus]`` table of a team config): mode, endpoints, multicast scouting (off unless
-  asked for), lease.
+* :class:`BusConfig` (the ``[bus]`` table of a team config): mode, endpoints (checked), multicast scouting (off
+  unless asked for), lease, and how long to wait for the network at the start (``connect_timeout``).
+* :meth:`Bus.open`: joining the network, whatever started first. A client retries its router with backoff (Zenoh
+  gives up at once when nothing answers), a peer waits for its first link, both until ``connect_timeout``, with
+  a line for the log at most every few seconds; then :class:`Unreachable`, one line. A config that cannot work
+  raises :class:`BusConfigError` instead.
 * :class:`Bus`: publishers, subscribers that feed bounded :class:`Inbox` es (the Zenoh callback thread only
   appends and wakes the event loop when the inbox goes from empty to non-empty), liveliness tokens and watchers,
   and a close with a timeout (run in a thread: ``close()`` can block under loss).
@@ -22,18 +26,65 @@ import asyncio
 import contextlib
 import json
 import os
+import re
 import threading
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 try:  # zenoh is a pinned dependency; the import is guarded only so that the error names what is missing
     import zenoh
 except ImportError as exc:  # pragma: no cover
     raise ImportError("casecoord.bus needs eclipse-zenoh (pip install -e .)") from exc
+
+IP_PROTOCOLS = ("tcp", "udp", "tls", "quic", "ws")
+PROTOCOLS = (*IP_PROTOCOLS, "unixsock-stream", "unixpipe", "serial", "vsock")
+_HOST_PORT = re.compile(r"(?P<host>\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9._-]+):(?P<port>[0-9]{1,5})")
+
+
+def endpoint_problem(endpoint: str, listen: bool = False) -> str | None:
+    """What is wrong with a Zenoh endpoint (``PROTOCOL/ADDRESS[?metadata][#config]``), or None. Zenoh itself
+    checks only the slash: ``tcp/nohost`` would be a router that never answers."""
+    proto, slash, rest = endpoint.partition("/")
+    address = re.split(r"[?#]", rest, maxsplit=1)[0]
+    if not slash or not address:
+        return "not PROTOCOL/ADDRESS (e.g. tcp/192.168.1.10:7447)"
+    if proto not in PROTOCOLS:
+        return f"unknown protocol {proto!r} (known: {', '.join(PROTOCOLS)})"
+    if proto in IP_PROTOCOLS:
+        m = _HOST_PORT.fullmatch(address)
+        if m is None:
+            return f"{proto} needs HOST:PORT (e.g. {proto}/192.168.1.10:7447), got {address!r}"
+        port = int(m["port"])
+        if port > 65535 or (port == 0 and not listen):
+            return f"port {port} is not one to {'listen on' if listen else 'connect to'}"
+    return None
+
+
+class BusConfigError(ValueError):
+    """A bus that cannot work as configured (an identity or a certificate missing); one line. Exit 2."""
+
+
+class Unreachable(Exception):
+    """The network could not be joined: no router (or peer) within ``connect_timeout``, or a listener that could
+    not open; one line. Exit 3."""
+
+
+class Interrupted(Exception):
+    """Told to stop while waiting for the network."""
+
+
+def zenoh_reason(exc: BaseException) -> str:
+    """A Zenoh error without its Rust source locations."""
+    text = re.sub(r"\s*\bat /\S+\.rs:\d+\.?", "", str(exc)).strip()
+    return re.sub(r"Single\(([^)]*)\)", r"\1", text).rstrip("!. ")
+
+
+WAIT_LOG_PERIOD = 5.0  # s between two "waiting for the router" lines
+RETRY_FIRST, RETRY_MAX = 0.1, 1.0  # s: the first pause between a client's attempts, doubled up to this
 
 
 class BusConfig(BaseModel):
@@ -60,14 +111,38 @@ class BusConfig(BaseModel):
     # mutual TLS (``casecoord security init DIR``): DIR holds ca.pem and <identity>.pem/.key for every daemon;
     # relative to the team config's directory
     tls: str | None = None
+    # s to wait for the network at the start (a client: its router, retried with backoff; a peer: its first
+    # link), then give up (a daemon exits 3 and its service manager starts it again)
+    connect_timeout: float = Field(10.0, gt=0, le=3600, allow_inf_nan=False)
 
-    def zenoh_config(self, identity: str | None = None, acl: dict[str, Any] | None = None) -> zenoh.Config:
+    @field_validator("connect", "listen")
+    @classmethod
+    def _endpoints(cls, value: tuple[str, ...], info: Any) -> tuple[str, ...]:
+        for e in value:
+            problem = endpoint_problem(e, listen=info.field_name == "listen")
+            if problem:
+                raise ValueError(f"endpoint {e!r}: {problem}")
+        return value
+
+    def tls_files(self, identity: str | None) -> dict[str, str]:
+        """The certificate files of ``identity`` under :attr:`tls`, checked (:class:`BusConfigError`)."""
+        if identity is None:
+            raise BusConfigError("a TLS bus needs an identity (the name of its certificate, e.g. robot-1 or lab)")
+        d = self.tls.rstrip("/")
+        files = {"ca": f"{d}/ca.pem", "cert": f"{d}/{identity}.pem", "key": f"{d}/{identity}.key"}
+        for f in files.values():
+            if not os.path.isfile(f):
+                raise BusConfigError(f"bus.tls: no {f} (casecoord security init {d} writes the certificates of "
+                                     f"every daemon, the router and the lab)")
+        return files
+
+    def zenoh_config(self, identity: str | None = None, acl: dict[str, Any] | None = None,
+                     open_timeout: float | None = None) -> zenoh.Config:
         """The Zenoh config; ``identity``: whose certificate to use with ``tls``; ``acl``: access-control rules
-        (a router's)."""
+        (a router's); ``open_timeout``: s a link may take to open (Zenoh's default: 10)."""
         c = zenoh.Config()
         if self.tls:
-            if identity is None:
-                raise ValueError("a TLS bus needs the identity of the daemon (its certificate's name)")
+            self.tls_files(identity)
             d = self.tls.rstrip("/")
             for k, v in (("root_ca_certificate", f"{d}/ca.pem"), ("enable_mtls", True),
                          ("listen_private_key", f"{d}/{identity}.key"), ("listen_certificate", f"{d}/{identity}.pem"),
@@ -81,6 +156,11 @@ class BusConfig(BaseModel):
         c.insert_json5("connect/endpoints", json.dumps(list(self.connect)))
         c.insert_json5("listen/endpoints", json.dumps(list(self.listen)))
         c.insert_json5("transport/link/tx/lease", json.dumps(self.lease_ms))
+        # Zenoh redials a lost router (or a peer it has not reached yet) after 0.25 s, then up to every second
+        c.insert_json5("connect/retry", json.dumps({"period_init_ms": 250, "period_max_ms": 1000,
+                                                    "period_increase_factor": 2}))
+        if open_timeout is not None:
+            c.insert_json5("transport/unicast/open_timeout", json.dumps(round(open_timeout * 1000)))
         c.insert_json5("scouting/gossip/autoconnect_strategy",
                        json.dumps({"peer": {"to_router": "always", "to_peer": "greater-zid"}}))
         if self.transport == "lowlatency":
@@ -230,16 +310,79 @@ class Bus:
         self.sent_bytes = 0
         self.dropped = 0
 
-    async def open(self) -> Bus:
-        self._loop = asyncio.get_running_loop()
-        runtime = self.config.runtime()
+    async def open(self, stop: asyncio.Event | None = None, on_wait: Callable[[str], None] | None = None) -> Bus:
+        """Open the session and join the network, whichever came up first: a client retries its ``connect``
+        endpoints with backoff, a peer waits for its first link, for up to ``connect_timeout``; ``on_wait``
+        gets a line at most every :data:`WAIT_LOG_PERIOD` s meanwhile. Raises :class:`Unreachable` (one line)
+        when that time is up or a listener cannot open, :class:`BusConfigError` for a config that cannot work,
+        and :class:`Interrupted` once ``stop`` is set while waiting."""
+        self._loop = loop = asyncio.get_running_loop()
+        cfg = self.config
+        runtime = cfg.runtime()
         if runtime is not None:  # read once, when the process's first session starts Zenoh's runtimes
             os.environ.setdefault("ZENOH_RUNTIME", runtime)
-        self.session = await asyncio.to_thread(zenoh.open, self.config.zenoh_config(self.identity, self.acl))
+        if cfg.mode == "client" and not cfg.connect and not cfg.multicast_scouting:
+            raise BusConfigError("bus.connect: a client needs the router's endpoint (e.g. tcp/192.168.1.10:7447)")
+        cfg.zenoh_config(self.identity, self.acl)  # a config that cannot work fails now, not at each attempt
+        waits = cfg.mode != "router" and bool(cfg.connect)
+        what = "the router" if cfg.mode == "client" else "a peer"
+        where = ", ".join(cfg.connect)
+        start = loop.time()
+        deadline = start + cfg.connect_timeout
+        attempt, pause, logged = 0, RETRY_FIRST, -1e9
+
+        def waiting(detail: str) -> None:
+            nonlocal logged
+            now = loop.time()
+            if on_wait is not None and now - logged >= WAIT_LOG_PERIOD:
+                on_wait(f"waiting for {what} at {where}: {detail}, {now - start:.1f} s of {cfg.connect_timeout:g} s")
+                logged = now
+
+        async def sleep(seconds: float) -> None:
+            if stop is None:
+                await asyncio.sleep(seconds)
+                return
+            with contextlib.suppress(TimeoutError):
+                await asyncio.wait_for(stop.wait(), seconds)
+            if stop.is_set():
+                raise Interrupted(f"stopped while waiting for {what} at {where}")
+
+        while self.session is None:
+            attempt += 1
+            # an attempt towards a host that drops packets ends by the deadline (within 1 to 5 s)
+            timeout = min(5.0, max(1.0, deadline - loop.time())) if cfg.mode == "client" else None
+            try:
+                self.session = await asyncio.to_thread(
+                    zenoh.open, cfg.zenoh_config(self.identity, self.acl, open_timeout=timeout))
+            except zenoh.ZError as exc:
+                reason = zenoh_reason(exc)
+                if not (waits and cfg.mode == "client"):  # a listener (or the config) that cannot work now
+                    raise Unreachable(f"cannot open the Zenoh session: {reason}") from None
+                if loop.time() >= deadline:
+                    hint = " (or it refused our certificate)" if cfg.tls else ""
+                    raise Unreachable(f"no answer from {what} at {where}{hint} within {cfg.connect_timeout:g} s "
+                                      f"({attempt} attempts)") from None
+                waiting(f"attempt {attempt}")
+                await sleep(min(pause, max(0.0, deadline - loop.time())))
+                pause = min(pause * 2, RETRY_MAX)
+        if not waits:
+            return self
+        while not self.connected():  # a peer: Zenoh dials in the background
+            if loop.time() >= deadline:
+                await self.close()
+                raise Unreachable(f"no link to {what} at {where} within {cfg.connect_timeout:g} s")
+            waiting("no link yet")
+            try:
+                await sleep(0.02)
+            except Interrupted:
+                await self.close()
+                raise
         return self
 
     def connected(self) -> bool:
         """Whether the session has a link (a failed connection or authentication is silent in Zenoh)."""
+        if self.session is None:
+            return False
         info = self.session.info
         return bool(list(info.routers_zid()) or list(info.peers_zid())) or self.config.mode == "router"
 

@@ -24,7 +24,7 @@ except ImportError:  # not on this platform: the standard loop
     uvloop = None
 
 from casecoord.auth import ControlAuth
-from casecoord.bus import Bus, Keys
+from casecoord.bus import Bus, BusConfigError, Interrupted, Keys, Unreachable
 from casecoord.team import COORDINATOR, Team, TeamError, load_team
 from casecoord.transport import Transport
 
@@ -231,12 +231,14 @@ class Node:
         return {"role": self.role, "id": self.ident, "digest": self.team.library.digest, "version": VERSION,
                 "pid": os.getpid(), "cases": len(self.team.library.entries), "signed": self.team.key is not None}
 
-    async def join(self, timeout: float = 10.0) -> None:
-        await self.bus.open()
-        if self.team.file.bus.connect and not await self.bus.wait_connected(timeout):
-            await self.bus.close()
-            self.log.error("cannot reach the Zenoh network", connect=",".join(self.team.file.bus.connect))
-            raise SystemExit(3)
+    async def join(self, stop: asyncio.Event | None = None) -> None:
+        """Join the Zenoh network, whatever started first (:meth:`casecoord.bus.Bus.open`): it waits up to
+        ``[bus] connect_timeout`` with a line every few seconds, then exits 3 with the reason in one line. A bus
+        config that cannot work exits 2; SIGTERM while waiting, 0."""
+        try:
+            await self.bus.open(stop, self.log.warning)
+        except (BusConfigError, Unreachable, Interrupted) as exc:
+            raise SystemExit(join_failure(exc, self.log)) from None
 
     def announce(self) -> None:
         """Declare the liveliness token: call once the subscriptions are in place. What was loaded so far (the
@@ -258,6 +260,21 @@ class Node:
         if not await self.bus.close():
             self.log.warning("the Zenoh session did not close within 3 s; exiting anyway")
             _UNCLEAN = True
+
+
+EXIT_CONFIG, EXIT_UNREACHABLE = 2, 3  # 0: stopped, 1: a runtime failure
+
+
+def join_failure(exc: BusConfigError | Unreachable | Interrupted, log: Log) -> int:
+    """Why :meth:`Bus.open <casecoord.bus.Bus.open>` failed, logged in one line; the exit code."""
+    if isinstance(exc, Interrupted):
+        log.info(str(exc))
+        return 0
+    if isinstance(exc, BusConfigError):
+        log.error(f"refusing to start: {exc}", exit=EXIT_CONFIG)
+        return EXIT_CONFIG
+    log.error(f"cannot join the Zenoh network: {exc}", exit=EXIT_UNREACHABLE)
+    return EXIT_UNREACHABLE
 
 
 _UNCLEAN = False  # a session close timed out: its thread may hold the process, so leave with os._exit

@@ -151,8 +151,8 @@ def load_team(path: str | Path) -> Team:
     try:
         tf = TeamFile.model_validate(raw)
     except ValidationError as exc:
-        raise TeamError("\n".join(f"{path}: {'.'.join(str(p) for p in e['loc'])}: {e['msg']}"
-                                  for e in exc.errors())) from None
+        raise TeamError("\n".join(f"{path}: {'.'.join(str(p) for p in e['loc'])}: "
+                                  f"{e['msg'].removeprefix('Value error, ')}" for e in exc.errors())) from None
     base = path.parent
     problems: list[str] = []
     field_cfg, retrieval = FieldConfig(), RetrievalConfig()
@@ -185,6 +185,9 @@ def load_team(path: str | Path) -> Team:
         problems.append(f"{path}: auth: {exc}")
     if key is None and tf.auth.required and not problems:
         problems.append(f"{path}: auth.required: no team key (set ${KEY_ENV} or auth.key_file)")
+    if tf.bus.mode == "client" and not tf.bus.connect and not tf.bus.multicast_scouting:
+        problems.append(f"{path}: bus.connect: a client needs the router's endpoint, e.g. "
+                        f"connect = [\"tcp/192.168.1.10:7447\"]")
     if tf.bus.tls:
         tls = _resolve(base, tf.bus.tls)
         if not (tls / "ca.pem").exists():

@@ -15,13 +15,14 @@ Each frame it publishes every robot's perception on ``perception/<id>`` and take
 * Real time: frames are paced by the wall clock times ``--speed``; the latest command of each robot applies,
   and a robot silent for half a second stands.
 
-After ``--minutes`` of simulated time it stops, publishes its final report on ``report/fieldsim/<id>``, and
-waits for SIGTERM.
+After ``--minutes`` of simulated time it stops, publishes its final report on ``report/fieldsim/<id>``, leaves
+the bus and exits 0.
 """
 
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import sys
 import time
 
@@ -48,6 +49,7 @@ from fieldsim.world import OWN, RobotSpec
 
 IDENT = "field"
 CLOCK_EVERY = 15  # frames between clock messages
+LINGER = 0.5  # s on the bus after the final report, before leaving (the session's close must not overtake it)
 
 
 def lineup(team: Team) -> list[RobotSpec]:
@@ -311,7 +313,7 @@ class FieldDaemon:
 
     async def main(self, stop: asyncio.Event) -> None:
         node, keys, bus = self.node, self.keys, self.node.bus
-        await node.join()
+        await node.join(stop)
         bus.on_handler_error = self._handler_error
         bus.handle(keys.command("*"), self._answer)
         bus.handle(keys.sync("*"), self._answer)
@@ -328,7 +330,7 @@ class FieldDaemon:
             if self.lockstep and self.team.file.sim.low_latency:
                 self.wake.hold()
             self._t0 = time.perf_counter()
-            while not stop.is_set():
+            while not stop.is_set() and not self.finished:
                 if not self.lockstep:
                     with lock:
                         self._take(events.drain())
@@ -349,6 +351,9 @@ class FieldDaemon:
                 samples = await events.get(timeout=min(max(left, 0.001), 0.2))
                 with lock:
                     self._take(samples)
+            if self.finished:
+                with contextlib.suppress(TimeoutError):
+                    await asyncio.wait_for(stop.wait(), LINGER)
         finally:
             with lock:
                 self.stopping = True
@@ -378,7 +383,7 @@ def main(argv: list[str] | None = None) -> int:
                       "from [sim] lockstep)")
     pace.add_argument("--realtime", action="store_true", help="pace frames by the wall clock")
     parser.add_argument("--speed", type=float, help="real-time mode: sim seconds per wall second")
-    parser.add_argument("--minutes", type=float, help="stop after this much simulated time")
+    parser.add_argument("--minutes", type=float, help="play this much simulated time, then report and exit 0")
     parser.add_argument("--trials", action="store_true", help="experiment 1: wait for the lab's trials")
     args = parser.parse_args(argv)
     log = Log("fieldsim", args.log_format, args.log_level)

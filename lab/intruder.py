@@ -29,11 +29,13 @@ from pathlib import Path
 from typing import Any
 
 import zenoh
+from pydantic import ValidationError
 
 from casecoord.auth import Signer
 from casecoord.bus import Bus, BusConfig, Keys
 from casecoord.protocol import Abort, Assign, Done, Go, Status, TeamState, encode
 from casecoord.team import COORDINATOR
+from lab.processes import join, one_line
 
 OWN_KEY = b"the other team's key, not ours!!"
 FORGED_SEQ = 2**30
@@ -54,13 +56,12 @@ def forgeries(rng: random.Random, robots: list[str], exec_id: int) -> list[tuple
     ]
 
 
-async def intrude(cfg: dict[str, Any], start: float, until: float, replay_delay: float, period: float,
+async def intrude(bus: Bus, cfg: dict[str, Any], start: float, until: float, replay_delay: float, period: float,
                   seed: int, idle: float = 30.0) -> dict[str, Any]:
+    """The attack over ``bus`` (opened) on the team of ``cfg``; what it put."""
     team = cfg.get("team", {})
     robots = [str(r) for r in team.get("robots", ["1", "2"])]
     keys = Keys(team.get("name", "blue"))
-    bus = Bus(BusConfig.model_validate(cfg.get("bus", {})))
-    await bus.open()
     rng = random.Random(seed)
     sent: dict[str, Counter[str]] = {}  # key -> {"forged": n, "replay": n, "control": n}
     kinds: Counter[str] = Counter()
@@ -128,14 +129,53 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, default=7)
     p.add_argument("--idle", type=float, default=30.0, help="wall s without a clock tick before giving up")
     p.add_argument("--json", metavar="FILE")
+    p.add_argument("--identity", metavar="NAME", help="a TLS team: the certificate to join with (e.g. robot-2, to "
+                   "try what the router's access control lets a stolen robot certificate do)")
+
+
+def bus_config(path: str, cfg: dict[str, Any]) -> BusConfig | str:
+    """The ``[bus]`` table of a team config (``tls`` relative to the file, as the daemons read it), or what is
+    wrong with it."""
+    raw = dict(cfg.get("bus", {})) if isinstance(cfg.get("bus", {}), dict) else {}
+    if isinstance(raw.get("tls"), str):
+        raw["tls"] = str(Path(path).resolve().parent / raw["tls"])
+    try:
+        return BusConfig.model_validate(raw)
+    except ValidationError as exc:
+        return f"{path}: bus.{one_line(exc)}"
 
 
 def run(args: argparse.Namespace) -> int:
-    with open(args.config, "rb") as fh:
-        cfg = tomllib.load(fh)
+    who = "casecoord intrude"
+    try:
+        with open(args.config, "rb") as fh:
+            cfg = tomllib.load(fh)
+    except OSError as exc:
+        print(f"{who}: {args.config}: {exc.strerror}", file=sys.stderr)
+        return 2
+    except tomllib.TOMLDecodeError as exc:
+        print(f"{who}: {args.config}: {exc}", file=sys.stderr)
+        return 2
+    config = bus_config(args.config, cfg)
+    if isinstance(config, str):
+        print(f"{who}: {config}", file=sys.stderr)
+        return 2
+    if config.tls and not args.identity:
+        print(f"{who}: the team's bus is TLS ({config.tls}): --identity NAME picks the certificate to join with",
+              file=sys.stderr)
+        return 2
     t0 = time.monotonic()
-    summary = asyncio.run(intrude(cfg, args.start, args.until, args.replay_delay, args.period, args.seed,
-                                  args.idle))
+
+    async def main() -> dict[str, Any] | int:
+        bus = Bus(config, identity=args.identity)
+        failed = await join(bus, None, who)
+        if failed is not None:
+            return failed
+        return await intrude(bus, cfg, args.start, args.until, args.replay_delay, args.period, args.seed, args.idle)
+
+    summary = asyncio.run(main())
+    if isinstance(summary, int):
+        return summary
     summary["wall_s"] = round(time.monotonic() - t0, 2)
     print(json.dumps(summary))
     if args.json:

@@ -25,8 +25,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from pydantic import ValidationError
+
 from casecoord.auth import ControlAuth
-from casecoord.bus import Bus, BusConfig, Keys
+from casecoord.bus import Bus, BusConfig, BusConfigError, Interrupted, Keys, Unreachable
 from casecoord.channel import ChannelConfig
 from casecoord.config import CoordinationConfig, FieldConfig, RetrievalConfig
 from casecoord.messaging import MessagingConfig
@@ -72,12 +74,14 @@ def write_team(directory: Path, endpoint: str, *, mode: str = "cbr", messaging: 
                config: FieldConfig | None = None, robots: tuple[str, ...] = ("1", "2"), lockstep: bool = True,
                speed: float = 1.0, minutes: float | None = None, cases: tuple[str, ...] = (str(ROOT / "cases"),),
                name: str = "blue", peer: bool = False, retrieval: RetrievalConfig | None = None,
-               sign: bool = True, budget: str = "off", tls: Path | None = None, low_latency: bool = True) -> Path:
+               sign: bool = True, budget: str = "off", tls: Path | None = None, low_latency: bool = True,
+               connect_timeout: float | None = None) -> Path:
     """A team config for daemons that connect to ``endpoint``, with its field and retrieval configs next to it
     (the retrieval config: the lab library's, so that both engines retrieve alike). ``peer``: the
     daemons are Zenoh peers that find each other through ``endpoint`` and then talk directly (one hop less than
     through a router); else clients of the router at ``endpoint``. ``sign``: a fresh random team key in
-    ``team.key`` (mode 0600) next to the config, and every message signed with it."""
+    ``team.key`` (mode 0600) next to the config, and every message signed with it. ``connect_timeout``: ``[bus]
+    connect_timeout`` (None: the default)."""
     directory.mkdir(parents=True, exist_ok=True)
     (directory / "field.toml").write_text(toml_text((config or FieldConfig()).model_dump()))
     (directory / "retrieval.toml").write_text(toml_text({"retrieval": (retrieval or RetrievalConfig()).model_dump()}))
@@ -95,6 +99,8 @@ def write_team(directory: Path, endpoint: str, *, mode: str = "cbr", messaging: 
         "paths": {"field": "field.toml", "retrieval": "retrieval.toml", "cases": list(cases)},
         "channel": (channel or ChannelConfig(latency=0.0, jitter=0.0)).model_dump(),
     }
+    if connect_timeout is not None:
+        tables["bus"]["connect_timeout"] = connect_timeout
     if sign:
         key_file = directory / "team.key"
         key_file.touch(mode=0o600)
@@ -233,8 +239,12 @@ class Router:
     ``(daemon, request)``), liveliness, control messages."""
 
     def __init__(self, listen: tuple[str, ...], team: str = "blue", mode: str = "router",
-                 key: bytes | None = None) -> None:
-        self.bus = Bus(BusConfig(mode=mode, listen=listen))
+                 key: bytes | None = None, tls: Path | None = None) -> None:
+        # over mutual TLS (a ``casecoord security init`` directory): the router's certificate, and the access
+        # control of tls/acl.json5 enforced here (AclError when it cannot be read)
+        acl = load_acl(tls) if tls is not None else None
+        self.bus = Bus(BusConfig(mode=mode, listen=listen, tls=str(tls) if tls else None),
+                       identity="router" if tls else None, acl=acl)
         self.keys = Keys(team)
         self.auth = ControlAuth(key) if key is not None else None  # the daemons take only signed control ops
         self._request = 0
@@ -243,7 +253,7 @@ class Router:
         self.alive: set[str] = set()
 
     async def __aenter__(self) -> Router:
-        await self.bus.open()
+        await self.bus.open()  # listens only: it does not wait
         self.reports = self.bus.subscribe(self.keys.report("*", "*"))
         self._alive = self.bus.watch(self.keys.alive("*", "*"))
         return self
@@ -354,6 +364,7 @@ def play_zenoh(config: FieldConfig, mode: str, minutes: float, seed: int, messag
         team = load_team(path)
         robots = team.file.team.robots
         procs = Processes(base / mode / "logs", pin=team.file.sim.pin)
+        procs.finite.add("fieldsim")  # it exits 0 once its final report is out
 
         async def run() -> tuple[dict[str, Any], dict[str, dict[str, Any]], float]:
             async with Router((endpoint,), team.name, mode="peer", key=team.key) as router:
@@ -405,25 +416,74 @@ def play_zenoh(config: FieldConfig, mode: str, minutes: float, seed: int, messag
     return result
 
 
-def status_line(state: dict[str, Any]) -> str:
+@dataclass
+class Arrivals:
+    """What a real field sends (``casecoord up --no-fieldsim``): perceptions per robot, the newest one's field
+    time, when it came, and how many could not be decoded."""
+
+    robots: tuple[str, ...]
+    count: Counter[str] = field(default_factory=Counter)
+    came: dict[str, float] = field(default_factory=dict)  # monotonic
+    t: float | None = None
+    bad: int = 0
+
+    def take(self, key: str, data: bytes, now: float) -> str | None:
+        """One sample of ``perception/<id>``; the robot id when it is that robot's first perception."""
+        from casecoord.percepts import ContractError, decode_perception
+
+        rid = key.rsplit("/", 1)[-1]
+        try:
+            p = decode_perception(data)
+        except ContractError:
+            self.bad += 1
+            return None
+        if p.robot != rid or rid not in self.robots:
+            self.bad += 1
+            return None
+        self.count[rid] += 1
+        self.came[rid] = now
+        self.t = p.t if self.t is None else max(self.t, p.t)
+        return rid if self.count[rid] == 1 else None
+
+    def line(self, now: float) -> str:
+        parts = [f"{r}: {self.count[r]} ({now - self.came[r]:.1f} s ago)" if self.count[r] else f"{r}: none yet"
+                 for r in self.robots]
+        return "perceptions " + "  ".join(parts) + (f"  undecodable {self.bad}" if self.bad else "")
+
+
+def status_line(state: dict[str, Any], arrivals: Arrivals | None = None, now: float | None = None) -> str:
+    """The launcher's live line: the game's time, each robot's state, the case; the kicks (fieldsim's clock), or
+    with a real field (``arrivals``) what perceptions came."""
     robots = " ".join(f"{rid}:{s}" for rid, s in sorted(state.get("robots", {}).items()))
-    kicks = state.get("kicks", {})
     case = state.get("case") or "-"
+    if arrivals is not None:
+        t = "t=      -" if arrivals.t is None else f"t={arrivals.t:7.1f}s"
+        return f"{t}  {robots}  case={case}  {arrivals.line(time.monotonic() if now is None else now)}"
+    kicks = state.get("kicks", {})
     return (f"t={state.get('t', 0.0):7.1f}s  {robots}  case={case}  pass={kicks.get('pass', 0)} "
             f"to_goal={kicks.get('to_goal', 0)} free={kicks.get('free', 0)}")
 
 
-async def watch_status(bus: Bus, keys: Keys, state: dict[str, Any], key: bytes | None = None) -> None:
+async def watch_status(bus: Bus, keys: Keys, state: dict[str, Any], key: bytes | None = None,
+                       arrivals: Arrivals | None = None, first: Callable[[str], None] | None = None) -> None:
     """Keep ``state`` current from the clock, the team states and the coordinator's status announcements
-    (``key``: the team key, when messages are signed)."""
+    (``key``: the team key, when messages are signed); with ``arrivals``, the perceptions too (``first(rid)``
+    at each robot's first)."""
     clock = bus.subscribe(keys.clock)
     msgs = bus.subscribe(keys.team_state("*"))
     bus.subscribe(keys.coord("*", "*"), inbox=msgs)  # with a [channel], team states go per receiver here
+    perceptions = bus.subscribe(keys.perception("*")) if arrivals is not None else None
     while True:
         for _, data in clock.drain():
             with contextlib.suppress(ValueError):
                 c = json.loads(data)
                 state.update(t=c.get("t", 0.0), kicks=c.get("kicks", {}))
+        if perceptions is not None:
+            now = time.monotonic()
+            for key_expr, data in perceptions.drain():
+                rid = arrivals.take(key_expr, data, now)
+                if rid is not None and first is not None:
+                    first(rid)
         for key_expr, data in await msgs.get(timeout=0.2):
             m = decode_signed(key, key_expr, data)
             if isinstance(m, Rejected):
@@ -434,23 +494,50 @@ async def watch_status(bus: Bus, keys: Keys, state: dict[str, Any], key: bytes |
                 state["case"] = m.case if m.phase in ("assigned", "executing") else None
 
 
+class AclError(ValueError):
+    """An access-control file that cannot be used; one line."""
+
+
+def load_acl(tls: Path) -> dict[str, Any]:
+    """The router's access control, ``acl.json5`` of a ``casecoord security init`` directory."""
+    path = tls / "acl.json5"
+    try:
+        acl = json.loads(path.read_text())
+    except OSError as exc:
+        raise AclError(f"{path}: {exc.strerror} (casecoord security init {tls} writes it)") from None
+    except ValueError as exc:
+        raise AclError(f"{path}: not JSON ({exc})") from None
+    if not isinstance(acl, dict) or not isinstance(acl.get("rules"), list):
+        raise AclError(f"{path}: not an access_control block (no list of rules)")
+    return acl
+
+
 def router(listen: tuple[str, ...], tls: Path | None = None) -> int:
     """Run a Zenoh router until SIGTERM/SIGINT; with ``tls`` (a ``casecoord security init`` directory) over
-    mutual TLS, enforcing the access control of ``tls/acl.json5``."""
-    from casecoord.daemon import Log, run
+    mutual TLS, enforcing the access control of ``tls/acl.json5``. Exit 2 for a bad endpoint, certificate or
+    access control, 3 when it cannot listen (the address is taken or not this host's)."""
+    from casecoord.daemon import Log, join_failure, run
 
     log = Log("router")
-    acl = None
-    if tls is not None:
-        try:
-            acl = json.loads((tls / "acl.json5").read_text())
-        except (OSError, ValueError) as exc:
-            log.error("refusing to start: no usable access control", file=str(tls / "acl.json5"), why=str(exc))
-            return 2
+    try:
+        acl = load_acl(tls) if tls is not None else None
+        config = BusConfig(mode="router", listen=listen, tls=str(tls) if tls else None)
+    except AclError as exc:
+        log.error(f"refusing to start: {exc}", exit=2)
+        return 2
+    except ValidationError as exc:
+        log.error(f"refusing to start: {one_line(exc)}", exit=2)
+        return 2
+    code = 0
 
     async def main(stop: asyncio.Event) -> None:
-        bus = Bus(BusConfig(mode="router", listen=listen, tls=str(tls) if tls else None), identity="router", acl=acl)
-        await bus.open()
+        nonlocal code
+        bus = Bus(config, identity="router", acl=acl)
+        try:
+            await bus.open(stop)
+        except (BusConfigError, Unreachable, Interrupted) as exc:
+            code = join_failure(exc, log)
+            return
         log.info("router up", listen=",".join(listen), zid=str(bus.session.info.zid()), tls=tls is not None,
                  acl_rules=len(acl["rules"]) if acl else 0)
         try:
@@ -459,19 +546,53 @@ def router(listen: tuple[str, ...], tls: Path | None = None) -> int:
             await bus.close()
             log.info("router stopped")
 
-    return run(main)
+    return run(main) or code
+
+
+def one_line(exc: ValidationError) -> str:
+    """A pydantic error on one line: field: problem; ..."""
+    return "; ".join(f"{'.'.join(str(p) for p in e['loc'])}: {e['msg'].removeprefix('Value error, ')}"
+                     for e in exc.errors())
+
+
+async def join(bus: Bus, stop: asyncio.Event | None, who: str) -> int | None:
+    """Open a lab client's bus the way the daemons do (:meth:`Bus.open`: waits for the router up to
+    ``connect_timeout``, a line on stderr every few seconds); None once joined, else the exit code, having said
+    why in one line (2: a config that cannot work, 3: no router, 0: stopped while waiting)."""
+    try:
+        await bus.open(stop, lambda line: print(f"{who}: {line}", file=sys.stderr, flush=True))
+    except Interrupted as exc:
+        print(f"{who}: {exc}", file=sys.stderr)
+        return 0
+    except BusConfigError as exc:
+        print(f"{who}: refusing to start: {exc}", file=sys.stderr)
+        return 2
+    except Unreachable as exc:
+        print(f"{who}: cannot join the Zenoh network: {exc}", file=sys.stderr)
+        return 3
+    return None
 
 
 def up(args: Any) -> int:
-    """``casecoord up``: the team's daemons as children, a live status line, and a clean stop on Ctrl-C."""
+    """``casecoord up``: the team's daemons as children, a live status line, and a clean stop on Ctrl-C. It runs
+    the team's router itself (over TLS too, as ``router`` with the team's access control), or with
+    ``--no-router`` joins the one in ``[bus] connect`` as ``lab``, waiting for it like the daemons do. Exit 0
+    when stopped or the game ended, 1 when a daemon failed, 2 for a config or usage that cannot work, 3 when
+    the network cannot be joined."""
     from casecoord.team import TeamError
 
+    who = "casecoord up"
     try:
         team = load_team(args.config)
     except TeamError as exc:
-        print(f"casecoord up: invalid configuration\n{exc}", file=sys.stderr)
+        print(f"{who}: invalid configuration\n{exc}", file=sys.stderr)
+        return 2
+    if args.no_fieldsim and args.minutes is not None:
+        print(f"{who}: --minutes ends fieldsim's game; with --no-fieldsim nothing would end it (stop with Ctrl-C)",
+              file=sys.stderr)
         return 2
     tf = team.file
+    keys = Keys(team.name)
     lockstep = args.lockstep or (tf.sim.lockstep and not args.realtime)
     fs_args: list[str] = ["--lockstep"] if args.lockstep else (["--realtime"] if args.realtime else [])
     if args.speed is not None:
@@ -481,7 +602,12 @@ def up(args: Any) -> int:
     commands = daemon_commands(Path(args.config).resolve(), tf.team.robots, fieldsim=not args.no_fieldsim,
                                fieldsim_args=tuple(fs_args))
     procs = Processes(Path(args.logs), pin=tf.sim.pin and lockstep and not args.no_fieldsim)
+    procs.finite.add("fieldsim")  # it ends by itself, with exit 0, when its game is over
     tty = sys.stdout.isatty()
+    arrivals = Arrivals(tf.team.robots) if args.no_fieldsim else None
+
+    def say(line: str, err: bool = False) -> None:
+        print(("\n" if tty else "") + line, file=sys.stderr if err else sys.stdout, flush=True)
 
     async def main() -> int:
         stop = asyncio.Event()
@@ -489,39 +615,55 @@ def up(args: Any) -> int:
         for sig in (signal.SIGTERM, signal.SIGINT):
             loop.add_signal_handler(sig, stop.set)
         if args.no_router:
-            bus = await Bus(tf.bus).open()
-            reports = bus.subscribe(Keys(team.name).report("*", "*"))
+            bus = Bus(tf.bus, identity="lab")
         else:
-            # where the daemons connect
-            router_ = Router(tf.bus.connect or ("tcp/127.0.0.1:7447",), team.name, key=team.key)
-            await router_.__aenter__()
-            bus, reports = router_.bus, router_.reports
+            try:  # where the daemons connect
+                bus = Router(tf.bus.connect or ("tcp/127.0.0.1:7447",), team.name, key=team.key,
+                             tls=Path(tf.bus.tls) if tf.bus.tls else None).bus
+            except (AclError, ValidationError) as exc:
+                print(f"{who}: refusing to start: {exc if isinstance(exc, AclError) else one_line(exc)}",
+                      file=sys.stderr)
+                return 2
+        failed = await join(bus, stop, who)
+        if failed is not None:
+            return failed
+        reports = bus.subscribe(keys.report("*", "*"))
         state: dict[str, Any] = {}
-        watcher = asyncio.create_task(watch_status(bus, Keys(team.name), state, team.key))
+
+        def first(rid: str) -> None:
+            say(f"{who}: the first perception from robot {rid} came (field time {arrivals.t:.1f} s)")
+
+        watcher = asyncio.create_task(watch_status(bus, keys, state, team.key, arrivals, first))
         code, last = 0, 0.0
         try:
             procs.start(commands)
-            print(f"casecoord up: {', '.join(commands)} (logs in {procs.logs})")
+            print(f"{who}: {', '.join(commands)} (logs in {procs.logs})")
+            if arrivals is not None:
+                print(f"{who}: no fieldsim: waiting for perceptions from a real field on "
+                      f"{keys.perception('<id>')} for robots {', '.join(tf.team.robots)}; the robots answer on "
+                      f"{keys.command('<id>')}", flush=True)
             while not stop.is_set():
                 with contextlib.suppress(TimeoutError):
                     await asyncio.wait_for(stop.wait(), 0.5)
                 final = next((json.loads(d) for _, d in reports.drain() if b'"final":true' in d), None)
                 if final is not None:
-                    print(("\n" if tty else "") + f"finished: {final['t']:.1f} s simulated in {final['wall_s']:.1f} s, "
-                          f"kicks {final['kicks']}")
+                    say(f"finished: {final['t']:.1f} s simulated in {final['wall_s']:.1f} s, kicks {final['kicks']}")
                     break
                 dead = procs.failed()
                 if dead:
                     name, rc = next(iter(dead.items()))
-                    print(("\n" if tty else "") + f"casecoord up: {name} exited with {rc}:\n{procs.log_tail(name)}",
-                          file=sys.stderr)
-                    code = 1
+                    say(f"{who}: {name} exited with {rc}:\n{procs.log_tail(name)}", err=True)
+                    code = rc if rc in (2, 3) else 1
+                    break
+                fs = procs.procs.get("fieldsim")
+                if fs is not None and fs.poll() == 0:  # the game ended, and its final report was missed
+                    say("finished: fieldsim ended its game")
                     break
                 now = time.monotonic()
                 if tty:
-                    print("\r" + status_line(state).ljust(100), end="", flush=True)
+                    print("\r" + status_line(state, arrivals, now).ljust(100), end="", flush=True)
                 elif now - last >= 5.0:
-                    print(status_line(state), flush=True)
+                    print(status_line(state, arrivals, now), flush=True)
                     last = now
         finally:
             watcher.cancel()
@@ -530,7 +672,7 @@ def up(args: Any) -> int:
         print(("\n" if tty and code == 0 else "") + "stopped: " + ", ".join(f"{n} {c}" for n, c in codes.items()))
         for n in sorted(procs.hung):
             print(f"{n} did not stop within 5 s and was killed; its threads' stacks are in {procs.logs / n}.log")
-        return code if all(c == 0 for c in codes.values()) else 1
+        return code if code or all(c == 0 for c in codes.values()) else 1
 
     return asyncio.run(main())
 

@@ -169,7 +169,7 @@ class RetrieverDaemon:
 
     async def main(self, stop: asyncio.Event) -> None:
         node, keys, bus = self.node, self.keys, self.node.bus
-        await node.join()
+        await node.join(stop)
         beat = watcher = stopper = None
         try:
             with bus.lock:
