@@ -14,7 +14,7 @@ import pytest
 from cryptography import x509
 from cryptography.hazmat.primitives.asymmetric import ec
 
-from casecoord.bus import Bus, BusConfig, Keys
+from casecoord.bus import Bus, BusConfig, Keys, Unreachable
 from casecoord.protocol import Status
 from casecoord.team import load_team
 from lab.processes import Processes, daemon_commands, write_team
@@ -50,8 +50,9 @@ def test_a_team_over_mutual_tls_and_nobody_publishes_as_another(tmp_path: Path) 
     key = load_team(path).key
     infra, procs = Processes(base / "logs"), Processes(base / "logs")
 
-    def client(identity: str, tls: Path = sec) -> Bus:
-        return Bus(BusConfig(mode="client", connect=(endpoint,), tls=str(tls)), identity=identity)
+    def client(identity: str, tls: Path = sec, connect_timeout: float = 10.0) -> Bus:
+        return Bus(BusConfig(mode="client", connect=(endpoint,), tls=str(tls), connect_timeout=connect_timeout),
+                   identity=identity)
 
     async def scenario() -> tuple[list, list]:
         infra.spawn("router", [sys.executable, "-m", "lab.cli", "router", "--listen", endpoint, "--tls", str(sec)])
@@ -84,11 +85,11 @@ def test_a_team_over_mutual_tls_and_nobody_publishes_as_another(tmp_path: Path) 
             await robot2.close()
 
     async def outsider() -> bool:
-        bus = client("robot-1", base / "other")  # a robot-1 certificate, but not from our CA
+        bus = client("robot-1", base / "other", 3.0)  # a robot-1 certificate, but not from our CA
         try:
             await bus.open()
-        except Exception:
-            return False  # could not even open
+        except Unreachable:
+            return False  # the router never let it in
         try:
             return await bus.wait_connected(3)
         finally:

@@ -18,7 +18,7 @@ x-casecoord: &casecoord
 x-after-router: &after-router
   depends_on:
     router:
-      condition: service_healthy            # its port accepts connections (the daemons wait only 10 s)
+      condition: service_healthy            # its port accepts connections (the daemons wait 10 s for it)
 
 services:
   router:
