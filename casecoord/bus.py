@@ -1,4 +1,4 @@
-"""A thin asyncio layer over Eclipse Zenoh for the daemons (see ../shared/notes/zenoh.md for the pitfalls).
+"""A thin asyncio layer over Eclipse Zenoh for the daemons.
 
 * :class:`BusConfig` (the ``[bus]`` table of a team config): mode, endpoints (checked), multicast scouting (off
   unless asked for), lease, and how long to wait for the network at the start (``connect_timeout``).

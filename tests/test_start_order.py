@@ -20,8 +20,9 @@ import time
 from pathlib import Path
 
 import pytest
+from pydantic import ValidationError
 
-from casecoord.bus import Bus, BusConfig, Keys
+from casecoord.bus import Bus, BusConfig, Keys, endpoint_problem
 from casecoord.percepts import Perception, encode_perception
 from casecoord.team import load_team
 from lab.processes import Processes, Router, daemon_commands, unix_endpoint, write_team
@@ -321,3 +322,29 @@ def test_up_no_fieldsim_refuses_minutes(tmp_path: Path) -> None:
     path = write_team(tmp_path / "team", "tcp/127.0.0.1:7447")
     r = run([PY, "-m", "lab.cli", "up", "--config", str(path), "--no-fieldsim", "--minutes", "1"])
     assert r.returncode == 2 and "--minutes" in r.stderr and "Traceback" not in r.stderr, r.stderr
+
+
+@pytest.mark.parametrize("endpoint, listen, problem", [
+    ("tcp/192.168.1.10:7447", False, None),
+    ("tcp/router.local:7447?iface=eth0", False, None),
+    ("tls/[::1]:7447", False, None),
+    ("tcp/0.0.0.0:0", True, None),
+    ("unixsock-stream//tmp/r.sock", False, None),
+    ("tcp/nohost", False, "tcp needs HOST:PORT"),
+    ("tcp/127.0.0.1:70000", False, "port 70000"),
+    ("tcp/127.0.0.1:0", False, "port 0 is not one to connect to"),
+    ("udp/:7447", False, "udp needs HOST:PORT"),
+    ("tcp127.0.0.1:7447", False, "not PROTOCOL/ADDRESS"),
+    ("unixsock-stream/", False, "not PROTOCOL/ADDRESS"),
+    ("http/127.0.0.1:80", False, "unknown protocol 'http'"),
+])
+def test_endpoints_are_checked(endpoint: str, listen: bool, problem: str | None) -> None:
+    got = endpoint_problem(endpoint, listen)
+    assert (got is None) if problem is None else (got is not None and problem in got), got
+
+
+@pytest.mark.parametrize("value", [0, -1, math.inf, math.nan, 3601])
+def test_connect_timeout_is_finite_and_positive(value: float) -> None:
+    with pytest.raises(ValidationError, match="connect_timeout"):
+        BusConfig(connect_timeout=value)
+    assert BusConfig().connect_timeout == 10.0 and BusConfig(connect_timeout=0.5).connect_timeout == 0.5
