@@ -161,30 +161,37 @@ def _host(text: str) -> bool:
     return len(text) <= 253 and all(re.fullmatch(label, x) for x in text.split("."))
 
 
-_PORT_PROTOCOLS = ("tcp", "udp", "tls", "quic", "ws")
+IP_PROTOCOLS = ("tcp", "udp", "tls", "quic", "ws")
+PROTOCOLS = (*IP_PROTOCOLS, "unixsock-stream", "unixpipe", "serial", "vsock")
+_HOST_PORT = re.compile(r"(?P<host>\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9._-]+):(?P<port>[0-9]{1,5})")
 
 
-def endpoint_problem(text: str) -> str | None:
-    """What is wrong with a Zenoh endpoint (``tcp/192.168.1.10:7447``, ``unixsock-stream/PATH``), or None."""
-    proto, _, rest = text.partition("/")
-    address = rest.split("?", 1)[0].split("#", 1)[0]
-    if proto in _PORT_PROTOCOLS:
-        host, _, port = address.rpartition(":")
-        host = host[1:-1] if host.startswith("[") and host.endswith("]") else host
-        if not host or not _host(host) or not port.isdigit() or not 0 < int(port) < 65536:
-            return f"{_shown(text)}: write {proto}/HOST:PORT (a host name or an IP address, a port 1 to 65535)"
-        return None
-    if proto in ("unixsock-stream", "unixpipe", "vsock", "serial"):
-        return None if address and "\x00" not in address else f"{_shown(text)}: write {proto}/PATH"
-    return (f"{_shown(text)}: an endpoint is PROTOCOL/ADDRESS with a protocol of "
-            f"{', '.join((*_PORT_PROTOCOLS, 'unixsock-stream'))} (e.g. tcp/192.168.1.10:7447)")
+def endpoint_problem(endpoint: str, listen: bool = False) -> str | None:
+    """What is wrong with a Zenoh endpoint (``PROTOCOL/ADDRESS[?metadata][#config]``), or None. Zenoh itself
+    checks only the slash: ``tcp/nohost`` would be a router that never answers."""
+    proto, slash, rest = endpoint.partition("/")
+    address = re.split(r"[?#]", rest, maxsplit=1)[0]
+    if not slash or not address:
+        return "not PROTOCOL/ADDRESS (e.g. tcp/192.168.1.10:7447)"
+    if proto not in PROTOCOLS:
+        return f"unknown protocol {proto!r} (known: {', '.join(PROTOCOLS)})"
+    if proto in IP_PROTOCOLS:
+        m = _HOST_PORT.fullmatch(address)
+        if m is None:
+            return f"{proto} needs HOST:PORT (e.g. {proto}/192.168.1.10:7447), got {address!r}"
+        port = int(m["port"])
+        if port > 65535 or (port == 0 and not listen):
+            return f"port {port} is not one to {'listen on' if listen else 'connect to'}"
+    return None
 
 
 ROBOT = Word(f"a robot id (1 to {MAX_ROBOT_ID} letters or digits)", rf"[A-Za-z0-9]{{1,{MAX_ROBOT_ID}}}")
 ROBOTS = Words(ROBOT, 1, 16)
 TEAM = Word("a team name (1 to 32 letters, digits, '_' or '-')", r"[A-Za-z0-9_-]{1,32}")
 HOST = Word("a host name (letters, digits, '-' and '.') or an IP address", r"[^\s/]{1,253}", _host)
-ENDPOINT = Word("a Zenoh endpoint such as tcp/192.168.1.10:7447", r"[^\s]+", lambda t: endpoint_problem(t) is None)
+IDENTITY = Word("a certificate name (robot-ID, retriever, fieldsim, router or lab)", r"[A-Za-z0-9_-]{1,40}")
+ENDPOINT = Word("a Zenoh endpoint to listen on, such as tcp/0.0.0.0:7447", r"\S+",
+                lambda t: endpoint_problem(t, listen=True) is None)
 
 
 class Fields(argparse.Action):

@@ -23,18 +23,20 @@ import json
 import random
 import sys
 import time
-import tomllib
 from collections import Counter, deque
 from pathlib import Path
 from typing import Any
 
 import zenoh
+from pydantic import ValidationError
 
 from casecoord import args as A
 from casecoord.auth import Signer
 from casecoord.bus import Bus, BusConfig, Keys
+from casecoord.config import ConfigError, read_toml
 from casecoord.protocol import Abort, Assign, Done, Go, Status, TeamState, encode
 from casecoord.team import COORDINATOR
+from lab.processes import join, one_line
 
 OWN_KEY = b"the other team's key, not ours!!"
 FORGED_SEQ = 2**30
@@ -55,13 +57,12 @@ def forgeries(rng: random.Random, robots: list[str], exec_id: int) -> list[tuple
     ]
 
 
-async def intrude(cfg: dict[str, Any], start: float, until: float, replay_delay: float, period: float,
+async def intrude(bus: Bus, cfg: dict[str, Any], start: float, until: float, replay_delay: float, period: float,
                   seed: int, idle: float = 30.0) -> dict[str, Any]:
+    """The attack over ``bus`` (opened) on the team of ``cfg``; what it put."""
     team = cfg.get("team", {})
     robots = [str(r) for r in team.get("robots", ["1", "2"])]
     keys = Keys(team.get("name", "blue"))
-    bus = Bus(BusConfig.model_validate(cfg.get("bus", {})))
-    await bus.open()
     rng = random.Random(seed)
     sent: dict[str, Counter[str]] = {}  # key -> {"forged": n, "replay": n, "control": n}
     kinds: Counter[str] = Counter()
@@ -136,20 +137,52 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--idle", type=A.seconds(0.0, 3600.0, lo_open=True), default=30.0,
                    help="wall s without a clock tick before giving up (default 30)")
     p.add_argument("--json", metavar="FILE", type=A.output_file())
+    p.add_argument("--identity", metavar="NAME", type=A.IDENTITY,
+                   help="a TLS team: the certificate to join with (e.g. robot-2, to try what the router's access "
+                        "control lets a stolen robot certificate do)")
+
+
+def bus_config(path: str, cfg: dict[str, Any]) -> BusConfig | str:
+    """The ``[bus]`` table of a team config (``tls`` relative to the file, as the daemons read it), or what is
+    wrong with it."""
+    raw = dict(cfg.get("bus", {})) if isinstance(cfg.get("bus", {}), dict) else {}
+    if isinstance(raw.get("tls"), str):
+        raw["tls"] = str(Path(path).resolve().parent / raw["tls"])
+    try:
+        return BusConfig.model_validate(raw)
+    except ValidationError as exc:
+        return f"{path}: bus.{one_line(exc)}"
 
 
 def run(args: argparse.Namespace) -> int:
+    who = "casecoord intrude"
     if args.until <= args.start:
         raise A.UsageError(f"--until {args.until:g} must come after --from {args.start:g}")
     try:
-        with open(args.config, "rb") as fh:
-            cfg = tomllib.load(fh)
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
-        print(f"casecoord intrude: {args.config}: not a readable team config ({exc})", file=sys.stderr)
-        return 1
+        cfg = read_toml(Path(args.config))
+    except ConfigError as exc:
+        print(f"{who}: {exc}", file=sys.stderr)
+        return 2
+    config = bus_config(str(args.config), cfg)
+    if isinstance(config, str):
+        print(f"{who}: {config}", file=sys.stderr)
+        return 2
+    if config.tls and not args.identity:
+        print(f"{who}: the team's bus is TLS ({config.tls}): --identity NAME picks the certificate to join with",
+              file=sys.stderr)
+        return 2
     t0 = time.monotonic()
-    summary = asyncio.run(intrude(cfg, args.start, args.until, args.replay_delay, args.period, args.seed,
-                                  args.idle))
+
+    async def main() -> dict[str, Any] | int:
+        bus = Bus(config, identity=args.identity)
+        failed = await join(bus, None, who)
+        if failed is not None:
+            return failed
+        return await intrude(bus, cfg, args.start, args.until, args.replay_delay, args.period, args.seed, args.idle)
+
+    summary = asyncio.run(main())
+    if isinstance(summary, int):
+        return summary
     summary["wall_s"] = round(time.monotonic() - t0, 2)
     print(json.dumps(summary))
     if args.json:
