@@ -190,9 +190,26 @@ ROBOTS = Words(ROBOT, 1, 16)
 TEAM = Word("a team name (1 to 32 letters, digits, '_' or '-')", r"[A-Za-z0-9_-]{1,32}")
 HOST = Word("a host name (letters, digits, '-' and '.') or an IP address", r"[^\s/]{1,253}", _host)
 IDENTITY = Word("a certificate name (robot-ID, retriever, fieldsim, router or lab)", r"[A-Za-z0-9_-]{1,40}")
-ENDPOINT = Word("a Zenoh endpoint to listen on, such as tcp/0.0.0.0:7447", r"\S+",
-                lambda t: endpoint_problem(t, listen=True) is None)
 
+
+
+@dataclass(frozen=True)
+class Endpoint(Word):
+    """A Zenoh endpoint; the error says what is wrong with it."""
+
+    listen: bool = False
+
+    def admits(self, text: str) -> bool:
+        return endpoint_problem(text, self.listen) is None
+
+    def __call__(self, text: str) -> str:
+        problem = endpoint_problem(text, self.listen)
+        if problem is not None:
+            raise argparse.ArgumentTypeError(f"{_shown(text)}: {problem}")
+        return text
+
+
+LISTEN = Endpoint("a Zenoh endpoint to listen on, such as tcp/0.0.0.0:7447", "", listen=True)
 
 class Fields(argparse.Action):
     """An option of several values of their own types (``--robot ID X Y THETA``); each use appends a tuple."""

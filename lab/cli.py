@@ -576,7 +576,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_game)
 
     p = sub.add_parser("router", help="a Zenoh router for robots on several hosts")
-    p.add_argument("--listen", action="append", metavar="ENDPOINT", type=A.ENDPOINT,
+    p.add_argument("--listen", action="append", metavar="ENDPOINT", type=A.LISTEN,
                    help="e.g. tcp/0.0.0.0:7447 (repeatable; default tcp/0.0.0.0:7447)")
     p.add_argument("--tls", metavar="DIR", type=A.input_dir(),
                    help="mutual TLS and access control from `casecoord security init DIR`")

@@ -163,8 +163,8 @@ def test_a_malformed_endpoint_is_a_config_error(tmp_path: Path, endpoint: str, p
 
 def test_the_router_refuses_a_bad_endpoint_and_exits_3_when_it_cannot_listen() -> None:
     r = run([PY, "-m", "lab.cli", "router", "--listen", "tcp/nohost"])
-    assert r.returncode == 2 and "listen: endpoint 'tcp/nohost'" in r.stderr and "Traceback" not in r.stderr, \
-        r.stderr
+    assert r.returncode == 2 and "argument --listen: 'tcp/nohost': tcp needs HOST:PORT" in r.stderr \
+        and "Traceback" not in r.stderr, r.stderr
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         s.listen()
