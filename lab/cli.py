@@ -162,6 +162,22 @@ def cmd_render(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_coverage(args: argparse.Namespace) -> int:
+    from lab.coverage import coverage, draw_coverage, print_coverage
+
+    lib = _load(args)
+    try:
+        cov = coverage(lib, args.step)
+    except ValueError as exc:
+        raise CliError(str(exc)) from None
+    print_coverage(cov)
+    if args.png:
+        print(f"\npicture: {draw_coverage(cov, lib, args.png)}")
+    if args.json:
+        print(json.dumps(cov.as_json()))
+    return 0
+
+
 # --- retrieve -------------------------------------------------------------------------------------------
 
 
@@ -470,6 +486,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("ids", nargs="*", metavar="ID", help="case ids (default: all)")
     p.add_argument("--out", default="out/cases", metavar="DIR", help="output directory (default: out/cases)")
     p.set_defaults(func=cmd_render)
+    p = csub.add_parser("coverage", help="per team size, the share of ball positions some case without opponents "
+                        "covers, and the gaps")
+    p.add_argument("--step", type=float, default=50.0, metavar="MM",
+                   help="grid spacing of the ball positions (default 50 mm)")
+    p.add_argument("--png", metavar="FILE", help="draw the covered area and the gaps per team size")
+    p.add_argument("--json", action="store_true", help="also print the result as one JSON line, last")
+    p.set_defaults(func=cmd_coverage)
 
     p = sub.add_parser("retrieve", help="rank the cases for a situation, with explanations")
     p.add_argument("--ball", nargs=2, type=float, required=True, metavar=("X", "Y"))

@@ -1,13 +1,13 @@
 """The shipped case library and library-level behaviour (mirroring, normalisation, digest)."""
 
+import json
 import shutil
 from collections import Counter
-
-import numpy as np
 
 from casecoord.cases import Case, library_digest, load_library
 from casecoord.cases.model import Kick, Shoot, mirrored, normalised
 from casecoord.config import FieldConfig
+from lab.cli import main
 
 from .conftest import CASES, GOOD_CASE
 
@@ -23,18 +23,15 @@ def test_shipped_library_loads_with_required_families(shipped):
     assert len({e.case.description for e in defined}) == len(defined)
 
 
-def test_shipped_two_robot_plays_cover_the_whole_field(shipped):
+def test_shipped_two_robot_plays_cover_the_whole_field(shipped, capsys):
     """Every ball position on the field lies inside the scope of some 2-robot, no-opponent case."""
+    assert main(["--library", str(CASES), "cases", "coverage", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert data["digest"] == shipped.digest and data["step"] == 50.0
+    two = data["robots"]["2"]
+    assert two["percent"] == 100.0 and two["gaps"] == [] and two["covered"] == two["points"] == 109 * 73
     geo = FieldConfig().field
     cases = [e.case for e in shipped.entries if len(e.case.roles) == 2 and not e.case.problem.opponents]
-    b = np.array([(c.problem.ball.x, c.problem.ball.y) for c in cases])
-    t = np.array([(c.scope.ball.tau_x, c.scope.ball.tau_y) for c in cases])
-    xs, ys = np.meshgrid(np.linspace(-geo.half_length, geo.half_length, 109),
-                         np.linspace(-geo.half_width, geo.half_width, 73))
-    pts = np.stack([xs.ravel(), ys.ravel()], axis=1)
-    q = (((pts[:, None, :] - b[None]) / t[None]) ** 2).sum(axis=2)
-    uncovered = pts[(q >= 1).all(axis=1)]
-    assert len(uncovered) == 0, uncovered[:5]
     regions = Counter(geo.region(c.problem.ball.x, c.problem.ball.y) for c in cases)
     for zone in ("defence", "midfield", "attack"):
         for side in ("left", "centre", "right"):
