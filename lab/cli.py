@@ -178,6 +178,24 @@ def cmd_coverage(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_stats(args: argparse.Namespace) -> int:
+    from lab.casestats import from_log, print_table, totals
+    from lab.logs import read_log
+
+    try:
+        tables = from_log(read_log(args.log))
+    except (OSError, ValueError) as exc:
+        raise CliError(f"{args.log}: {exc}") from None
+    for n, (mode, table) in enumerate(tables.items()):
+        if n:
+            print()
+        print_table(table, f"{args.log} ({mode})")
+    if args.json:
+        print(json.dumps({"log": args.log, "modes": {m: {"totals": totals(t), "cases_by_id": t}
+                                                      for m, t in tables.items()}}))
+    return 0
+
+
 # --- retrieve -------------------------------------------------------------------------------------------
 
 
@@ -436,7 +454,8 @@ def _experiment_args(p: argparse.ArgumentParser, protocol: str) -> None:
     p.add_argument("--seed", type=int, default=1)
     _channel_args(p)
     p.add_argument("--json", metavar="FILE", help="write the results as JSON")
-    p.add_argument("--log", metavar="FILE", help="write every message and transition (.mcap, or .jsonl)")
+    p.add_argument("--log", metavar="FILE",
+                   help="write every message, transition, case execution and robot outcome (.mcap, or .jsonl)")
     p.add_argument("--engine", choices=["inproc", "zenoh"], default="inproc",
                    help="inproc: one process, simulated time; zenoh: fieldsim, retrieverd and robotd as processes "
                         "over Zenoh, in lockstep")
@@ -493,6 +512,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--png", metavar="FILE", help="draw the covered area and the gaps per team size")
     p.add_argument("--json", action="store_true", help="also print the result as one JSON line, last")
     p.set_defaults(func=cmd_coverage)
+    p = csub.add_parser("stats", help="per-case table of a game or trials log (.mcap or .jsonl): which plays fail "
+                        "and why, the worst first")
+    p.add_argument("log", metavar="LOG")
+    p.add_argument("--json", action="store_true", help="also print the tables as one JSON line, last")
+    p.set_defaults(func=cmd_stats)
 
     p = sub.add_parser("retrieve", help="rank the cases for a situation, with explanations")
     p.add_argument("--ball", nargs=2, type=float, required=True, metavar=("X", "Y"))

@@ -22,6 +22,7 @@ from casecoord.config import CoordinationConfig, FieldConfig
 from casecoord.messaging import MessagingConfig
 from fieldsim.referee import CLASSES
 from fieldsim.sim import paper_lineup
+from lab.casestats import cases_by_id, engine_rows, transition_rows, worst
 from lab.engine import Engine, long_run
 
 PAPER_PERCENT = {"cbr": {"pass": 43.0, "to_goal": 31.0, "free": 26.0},
@@ -39,6 +40,7 @@ class ModeResult:
     wall_s: float
     per_robot_minute: dict[str, float] = field(default_factory=dict)
     engine: dict[str, Any] = field(default_factory=lambda: {"engine": "inproc"})
+    cases_by_id: dict[str, Any] = field(default_factory=dict)  # lab.casestats.cases_by_id
 
     @property
     def percent(self) -> dict[str, float]:
@@ -48,7 +50,8 @@ class ModeResult:
     def as_json(self) -> dict[str, Any]:
         return {"kicks": self.kicks, "percent": {k: round(v, 2) for k, v in self.percent.items()},
                 "goals": self.goals, "goals_per_hour": round(self.goals * 60 / self.minutes, 2),
-                "cases": self.cases, "messages": self.messages, "per_robot_minute": self.per_robot_minute,
+                "cases": self.cases, "cases_by_id": self.cases_by_id, "messages": self.messages,
+                "per_robot_minute": self.per_robot_minute,
                 "wall_s": round(self.wall_s, 3), "realtime_factor": round(self.minutes * 60 / self.wall_s, 1),
                 **self.engine}
 
@@ -59,7 +62,8 @@ def play(
     coord: CoordinationConfig | None = None, log: Callable[[dict[str, Any]], None] | None = None,
     budget: BudgetConfig | None = None,
 ) -> tuple[ModeResult, Engine]:
-    """One game in one mode (``budget``: under a message budget, with the protocol's settings for one)."""
+    """One game in one mode (``budget``: under a message budget, with the protocol's settings for one). ``log``
+    takes every message as it goes, then every state machine transition, case execution and robot outcome."""
     messaging, coord = messaging or MessagingConfig(), coord or CoordinationConfig()
     if budget is not None:
         messaging, coord = budget_settings(messaging, coord, budget)
@@ -79,6 +83,10 @@ def play(
              "aborted": {k: outcomes[k] for k in ("timeout", "network", "lost_case")}}
     if outcomes["refused"]:
         cases["aborted"]["refused"] = outcomes["refused"]
+    executions, robot_outcomes = engine_rows(eng)
+    if log is not None:
+        for row in (*transition_rows(eng), *executions, *robot_outcomes):
+            log(row)
     sent = sum(eng.traffic.sent.values())
     size = sum(eng.traffic.bytes.values())
     robots = len(eng.team)
@@ -86,7 +94,8 @@ def play(
     result = ModeResult(mode, minutes, {k: own[k] for k in CLASSES}, own["to_goal"], cases,
                         {"sent": sent, "bytes": size, "dropped": eng.traffic.dropped,
                          "packets": eng.traffic.packets, "budget": budget.messages * minutes / budget.minutes
-                         if budget is not None else None}, wall, per)
+                         if budget is not None else None}, wall, per,
+                        cases_by_id=cases_by_id(executions, robot_outcomes))
     return result, eng
 
 
@@ -106,6 +115,11 @@ def print_game(results: list[ModeResult]) -> None:
         c = r.cases
         ab = ", ".join(f"{k} {v}" for k, v in c["aborted"].items())
         print(f"  case executions: {c['started']} started, {c['succeeded']} succeeded; aborted: {ab}")
+        failing = worst(r.cases_by_id)
+        if failing:
+            print("  plays that failed most (all of them: --json's cases_by_id, or casecoord cases stats LOG):")
+            for line in failing:
+                print(f"    {line}")
         print(f"  messages per robot per minute: {r.per_robot_minute['messages']:.0f} "
               f"({r.per_robot_minute['bytes']:.0f} bytes)")
         if "packets" in r.messages:

@@ -1,7 +1,10 @@
-"""Experiment logs: every message sent, received and dropped, and every state machine transition.
+"""Experiment logs: every message sent, received and dropped, every state machine transition, every case
+execution (the coordinator's record: case id, robots and roles, outcome, who decided it and why) and every
+robot's outcome of one (why it aborted: which action timed out, why the case was lost).
 
 ``.mcap`` files use JSON message encoding with JSON schemas, one topic per record kind (``/messages``,
-``/transitions``, ``/trials``), so Foxglove opens them; any other suffix gives JSON lines. :func:`read_log`
+``/transitions``, ``/executions``, ``/outcomes``, ``/trials``), so Foxglove opens them; any other suffix gives
+JSON lines. :func:`read_log`
 reads either back, and :func:`analyze` recomputes experiment 1's table from a log alone.
 """
 
@@ -13,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 TOPICS = {"sent": "/messages", "received": "/messages", "dropped": "/messages", "transition": "/transitions",
-          "trial": "/trials"}
+          "trial": "/trials", "execution": "/executions", "outcome": "/outcomes"}
 _SCHEMAS = {
     "/messages": {"type": "object", "title": "casecoord.Message", "properties": {
         "t": {"type": "number"}, "event": {"enum": ["sent", "received", "dropped"]}, "from": {"type": "string"},
@@ -21,7 +24,17 @@ _SCHEMAS = {
         "bytes": {"type": "integer"}, "trial": {"type": "integer"}, "mode": {"type": "string"}}},
     "/transitions": {"type": "object", "title": "casecoord.Transition", "properties": {
         "t": {"type": "number"}, "robot": {"type": "string"}, "from": {"type": "string"}, "to": {"type": "string"},
-        "why": {"type": "string"}, "trial": {"type": "integer"}}},
+        "why": {"type": "string"}, "trial": {"type": "integer"}, "mode": {"type": "string"}}},
+    "/executions": {"type": "object", "title": "casecoord.Execution", "properties": {
+        "t": {"type": "number"}, "exec_id": {"type": "integer"}, "case": {"type": "string"},
+        "robots": {"type": "array", "items": {"type": "string"}},
+        "roles": {"type": "array", "items": {"type": "string"}},
+        "outcome": {"type": "string"}, "origin": {"type": "string"}, "detail": {"type": "string"},
+        "ended": {"type": "number"}, "trial": {"type": "integer"}, "mode": {"type": "string"}}},
+    "/outcomes": {"type": "object", "title": "casecoord.RobotOutcome", "properties": {
+        "t": {"type": "number"}, "robot": {"type": "string"}, "exec_id": {"type": "integer"},
+        "case": {"type": "string"}, "outcome": {"type": "string"}, "origin": {"type": "string"},
+        "detail": {"type": "string"}, "trial": {"type": "integer"}, "mode": {"type": "string"}}},
     "/trials": {"type": "object", "title": "casecoord.Trial", "properties": {
         "t": {"type": "number"}, "trial": {"type": "integer"}, "case": {"type": ["string", "null"]},
         "outcome": {"type": "string"}, "detail": {"type": "string"}}},

@@ -27,12 +27,14 @@ from typing import Any
 
 from casecoord.auth import ControlAuth
 from casecoord.bus import Bus, BusConfig, Keys
+from casecoord.cases import load_library
 from casecoord.channel import ChannelConfig
 from casecoord.config import CoordinationConfig, FieldConfig, RetrievalConfig
 from casecoord.messaging import MessagingConfig
 from casecoord.protocol import Rejected, Status, TeamState
 from casecoord.team import load_team
 from casecoord.transport import decode_signed
+from lab.casestats import cases_by_id, execution_rows, outcome_rows
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -379,11 +381,15 @@ def play_zenoh(config: FieldConfig, mode: str, minutes: float, seed: int, messag
         if bad:
             raise RuntimeError(f"daemons did not exit cleanly: {bad}")
     records = reports[f"retriever/{team.file.team.retriever}"]["records"]
+    library = load_library(cases, config, retrieval)  # the daemons' library, for the roles of the records
     outcomes = Counter(r[4] or "running" for r in records)
     cases: dict[str, Any] = {"started": len(records), "succeeded": outcomes["success"],
                              "aborted": {k: outcomes[k] for k in ("timeout", "network", "lost_case")}}
     if outcomes["refused"]:
         cases["aborted"]["refused"] = outcomes["refused"]
+    executions = execution_rows(records, library)
+    robot_outcomes = outcome_rows({r: reports[f"robot/{r}"].get("outcomes", []) for r in robots
+                                   if f"robot/{r}" in reports})
     traffic = [r["traffic"] for r in reports.values()]
     sent = sum(t["sent"] for t in traffic)
     size = sum(t["bytes"] for t in traffic)
@@ -401,7 +407,8 @@ def play_zenoh(config: FieldConfig, mode: str, minutes: float, seed: int, messag
                                 "highest_seq": {n: r["traffic"].get("highest_seq", {}) for n, r in reports.items()},
                                 "inbox_overflow": {n: r.get("inbox_overflow", 0) for n, r in reports.items()},
                                 "control_rejected": {**{n: r.get("control_rejected", {}) for n, r in reports.items()},
-                                                     "fieldsim/field": final.get("control_rejected", {})}})
+                                                     "fieldsim/field": final.get("control_rejected", {})}},
+                        cases_by_id=cases_by_id(executions, robot_outcomes))
     return result
 
 

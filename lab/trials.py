@@ -22,6 +22,7 @@ from casecoord.messaging import MessagingConfig
 from casecoord.retrieval.common import adapted_positions
 from casecoord.trials import TRIAL_LIMIT, trial_cases, trial_library  # noqa: F401 (re-exported)
 from fieldsim.world import RobotSpec
+from lab.casestats import engine_rows, transition_rows
 from lab.engine import Engine, long_run
 
 OUTCOMES = ("success", "timeout", "network", "lost_case")
@@ -185,9 +186,9 @@ def run_trials(
                            {rid: [(o.outcome, o.detail) for o in b.outcomes] for rid, b in eng.brains.items()},
                            {rid: b.state for rid, b in eng.brains.items()}, recs[0].ended if recs else None)
             if log is not None:
-                for tr in eng.transitions():
-                    log({"t": tr.t, "event": "transition", "robot": tr.robot, "from": tr.old, "to": tr.new,
-                         "why": tr.why, "trial": k})
+                executions, robot_outcomes = engine_rows(eng)
+                for row in (*transition_rows(eng), *executions, *robot_outcomes):
+                    log({**row, "trial": k})
                 log({"t": eng.t, "event": "trial", "trial": k, "case": result.case_id, "outcome": result.outcome,
                      "detail": result.detail})
             for sender, count in eng.traffic.sent.items():

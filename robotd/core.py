@@ -4,7 +4,8 @@
 ready -> ``WAIT_AT_POS`` -> go -> ``EXECUTE`` (the robot's own actions) -> done -> ``WAIT_END`` -> the end of
 the execution -> ``WAIT_INFO``. The robot aborts on a timeout (per state, from distances and speeds plus a
 margin), a lost message (no go, no end in time) or a lost case (the ball left the scope, possession lost, an
-opponent in the lane); an abort from the coordinator ends the execution at once.
+opponent in the lane); an abort from the coordinator ends the execution at once. The detail of an abort names
+the action (numbered from 1 in the role's list, as in the case file) that timed out or lost the case.
 
 :meth:`RobotBrain.step` takes the frame's perception and received messages and returns the command for the
 body and the messages to send.
@@ -305,8 +306,7 @@ class RobotBrain:
             self._track_progress(t)
         if self.state in (ADAPT, WAIT_AT_POS, EXECUTE) and t > ex.deadline and not self._progressing(t):
             why = {ADAPT: "too long to reach the initial position", WAIT_AT_POS: "no go from the coordinator",
-                   EXECUTE: f"action {ex.index} ({ex.plan.actions[min(ex.index, len(ex.plan.actions) - 1)].kind})"
-                            " took too long"}[self.state]
+                   EXECUTE: f"{self._action_name(ex.index)} took too long"}[self.state]
             self._abort(t, "network" if self.state == WAIT_AT_POS else "timeout", why)
         elif self.state == WAIT_AT_POS and any(
             s.exec_id == ex.exec_id and s.state in (EXECUTE, WAIT_END) and t - s.t < 1.0 for s in self.mates.values()
@@ -328,7 +328,9 @@ class RobotBrain:
             elif ex.outside_since is None:
                 ex.outside_since = t
             elif t - ex.outside_since >= self.coord.lost_after:  # not one noisy estimate: it stays out
-                self._abort(t, "lost_case", "the ball left the case's scope")
+                how = "the ball moves fast (kicked away)" if kicked else "the ball left the case's scope"
+                when = "walking to its initial position" if self.state == ADAPT else "waiting for the go"
+                self._abort(t, "lost_case", f"{how} while {when}")
 
     def _act(self, t: float) -> skills.Act:
         ex = self.execution
@@ -356,9 +358,17 @@ class RobotBrain:
                 ex.skill.target = self._lead(t, pa)
             act = ex.skill.step(self.body)
             if ex.skill.status == "failed":
-                self._failed = ("lost_case", ex.skill.reason)
+                self._failed = ("lost_case", f"{self._action_name(ex.index)}: {ex.skill.reason}")
             return act
         return skills.IDLE  # WAIT_END
+
+    def _action_name(self, index: int) -> str:
+        """An action of this robot's role as a coach counts them in the case file: ``action 2 (pass)``."""
+        actions = self.execution.plan.actions
+        if not actions:
+            return "its actions"
+        i = max(0, min(index, len(actions) - 1))
+        return f"action {i + 1} ({actions[i].kind})"
 
     def _lead(self, t: float, pa: PlannedAction) -> tuple[float, float]:
         """Where to pass: the planned spot, or, while the receiver is still on its way there (its team state
