@@ -10,6 +10,7 @@ from __future__ import annotations
 import html
 import json
 import math
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -50,6 +51,10 @@ class Recorder:
             for i in range(len(w.x)):
                 row += [round(w.x[i]), round(w.y[i]), round(w.th[i], 3)]
             self.frames.append(row)
+
+    def note(self, t: float, kind: str, why: str, robots: Sequence[str] = ()) -> None:
+        """An event of the replay's list that the field did not make (a state change, a run's start)."""
+        self.events.append({"t": round(t, 4), "kind": kind, "robots": list(robots), "why": why})
 
     def data(self, title: str = "", summary: dict[str, Any] | None = None) -> dict[str, Any]:
         geo = self.world.config.field
@@ -98,6 +103,25 @@ class Recorder:
         path.parent.mkdir(parents=True, exist_ok=True)
         anim.save(str(path), writer=PillowWriter(fps=fps))
         return path
+
+
+def concatenate(recorders: Sequence[Recorder], labels: Sequence[str], gap: float = 2.0) -> Recorder:
+    """One replay of several runs with the same robots, one after the other: each run's times follow the last
+    run's end (plus ``gap`` seconds), and a ``run`` event with its label marks where it starts."""
+    if not recorders:
+        raise ValueError("no runs to concatenate")
+    out = Recorder(recorders[0].world, recorders[0].every)
+    offset = 0.0
+    for rec, label in zip(recorders, labels, strict=True):
+        out.note(offset, "run", label)
+        out.frames += [[round(r[0] + offset, 3), *r[1:]] for r in rec.frames]
+        out.events += [{**e, "t": round(e["t"] + offset, 4)} for e in sorted(rec.events, key=lambda e: e["t"])]
+        for k in rec.kicks:
+            out.kicks.append({**k, "t": round(k["t"] + offset, 4),
+                              **({"until": round(k["until"] + offset, 4)} if "until" in k else {})})
+        end = max([offset, *(r[0] + offset for r in rec.frames[-1:]), *(e["t"] + offset for e in rec.events)])
+        offset = end + gap
+    return out
 
 
 def _draw_row(ax: Any, row: list[float], world: World, geo: FieldGeometry, trail: list) -> None:

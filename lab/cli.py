@@ -196,6 +196,26 @@ def cmd_stats(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_try(args: argparse.Namespace) -> int:
+    from casecoord.team import protocol_settings
+    from lab.casetry import print_try, run_try
+
+    lib, config, channel = _setting(args)
+    entry = _get(lib, args.id)
+    messaging, coord = protocol_settings(args.protocol, args.deadlines)
+    try:
+        report = run_try(lib, entry, config, args.n, messaging, channel, args.seed, coord, args.opponents,
+                         record=bool(args.replay))
+    except ValueError as exc:
+        raise CliError(str(exc)) from None
+    print_try(report)
+    if args.replay:
+        print(f"replay: {report.write_replay(args.replay)} ({args.n} runs one after the other)")
+    if args.json:
+        print(json.dumps(report.as_json()))
+    return 0
+
+
 # --- retrieve -------------------------------------------------------------------------------------------
 
 
@@ -517,6 +537,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("log", metavar="LOG")
     p.add_argument("--json", action="store_true", help="also print the tables as one JSON line, last")
     p.set_defaults(func=cmd_stats)
+    p = csub.add_parser("try", help="play one case N times on the simulated field from its own problem situation "
+                        "(experiment 1's noise): its success rate and why it fails")
+    p.add_argument("id")
+    p.add_argument("--n", type=int, default=50, help="number of runs (default 50)")
+    p.add_argument("--seed", type=int, default=1)
+    _protocol_args(p, "reliable")
+    _channel_args(p)
+    p.add_argument("--opponents", choices=["scripted", "still"], default="scripted",
+                   help="the case's opponents defend (scripted, default) or stand where they are placed (still)")
+    p.add_argument("--replay", metavar="FILE.html", help="write an HTML replay of the runs, one after the other")
+    p.add_argument("--json", action="store_true", help="also print the report as one JSON line, last")
+    p.set_defaults(func=cmd_try)
 
     p = sub.add_parser("retrieve", help="rank the cases for a situation, with explanations")
     p.add_argument("--ball", nargs=2, type=float, required=True, metavar=("X", "Y"))

@@ -44,8 +44,9 @@ class Gap:
 
     def describe(self) -> str:
         share = "all of it" if self.of_region == 100.0 else f"{self.of_region:.1f} % of it"
-        return (f"{self.region:<16} x {self.x[0]:>5.0f}..{self.x[1]:<5.0f} y {self.y[0]:>5.0f}..{self.y[1]:<5.0f} "
-                f"{self.points:>5} positions, {self.percent:4.1f} % of the field ({share})")
+        where = f"{self.region:<16} x {self.x[0]:>5.0f}..{self.x[1]:<5.0f} y {self.y[0]:>5.0f}..{self.y[1]:<5.0f}"
+        plural = "s" if self.points != 1 else " "
+        return f"{where} {self.points:>5} position{plural}, {self.percent:4.1f} % of the field ({share})"
 
     def as_json(self) -> dict[str, Any]:
         return {"region": self.region, "x": list(self.x), "y": list(self.y), "points": self.points,

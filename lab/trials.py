@@ -134,16 +134,26 @@ def build_trial(
     ``library`` must already be the :func:`trial_library`.
     """
     entry, ball, specs, engine_seed = trial_setup(library, config, k, seed)
-    eng = Engine(config, library, specs, coord or CoordinationConfig(), messaging, channel,
-                 seed=engine_seed, behaviours=False, max_executions=1, on_message=log)
-    # no resets in the trials: a kick to goal or out must not move the ball under the robots' feet
+    return trial_engine(library, config, specs, ball, engine_seed, messaging, channel, coord, log), entry
+
+
+def trial_engine(
+    library: Library, config: FieldConfig, robots: list[RobotSpec], ball: tuple[float, float], seed: int,
+    messaging: MessagingConfig, channel: ChannelConfig, coord: CoordinationConfig | None = None,
+    log: Callable[[dict[str, Any]], None] | None = None,
+) -> Engine:
+    """An engine set up as a trial's: robots that only watch the ball until a case, exactly one execution, the
+    ball placed, and no resets (a kick to goal or out must not move the ball under the robots' feet)."""
+    eng = Engine(config, library, robots, coord or CoordinationConfig(), messaging, channel,
+                 seed=seed, behaviours=False, max_executions=1, on_message=log)
     eng.sim.referee.reset_on_out = False
     eng.sim.referee.config = eng.sim.referee.config.model_copy(update={"reset_on_penalty_area": False})
     eng.sim.world.place_ball(*ball)
-    return eng, entry
+    return eng
 
 
-def _finished(e: Engine) -> bool:
+def finished(e: Engine) -> bool:
+    """The trial's one execution has an outcome and every robot is back in WAIT_INFO."""
     recs = e.coordinator.records
     return bool(recs) and bool(recs[0].outcome) and all(b.state == "WAIT_INFO" for b in e.brains.values())
 
@@ -179,7 +189,7 @@ def run_trials(
         for k in range(n):
             hook = (lambda m, k=k: log({**m, "trial": k})) if log else None
             eng, entry = build_trial(lib, config, k, messaging, channel, seed, coord, hook)
-            eng.run(TRIAL_LIMIT, _finished)
+            eng.run(TRIAL_LIMIT, finished)
             recs = eng.coordinator.records
             record = (recs[0].case_id, recs[0].outcome, recs[0].detail) if recs else None
             result = judge(k, entry.id, record, eng.t,

@@ -11,7 +11,7 @@ from casecoord.channel import ChannelConfig
 from casecoord.config import CoordinationConfig, FieldConfig
 from casecoord.messaging import MessagingConfig
 from casecoord.protocol import Abort, Assign, Done, Go
-from lab.trials import TRIAL_LIMIT, _finished, build_trial, run_trials, trial_library
+from lab.trials import TRIAL_LIMIT, build_trial, finished, run_trials, trial_library
 
 CFG = FieldConfig()
 
@@ -24,7 +24,7 @@ def lib(shipped):
 def trial(lib, k=0, mode="simple", channel=None, coord=None, fault=None, seed=1):
     eng, _ = build_trial(lib, CFG, k, MessagingConfig(mode=mode), channel or ChannelConfig(), seed, coord)
     eng.fault = fault
-    eng.run(TRIAL_LIMIT, _finished)
+    eng.run(TRIAL_LIMIT, finished)
     return eng
 
 
@@ -114,7 +114,7 @@ def test_the_ball_leaving_the_scope_loses_the_case(lib):
     eng, _ = build_trial(lib, CFG, k, MessagingConfig(), ChannelConfig(), 1)
     eng.run(30.0, lambda e: any(b.state == "ADAPT" for b in e.brains.values()))
     eng.sim.world.place_ball(-eng.sim.world.bx, -eng.sim.world.by + 100)  # somebody else took it away
-    eng.run(TRIAL_LIMIT, _finished)
+    eng.run(TRIAL_LIMIT, finished)
     rec = eng.coordinator.records[0]
     assert rec.outcome == "lost_case"
     assert all(b.state == "WAIT_INFO" for b in eng.brains.values())
@@ -124,7 +124,7 @@ def test_a_robot_with_another_library_refuses(lib):
     k, _ = first_success(lib)
     eng, _ = build_trial(lib, CFG, k, MessagingConfig(), ChannelConfig(), 1)
     eng.brains["2"].digest = b"\x00" * 8  # its library differs
-    eng.run(TRIAL_LIMIT, _finished)
+    eng.run(TRIAL_LIMIT, finished)
     rec = eng.coordinator.records[0]
     if "2" in rec.robots:
         assert rec.outcome == "refused" and eng.brains["2"].rejected == {"digest": 1}
@@ -173,7 +173,7 @@ def test_progress_aware_deadlines_let_a_slow_robot_finish_and_stay_bounded(lib):
     def on_slippery_carpet(coord):
         eng, _ = build_trial(lib, CFG, k, MessagingConfig(), ChannelConfig(), 1, coord)
         eng.sim.world.config = slow
-        eng.run(TRIAL_LIMIT, _finished)
+        eng.run(TRIAL_LIMIT, finished)
         return eng
 
     tight = {"adapt_margin": 0.5, "speed_share": 1.0}
