@@ -138,6 +138,29 @@ def from_log(rows: Iterable[Row]) -> dict[str, dict[str, Row]]:
     return {group: cases_by_id(rows_, outcomes) for group, rows_ in executions.items()}
 
 
+RESET_WINDOW = 1.0  # s: a failed execution retrieved this close to the ball being put back at the centre
+
+
+def near_resets(rows: Iterable[Row]) -> dict[str, dict[str, int]]:
+    """For each mode of a game log, the failed executions of each case that were retrieved within
+    :data:`RESET_WINDOW` of the referee putting the ball back at the centre (the log's field events): the robots'
+    ball estimates still lag the jump then, and a play that ``cases try`` finds sound can fail."""
+    resets: dict[str, list[float]] = {}
+    failed: list[Row] = []
+    for r in rows:
+        if r.get("event") == "field" and r.get("kind") == "reset":
+            resets.setdefault(r.get("mode") or "game", []).append(r["t"])
+        elif r.get("event") == "execution" and r["outcome"] not in ("success", ""):
+            failed.append(r)
+    out: dict[str, dict[str, int]] = {}
+    for ex in failed:
+        mode = ex.get("mode") or "game"
+        if mode in resets and any(abs(ex["t"] - t) <= RESET_WINDOW for t in resets[mode]):
+            counts = out.setdefault(mode, {})
+            counts[ex["case"]] = counts.get(ex["case"], 0) + 1
+    return {m: out.get(m, {}) for m in resets}
+
+
 def worst(table: Mapping[str, Row], n: int = 3) -> list[str]:
     """One line for each of the ``n`` plays that failed most (those that failed at all)."""
     lines = []
@@ -149,8 +172,9 @@ def worst(table: Mapping[str, Row], n: int = 3) -> list[str]:
     return lines
 
 
-def print_table(table: Mapping[str, Row], title: str) -> None:
-    """The per-case table, worst plays first, each failing play's reasons under it."""
+def print_table(table: Mapping[str, Row], title: str, near_reset: Mapping[str, int] | None = None) -> None:
+    """The per-case table, worst plays first, each failing play's reasons under it (and, from a game log, how many
+    of its failures were retrieved as the ball was put back at the centre)."""
     t = totals(table)
     ab = ", ".join(f"{k} {v}" for k, v in t["aborted"].items())
     print(f"{title}: {t['started']} case executions of {len(table)} cases: {t['succeeded']} succeeded; aborted: "
@@ -167,3 +191,10 @@ def print_table(table: Mapping[str, Row], title: str) -> None:
         for outcome, reasons in e["reasons"].items():
             for why, count in reasons.items():
                 print(f"{'':<4}{count:>3} x {outcome:<9} {why}")
+        if near_reset and near_reset.get(cid):
+            print(f"{'':<4}({near_reset[cid]} of its failures retrieved within {RESET_WINDOW:g} s of the ball being "
+                  "put back at the centre)")
+    if near_reset is not None:
+        failed = sum(_failures(e) for e in table.values())
+        print(f"failures retrieved within {RESET_WINDOW:g} s of the ball being put back at the centre: "
+              f"{sum(near_reset.values())} of {failed}")

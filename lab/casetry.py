@@ -14,7 +14,6 @@ from __future__ import annotations
 import math
 import random
 from collections import Counter
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -50,7 +49,6 @@ class Run:
 class TryReport:
     case_id: str
     roles: int
-    n: int
     seed: int
     protocol: str
     channel: ChannelConfig
@@ -151,7 +149,7 @@ def _done(eng: Engine) -> bool:
 def run_try(
     library: Library, entry: CaseEntry, config: FieldConfig, n: int, messaging: MessagingConfig,
     channel: ChannelConfig, seed: int, coord: CoordinationConfig | None = None, opponents: str = "scripted",
-    record: bool = False, progress: Callable[[Run], None] | None = None,
+    record: bool = False,
 ) -> TryReport:
     """``n`` seeded runs of ``entry`` from its own problem situation; ``record``: keep an HTML replay of them."""
     if n < 1:
@@ -184,10 +182,8 @@ def run_try(
                     rec.note(tr.t, "state", f"{tr.old} -> {tr.new}: {tr.why}", [tr.robot])
                 recorders.append(rec)
                 labels.append(f"run {k}: {run.outcome}" + (f" ({run.reason})" if run.reason else ""))
-            if progress:
-                progress(run)
     replay = concatenate(recorders, labels) if recorders else None
-    return TryReport(entry.id, len(entry.case.roles), n, seed, messaging.mode, channel, opponents, runs,
+    return TryReport(entry.id, len(entry.case.roles), seed, messaging.mode, channel, opponents, runs,
                      library.digest, replay)
 
 

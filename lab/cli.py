@@ -179,20 +179,23 @@ def cmd_coverage(args: argparse.Namespace) -> int:
 
 
 def cmd_stats(args: argparse.Namespace) -> int:
-    from lab.casestats import from_log, print_table, totals
+    from lab.casestats import from_log, near_resets, print_table, totals
     from lab.logs import read_log
 
     try:
-        tables = from_log(read_log(args.log))
+        rows = read_log(args.log)
+        tables = from_log(rows)
     except (OSError, ValueError) as exc:
         raise CliError(f"{args.log}: {exc}") from None
+    resets = near_resets(rows)
     for n, (mode, table) in enumerate(tables.items()):
         if n:
             print()
-        print_table(table, f"{args.log} ({mode})")
+        print_table(table, f"{args.log} ({mode})", resets.get(mode))
     if args.json:
-        print(json.dumps({"log": args.log, "modes": {m: {"totals": totals(t), "cases_by_id": t}
-                                                      for m, t in tables.items()}}))
+        print(json.dumps({"log": args.log, "modes": {
+            m: {"totals": totals(t), "cases_by_id": t, **({"near_reset": resets[m]} if m in resets else {})}
+            for m, t in tables.items()}}))
     return 0
 
 

@@ -63,7 +63,8 @@ def play(
     budget: BudgetConfig | None = None,
 ) -> tuple[ModeResult, Engine]:
     """One game in one mode (``budget``: under a message budget, with the protocol's settings for one). ``log``
-    takes every message as it goes, then every state machine transition, case execution and robot outcome."""
+    takes every message as it goes, then every state machine transition, case execution, robot outcome and field
+    event (kicks, shots, outs, kicks to goal and the ball put back at the centre)."""
     messaging, coord = messaging or MessagingConfig(), coord or CoordinationConfig()
     if budget is not None:
         messaging, coord = budget_settings(messaging, coord, budget)
@@ -85,7 +86,8 @@ def play(
         cases["aborted"]["refused"] = outcomes["refused"]
     executions, robot_outcomes = engine_rows(eng)
     if log is not None:
-        for row in (*transition_rows(eng), *executions, *robot_outcomes):
+        field_rows = [{**e.as_dict(), "event": "field"} for e in eng.events if e.kind != "stop"]
+        for row in (*transition_rows(eng), *executions, *robot_outcomes, *field_rows):
             log(row)
     sent = sum(eng.traffic.sent.values())
     size = sum(eng.traffic.bytes.values())

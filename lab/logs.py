@@ -1,10 +1,11 @@
 """Experiment logs: every message sent, received and dropped, every state machine transition, every case
 execution (the coordinator's record: case id, robots and roles, outcome, who decided it and why) and every
-robot's outcome of one (why it aborted: which action timed out, why the case was lost).
+robot's outcome of one (why it aborted: which action timed out, why the case was lost); game logs also hold the
+field's events (kicks, shots, outs, kicks to goal, the ball put back at the centre).
 
 ``.mcap`` files use JSON message encoding with JSON schemas, one topic per record kind (``/messages``,
-``/transitions``, ``/executions``, ``/outcomes``, ``/trials``), so Foxglove opens them; any other suffix gives
-JSON lines. :func:`read_log`
+``/transitions``, ``/executions``, ``/outcomes``, ``/field``, ``/trials``), so Foxglove opens them; any other
+suffix gives JSON lines. :func:`read_log`
 reads either back, and :func:`analyze` recomputes experiment 1's table from a log alone.
 """
 
@@ -16,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 TOPICS = {"sent": "/messages", "received": "/messages", "dropped": "/messages", "transition": "/transitions",
-          "trial": "/trials", "execution": "/executions", "outcome": "/outcomes"}
+          "trial": "/trials", "execution": "/executions", "outcome": "/outcomes", "field": "/field"}
 _SCHEMAS = {
     "/messages": {"type": "object", "title": "casecoord.Message", "properties": {
         "t": {"type": "number"}, "event": {"enum": ["sent", "received", "dropped"]}, "from": {"type": "string"},
@@ -35,6 +36,9 @@ _SCHEMAS = {
         "t": {"type": "number"}, "robot": {"type": "string"}, "exec_id": {"type": "integer"},
         "case": {"type": "string"}, "outcome": {"type": "string"}, "origin": {"type": "string"},
         "detail": {"type": "string"}, "trial": {"type": "integer"}, "mode": {"type": "string"}}},
+    "/field": {"type": "object", "title": "casecoord.FieldEvent", "properties": {
+        "t": {"type": "number"}, "kind": {"type": "string"}, "robots": {"type": "array", "items": {"type": "string"}},
+        "mode": {"type": "string"}}},
     "/trials": {"type": "object", "title": "casecoord.Trial", "properties": {
         "t": {"type": "number"}, "trial": {"type": "integer"}, "case": {"type": ["string", "null"]},
         "outcome": {"type": "string"}, "detail": {"type": "string"}}},

@@ -40,6 +40,9 @@ def test_game_cases_by_id_adds_up_and_stats_on_its_log_gives_the_same_table(tmp_
     assert stats["modes"]["cbr"]["cases_by_id"] == table
     t = stats["modes"]["cbr"]["totals"]
     assert {k: t[k] for k in ("started", "succeeded", "aborted")} == cbr["cases"]
+    near = stats["modes"]["cbr"]["near_reset"]  # failures retrieved as the ball was put back at the centre
+    assert all(0 < k <= sum(table[cid]["aborted"].values()) for cid, k in near.items())
+    assert "failures retrieved within 1 s of the ball being put back at the centre: " in printed
     rows_printed = [line.split()[0] for line in printed.splitlines() if line.split() and line.split()[0] in table]
     assert rows_printed == list(table)  # worst first, as in the JSON
 
@@ -47,7 +50,8 @@ def test_game_cases_by_id_adds_up_and_stats_on_its_log_gives_the_same_table(tmp_
 
     rows = read_log(log)
     kinds = {r["event"] for r in rows}
-    assert {"sent", "received", "transition", "execution", "outcome"} <= kinds
+    assert {"sent", "received", "transition", "execution", "outcome", "field"} <= kinds
+    assert {"kick", "shot", "reset"} <= {r["kind"] for r in rows if r["event"] == "field"}
     assert {r["robot"] for r in rows if r["event"] == "transition"} == {"1", "2", "c"}
     assert all(r["mode"] in ("cbr", "implicit") for r in rows)
     assert {r["case"] for r in rows if r["event"] == "execution"} == set(table)
