@@ -80,6 +80,12 @@ def test_lockstep_game_executes_cases_and_agrees_with_inproc(tmp_path: Path) -> 
     assert z.engine["engine"] == "zenoh"
     assert z.cases["started"] >= 1 and z.cases["succeeded"] >= 1, z.cases
     assert z.cases["aborted"]["network"] == 0  # lossless: nothing may be lost between the processes
+    # the per-case table from the daemons' reports adds up to the totals
+    assert sum(e["retrieved"] for e in z.cases_by_id.values()) == z.cases["started"]
+    assert sum(e["succeeded"] for e in z.cases_by_id.values()) == z.cases["succeeded"]
+    for k, v in z.cases["aborted"].items():
+        assert sum(e["aborted"].get(k, 0) for e in z.cases_by_id.values()) == v, (k, z.cases_by_id)
+        assert sum(sum(e["reasons"].get(k, {}).values()) for e in z.cases_by_id.values()) == v, z.cases_by_id
     assert z.engine["skipped"] == 0  # every participant answered every frame
     # fieldsim held the PM QoS request exactly when it may write the kernel's file ([sim] low_latency is on)
     assert z.engine["low_latency"] == os.access(WakeLatency.PATH, os.W_OK)
