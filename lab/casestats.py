@@ -122,11 +122,29 @@ def totals(table: Mapping[str, Row]) -> Row:
             "running": sum(e["running"] for e in table.values())}
 
 
+_FIELDS = {  # what a log's records must hold for the tables, and of which type
+    "execution": {"t": (int, float), "case": str, "robots": list, "roles": list, "outcome": str, "detail": str},
+    "outcome": {"robot": str, "outcome": str, "origin": str, "detail": str},
+    "field": {"t": (int, float), "kind": str},
+}
+
+
+def check_record(row: Row, where: str) -> None:
+    """Raise ``ValueError`` naming ``where`` when a record the tables use lacks a field or has a wrong type."""
+    for name, kind in _FIELDS.get(row.get("event"), {}).items():
+        if name not in row:
+            raise ValueError(f"{where}: {row['event']} record without {name!r}")
+        if not isinstance(row[name], kind) or isinstance(row[name], bool):
+            raise ValueError(f"{where}: {row['event']} record: {name!r} is {row[name]!r}")
+
+
 def from_log(rows: Iterable[Row]) -> dict[str, dict[str, Row]]:
-    """The per-case tables of a game or trials log, by mode (a trials log's is ``trials``)."""
+    """The per-case tables of a game or trials log, by mode (a trials log's is ``trials``); ``ValueError`` when
+    a record is malformed or none is an execution."""
     executions: dict[str, list[Row]] = {}
     outcomes: list[Row] = []
-    for r in rows:
+    for n, r in enumerate(rows, 1):
+        check_record(r, f"record {n}")
         if r.get("event") == "execution":
             group = r.get("mode") or ("trials" if "trial" in r else "game")
             executions.setdefault(group, []).append(r)

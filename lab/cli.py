@@ -172,7 +172,10 @@ def cmd_coverage(args: argparse.Namespace) -> int:
         raise CliError(str(exc)) from None
     print_coverage(cov)
     if args.png:
-        print(f"\npicture: {draw_coverage(cov, lib, args.png)}")
+        try:
+            print(f"\npicture: {draw_coverage(cov, lib, args.png)}")
+        except OSError as exc:
+            raise CliError(f"--png {args.png}: cannot write it ({exc.strerror or exc})") from None
     if args.json:
         print(json.dumps(cov.as_json()))
     return 0
@@ -213,7 +216,10 @@ def cmd_try(args: argparse.Namespace) -> int:
         raise CliError(str(exc)) from None
     print_try(report)
     if args.replay:
-        print(f"replay: {report.write_replay(args.replay)} ({args.n} runs one after the other)")
+        try:
+            print(f"replay: {report.write_replay(args.replay)} ({args.n} runs one after the other)")
+        except OSError as exc:
+            raise CliError(f"--replay {args.replay}: cannot write it ({exc.strerror or exc})") from None
     if args.json:
         print(json.dumps(report.as_json()))
     return 0

@@ -75,13 +75,36 @@ def write_log(path: str | Path, rows: list[dict[str, Any]]) -> Path:
 
 
 def read_log(path: str | Path) -> list[dict[str, Any]]:
+    """The records of a log; raises ``OSError`` when it cannot be read and ``ValueError`` (naming the line or
+    record) when it is not a log: not MCAP, not JSON, or a record that is not a JSON object."""
     path = Path(path)
     if path.suffix != ".mcap":
-        return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+        rows = []
+        for n, line in enumerate(path.read_text(errors="replace").splitlines(), 1):
+            if line.strip():
+                rows.append(_record(line, f"line {n}"))
+        return rows
+    import struct
+
+    from mcap.exceptions import McapError
     from mcap.reader import make_reader
 
     with path.open("rb") as fh:
-        return [json.loads(m.data) for _, _, m in make_reader(fh).iter_messages()]
+        try:
+            return [_record(m.data, f"record {n}")
+                    for n, (_, _, m) in enumerate(make_reader(fh).iter_messages(), 1)]
+        except (McapError, struct.error, EOFError) as exc:
+            raise ValueError(f"not a readable MCAP file ({type(exc).__name__}: {exc or 'truncated'})") from None
+
+
+def _record(data: str | bytes, where: str) -> dict[str, Any]:
+    try:
+        row = json.loads(data)
+    except (ValueError, UnicodeDecodeError) as exc:
+        raise ValueError(f"{where}: not JSON ({exc})") from None
+    if not isinstance(row, dict):
+        raise ValueError(f"{where}: expected a JSON object, got {type(row).__name__}")
+    return row
 
 
 def analyze(rows: list[dict[str, Any]]) -> dict[str, Any]:

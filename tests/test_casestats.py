@@ -75,10 +75,16 @@ def test_stats_of_a_trials_log_and_bad_logs(tmp_path, capsys):
     old.write_text(json.dumps({"t": 0, "event": "sent", "from": "1", "to": "2", "type": "TeamState"}) + "\n")
     assert main(["cases", "stats", str(old)]) == 1
     assert "no case executions in it" in capsys.readouterr().err
-    junk = tmp_path / "junk.jsonl"
-    junk.write_text("{not json\n")
-    assert main(["cases", "stats", str(junk)]) == 1
-    assert "junk.jsonl: " in capsys.readouterr().err
+    for name, text, message in (
+            ("junk.jsonl", "\n{not json\n", "junk.jsonl: line 2: not JSON"),
+            ("list.jsonl", "[1, 2]\n", "list.jsonl: line 1: expected a JSON object, got list"),
+            ("partial.jsonl", '{"event": "execution", "t": 1.0, "case": "x"}\n',
+             "partial.jsonl: record 1: execution record without 'robots'"),
+            ("junk.mcap", "not an mcap file\n", "junk.mcap: not a readable MCAP file")):
+        (tmp_path / name).write_text(text)
+        assert main(["cases", "stats", str(tmp_path / name)]) == 1
+        err = capsys.readouterr().err
+        assert message in err and "Traceback" not in err, err
 
 
 def execution(outcome, detail, exec_id=1, case="c1", origin="1"):
