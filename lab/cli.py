@@ -173,6 +173,69 @@ def cmd_render(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_coverage(args: argparse.Namespace) -> int:
+    from lab.coverage import coverage, draw_coverage, print_coverage
+
+    lib = _load(args)
+    try:
+        cov = coverage(lib, args.step)
+    except ValueError as exc:
+        raise CliError(str(exc)) from None
+    print_coverage(cov)
+    if args.png:
+        try:
+            print(f"\npicture: {draw_coverage(cov, lib, args.png)}")
+        except OSError as exc:
+            raise CliError(f"--png {args.png}: cannot write it ({exc.strerror or exc})") from None
+    if args.json:
+        print(json.dumps(cov.as_json()))
+    return 0
+
+
+def cmd_stats(args: argparse.Namespace) -> int:
+    from lab.casestats import from_log, near_resets, print_table, totals
+    from lab.logs import read_log
+
+    try:
+        rows = read_log(args.log)
+        tables = from_log(rows)
+    except (OSError, ValueError) as exc:
+        raise CliError(f"{args.log}: {exc}") from None
+    resets = near_resets(rows)
+    for n, (mode, table) in enumerate(tables.items()):
+        if n:
+            print()
+        print_table(table, f"{args.log} ({mode})", resets.get(mode))
+    if args.json:
+        print(json.dumps({"log": str(args.log), "modes": {
+            m: {"totals": totals(t), "cases_by_id": t, **({"near_reset": resets[m]} if m in resets else {})}
+            for m, t in tables.items()}}))
+    return 0
+
+
+def cmd_try(args: argparse.Namespace) -> int:
+    from casecoord.team import protocol_settings
+    from lab.casetry import print_try, run_try
+
+    lib, config, channel = _setting(args)
+    entry = _get(lib, args.id)
+    messaging, coord = protocol_settings(args.protocol, args.deadlines)
+    try:
+        report = run_try(lib, entry, config, args.n, messaging, channel, args.seed, coord, args.opponents,
+                         record=bool(args.replay))
+    except ValueError as exc:
+        raise CliError(str(exc)) from None
+    print_try(report)
+    if args.replay:
+        try:
+            print(f"replay: {report.write_replay(args.replay)} ({args.n} runs one after the other)")
+        except OSError as exc:
+            raise CliError(f"--replay {args.replay}: cannot write it ({exc.strerror or exc})") from None
+    if args.json:
+        print(json.dumps(report.as_json()))
+    return 0
+
+
 # --- retrieve -------------------------------------------------------------------------------------------
 
 
@@ -463,7 +526,8 @@ def _experiment_args(p: argparse.ArgumentParser, protocol: str) -> None:
     _channel_args(p)
     p.add_argument("--json", metavar="FILE", type=A.output_file(), help="write the results as JSON")
     p.add_argument("--log", metavar="FILE", type=A.output_file(),
-                   help="write every message and transition (.mcap, or JSON lines for any other name)")
+                   help="write every message, transition, case execution and robot outcome (.mcap, or JSON lines "
+                        "for any other name)")
     p.add_argument("--engine", choices=["inproc", "zenoh"], default="inproc",
                    help="inproc: one process, simulated time; zenoh: fieldsim, retrieverd and robotd as processes "
                         "over Zenoh, in lockstep")
@@ -520,6 +584,32 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="out/cases", metavar="DIR", type=A.output_dir(),
                    help="output directory (default: out/cases)")
     p.set_defaults(func=cmd_render)
+    p = csub.add_parser("coverage", help="per team size, the share of ball positions some case without opponents "
+                        "covers, and the gaps")
+    p.add_argument("--step", type=A.number("mm", 10.0, 1000.0), default=50.0, metavar="MM",
+                   help="grid spacing of the ball positions (default 50 mm)")
+    p.add_argument("--png", metavar="FILE", type=A.output_file(*IMAGE),
+                   help="draw the covered area and the gaps per team size")
+    p.add_argument("--json", action="store_true", help="also print the result as one JSON line, last")
+    p.set_defaults(func=cmd_coverage)
+    p = csub.add_parser("stats", help="per-case table of a game or trials log (.mcap or .jsonl): which plays fail "
+                        "and why, the worst first")
+    p.add_argument("log", metavar="LOG", type=A.input_file())
+    p.add_argument("--json", action="store_true", help="also print the tables as one JSON line, last")
+    p.set_defaults(func=cmd_stats)
+    p = csub.add_parser("try", help="play one case N times on the simulated field from its own problem situation "
+                        "(experiment 1's noise): its success rate and why it fails")
+    p.add_argument("id")
+    p.add_argument("--n", type=A.integer("runs", 1, 10_000), default=50, help="number of runs (default 50)")
+    p.add_argument("--seed", type=A.SEED, default=1)
+    _protocol_args(p, "reliable")
+    _channel_args(p)
+    p.add_argument("--opponents", choices=["scripted", "still"], default="scripted",
+                   help="the case's opponents defend (scripted, default) or stand where they are placed (still)")
+    p.add_argument("--replay", metavar="FILE.html", type=A.output_file(".html", ".htm"),
+                   help="write an HTML replay of the runs, one after the other")
+    p.add_argument("--json", action="store_true", help="also print the report as one JSON line, last")
+    p.set_defaults(func=cmd_try)
 
     p = sub.add_parser("retrieve", help="rank the cases for a situation, with explanations")
     p.add_argument("--ball", nargs=2, type=A.COORDINATE, required=True, metavar=("X", "Y"),

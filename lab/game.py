@@ -22,6 +22,7 @@ from casecoord.config import CoordinationConfig, FieldConfig
 from casecoord.messaging import MessagingConfig
 from fieldsim.referee import CLASS_NAMES, CLASSES
 from fieldsim.sim import paper_lineup
+from lab.casestats import cases_by_id, engine_rows, transition_rows, worst
 from lab.engine import Engine, long_run
 
 PAPER_PERCENT = {"cbr": {"pass": 43.0, "to_goal": 31.0, "free": 26.0},
@@ -38,6 +39,7 @@ class ModeResult:
     wall_s: float
     per_robot_minute: dict[str, float] = field(default_factory=dict)
     engine: dict[str, Any] = field(default_factory=lambda: {"engine": "inproc"})
+    cases_by_id: dict[str, Any] = field(default_factory=dict)  # lab.casestats.cases_by_id
 
     @property
     def kicks_to_goal(self) -> int:
@@ -53,7 +55,8 @@ class ModeResult:
         return {"kicks": self.kicks, "percent": {k: round(v, 2) for k, v in self.percent.items()},
                 "kicks_to_goal": self.kicks_to_goal,
                 "kicks_to_goal_per_hour": round(self.kicks_to_goal * 60 / self.minutes, 2),
-                "cases": self.cases, "messages": self.messages, "per_robot_minute": self.per_robot_minute,
+                "cases": self.cases, "cases_by_id": self.cases_by_id, "messages": self.messages,
+                "per_robot_minute": self.per_robot_minute,
                 "wall_s": round(self.wall_s, 3), "realtime_factor": round(self.minutes * 60 / self.wall_s, 1),
                 **self.engine}
 
@@ -65,7 +68,9 @@ def play(
     budget: BudgetConfig | None = None, progress: Callable[[float, int, int], None] | None = None,
 ) -> tuple[ModeResult, Engine]:
     """One game in one mode (``budget``: under a message budget, with the protocol's settings for one;
-    ``progress(sim seconds, cases started, kicks)``: called every simulated second)."""
+    ``progress(sim seconds, cases started, kicks)``: called every simulated second). ``log`` takes every message
+    as it goes, then every state machine transition, case execution, robot outcome and field event (kicks,
+    classified kicks, outs, kicks to goal and the ball put back at the centre)."""
     messaging, coord = messaging or MessagingConfig(), coord or CoordinationConfig()
     if budget is not None:
         messaging, coord = budget_settings(messaging, coord, budget)
@@ -89,6 +94,11 @@ def play(
              "aborted": {k: outcomes[k] for k in ("timeout", "network", "lost_case")}}
     if outcomes["refused"]:
         cases["aborted"]["refused"] = outcomes["refused"]
+    executions, robot_outcomes = engine_rows(eng)
+    if log is not None:
+        field_rows = [{**e.as_dict(), "event": "field"} for e in eng.events if e.kind != "stop"]
+        for row in (*transition_rows(eng), *executions, *robot_outcomes, *field_rows):
+            log(row)
     sent = sum(eng.traffic.sent.values())
     size = sum(eng.traffic.bytes.values())
     robots = len(eng.team)
@@ -96,7 +106,8 @@ def play(
     result = ModeResult(mode, minutes, {k: own[k] for k in CLASSES}, cases,
                         {"sent": sent, "bytes": size, "dropped": eng.traffic.dropped,
                          "packets": eng.traffic.packets, "budget": budget.messages * minutes / budget.minutes
-                         if budget is not None else None}, wall, per)
+                         if budget is not None else None}, wall, per,
+                        cases_by_id=cases_by_id(executions, robot_outcomes))
     return result, eng
 
 
@@ -122,6 +133,11 @@ def print_game(results: list[ModeResult]) -> None:
             print("  case executions: none (the implicit behaviours alone)")
         else:
             print(f"  case executions: {c['started']} started, {c['succeeded']} succeeded; aborted: {ab}")
+        failing = worst(r.cases_by_id)
+        if failing:
+            print("  plays that failed most (all of them: --json's cases_by_id, or casecoord cases stats LOG):")
+            for line in failing:
+                print(f"    {line}")
         print(f"  messages per robot per minute: {r.per_robot_minute['messages']:.0f} "
               f"({r.per_robot_minute['bytes']:.0f} bytes)")
         if "packets" in r.messages:

@@ -1,7 +1,11 @@
-"""Experiment logs: every message sent, received and dropped, and every state machine transition.
+"""Experiment logs: every message sent, received and dropped, every state machine transition, every case
+execution (the coordinator's record: case id, robots and roles, outcome, who decided it and why) and every
+robot's outcome of one (why it aborted: which action timed out, why the case was lost); game logs also hold the
+field's events (kicks, classified kicks, outs, kicks to goal, the ball put back at the centre).
 
 ``.mcap`` files use JSON message encoding with JSON schemas, one topic per record kind (``/messages``,
-``/transitions``, ``/trials``), so Foxglove opens them; any other suffix gives JSON lines. :func:`read_log`
+``/transitions``, ``/executions``, ``/outcomes``, ``/field``, ``/trials``), so Foxglove opens them; any other
+suffix gives JSON lines. :func:`read_log`
 reads either back, and :func:`analyze` recomputes experiment 1's table from a log alone.
 """
 
@@ -13,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 TOPICS = {"sent": "/messages", "received": "/messages", "dropped": "/messages", "transition": "/transitions",
-          "trial": "/trials"}
+          "trial": "/trials", "execution": "/executions", "outcome": "/outcomes", "field": "/field"}
 _SCHEMAS = {
     "/messages": {"type": "object", "title": "casecoord.Message", "properties": {
         "t": {"type": "number"}, "event": {"enum": ["sent", "received", "dropped"]}, "from": {"type": "string"},
@@ -21,7 +25,20 @@ _SCHEMAS = {
         "bytes": {"type": "integer"}, "trial": {"type": "integer"}, "mode": {"type": "string"}}},
     "/transitions": {"type": "object", "title": "casecoord.Transition", "properties": {
         "t": {"type": "number"}, "robot": {"type": "string"}, "from": {"type": "string"}, "to": {"type": "string"},
-        "why": {"type": "string"}, "trial": {"type": "integer"}}},
+        "why": {"type": "string"}, "trial": {"type": "integer"}, "mode": {"type": "string"}}},
+    "/executions": {"type": "object", "title": "casecoord.Execution", "properties": {
+        "t": {"type": "number"}, "exec_id": {"type": "integer"}, "case": {"type": "string"},
+        "robots": {"type": "array", "items": {"type": "string"}},
+        "roles": {"type": "array", "items": {"type": "string"}},
+        "outcome": {"type": "string"}, "origin": {"type": "string"}, "detail": {"type": "string"},
+        "ended": {"type": "number"}, "trial": {"type": "integer"}, "mode": {"type": "string"}}},
+    "/outcomes": {"type": "object", "title": "casecoord.RobotOutcome", "properties": {
+        "t": {"type": "number"}, "robot": {"type": "string"}, "exec_id": {"type": "integer"},
+        "case": {"type": "string"}, "outcome": {"type": "string"}, "origin": {"type": "string"},
+        "detail": {"type": "string"}, "trial": {"type": "integer"}, "mode": {"type": "string"}}},
+    "/field": {"type": "object", "title": "casecoord.FieldEvent", "properties": {
+        "t": {"type": "number"}, "kind": {"type": "string"}, "robots": {"type": "array", "items": {"type": "string"}},
+        "mode": {"type": "string"}}},
     "/trials": {"type": "object", "title": "casecoord.Trial", "properties": {
         "t": {"type": "number"}, "trial": {"type": "integer"}, "case": {"type": ["string", "null"]},
         "outcome": {"type": "string"}, "detail": {"type": "string"}}},
@@ -58,13 +75,36 @@ def write_log(path: str | Path, rows: list[dict[str, Any]]) -> Path:
 
 
 def read_log(path: str | Path) -> list[dict[str, Any]]:
+    """The records of a log; raises ``OSError`` when it cannot be read and ``ValueError`` (naming the line or
+    record) when it is not a log: not MCAP, not JSON, or a record that is not a JSON object."""
     path = Path(path)
     if path.suffix != ".mcap":
-        return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+        rows = []
+        for n, line in enumerate(path.read_text(errors="replace").splitlines(), 1):
+            if line.strip():
+                rows.append(_record(line, f"line {n}"))
+        return rows
+    import struct
+
+    from mcap.exceptions import McapError
     from mcap.reader import make_reader
 
     with path.open("rb") as fh:
-        return [json.loads(m.data) for _, _, m in make_reader(fh).iter_messages()]
+        try:
+            return [_record(m.data, f"record {n}")
+                    for n, (_, _, m) in enumerate(make_reader(fh).iter_messages(), 1)]
+        except (McapError, struct.error, EOFError) as exc:
+            raise ValueError(f"not a readable MCAP file ({type(exc).__name__}: {exc or 'truncated'})") from None
+
+
+def _record(data: str | bytes, where: str) -> dict[str, Any]:
+    try:
+        row = json.loads(data)
+    except (ValueError, UnicodeDecodeError) as exc:
+        raise ValueError(f"{where}: not JSON ({exc})") from None
+    if not isinstance(row, dict):
+        raise ValueError(f"{where}: expected a JSON object, got {type(row).__name__}")
+    return row
 
 
 def analyze(rows: list[dict[str, Any]]) -> dict[str, Any]:

@@ -22,6 +22,7 @@ from casecoord.messaging import MessagingConfig
 from casecoord.retrieval.common import adapted_positions
 from casecoord.trials import TRIAL_LIMIT, trial_cases, trial_library  # noqa: F401 (re-exported)
 from fieldsim.world import RobotSpec
+from lab.casestats import engine_rows, transition_rows
 from lab.engine import Engine, long_run
 
 OUTCOMES = ("success", "timeout", "network", "lost_case")
@@ -133,16 +134,26 @@ def build_trial(
     ``library`` must already be the :func:`trial_library`.
     """
     entry, ball, specs, engine_seed = trial_setup(library, config, k, seed)
-    eng = Engine(config, library, specs, coord or CoordinationConfig(), messaging, channel,
-                 seed=engine_seed, behaviours=False, max_executions=1, on_message=log)
-    # no resets in the trials: a kick to goal or out must not move the ball under the robots' feet
+    return trial_engine(library, config, specs, ball, engine_seed, messaging, channel, coord, log), entry
+
+
+def trial_engine(
+    library: Library, config: FieldConfig, robots: list[RobotSpec], ball: tuple[float, float], seed: int,
+    messaging: MessagingConfig, channel: ChannelConfig, coord: CoordinationConfig | None = None,
+    log: Callable[[dict[str, Any]], None] | None = None,
+) -> Engine:
+    """An engine set up as a trial's: robots that only watch the ball until a case, exactly one execution, the
+    ball placed, and no resets (a kick to goal or out must not move the ball under the robots' feet)."""
+    eng = Engine(config, library, robots, coord or CoordinationConfig(), messaging, channel,
+                 seed=seed, behaviours=False, max_executions=1, on_message=log)
     eng.sim.referee.reset_on_out = False
     eng.sim.referee.config = eng.sim.referee.config.model_copy(update={"reset_on_penalty_area": False})
     eng.sim.world.place_ball(*ball)
-    return eng, entry
+    return eng
 
 
-def _finished(e: Engine) -> bool:
+def finished(e: Engine) -> bool:
+    """The trial's one execution has an outcome and every robot is back in WAIT_INFO."""
     recs = e.coordinator.records
     return bool(recs) and bool(recs[0].outcome) and all(b.state == "WAIT_INFO" for b in e.brains.values())
 
@@ -178,16 +189,16 @@ def run_trials(
         for k in range(n):
             hook = (lambda m, k=k: log({**m, "trial": k})) if log else None
             eng, entry = build_trial(lib, config, k, messaging, channel, seed, coord, hook)
-            eng.run(TRIAL_LIMIT, _finished)
+            eng.run(TRIAL_LIMIT, finished)
             recs = eng.coordinator.records
             record = (recs[0].case_id, recs[0].outcome, recs[0].detail) if recs else None
             result = judge(k, entry.id, record, eng.t,
                            {rid: [(o.outcome, o.detail) for o in b.outcomes] for rid, b in eng.brains.items()},
                            {rid: b.state for rid, b in eng.brains.items()}, recs[0].ended if recs else None)
             if log is not None:
-                for tr in eng.transitions():
-                    log({"t": tr.t, "event": "transition", "robot": tr.robot, "from": tr.old, "to": tr.new,
-                         "why": tr.why, "trial": k})
+                executions, robot_outcomes = engine_rows(eng)
+                for row in (*transition_rows(eng), *executions, *robot_outcomes):
+                    log({**row, "trial": k})
                 log({"t": eng.t, "event": "trial", "trial": k, "case": result.case_id, "outcome": result.outcome,
                      "detail": result.detail})
             for sender, count in eng.traffic.sent.items():
