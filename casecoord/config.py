@@ -9,9 +9,9 @@ from __future__ import annotations
 import os
 import tomllib
 from pathlib import Path
-from typing import Literal
+from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 
 class _Strict(BaseModel):
@@ -57,6 +57,14 @@ class PlayLimits(_Strict):
     shot_post_offset: float = Field(250.0, ge=0)
     kick_forward_distance: float = Field(2150.0, gt=0)
     kick_side_distance: float = Field(1000.0, gt=0)
+    hold_wait_max: float = Field(2.0, gt=0)  # s a robot holding the ball may wait in all, within [grab] hold_limit
+
+
+class LibraryLimits(_Strict):
+    """What one case file may hold; a file over a limit is refused before it is read or parsed in full."""
+
+    max_file_bytes: int = Field(1_048_576, gt=0)
+    max_values: int = Field(200_000, gt=0)  # every scalar, list and mapping, aliases counted as what they stand for
 
 
 class RobotConfig(_Strict):
@@ -145,6 +153,7 @@ class SimConfig(_Strict):
 class FieldConfig(_Strict):
     field: FieldGeometry = FieldGeometry()
     plays: PlayLimits = PlayLimits()
+    library: LibraryLimits = LibraryLimits()
     robot: RobotConfig = RobotConfig()
     ball: BallConfig = BallConfig()
     grab: GrabConfig = GrabConfig()
@@ -153,6 +162,15 @@ class FieldConfig(_Strict):
     perception: PerceptionConfig = PerceptionConfig()
     referee: RefereeConfig = RefereeConfig()
     sim: SimConfig = SimConfig()
+
+    @model_validator(mode="after")
+    def _hold_wait_within_hold_limit(self) -> FieldConfig:
+        if self.plays.hold_wait_max >= self.grab.hold_limit:
+            raise ValueError(
+                f"plays.hold_wait_max ({self.plays.hold_wait_max:g} s) must be less than grab.hold_limit "
+                f"({self.grab.hold_limit:g} s): a robot must have time to play the ball before it is released"
+            )
+        return self
 
 
 class RetrievalConfig(_Strict):
@@ -200,6 +218,12 @@ def config_dir() -> Path:
     return Path(os.environ.get("CASECOORD_CONFIG", "config"))
 
 
+def _config_problem(path: Path, err: Any) -> str:
+    where = ".".join(str(p) for p in err["loc"])
+    message = err["msg"].removeprefix("Value error, ")
+    return f"{path}: {where}: {message}" if where else f"{path}: {message}"
+
+
 def _load(path: Path, model: type[_Strict]) -> _Strict:
     try:
         with path.open("rb") as fh:
@@ -209,10 +233,7 @@ def _load(path: Path, model: type[_Strict]) -> _Strict:
     try:
         return model.model_validate(raw)
     except ValidationError as exc:
-        lines = [
-            f"{path}: {'.'.join(str(p) for p in err['loc'])}: {err['msg']}" for err in exc.errors()
-        ]
-        raise ConfigError("\n".join(lines)) from None
+        raise ConfigError("\n".join(_config_problem(path, err) for err in exc.errors())) from None
 
 
 def load_field_config(path: Path | None = None) -> FieldConfig:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import difflib
 import hashlib
 import json
 from collections.abc import Iterable, Sequence
@@ -11,10 +12,12 @@ from typing import Any, NamedTuple
 
 from pydantic import ValidationError
 
+from casecoord.cases.messages import explain, shown
 from casecoord.cases.model import MIRROR_SUFFIX, Case, mirrored, normalised
-from casecoord.cases.play import Play, check_structure, plan
-from casecoord.cases.yamlio import Mark, YamlSyntaxError, format_path, load_yaml, locate
-from casecoord.config import FieldConfig, RetrievalConfig
+from casecoord.cases.parts import CaseParts
+from casecoord.cases.play import Play, check_joint_actions, check_structure, plan
+from casecoord.cases.yamlio import Mark, YamlLimitError, YamlSyntaxError, format_path, load_yaml, locate
+from casecoord.config import FieldConfig, LibraryLimits, RetrievalConfig
 
 CASE_SUFFIXES = (".yaml", ".yml")
 
@@ -89,8 +92,6 @@ class Library:
         try:
             return self.by_id[case_id]
         except KeyError:
-            import difflib
-
             close = difflib.get_close_matches(case_id, self.by_id, n=3)
             hint = f"; did you mean {', '.join(close)}?" if close else ""
             raise KeyError(f"unknown case id {case_id!r}{hint}") from None
@@ -126,69 +127,131 @@ def case_files(paths: Iterable[str | Path]) -> tuple[list[Path], list[CaseError]
     return unique, errors
 
 
-_PATTERN_HINTS = {
-    r"^tm[1-4]$": "is not a role; roles are tm1, tm2, tm3, tm4",
-    r"^[A-Za-z0-9][A-Za-z0-9_.\-]*$": "is not a valid case id: use letters, digits, '_', '.', '-' "
-    "('~' is reserved for generated mirrored twins)",
-}
+def _explained(errors: Sequence[Any]) -> list[tuple[tuple[Any, ...], str]]:
+    """Pydantic's errors of one case in the coach's words; a missing field next to a misspelt one says so."""
+    unknown: dict[tuple[Any, ...], list[str]] = {}
+    for e in errors:
+        if e["type"] == "extra_forbidden" and e["loc"]:
+            unknown.setdefault(tuple(e["loc"][:-1]), []).append(str(e["loc"][-1]))
+    out = []
+    for e in errors:
+        loc, message = explain(e)
+        if e["type"] == "missing" and loc:
+            close = difflib.get_close_matches(str(loc[-1]), unknown.get(loc[:-1], []), n=1, cutoff=0.7)
+            if close:
+                message += f" (is {close[0]!r} a misspelling of it?)"
+        out.append((loc, message))
+    return out
 
 
-def _message(err: Any) -> str:
-    kind = err["type"]
-    if kind == "string_pattern_mismatch":
-        hint = _PATTERN_HINTS.get(err.get("ctx", {}).get("pattern", ""))
-        if hint:
-            return f"{err['input']!r} {hint}"
-    if kind == "missing":
-        return "required field is missing"
-    if kind == "extra_forbidden":
-        return f"unknown field {err['loc'][-1]!r}"
-    if kind == "value_error":
-        return err["msg"].removeprefix("Value error, ")
-    return err["msg"]
+class _Checked(NamedTuple):
+    case: Case | None  # normalised; None unless the case is valid
+    play: Play | None
+    problems: list[tuple[tuple[Any, ...], str]]  # (path into the case, message), types and semantics alike
+    id: str | None  # the id, when it is valid (for duplicate ids, even in a case that is not)
+
+
+def _check(item: Any, config: FieldConfig, retrieval: RetrievalConfig) -> _Checked:
+    """Every check of one case in file form (or a model): each runs on the parts of the case that are valid."""
+    try:
+        case = item if isinstance(item, Case) else Case.model_validate(item)
+    except ValidationError as exc:
+        case = None
+        problems = _explained(exc.errors())
+        parts = CaseParts.parse(item)
+    else:
+        problems = []
+        parts = CaseParts.of(case)
+    if parts is None:
+        return _Checked(None, None, problems, None)
+    more, plannable = check_structure(parts, config.field)
+    problems += more
+    play = None
+    if plannable:
+        whole = case if case is not None else parts.stand_in()
+        if whole is not None:
+            whole = normalised(whole)
+            play, more = plan(whole, config.field, config.plays, retrieval)
+            if case is not None:
+                case = whole
+        else:
+            _, more = check_joint_actions(parts.roles or (), parts.solution or {})
+        problems += more
+    if problems or play is None:
+        return _Checked(None, None, problems, parts.id)
+    return _Checked(case, play, problems, parts.id)
 
 
 class _Loaded(NamedTuple):
-    case: Case
-    play: Play
+    case: Case | None  # None: a case with errors, kept for its id
+    play: Play | None
     file: str
     mark: Mark
     id_mark: Mark
+    id: str
 
 
-def _check(case: Case, config: FieldConfig, retrieval: RetrievalConfig) -> tuple[Case, Play | None, list]:
-    """Normalise a parsed case and run every semantic check: (case, play or None, [(path, message)])."""
-    case = normalised(case)
-    problems, plannable = check_structure(case, config.field)
-    play = None
-    if plannable:
-        play, more = plan(case, config.field, config.plays, retrieval)
-        problems += more
-    return case, play, problems
+def _limit_hint(key: str) -> str:
+    return f"[library] {key} in field.toml; split the file, or raise the limit"
+
+
+def _read_text(path: Path, limits: LibraryLimits) -> tuple[str | None, CaseError | None]:
+    """The file's text, refused by its size before it is read (at most ``max_file_bytes`` are ever read)."""
+    name = str(path)
+    limit = limits.max_file_bytes
+
+    def too_big(size: str) -> CaseError:
+        return CaseError(
+            name, 1, 1, "(file)",
+            f"the file has {size} bytes, more than the limit of {limit:,} bytes for a case file "
+            f"({_limit_hint('max_file_bytes')})",
+        )
+
+    try:
+        size = path.stat().st_size
+        if size > limit:
+            return None, too_big(f"{size:,}")
+        with path.open("rb") as fh:
+            raw = fh.read(limit + 1)
+    except OSError as exc:
+        return None, CaseError(name, 1, 1, "(file)", f"cannot read: {exc.strerror or exc}")
+    if len(raw) > limit:  # it grew since, or it is not a plain file
+        return None, too_big(f"more than {limit:,}")
+    try:
+        return raw.decode("utf-8-sig"), None
+    except UnicodeDecodeError as exc:
+        line_start = raw.rfind(b"\n", 0, exc.start) + 1
+        line = raw.count(b"\n", 0, exc.start) + 1
+        column = len(raw[line_start : exc.start].decode("utf-8", errors="replace")) + 1
+        return None, CaseError(
+            name, line, column, "(file)",
+            f"not UTF-8 text: the byte 0x{raw[exc.start]:02x} cannot be read (save the file as UTF-8)",
+        )
 
 
 def _read_file(
     path: Path, config: FieldConfig, retrieval: RetrievalConfig
 ) -> tuple[list[_Loaded], list[CaseError]]:
     name = str(path)
-    errors: list[CaseError] = []
+    limits = config.library
+    text, error = _read_text(path, limits)
+    if text is None:
+        return [], [error] if error else []
     try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        return [], [CaseError(name, 1, 1, "(file)", f"cannot read: {exc}")]
-    try:
-        data, marks, yaml_problems = load_yaml(text)
+        data, marks, yaml_problems = load_yaml(text, limits.max_values)
+    except YamlLimitError as exc:
+        message = f"{exc.message} ({_limit_hint('max_values')})"
+        return [], [CaseError(name, exc.mark.line, exc.mark.column, "(file)", message)]
     except YamlSyntaxError as exc:
         return [], [CaseError(name, exc.mark.line, exc.mark.column, "(yaml)", exc.message)]
-    for p in yaml_problems:
-        errors.append(CaseError(name, p.mark.line, p.mark.column, format_path(p.path), p.message))
+    errors = [CaseError(name, p.mark.line, p.mark.column, format_path(p.path), p.message) for p in yaml_problems]
 
     if isinstance(data, dict):
         items: list[tuple[tuple[Any, ...], Any]] = [((), data)]
     elif isinstance(data, list):
         items = [((i,), item) for i, item in enumerate(data)]
     else:
-        got = "an empty file" if data is None else type(data).__name__
+        got = "an empty file" if data is None else shown(data)
         return [], [*errors, CaseError(name, 1, 1, "(file)", f"expected a case or a list of cases, got {got}")]
 
     def err(prefix: tuple[Any, ...], loc: tuple[Any, ...], message: str) -> CaseError:
@@ -197,17 +260,13 @@ def _read_file(
 
     loaded: list[_Loaded] = []
     for prefix, item in items:
-        try:
-            parsed = Case.model_validate(item)
-        except ValidationError as exc:
-            errors.extend(err(prefix, tuple(e["loc"]), _message(e)) for e in exc.errors())
-            continue
-        case, play, problems = _check(parsed, config, retrieval)
-        if problems or play is None:
-            errors.extend(err(prefix, loc, msg) for loc, msg in problems)
-            continue
-        case_mark = marks.get(prefix, Mark(1, 1))
-        loaded.append(_Loaded(case, play, name, case_mark, marks.get((*prefix, "id"), case_mark)))
+        checked = _check(item, config, retrieval)
+        errors.extend(err(prefix, loc, msg) for loc, msg in checked.problems)
+        if checked.id is not None:
+            case_mark = marks.get(prefix, Mark(1, 1))
+            id_mark = marks.get((*prefix, "id"), case_mark)
+            loaded.append(_Loaded(checked.case, checked.play, name, case_mark, id_mark, checked.id))
+    errors.sort(key=lambda e: (e.line, e.column))
     return loaded, errors
 
 
@@ -219,17 +278,19 @@ def _assemble(
     entries: list[CaseEntry] = []
     seen: dict[str, _Loaded] = {}
     for item in loaded:
-        case, play, file, mark, id_mark = item
-        if case.id in seen:
-            first = seen[case.id]
+        case, play, file, mark, id_mark, case_id = item
+        if case_id in seen:
+            first = seen[case_id]
             errors.append(
                 CaseError(
                     file, id_mark.line, id_mark.column, "id",
-                    f"duplicate case id {case.id!r}, first defined at {first.file}:{first.id_mark.line}",
+                    f"duplicate case id {case_id!r}, first defined at {first.file}:{first.id_mark.line}",
                 )
             )
             continue
-        seen[case.id] = item
+        seen[case_id] = item
+        if case is None or play is None:
+            continue
         entries.append(CaseEntry(case, file, mark.line, False, play))
         if case.mirror:
             twin = mirrored(case)
@@ -282,14 +343,8 @@ def library_from_cases(
     loaded: list[_Loaded] = []
     for i, item in enumerate(cases):
         where = Mark(i + 1, 1)
-        try:
-            parsed = item if isinstance(item, Case) else Case.model_validate(item)
-        except ValidationError as exc:
-            errors += [CaseError(source, i + 1, 1, format_path(tuple(e["loc"])), _message(e)) for e in exc.errors()]
-            continue
-        case, play, problems = _check(parsed, config, retrieval)
-        if problems or play is None:
-            errors += [CaseError(source, i + 1, 1, format_path(loc), msg) for loc, msg in problems]
-            continue
-        loaded.append(_Loaded(case, play, source, where, where))
+        checked = _check(item, config, retrieval)
+        errors += [CaseError(source, i + 1, 1, format_path(loc), msg) for loc, msg in checked.problems]
+        if checked.id is not None:
+            loaded.append(_Loaded(checked.case, checked.play, source, where, where, checked.id))
     return _assemble(loaded, errors, [source], config, retrieval)

@@ -7,6 +7,7 @@ Units: mm and degrees (counter-clockwise, 0 = towards the attacked goal).
 
 from __future__ import annotations
 
+import difflib
 import math
 from collections.abc import Callable
 from typing import Annotated, Any, Literal
@@ -18,7 +19,6 @@ from pydantic import (
     Field,
     StringConstraints,
     TypeAdapter,
-    field_validator,
     model_validator,
 )
 from pydantic_core import PydanticCustomError
@@ -26,8 +26,9 @@ from pydantic_core import PydanticCustomError
 Role = Annotated[str, StringConstraints(pattern=r"^tm[1-4]$")]
 # at most 40 characters, so that a 4-robot assignment fits in one 128-byte team message (casecoord.protocol)
 CaseId = Annotated[str, StringConstraints(pattern=r"^[A-Za-z0-9][A-Za-z0-9_.\-]*$", max_length=40)]
-Finite = Annotated[float, Field(allow_inf_nan=False)]
-Degrees = Annotated[float, Field(ge=-360.0, le=360.0, allow_inf_nan=False)]
+# numbers are strict: YAML's yes/no/on/off (booleans) and quoted numbers are refused, not read as 1.0 or 0.0
+Finite = Annotated[float, Field(allow_inf_nan=False, strict=True)]
+Degrees = Annotated[float, Field(ge=-360.0, le=360.0, allow_inf_nan=False, strict=True)]
 
 MIRROR_SUFFIX = "~m"
 
@@ -36,20 +37,28 @@ class _Model(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, populate_by_name=True)
 
 
+_X = "the position along the field in mm (+x towards the goal we attack)"
+_Y = "the position across the field in mm (+y to the left when attacking)"
+
+
 class Point(_Model):
-    x: Finite
-    y: Finite
+    x: Finite = Field(description=_X)
+    y: Finite = Field(description=_Y)
 
 
 class Pose(_Model):
-    x: Finite
-    y: Finite
-    theta: Degrees = 0.0
+    x: Finite = Field(description=_X)
+    y: Finite = Field(description=_Y)
+    theta: Degrees = Field(0.0, description="the heading in degrees, counter-clockwise, 0 towards the attacked goal")
 
 
 class Tau(_Model):
-    tau_x: Annotated[float, Field(gt=0, allow_inf_nan=False)]
-    tau_y: Annotated[float, Field(gt=0, allow_inf_nan=False)]
+    tau_x: Annotated[float, Field(gt=0, allow_inf_nan=False, strict=True)] = Field(
+        description="the half-axis of the scope ellipse along x, in mm"
+    )
+    tau_y: Annotated[float, Field(gt=0, allow_inf_nan=False, strict=True)] = Field(
+        description="the half-axis of the scope ellipse along y, in mm"
+    )
 
 
 # --- actions ---------------------------------------------------------------------------------------------
@@ -59,9 +68,9 @@ class GoTo(_Model):
     """Walk to a point (translated by the ball offset at adaptation); ``theta`` omitted = face the ball."""
 
     kind: Literal["go_to"] = "go_to"
-    x: Finite
-    y: Finite
-    theta: Degrees | None = None
+    x: Finite = Field(description=_X)
+    y: Finite = Field(description=_Y)
+    theta: Degrees | None = Field(None, description="the heading in degrees at the point; omitted: face the ball")
 
 
 class GetBall(_Model):
@@ -74,39 +83,41 @@ class Kick(_Model):
     """Kick the held ball: ``forward`` along the heading, ``left``/``right`` 90 degrees to a side."""
 
     kind: Literal["kick"] = "kick"
-    type: Literal["forward", "left", "right"] = "forward"
+    type: Literal["forward", "left", "right"] = Field("forward", description="the kick type")
 
 
 class Pass(_Model):
     kind: Literal["pass"] = "pass"
-    to: Role
+    to: Role = Field(description="the role that receives the pass")
 
 
 class Receive(_Model):
     kind: Literal["receive"] = "receive"
-    from_: Role = Field(alias="from")
+    from_: Role = Field(alias="from", description="the role that passes")
 
 
 class Shoot(_Model):
     """Shoot at the goal; ``left``/``right`` as the shooter sees the goal."""
 
     kind: Literal["shoot"] = "shoot"
-    target: Literal["center", "left", "right"] = "center"
+    target: Literal["center", "left", "right"] = Field("center", description="the shot target")
 
 
 class Dribble(_Model):
     """Carry the held ball to a point (translated by the ball offset at adaptation)."""
 
     kind: Literal["dribble"] = "dribble"
-    to: tuple[Finite, Finite]
+    to: tuple[Finite, Finite] = Field(description="the point [x, y] in mm")
 
 
 class Wait(_Model):
     """Wait a number of seconds, or until the ball moves (the teammate kicked)."""
 
     kind: Literal["wait"] = "wait"
-    seconds: Annotated[float, Field(gt=0, le=30, allow_inf_nan=False)] | None = None
-    until: Literal["ball_moving"] | None = None
+    seconds: Annotated[float, Field(gt=0, le=30, allow_inf_nan=False, strict=True)] | None = Field(
+        None, description="how long to wait, in seconds"
+    )
+    until: Literal["ball_moving"] | None = Field(None, description="the wait condition")
 
     @model_validator(mode="after")
     def _one_condition(self) -> Wait:
@@ -122,35 +133,75 @@ ACTION_NAMES = tuple(ACTION_MODELS)
 BALL_ACTIONS = frozenset({"kick", "pass", "shoot", "dribble"})
 
 
+def _has_all_defaults(model: type[_Model]) -> bool:
+    try:
+        model()
+    except ValueError:
+        return False
+    return True
+
+
+# actions that may be written as a bare word: get_ball, kick (forward), shoot (center)
+BARE_ACTIONS = frozenset(name for name, model in ACTION_MODELS.items() if _has_all_defaults(model))
+
+
+ACTION_EXAMPLES = {
+    "go_to": "go_to: {x: 1200, y: -400, theta: 90}",
+    "get_ball": "get_ball",
+    "kick": "kick: {type: forward}",
+    "pass": "pass: {to: tm2}",
+    "receive": "receive: {from: tm1}",
+    "shoot": "shoot: {target: center}",
+    "dribble": "dribble: {to: [1200, -400]}",
+    "wait": "wait: {seconds: 1} or wait: {until: ball_moving}",
+}
+
+
+def _unknown_action(name: Any) -> PydanticCustomError:
+    close = difflib.get_close_matches(str(name), ACTION_NAMES, n=1, cutoff=0.6)
+    hint = f"did you mean {close[0]}? " if close else ""
+    return PydanticCustomError(
+        "unknown_action",
+        "unknown action {name}; {hint}the actions are: {names}",
+        {"name": _quoted(name), "hint": hint, "names": ", ".join(ACTION_NAMES)},
+    )
+
+
+def _quoted(value: Any, limit: int = 40) -> str:
+    text = repr(value) if isinstance(value, str) else str(value)
+    return text if len(text) <= limit else text[: limit - 1] + "…"
+
+
 def _action_from_file(value: Any) -> Any:
     """``{name: {params}}`` or ``"get_ball"`` -> ``{"kind": name, **params}``."""
     if isinstance(value, BaseModel):
         return value
     if isinstance(value, str):
-        if value in ACTION_MODELS:
+        if value in BARE_ACTIONS:
             return {"kind": value}
-        raise PydanticCustomError(
-            "unknown_action",
-            "unknown action '{name}'; expected one of: {names}",
-            {"name": value, "names": ", ".join(ACTION_NAMES)},
-        )
+        if value in ACTION_MODELS:
+            raise PydanticCustomError(
+                "action_params", "{name} needs parameters: write {example}",
+                {"name": value, "example": ACTION_EXAMPLES[value]},
+            )
+        raise _unknown_action(value)
     if not isinstance(value, dict) or len(value) != 1:
+        several = isinstance(value, dict) and len(value) > 1
         raise PydanticCustomError(
             "action_shape",
-            "an action is a one-key mapping from the action name to its parameters, e.g. 'pass: {to: tm2}'",
+            "an action is a one-key mapping from the action name to its parameters, e.g. 'pass: {to: tm2}'"
+            + ("; this one has {count} keys: write each action as its own list item ('- ...')" if several else ""),
+            {"count": len(value) if several else 0},
         )
     ((name, params),) = value.items()
     if name not in ACTION_MODELS:
-        raise PydanticCustomError(
-            "unknown_action",
-            "unknown action '{name}'; expected one of: {names}",
-            {"name": name, "names": ", ".join(ACTION_NAMES)},
-        )
+        raise _unknown_action(name)
     if params is None:
         params = {}
     if not isinstance(params, dict):
         raise PydanticCustomError(
-            "action_params", "the parameters of '{name}' must be a mapping", {"name": name}
+            "action_params", "the parameters of {name} are a mapping: write {example}",
+            {"name": name, "example": ACTION_EXAMPLES[name]},
         )
     if "kind" in params:
         raise PydanticCustomError("action_params", "unknown parameter 'kind'")
@@ -198,36 +249,41 @@ def describe_action(action: _Model) -> str:
 
 
 class Problem(_Model):
-    ball: Point
+    ball: Point = Field(description="where the ball is, e.g. {x: 0, y: 300}")
     defending_goal: Literal["-x", "+x"] = Field(
         "-x", description="the goal the team defends; '+x' cases are turned 180 degrees at load"
     )
-    teammates: dict[Role, Pose]
-    opponents: list[Point] = Field(default_factory=list, max_length=4)
+    teammates: dict[Role, Pose] = Field(
+        description="each role's initial position and heading, e.g. {tm1: {x: -200, y: 0, theta: 0}}"
+    )
+    opponents: list[Point] = Field(
+        default_factory=list, max_length=4, description="the opponents' positions, e.g. [{x: 1200, y: 300}]"
+    )
 
 
 class Scope(_Model):
-    ball: Tau
-    opponents: list[Tau] = Field(default_factory=list, max_length=4)
+    ball: Tau = Field(description="the ellipse around the case's ball inside which the case applies")
+    opponents: list[Tau] = Field(
+        default_factory=list, max_length=4, description="one {tau_x, tau_y} per opponent, in the same order"
+    )
+
+
+ActionList = Annotated[list[Action], Field(min_length=1)]
 
 
 class Case(_Model):
-    id: CaseId
-    description: Annotated[str, StringConstraints(min_length=1, strip_whitespace=True)]
-    roles: list[Role] = Field(min_length=1, max_length=4)
-    problem: Problem
-    scope: Scope
-    solution: dict[Role, list[Action]]
-    tags: list[Annotated[str, StringConstraints(min_length=1)]] = Field(default_factory=list)
+    id: CaseId = Field(description="a unique name: letters, digits, '_', '.', '-'; at most 40 characters")
+    description: Annotated[str, StringConstraints(min_length=1, strip_whitespace=True)] = Field(
+        description="a sentence saying what the play does"
+    )
+    roles: list[Role] = Field(min_length=1, max_length=4, description="tm1..tmN in this order, N = 1..4")
+    problem: Problem = Field(description="the situation: ball, teammates and opponents")
+    scope: Scope = Field(description="how far the ball (and each opponent) may be from the case's and still match")
+    solution: dict[Role, ActionList] = Field(description="one action list per role")
+    tags: list[Annotated[str, StringConstraints(min_length=1)]] = Field(
+        default_factory=list, description="words to find the case by, e.g. [pass, shot]"
+    )
     mirror: bool = Field(True, description="also generate the y-mirrored twin (id suffix '~m') at load")
-
-    @field_validator("solution")
-    @classmethod
-    def _non_empty(cls, value: dict[str, list[Any]]) -> dict[str, list[Any]]:
-        for role, actions in value.items():
-            if not actions:
-                raise ValueError(f"role {role} has an empty action list")
-        return value
 
 
 CaseFile = TypeAdapter(list[Case] | Case)

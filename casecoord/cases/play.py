@@ -10,6 +10,7 @@ retrieval checks for opponents.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -27,6 +28,7 @@ from casecoord.cases.model import (
     describe_action,
     wrap_degrees,
 )
+from casecoord.cases.parts import CaseParts
 from casecoord.config import FieldGeometry, PlayLimits, RetrievalConfig
 
 XY = tuple[float, float]
@@ -138,10 +140,11 @@ def _ball_after(role: str, action: Any, ball: tuple) -> tuple:
     return ball
 
 
-def _find_order(case: Case) -> tuple[list[tuple[str, int]] | None, tuple[tuple[int, ...], tuple]]:
+def _find_order(
+    roles: Sequence[str], solution: Mapping[str, Sequence[Any]]
+) -> tuple[list[tuple[str, int]] | None, tuple[tuple[int, ...], tuple]]:
     """A completing interleaving as (role, index) pairs, or None and the state where role-order play sticks."""
-    roles = case.roles
-    lists = [case.solution[r] for r in roles]
+    lists = [solution[r] for r in roles]
     dead: set[tuple[tuple[int, ...], tuple]] = set()
 
     def search(idx: tuple[int, ...], ball: tuple) -> list[tuple[str, int]] | None:
@@ -187,27 +190,38 @@ def _ball_words(ball: tuple) -> str:
     return str(ball)
 
 
-def check_structure(case: Case, geometry: FieldGeometry) -> tuple[list[Problem_], bool]:
-    """Roles, keys, references and positions: the problems, and whether :func:`plan` can run on the case."""
+def _count(n: int, thing: str) -> str:
+    return f"{n} {thing}{'' if n == 1 else 's'}"
+
+
+def check_structure(parts: CaseParts, geometry: FieldGeometry) -> tuple[list[Problem_], bool]:
+    """Roles, keys, references and positions, on the parts that are valid: the problems, and whether the joint
+    actions can be checked (:func:`check_joint_actions`; the roles and every action valid and consistent)."""
     problems: list[Problem_] = []
-    n = len(case.roles)
-    expected = [f"tm{i}" for i in range(1, n + 1)]
-    if case.roles != expected:
-        problems.append((("roles",), f"roles must be {', '.join(expected)} in this order, got {case.roles}"))
-    for key, mapping in (("problem", case.problem.teammates), ("solution", case.solution)):
-        where = (key, "teammates") if key == "problem" else (key,)
-        for role in mapping:
-            if role not in case.roles:
-                problems.append(((*where, role), f"role {role} is not in roles {case.roles}"))
-        for role in case.roles:
-            if role not in mapping:
-                problems.append((where, f"missing role {role}"))
-    if len(case.scope.opponents) != len(case.problem.opponents):
+    roles = parts.roles
+    if roles is not None and parts.roles_given:
+        expected = [f"tm{i}" for i in range(1, len(roles) + 1)]
+        if list(roles) != expected:
+            problems.append(
+                (("roles",), f"roles must be {', '.join(expected)} in this order, got {', '.join(roles)}")
+            )
+        for key, mapping in (("problem", parts.teammates), ("solution", parts.solution)):
+            if mapping is None:
+                continue
+            where = (key, "teammates") if key == "problem" else (key,)
+            for role in mapping:
+                if role not in roles:
+                    problems.append(((*where, role), f"role {role} is not in this case's roles ({', '.join(roles)})"))
+            for role in roles:
+                if role not in mapping:
+                    problems.append((where, f"missing role {role}"))
+    scopes, opponents = parts.scope_opponents, parts.opponents
+    if scopes is not None and opponents is not None and len(scopes) != len(opponents):
         problems.append(
             (
                 ("scope", "opponents"),
-                f"{len(case.scope.opponents)} opponent scopes for {len(case.problem.opponents)} opponents "
-                "in problem.opponents (give one tau_x, tau_y per opponent)",
+                f"{_count(len(scopes), 'opponent scope')} for {_count(len(opponents), 'opponent')} "
+                "in problem.opponents (give one {tau_x, tau_y} per opponent, in the same order)",
             )
         )
 
@@ -216,14 +230,18 @@ def check_structure(case: Case, geometry: FieldGeometry) -> tuple[list[Problem_]
     def inside(path: tuple[Any, ...], x: float, y: float, what: str) -> None:
         points.append((path, x, y, what))
 
-    ball = case.problem.ball
-    inside(("problem", "ball"), ball.x, ball.y, "the ball")
-    for role, pose in case.problem.teammates.items():
-        inside(("problem", "teammates", role), pose.x, pose.y, role)
-    for i, opp in enumerate(case.problem.opponents):
-        inside(("problem", "opponents", i), opp.x, opp.y, "opponent")
-    for role, actions in case.solution.items():
+    if parts.ball is not None:
+        inside(("problem", "ball"), parts.ball.x, parts.ball.y, "the ball")
+    for role, pose in (parts.teammates or {}).items():
+        if pose is not None:
+            inside(("problem", "teammates", role), pose.x, pose.y, role)
+    for i, opp in enumerate(parts.opponents or ()):
+        if opp is not None:
+            inside(("problem", "opponents", i), opp.x, opp.y, "opponent")
+    for role, actions in (parts.solution or {}).items():
         for i, a in enumerate(actions):
+            if a is None:
+                continue
             path = ("solution", role, i, a.kind)
             match a:
                 case GoTo(x=x, y=y):
@@ -234,9 +252,17 @@ def check_structure(case: Case, geometry: FieldGeometry) -> tuple[list[Problem_]
                     field = "to" if isinstance(a, Pass) else "from"
                     if other == role:
                         problems.append(((*path, field), f"{role} cannot {a.kind} to/from itself"))
-                    elif other not in case.roles:
+                    elif roles is not None and other not in roles:
                         problems.append(((*path, field), f"role {other} does not exist in this case"))
-    plannable = not problems
+    solution = parts.solution
+    plannable = (
+        not problems
+        and roles is not None
+        and solution is not None
+        and "solution" in parts.complete
+        and set(solution) == set(roles)
+        and not any(None in actions for actions in solution.values())
+    )
     for path, x, y, what in points:
         if not geometry.inside(x, y):
             problems.append(
@@ -249,12 +275,12 @@ def check_structure(case: Case, geometry: FieldGeometry) -> tuple[list[Problem_]
     return problems, plannable
 
 
-def _check_pairs(case: Case) -> list[Problem_]:
+def _check_pairs(solution: Mapping[str, Sequence[Any]]) -> list[Problem_]:
     """Every ``pass to tmK`` of tmJ needs a ``receive from tmJ`` of tmK, in the same order."""
     problems: list[Problem_] = []
     passes: dict[tuple[str, str], list[int]] = {}
     receives: dict[tuple[str, str], list[int]] = {}
-    for role, actions in case.solution.items():
+    for role, actions in solution.items():
         for i, a in enumerate(actions):
             if isinstance(a, Pass):
                 passes.setdefault((role, a.to), []).append(i)
@@ -276,18 +302,18 @@ def _check_pairs(case: Case) -> list[Problem_]:
     return problems
 
 
-def plan(
-    case: Case, geometry: FieldGeometry, limits: PlayLimits, lanes: RetrievalConfig
-) -> tuple[Play | None, list[Problem_]]:
-    """Check the joint actions and executability of a structurally valid case and build its canonical play."""
-    problems = _check_pairs(case)
+def check_joint_actions(
+    roles: Sequence[str], solution: Mapping[str, Sequence[Any]]
+) -> tuple[list[tuple[str, int]] | None, list[Problem_]]:
+    """Passes and receives in pairs, and an interleaving that finishes every list: (the order, problems)."""
+    problems = _check_pairs(solution)
     if problems:
         return None, problems
-    order, (stuck_idx, stuck_ball) = _find_order(case)
+    order, (stuck_idx, stuck_ball) = _find_order(roles, solution)
     if order is None:
-        for k, role in enumerate(case.roles):
+        for k, role in enumerate(roles):
             i = stuck_idx[k]
-            actions = case.solution[role]
+            actions = solution[role]
             if i < len(actions):
                 a = actions[i]
                 problems.append(
@@ -295,6 +321,15 @@ def plan(
                      f"'{describe_action(a)}' can never happen: {_ball_words(stuck_ball)} and no other "
                      "robot can act (joint actions out of order)")
                 )
+    return order, problems
+
+
+def plan(
+    case: Case, geometry: FieldGeometry, limits: PlayLimits, lanes: RetrievalConfig
+) -> tuple[Play | None, list[Problem_]]:
+    """Check the joint actions and executability of a structurally valid case and build its canonical play."""
+    order, problems = check_joint_actions(case.roles, case.solution)
+    if order is None:
         return None, problems
 
     pos = {r: (p.x, p.y) for r, p in case.problem.teammates.items()}
@@ -302,6 +337,7 @@ def plan(
     ball_pos: XY = (case.problem.ball.x, case.problem.ball.y)
     ball: tuple = _REST
     done = {r: 0 for r in case.roles}
+    waited_holding = {r: 0.0 for r in case.roles}  # seconds of waiting since the robot took the ball
     steps: list[Step] = []
     lanes_out: list[Lane] = []
     hl = geometry.half_length
@@ -330,8 +366,17 @@ def plan(
                 heading[role] = theta if theta is not None else _heading_to(pos[role], ball_pos, heading[role])
             case GetBall():
                 pos[role] = ball_pos
-            case Wait(seconds=s) if holding and s is not None and s > 2.0:
-                problems.append((path, f"{role} would hold the ball {s:g} s; the holding limit is 3 s"))
+                waited_holding[role] = 0.0
+            case Wait(seconds=s) if holding and s is not None:
+                waited_holding[role] += s
+                if waited_holding[role] > limits.hold_wait_max:
+                    before = waited_holding[role] - s
+                    also = f" (after {before:g} s of waiting before it)" if before else ""
+                    problems.append(
+                        (path, f"{role} holds the ball through this wait of {s:g} s{also}; a robot holding the ball "
+                         f"may wait at most {limits.hold_wait_max:g} s in all ([plays] hold_wait_max), so that it "
+                         "plays the ball within the rules' holding limit ([grab] hold_limit)")
+                    )
             case Kick(type=t):
                 dist = limits.kick_forward_distance if t == "forward" else limits.kick_side_distance
                 degrees = wrap_degrees(heading[role] + {"forward": 0.0, "left": 90.0, "right": -90.0}[t])
@@ -356,7 +401,7 @@ def plan(
                 ball_from, ball_to = ball_pos, target
                 lanes_out.append(Lane("pass", role, i, start, target, end_fixed=False))
             case Receive():
-                pass
+                waited_holding[role] = 0.0
             case Shoot(target=t):
                 target = (hl, {"center": 0.0, "left": limits.shot_post_offset, "right": -limits.shot_post_offset}[t])
                 length = _dist(start, target)
