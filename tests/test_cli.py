@@ -39,7 +39,7 @@ def test_validate_reports_every_error_and_exits_1(capsys, write):
     assert code == 1 and out == ""
     lines = err.splitlines()
     assert lines[0] == "invalid case library: 2 error(s) in 1 file(s)"
-    assert lines[1] == f"{bad}:10:12: [0].scope.ball.tau_x: Input should be greater than 0"
+    assert lines[1] == f"{bad}:10:12: [0].scope.ball.tau_x: must be more than 0 mm, got 0"
     assert lines[2] == f"{bad}:14:16: [0].solution.tm1[1].pass.to: 'tm7' is not a role; roles are tm1, tm2, tm3, tm4"
 
 

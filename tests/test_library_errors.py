@@ -37,13 +37,15 @@ def test_good_case_loads(write):
     [
         # structure (pydantic)
         ("  description: Pass forward and shoot.\n", "", 1, 3, "[0].description", "required field is missing"),
-        ("{x: 0, y: 300}", "{x: zero, y: 300}", 5, 12, "[0].problem.ball.x", "valid number"),
-        ("tau_x: 500", "tau_x: 0", 10, 12, "[0].scope.ball.tau_x", "greater than 0"),
+        ("{x: 0, y: 300}", "{x: zero, y: 300}", 5, 12, "[0].problem.ball.x",
+         "expected a number in mm, got the text 'zero'"),
+        ("tau_x: 500", "tau_x: 0", 10, 12, "[0].scope.ball.tau_x", "must be more than 0 mm, got 0"),
         ("theta: 180}", "theta: 180, speed: 3}", 8, 41, "[0].problem.teammates.tm2.speed", "unknown field 'speed'"),
         ("      - get_ball\n", "      - grab_ball\n", 13, 9, "[0].solution.tm1[0]", "unknown action 'grab_ball'"),
         ("pass: {to: tm2}", "pass: {to: striker}", 14, 16, "[0].solution.tm1[1].pass.to",
          "'striker' is not a role"),
-        ("shoot: {target: left}", "shoot: {target: top}", 18, 17, "[0].solution.tm2[2].shoot.target", "'center'"),
+        ("shoot: {target: left}", "shoot: {target: top}", 18, 17, "[0].solution.tm2[2].shoot.target",
+         "'top' is not a shot target; write one of: center, left, right"),
         ("- id: demo-pass", "- id: demo~pass", 1, 3, "[0].id", "not a valid case id"),
         # semantics
         ("{x: 0, y: 300}", "{x: 0, y: 2000}", 5, 5, "[0].problem.ball", "outside the field"),
@@ -114,8 +116,9 @@ def test_wait_needs_exactly_one_condition(write):
 
 def test_opponent_scope_count_and_own_lane(write):
     text = replace("    teammates:\n", "    opponents:\n      - {x: 500, y: 600}\n    teammates:\n")
-    err = only(errors_of(write(text)))
-    assert err.path == "[0].scope.opponents" and "1 opponents" in err.message
+    scope, lane = errors_of(write(text))  # the scopes do not keep the lanes from being checked
+    assert scope.path == "[0].scope.opponents" and "0 opponent scopes for 1 opponent in" in scope.message
+    assert lane.path == "[0].solution.tm1[1].pass" and "blocked by this case's own opponent 0" in lane.message
     text = text.replace("    ball: {tau_x: 500, tau_y: 400}\n",
                         "    ball: {tau_x: 500, tau_y: 400}\n    opponents:\n      - {tau_x: 300, tau_y: 300}\n")
     err = only(errors_of(write(text)))
@@ -173,7 +176,7 @@ def test_a_bad_file_means_no_library_at_all(write):
 
 @pytest.mark.parametrize(
     ("text", "message"),
-    [("", "got an empty file"), ("42\n", "got int"), ("- 1\n", "[0]")],
+    [("", "got an empty file"), ("42\n", "got the number 42"), ("- 1\n", "[0]: a case is a mapping with id")],
 )
 def test_not_a_case_file(write, text, message):
     errors = errors_of(write(text))
@@ -185,9 +188,11 @@ def test_hostile_yaml_is_refused_quickly(write):
     laughs = "a: &a [x, x, x, x, x, x, x, x, x]\n" + "".join(
         f"{c}: &{c} [{', '.join(['*' + p] * 9)}]\n" for p, c in itertools.pairwise(levels))
     err = only(errors_of(write(laughs)))
-    assert err.path == "(yaml)" and "aliases" in err.message
+    assert (err.line, err.column, err.path) == (6, 12, "(file)")
+    assert err.message.startswith("too many values: the alias *e stands for 66,430 values and brings the file to "
+                                  "more than 200,000, the limit ([library] max_values in field.toml")
     err = only(errors_of(write("[" * 5000 + "]" * 5000)))
-    assert err.path == "(yaml)" and "nested too deeply" in err.message
+    assert err.path == "(yaml)" and "nested more than 32 levels deep" in err.message
     err = only(errors_of(write("&a [*a]\n")))
     assert err.path == "(yaml)"
 

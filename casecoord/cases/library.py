@@ -191,10 +191,6 @@ class _Loaded(NamedTuple):
     id: str
 
 
-def _limit_hint(key: str) -> str:
-    return f"[library] {key} in field.toml; split the file, or raise the limit"
-
-
 def _read_text(path: Path, limits: LibraryLimits) -> tuple[str | None, CaseError | None]:
     """The file's text, refused by its size before it is read (at most ``max_file_bytes`` are ever read)."""
     name = str(path)
@@ -203,8 +199,8 @@ def _read_text(path: Path, limits: LibraryLimits) -> tuple[str | None, CaseError
     def too_big(size: str) -> CaseError:
         return CaseError(
             name, 1, 1, "(file)",
-            f"the file has {size} bytes, more than the limit of {limit:,} bytes for a case file "
-            f"({_limit_hint('max_file_bytes')})",
+            f"the file has {size} bytes, more than the limit of {limit:,} bytes for a case file ([library] "
+            "max_file_bytes in field.toml): split it into several files, or raise the limit",
         )
 
     try:
@@ -240,7 +236,10 @@ def _read_file(
     try:
         data, marks, yaml_problems = load_yaml(text, limits.max_values)
     except YamlLimitError as exc:
-        message = f"{exc.message} ({_limit_hint('max_values')})"
+        message = (
+            f"{exc.message}, the limit ([library] max_values in field.toml, aliases counted as what they stand "
+            f"for): {'write the values out' if exc.alias else 'split the file'}, or raise the limit"
+        )
         return [], [CaseError(name, exc.mark.line, exc.mark.column, "(file)", message)]
     except YamlSyntaxError as exc:
         return [], [CaseError(name, exc.mark.line, exc.mark.column, "(yaml)", exc.message)]

@@ -23,6 +23,8 @@ _ROLES = "tm1, tm2, tm3, tm4"
 
 # the example to show for a value of the wrong shape: by (model, field, container steps below the field)
 _EXAMPLES: dict[tuple[type[BaseModel], str, int], str] = {
+    (Case, "id", 0): "id: mid-centre-give-and-go",
+    (Case, "description", 0): "description: Pass forward and shoot.",
     (Case, "roles", 0): "roles: [tm1, tm2]",
     (Case, "tags", 0): "tags: [pass, shot]",
     (Case, "problem", 0): "problem: {ball: {x: 0, y: 300}, teammates: {tm1: {x: -200, y: 300, theta: 0}}}",
@@ -252,7 +254,7 @@ def explain(err: Any) -> tuple[tuple[Any, ...], str]:
             what = f" ({where.info.description})" if where.info is not None and where.info.description else ""
             return loc, f"{where.action} needs '{name}'{what}: write {ACTION_EXAMPLES[where.action]}"
         what = f": {where.info.description}" if where.info is not None and where.info.description else ""
-        return loc, f"required field is missing{what}"
+        return loc, _with_example(f"required field is missing{what}", where)
 
     if kind == "extra_forbidden":
         name = loc[-1] if loc else "?"
@@ -324,8 +326,9 @@ def explain(err: Any) -> tuple[tuple[Any, ...], str]:
 
 
 def _close_role(value: Any) -> str:
-    close = difflib.get_close_matches(str(value).lower(), _ROLES.split(", "), n=1, cutoff=0.6)
-    return f" (did you mean {close[0]}?)" if close and close[0] != value else ""
+    """'TM2', 'tm 2', 'Tm_2' -> did you mean tm2? (no guess for a number out of range, as tm7)."""
+    plain = re.sub(r"[\s_\-]", "", str(value)).lower()
+    return f" (did you mean {plain}?)" if plain in _ROLES.split(", ") and plain != value else ""
 
 
 def _shape_message(kind: str, value: Any, where: _Where) -> str:

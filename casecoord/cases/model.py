@@ -278,7 +278,7 @@ class Case(_Model):
     )
     roles: list[Role] = Field(min_length=1, max_length=4, description="tm1..tmN in this order, N = 1..4")
     problem: Problem = Field(description="the situation: ball, teammates and opponents")
-    scope: Scope = Field(description="how far the ball (and each opponent) may be from the case's and still match")
+    scope: Scope = Field(description="the ellipses around the case's ball and opponents inside which it applies")
     solution: dict[Role, ActionList] = Field(description="one action list per role")
     tags: list[Annotated[str, StringConstraints(min_length=1)]] = Field(
         default_factory=list, description="words to find the case by, e.g. [pass, shot]"

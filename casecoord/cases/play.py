@@ -215,6 +215,16 @@ def check_structure(parts: CaseParts, geometry: FieldGeometry) -> tuple[list[Pro
             for role in roles:
                 if role not in mapping:
                     problems.append((where, f"missing role {role}"))
+    # the problems so far keep the joint actions from being checked; those below do not
+    solution = parts.solution
+    plannable = (
+        not problems
+        and roles is not None
+        and solution is not None
+        and "solution" in parts.complete
+        and set(solution) == set(roles)
+        and not any(None in actions for actions in solution.values())
+    )
     scopes, opponents = parts.scope_opponents, parts.opponents
     if scopes is not None and opponents is not None and len(scopes) != len(opponents):
         problems.append(
@@ -250,19 +260,14 @@ def check_structure(parts: CaseParts, geometry: FieldGeometry) -> tuple[list[Pro
                     inside((*path, "to"), x, y, "dribble target")
                 case Pass(to=other) | Receive(from_=other):
                     field = "to" if isinstance(a, Pass) else "from"
+                    wrong = None
                     if other == role:
-                        problems.append(((*path, field), f"{role} cannot {a.kind} to/from itself"))
+                        wrong = f"{role} cannot {a.kind} to/from itself"
                     elif roles is not None and other not in roles:
-                        problems.append(((*path, field), f"role {other} does not exist in this case"))
-    solution = parts.solution
-    plannable = (
-        not problems
-        and roles is not None
-        and solution is not None
-        and "solution" in parts.complete
-        and set(solution) == set(roles)
-        and not any(None in actions for actions in solution.values())
-    )
+                        wrong = f"role {other} does not exist in this case"
+                    if wrong:
+                        problems.append(((*path, field), wrong))
+                        plannable = False
     for path, x, y, what in points:
         if not geometry.inside(x, y):
             problems.append(
@@ -395,7 +400,7 @@ def plan(
                 if not limits.pass_min <= length <= limits.pass_max:
                     problems.append(
                         (path, f"pass to {to} is {length:.0f} mm long; an AIBO pass kick covers "
-                         f"{limits.pass_min:g}..{limits.pass_max:g} mm")
+                         f"{limits.pass_min:g}..{limits.pass_max:g} mm ([plays] pass_min, pass_max)")
                     )
                 heading[role] = _heading_to(start, target, heading[role])
                 ball_from, ball_to = ball_pos, target
@@ -408,7 +413,7 @@ def plan(
                 if length > limits.shot_max:
                     problems.append(
                         (path, f"shot from ({start[0]:g}, {start[1]:g}) is {length:.0f} mm from the goal; "
-                         f"the longest shot is {limits.shot_max:g} mm")
+                         f"the longest shot is {limits.shot_max:g} mm ([plays] shot_max)")
                     )
                 heading[role] = _heading_to(start, target, heading[role])
                 ball_from, ball_to = ball_pos, target
@@ -417,7 +422,8 @@ def plan(
                 length = _dist(start, to)
                 if length > limits.dribble_max:
                     problems.append(
-                        (path, f"dribble of {length:.0f} mm; the longest dribble is {limits.dribble_max:g} mm")
+                        (path, f"dribble of {length:.0f} mm; the longest dribble is {limits.dribble_max:g} mm "
+                         "([plays] dribble_max)")
                     )
                 heading[role] = _heading_to(start, to, heading[role])
                 pos[role] = to

@@ -5,7 +5,7 @@ from __future__ import annotations
 import copy
 from typing import Any
 
-from casecoord.cases.model import ACTION_MODELS, CaseFile
+from casecoord.cases.model import ACTION_MODELS, BARE_ACTIONS, CaseFile
 
 
 def _tidy(node: Any) -> None:
@@ -35,7 +35,7 @@ def file_schema() -> dict[str, Any]:
             params["required"] = required
         if name == "wait":
             params["oneOf"] = [{"required": ["seconds"]}, {"required": ["until"]}]
-        if not props:
+        if name in BARE_ACTIONS:  # every parameter has a default: 'kick:' (null) and the bare word 'kick' too
             params = {"anyOf": [{"type": "null"}, params]}
         as_mapping = {
             "type": "object",
@@ -44,10 +44,10 @@ def file_schema() -> dict[str, Any]:
             "additionalProperties": False,
         }
         entry: dict[str, Any] = {"title": title, "description": (model.__doc__ or "").strip()}
-        entry["anyOf"] = [as_mapping, {"const": name}] if not props else [as_mapping]
+        entry["anyOf"] = [as_mapping, {"const": name}] if name in BARE_ACTIONS else [as_mapping]
         defs[title] = entry
     _tidy(schema)
     schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"
     schema["title"] = "casecoord case file"
-    schema["description"] = "One case or a list of cases (see README: case file format)."
+    schema["description"] = "One case or a list of cases (see docs/case-format.md)."
     return schema

@@ -57,8 +57,11 @@ class YamlLimitError(YamlSyntaxError):
     """More values than the limit, aliases counted as what they stand for; ``alias`` names the one that crossed it."""
 
     def __init__(self, mark: Mark, limit: int, alias: str | None = None, alias_values: int = 0) -> None:
-        how = f"the alias *{alias}, which stands for {alias_values:,} values, brings" if alias else "it holds"
-        super().__init__(mark, f"too many values: at {_where(mark)} {how} the file to more than {limit:,} values")
+        if alias:
+            what = f"the alias *{alias} stands for {alias_values:,} values and brings the file to more than {limit:,}"
+        else:
+            what = f"the file holds more than {limit:,} values"
+        super().__init__(mark, f"too many values: {what}")
         self.limit = limit
         self.alias = alias
         self.alias_values = alias_values
