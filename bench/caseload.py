@@ -1,17 +1,20 @@
 """Case files that are too big: how fast and in how much memory `casecoord cases validate` refuses them.
 
 Writes, in a temporary directory, case files of valid cases (the shipped library repeated under new ids) of
-the sizes asked for, an alias bomb ("billion laughs", 1 KB that expands to 10^9 values) and the largest file of
-valid cases that the default limits accept, then runs `casecoord cases validate FILE` on each in its own
-process and prints the wall time, the peak RSS of that process and the first line of its report.
+the sizes asked for, an alias bomb ("billion laughs": 400 bytes that stand for 10^9 values) and the largest file
+of valid cases that the default limits accept, then loads each, as `casecoord cases validate FILE` does, in its own
+process and prints the seconds of load_library, the wall time and peak RSS of that process (and its RSS after
+the imports, before loading) and the first error of the report.
 
-    .venv/bin/python bench/caseload.py                 # 5 MB and 50 MB files, the bomb, the largest accepted
+    .venv/bin/python bench/caseload.py                 # 5 MB and 50 MB files, the bomb, the largest accepted,
+                                                       # and cases/single.yaml for comparison
     .venv/bin/python bench/caseload.py --sizes 5 --timeout 120 --json out/caseload.json
 """
 
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import os
 import re
@@ -19,51 +22,68 @@ import subprocess
 import sys
 import tempfile
 import time
+import tomllib
 from pathlib import Path
 from typing import Any
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
+# the children run the command line; this process stays small (no casecoord, files written piece by piece),
+# since Linux counts the parent's resident set at the fork in a child's peak RSS
+CHILD = """
+import json, resource, sys, time
+from casecoord.cases import LibraryError, load_library
+from casecoord.config import load_field_config
+config = load_field_config()
+imported = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+start = time.perf_counter()
+try:
+    report = repr(load_library(sys.argv[1:], config))
+except LibraryError as exc:
+    report = str(exc.errors[0])
+seconds = time.perf_counter() - start
+print(json.dumps({"load_seconds": seconds, "imported_rss_kb": imported, "report": report}))
+"""
 
-from casecoord.config import LibraryLimits  # noqa: E402
 
-CLI = [sys.executable, "-c", "import sys; from lab.cli import main; sys.exit(main())"]
+def shipped_text() -> str:
+    return "\n".join(p.read_text() for p in sorted((ROOT / "cases").glob("*.yaml")))
 
 
-def valid_cases(size: int) -> str:
-    """At least ``size`` bytes of valid cases: the shipped library again and again, ids made unique."""
-    texts = [p.read_text() for p in sorted((ROOT / "cases").glob("*.yaml"))]
-    chunk = "\n".join(texts)
-    parts: list[str] = []
+def write_valid_cases(path: Path, size: int, within: bool = False) -> None:
+    """At least ``size`` bytes of valid cases (``within``: as many as fit in ``size``): the shipped library again
+    and again, ids made unique."""
+    chunk = shipped_text()
     total, copy = 0, 0
-    while total < size:
-        part = re.sub(r"^- id: (\S+)", lambda m, k=copy: f"- id: k{k}-{m.group(1)[:32]}", chunk, flags=re.M)
-        parts.append(part)
-        total += len(part)
-        copy += 1
-    return "\n".join(parts)
+    with path.open("w") as fh:
+        while total < size:
+            part = re.sub(r"^- id: (\S+)", lambda m, k=copy: f"- id: k{k}-{m.group(1)[:32]}", chunk, flags=re.M)
+            if within and total + len(part) + 1 > size:
+                break
+            total += fh.write(part + "\n")
+            copy += 1
 
 
-def largest_accepted(limits: LibraryLimits) -> str:
-    """Copies of the shipped library under the byte limit, as many as fit."""
-    one = valid_cases(1)
-    copies = max(1, limits.max_file_bytes // (len(one) + 1) - 1)
-    return valid_cases(copies * (len(one) + 1) - len(one))
+def max_file_bytes() -> int:
+    """The shipped limit (config/field.toml equals the built-in defaults)."""
+    with (ROOT / "config" / "field.toml").open("rb") as fh:
+        return tomllib.load(fh)["library"]["max_file_bytes"]
 
 
 def alias_bomb() -> str:
     levels = "abcdefghi"
     text = "a: &a [x, x, x, x, x, x, x, x, x, x]\n"
-    for prev, cur in zip(levels, levels[1:], strict=False):
+    for prev, cur in itertools.pairwise(levels):
         text += f"{cur}: &{cur} [{', '.join(['*' + prev] * 10)}]\n"
     return text
 
 
 def measure(path: Path, timeout: float) -> dict[str, Any]:
-    """Run validate on ``path`` in a child process: exit code, wall seconds, peak RSS (MB), first report line."""
+    """Load ``path`` as `casecoord cases validate` does, in a child process: its exit, wall time and peak RSS,
+    and the seconds of load_library alone (the child's imports take most of its time)."""
     start = time.perf_counter()
-    with open(os.devnull, "wb") as devnull, tempfile.TemporaryFile() as err:
-        proc = subprocess.Popen([*CLI, "cases", "validate", str(path)], cwd=ROOT, stdout=devnull, stderr=err)
+    with tempfile.TemporaryFile() as out:
+        proc = subprocess.Popen([sys.executable, "-c", CHILD, str(path)], cwd=ROOT, stdout=out,
+                                stderr=subprocess.DEVNULL)
         deadline = start + timeout
         while True:
             pid, status, usage = os.wait4(proc.pid, os.WNOHANG)
@@ -75,17 +95,18 @@ def measure(path: Path, timeout: float) -> dict[str, Any]:
                 break
             time.sleep(0.01)
         seconds = time.perf_counter() - start
-        err.seek(0)
-        lines = err.read().decode(errors="replace").splitlines()
-    code = os.waitstatus_to_exitcode(status)
+        out.seek(0)
+        text = out.read().decode(errors="replace").strip()
+    child = json.loads(text.splitlines()[-1]) if text else {}
     return {
         "file": path.name,
         "bytes": path.stat().st_size,
-        "exit": code,
-        "seconds": round(seconds, 2),
+        "exit": os.waitstatus_to_exitcode(status),
+        "process_seconds": round(seconds, 2),
+        "load_seconds": round(child.get("load_seconds", float("nan")), 3),
         "peak_rss_mb": round(usage.ru_maxrss / 1024, 1),
-        "timed_out": code < 0,
-        "report": lines[1] if len(lines) > 1 else (lines[0] if lines else ""),
+        "rss_after_imports_mb": round(child.get("imported_rss_kb", 0) / 1024, 1),
+        "report": child.get("report", "(killed at the timeout)"),
     }
 
 
@@ -101,23 +122,22 @@ def main() -> int:
         files = []
         for mb in args.sizes:
             path = Path(tmp) / f"valid-{mb:g}MB.yaml"
-            path.write_text(valid_cases(int(mb * 1_000_000)))
+            write_valid_cases(path, int(mb * 1_000_000))
             files.append(path)
         bomb = Path(tmp) / "alias-bomb.yaml"
         bomb.write_text(alias_bomb())
         files.append(bomb)
         largest = Path(tmp) / "largest-accepted.yaml"
-        largest.write_text(largest_accepted(LibraryLimits()))
+        write_valid_cases(largest, max_file_bytes(), within=True)
         files.append(largest)
-        # the interpreter and imports alone, for comparison
-        empty = Path(tmp) / "empty-run.yaml"
-        empty.write_text(valid_cases(1).split("\n- id:")[0])
-        files.append(empty)
+        # a small valid file, for comparison: the interpreter, the imports and 7 cases
+        files.append(ROOT / "cases" / "single.yaml")
         for path in files:
             row = measure(path, args.timeout)
             rows.append(row)
-            print(f"{row['file']:<24} {row['bytes']:>11,} B  exit {row['exit']:>2}  {row['seconds']:>7.2f} s  "
-                  f"{row['peak_rss_mb']:>7.1f} MB  {row['report'][:110]}", flush=True)
+            print(f"{row['file']:<22} {row['bytes']:>11,} B  load {row['load_seconds']:>7.3f} s  process "
+                  f"{row['process_seconds']:>6.2f} s  peak RSS {row['peak_rss_mb']:>6.1f} MB (after imports "
+                  f"{row['rss_after_imports_mb']:.1f})  {row['report'].split(': ', 1)[-1][:90]}", flush=True)
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
         Path(args.json).write_text(json.dumps(rows, indent=2))

@@ -30,6 +30,7 @@ _SEQ = "tag:yaml.org,2002:seq"
 _MERGE = "tag:yaml.org,2002:merge"
 
 MAX_VALUES = 200_000  # the default of [library] max_values (casecoord.config.LibraryLimits)
+_SCALAR_CACHE = 4096
 MAX_DEPTH = 32  # a case is 7 levels deep (solution.tm1[0].dribble.to[0] in a list of cases)
 
 
@@ -87,6 +88,7 @@ class _Builder:
         self.max_values = max_values
         self.values = 0
         self.anchors: dict[str, tuple[Any, int]] = {}  # anchor -> (value, values it holds)
+        self.scalars: dict[tuple[Any, ...], Any] = {}  # (tag, text, implicit) -> value; scalars are immutable
 
     def _spend(self, count: int, mark: Mark, alias: str | None = None) -> None:
         self.values += count
@@ -130,6 +132,15 @@ class _Builder:
         return data
 
     def _scalar(self, event: ScalarEvent, mark: Mark) -> Any:
+        key = (event.tag, event.value, event.implicit)
+        if key in self.scalars:  # case files repeat their scalars (0, tm1, get_ball...): resolve each once
+            return self.scalars[key]
+        if len(self.scalars) >= _SCALAR_CACHE:
+            self.scalars.clear()
+        self.scalars[key] = value = self._construct(event, mark)
+        return value
+
+    def _construct(self, event: ScalarEvent, mark: Mark) -> Any:
         tag = self._resolve(ScalarNode, event.value, event)
         node = ScalarNode(tag, event.value, event.start_mark, event.end_mark, event.style)
         constructors = self.loader.yaml_constructors
