@@ -1,10 +1,11 @@
 """Case files that are too big: how fast and in how much memory `casecoord cases validate` refuses them.
 
 Writes, in a temporary directory, case files of valid cases (the shipped library repeated under new ids) of
-the sizes asked for, an alias bomb ("billion laughs": 400 bytes that stand for 10^9 values) and the largest file
-of valid cases that the default limits accept, then loads each, as `casecoord cases validate FILE` does, in its own
-process and prints the seconds of load_library, the wall time and peak RSS of that process (and its RSS after
-the imports, before loading) and the first error of the report.
+the sizes asked for, 800 KB of 266,666 values (under the byte limit, over the value limit), an alias bomb
+("billion laughs": 400 bytes that stand for 10^9 values) and the largest file of valid cases that the default
+limits accept, then loads each, as `casecoord cases validate FILE` does, in its own process and prints the
+seconds of load_library (wall and CPU), the wall time and peak RSS of that process (and its RSS after the
+imports, before loading) and the first error of the report.
 
     .venv/bin/python bench/caseload.py                 # 5 MB and 50 MB files, the bomb, the largest accepted,
                                                        # and cases/single.yaml for comparison
@@ -35,13 +36,13 @@ from casecoord.cases import LibraryError, load_library
 from casecoord.config import load_field_config
 config = load_field_config()
 imported = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-start = time.perf_counter()
+start, cpu = time.perf_counter(), time.process_time()
 try:
     report = repr(load_library(sys.argv[1:], config))
 except LibraryError as exc:
     report = str(exc.errors[0])
-seconds = time.perf_counter() - start
-print(json.dumps({"load_seconds": seconds, "imported_rss_kb": imported, "report": report}))
+seconds, cpu = time.perf_counter() - start, time.process_time() - cpu
+print(json.dumps({"load_seconds": seconds, "load_cpu_seconds": cpu, "imported_rss_kb": imported, "report": report}))
 """
 
 
@@ -104,6 +105,7 @@ def measure(path: Path, timeout: float) -> dict[str, Any]:
         "exit": os.waitstatus_to_exitcode(status),
         "process_seconds": round(seconds, 2),
         "load_seconds": round(child.get("load_seconds", float("nan")), 3),
+        "load_cpu_seconds": round(child.get("load_cpu_seconds", float("nan")), 3),
         "peak_rss_mb": round(usage.ru_maxrss / 1024, 1),
         "rss_after_imports_mb": round(child.get("imported_rss_kb", 0) / 1024, 1),
         "report": child.get("report", "(killed at the timeout)"),
@@ -124,6 +126,9 @@ def main() -> int:
             path = Path(tmp) / f"valid-{mb:g}MB.yaml"
             write_valid_cases(path, int(mb * 1_000_000))
             files.append(path)
+        dense = Path(tmp) / "values-800KB.yaml"  # under the byte limit, twice the value limit
+        dense.write_text("[" + ", ".join(["0"] * 266_666) + "]\n")
+        files.append(dense)
         bomb = Path(tmp) / "alias-bomb.yaml"
         bomb.write_text(alias_bomb())
         files.append(bomb)
@@ -135,7 +140,8 @@ def main() -> int:
         for path in files:
             row = measure(path, args.timeout)
             rows.append(row)
-            print(f"{row['file']:<22} {row['bytes']:>11,} B  load {row['load_seconds']:>7.3f} s  process "
+            print(f"{row['file']:<22} {row['bytes']:>11,} B  load {row['load_seconds']:>6.3f} s (CPU "
+                  f"{row['load_cpu_seconds']:.3f})  process "
                   f"{row['process_seconds']:>6.2f} s  peak RSS {row['peak_rss_mb']:>6.1f} MB (after imports "
                   f"{row['rss_after_imports_mb']:.1f})  {row['report'].split(': ', 1)[-1][:90]}", flush=True)
     if args.json:

@@ -221,7 +221,7 @@ MESSAGES = [
      "expected a number in mm, got the text '500mm' (write the number without its unit)"),
     ("tau_x: 500", "tau_x: -1", "[0].scope.ball.tau_x", "must be more than 0 mm, got -1"),
     ("    tm2:\n      - go_to", "    striker:\n      - go_to", "[0].solution.striker",
-     "'striker' is not a role; the roles are tm1, tm2, tm3, tm4"),
+     "'striker' is not a role; roles are tm1, tm2, tm3, tm4"),
     ("    tm1:\n      - get_ball\n      - pass: {to: tm2}\n", "    tm1: []\n", "[0].solution.tm1",
      "every role needs at least one action; this role has none"),
     ("ball: {x: 0, y: 300}", "ball: [0, 300]", "[0].problem.ball", "write it as a mapping: {x: 0, y: 300}"),

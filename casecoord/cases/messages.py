@@ -70,6 +70,7 @@ class _Where:
         self.below = 0  # container steps (list items, mapping values) since the field
         self.action: str | None = None  # the action whose parameter this is
         self.known = True
+        self.type: Any = None
         tp: Any = Case
         for part in loc:
             tp = _plain(tp)
@@ -101,7 +102,7 @@ class _Where:
     @property
     def model(self) -> type[BaseModel] | None:
         """The model of the mapping at this location, if it is one."""
-        tp = _plain(getattr(self, "type", None))
+        tp = _plain(self.type)
         return tp if isinstance(tp, type) and issubclass(tp, BaseModel) else None
 
 
@@ -240,8 +241,8 @@ def explain(err: Any) -> tuple[tuple[Any, ...], str]:
         loc = loc[:-1]
         key = loc[-1] if loc else value
         if kind == "string_type":
-            return loc, f"{shown(key)} is not a role; the roles are {_ROLES}"
-        return loc, f"{key!r} is not a role; the roles are {_ROLES}" + _close_role(key)
+            return loc, f"{shown(key)} is not a role; roles are {_ROLES}"
+        return loc, f"{key!r} is not a role; roles are {_ROLES}" + _close_role(key)
 
     where = _Where(loc)
     # a missing item of a fixed-length tuple, e.g. dribble: {to: [1200]}: about the tuple as written
