@@ -43,6 +43,7 @@ except LibraryError as exc:
     report = str(exc.errors[0])
 seconds, cpu = time.perf_counter() - start, time.process_time() - cpu
 print(json.dumps({"load_seconds": seconds, "load_cpu_seconds": cpu, "imported_rss_kb": imported, "report": report}))
+sys.exit(0 if report.startswith("Library(") else 1)
 """
 
 
@@ -65,9 +66,9 @@ def write_valid_cases(path: Path, size: int, within: bool = False) -> None:
 
 
 def max_file_bytes() -> int:
-    """The shipped limit (config/field.toml equals the built-in defaults)."""
+    """The shipped limit (config/field.toml equals the built-in defaults); 1 MiB for a tree from before it."""
     with (ROOT / "config" / "field.toml").open("rb") as fh:
-        return tomllib.load(fh)["library"]["max_file_bytes"]
+        return tomllib.load(fh).get("library", {}).get("max_file_bytes", 1_048_576)
 
 
 def alias_bomb() -> str:

@@ -3,6 +3,7 @@ limits before parsing, and the schema in step with the loader."""
 
 import json
 import textwrap
+from pathlib import Path
 
 import jsonschema
 import pytest
@@ -14,64 +15,8 @@ from casecoord.config import FieldConfig, LibraryLimits, PlayLimits
 
 from .conftest import GOOD_CASE
 
-MULTI = """\
-- id: attack-left-wing-overlap-and-cut-back-to-the-far-post
-  roles: [tm1, tm2]
-  problem:
-    ball: {x: 1500, y: 1900}
-    teammates:
-      tm1: {x: 1300, y: 1700, theta: 0}
-      tm2: {x: 2200, y: 300, theta: 180}
-  scope:
-    ball: {tau_x: 500, tau_y: 400}
-  solution:
-    tm1:
-      - get_ball
-      - pass: {to: tm3}
-    tm2:
-      - receive: {from: tm1}
-      - shoot: {target: center}
-
-- id: mid-carry-and-clear
-  description: Carry the ball forward, then clear it.
-  tags: carry
-  roles: [tm1, tm2, tm3, tm4, tm5]
-  problem:
-    ball: {x: 0, y: -600}
-    teammates:
-      tm1: {x: -200, y: -600, theta: 180}
-      tm2: {x: 800, y: 0, theta: 400}
-  scope:
-    ball: {tau_x: 600, tau_y: 500}
-  solution:
-    tm1:
-      - get_ball
-      - dribble: {to: {x: 600, y: -600}}
-      - kick: {type: forward}
-    tm2:
-      - go_to: {x: 3000, y: 0}
-      - receive: {from: tm1}
-
-- id: def-hold-and-long-pass
-  description: Hold the ball until the winger is free, then play it long.
-  roles: [tm1, tm2]
-  problem:
-    ball: {x: -1800, y: 0}
-    teammates:
-      tm1: {x: -2000, y: 0, theta: 0}
-      tm2: {x: 1000, y: -1600, theta: 180}
-  scop:
-    ball: {tau_x: 600, tau_y: 500}
-  solution:
-    tm1:
-      - get_ball
-      - wait: {seconds: 1.5}
-      - wait: {seconds: 1}
-      - pass: {to: tm2}
-    tm2:
-      - receive: {from: tm1}
-      - kick: {type: forward}
-"""
+ROOT = Path(__file__).resolve().parent.parent
+EXAMPLE = ROOT / "docs" / "examples" / "mistakes.yaml"  # three cases with a coach's mistakes
 
 
 def errors_of(path, config=None):
@@ -84,24 +29,24 @@ def located(errors):
     return [(e.line, e.column, e.path, e.message) for e in errors]
 
 
-def test_every_problem_of_every_case_in_one_run(write):
+def test_every_problem_of_every_case_in_one_run():
     """Type errors (a missing field, a long id, a bad value) do not keep a case's other checks from running."""
-    got = located(errors_of(write(MULTI)))
+    got = located(errors_of(EXAMPLE))
     assert [g[:3] for g in got] == [
-        (1, 3, "[0].id"),
-        (1, 3, "[0].description"),
-        (4, 5, "[0].problem.ball"),
-        (13, 16, "[0].solution.tm1[1].pass.to"),
-        (20, 3, "[1].tags"),
-        (21, 3, "[1].roles"),
-        (26, 27, "[1].problem.teammates.tm2.theta"),
-        (32, 19, "[1].solution.tm1[1].dribble.to"),
-        (35, 9, "[1].solution.tm2[0].go_to"),
-        (38, 3, "[2].scope"),
-        (46, 3, "[2].scop"),
-        (52, 9, "[2].solution.tm1[2].wait"),
-        (53, 9, "[2].solution.tm1[3].pass"),
-        (56, 9, "[2].solution.tm2[1].kick"),
+        (4, 3, "[0].id"),
+        (4, 3, "[0].description"),
+        (7, 5, "[0].problem.ball"),
+        (16, 16, "[0].solution.tm1[1].pass.to"),
+        (23, 3, "[1].tags"),
+        (24, 3, "[1].roles"),
+        (29, 27, "[1].problem.teammates.tm2.theta"),
+        (35, 19, "[1].solution.tm1[1].dribble.to"),
+        (38, 9, "[1].solution.tm2[0].go_to"),
+        (41, 3, "[2].scope"),
+        (49, 3, "[2].scop"),
+        (55, 9, "[2].solution.tm1[2].wait"),
+        (56, 9, "[2].solution.tm1[3].pass"),
+        (59, 9, "[2].solution.tm2[1].kick"),
     ], "\n".join(map(str, got))
     messages = [g[3] for g in got]
     assert messages[0] == "an id has at most 40 characters, this one has 53"
@@ -150,7 +95,7 @@ def test_roles_that_are_not_valid_are_taken_from_the_solution(write):
 def test_a_duplicate_id_is_found_even_in_a_case_with_errors(write):
     bad = GOOD_CASE.replace("tau_x: 500", "tau_x: -5")
     errors = errors_of(write(bad + GOOD_CASE.replace("- id:", "- id:", 1)))
-    assert [(e.path, e.line) for e in errors] == [("[0].scope.ball.tau_x", 10), ("id", 19)]
+    assert [(e.path, e.line) for e in errors] == [("[0].scope.ball.tau_x", 10), ("[1].id", 19)]
     assert "duplicate case id 'demo-pass', first defined at" in errors[1].message
 
 
@@ -398,3 +343,13 @@ def test_the_schema_refuses_what_the_loader_refuses_for_its_type():
     for bare in ("kick", "shoot", "kick:"):
         assert validator.is_valid(yaml.safe_load(GOOD_CASE.replace("- shoot: {target: left}", f"- {bare}")))
     assert json.dumps(file_schema())  # plain JSON
+
+
+def test_the_documented_report_is_what_the_loader_says(capsys, monkeypatch):
+    from lab.cli import main
+
+    doc = (ROOT / "docs" / "case-format.md").read_text()
+    block = doc.split("$ casecoord cases validate docs/examples/mistakes.yaml\n", 1)[1].split("```", 1)[0]
+    monkeypatch.chdir(ROOT)
+    assert main(["cases", "validate", "docs/examples/mistakes.yaml"]) == 1
+    assert capsys.readouterr().err == block

@@ -137,7 +137,7 @@ def test_symmetric_case_with_mirror_is_refused(write):
     solution: {tm1: [get_ball, {shoot: {target: center}}]}
     """
     err = only(errors_of(write(text)))
-    assert err.path == "mirror" and "set 'mirror: false'" in err.message
+    assert (err.line, err.column, err.path) == (1, 1, "mirror") and "set 'mirror: false'" in err.message
     assert load_library([write(text + "mirror: false\n")]).entries[0].id == "solo"
 
 
@@ -158,7 +158,7 @@ def test_duplicate_ids_across_files_name_both(write):
     a = write(GOOD_CASE, "a.yaml")
     b = write("# another file\n" + GOOD_CASE, "b.yaml")
     err = only(errors_of([a, b]))
-    assert err.file == str(b) and (err.line, err.column, err.path) == (2, 3, "id")
+    assert err.file == str(b) and (err.line, err.column, err.path) == (2, 3, "[0].id")
     assert f"first defined at {a}:1" in err.message
 
 

@@ -189,6 +189,8 @@ class _Loaded(NamedTuple):
     mark: Mark
     id_mark: Mark
     id: str
+    prefix: tuple[Any, ...] = ()  # the case's path in its file
+    mirror_mark: Mark | None = None  # where 'mirror' is written, if it is
 
 
 def _read_text(path: Path, limits: LibraryLimits) -> tuple[str | None, CaseError | None]:
@@ -264,7 +266,10 @@ def _read_file(
         if checked.id is not None:
             case_mark = marks.get(prefix, Mark(1, 1))
             id_mark = marks.get((*prefix, "id"), case_mark)
-            loaded.append(_Loaded(checked.case, checked.play, name, case_mark, id_mark, checked.id))
+            mirror_mark = marks.get((*prefix, "mirror"), id_mark)
+            loaded.append(
+                _Loaded(checked.case, checked.play, name, case_mark, id_mark, checked.id, prefix, mirror_mark)
+            )
     errors.sort(key=lambda e: (e.line, e.column))
     return loaded, errors
 
@@ -277,12 +282,12 @@ def _assemble(
     entries: list[CaseEntry] = []
     seen: dict[str, _Loaded] = {}
     for item in loaded:
-        case, play, file, mark, id_mark, case_id = item
+        case, play, file, mark, id_mark, case_id, prefix, mirror_mark = item
         if case_id in seen:
             first = seen[case_id]
             errors.append(
                 CaseError(
-                    file, id_mark.line, id_mark.column, "id",
+                    file, id_mark.line, id_mark.column, format_path((*prefix, "id")),
                     f"duplicate case id {case_id!r}, first defined at {first.file}:{first.id_mark.line}",
                 )
             )
@@ -294,9 +299,10 @@ def _assemble(
         if case.mirror:
             twin = mirrored(case)
             if twin.model_dump() == case.model_copy(update={"id": twin.id, "mirror": False}).model_dump():
+                at = mirror_mark or id_mark
                 errors.append(
                     CaseError(
-                        file, id_mark.line, id_mark.column, "mirror",
+                        file, at.line, at.column, format_path((*prefix, "mirror")),
                         f"case {case.id!r} is symmetric in y, so its mirrored twin would duplicate it; "
                         "set 'mirror: false'",
                     )
