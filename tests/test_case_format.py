@@ -331,6 +331,16 @@ def test_tags_and_a_second_document_are_refused(write):
     assert (err.line, err.path) == (19, "(yaml)") and "a second YAML document" in err.message
 
 
+@pytest.mark.parametrize(("old", "new", "line", "hint"), [
+    ("description: Pass forward and shoot.", "description: Pass: then shoot.", 2, "put the value in quotes"),
+    ("  roles: [tm1, tm2]", "\troles: [tm1, tm2]", 3, "indent with spaces"),
+    ("description: Pass forward and shoot.", "description: 'Pass forward", 2, "a quote that is not closed"),
+])
+def test_yaml_syntax_errors_say_what_usually_causes_them(write, old, new, line, hint):
+    err, = errors_of(write(GOOD_CASE.replace(old, new, 1)))
+    assert (err.path, err.line) == ("(yaml)", line) and hint in err.message, str(err)
+
+
 # --- the schema follows the loader ------------------------------------------------------------------------
 
 

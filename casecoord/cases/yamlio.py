@@ -208,6 +208,22 @@ class _Builder:
         return out
 
 
+# what usually causes libyaml's complaints in a hand-written case file
+_SYNTAX_HINTS = (
+    ("tab character", " (indent with spaces, not tabs)"),
+    ("cannot start any token", " (a tab? indent with spaces; or a value starting with @ or ` that needs quotes)"),
+    ("mapping values are not allowed", " (a ': ' inside a value: put the value in quotes; or a key indented "
+     "further than the keys beside it)"),
+    ("could not find expected ':'", " (a key without its ':'? or a line indented differently from the keys "
+     "beside it)"),
+    ("did not find expected '-' indicator", " (a list item indented differently from the items before it?)"),
+    ("did not find expected key", " (a line indented differently from the keys beside it?)"),
+    ("quoted scalar found unexpected end of stream", " (a quote that is not closed)"),
+    ("did not find expected ',' or ']'", " (a list in [ ] not closed, or items without ', ' between them)"),
+    ("did not find expected ',' or '}'", " (a mapping in { } not closed, or items without ', ' between them)"),
+)
+
+
 def load_yaml(text: str, max_values: int = MAX_VALUES) -> tuple[Any, dict[Path_, Mark], list[YamlProblem]]:
     """Parse one YAML document: its data, a mark for every path into it, and structural problems found.
 
@@ -230,9 +246,12 @@ def load_yaml(text: str, max_values: int = MAX_VALUES) -> tuple[Any, dict[Path_,
         return data, builder.marks, builder.problems
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
+        if exc.context_mark is not None and "end of stream" in (exc.problem or ""):
+            mark = exc.context_mark  # a quote or bracket never closed: where it opens
         message = " ".join(p for p in (exc.context, exc.problem) if p)
         if "maximum nesting depth" in message:  # libyaml's own limit (1000)
             message = f"nested more than {MAX_DEPTH} levels deep: not a case file"
+        message += next((hint for words, hint in _SYNTAX_HINTS if words in message), "")
         raise YamlSyntaxError(_mark(mark), message or "invalid YAML") from None
     except yaml.YAMLError as exc:
         raise YamlSyntaxError(Mark(1, 1), str(exc)) from None
