@@ -181,6 +181,11 @@ def _said(value: Any) -> str:
     return repr(value if len(value) <= 40 else value[:39] + "…") if isinstance(value, str) else shown(value)
 
 
+def _key(name: Any) -> str:
+    text = repr(name)
+    return text if len(text) <= 42 else text[:41] + "…"
+
+
 def _num(v: float) -> str:
     return f"{v:g}"
 
@@ -206,7 +211,7 @@ def _did_you_mean(word: Any, choices: list[str]) -> str:
 def _example(where: _Where) -> str:
     if where.action is not None and where.below == 0 and where.owner is ACTION_MODELS[where.action]:
         return ACTION_EXAMPLES[where.action]
-    return _EXAMPLES.get(where.key, "")  # type: ignore[arg-type]
+    return _EXAMPLES.get(where.key, "")
 
 
 def _with_example(text: str, where: _Where) -> str:
@@ -242,7 +247,7 @@ def explain(err: Any) -> tuple[tuple[Any, ...], str]:
         key = loc[-1] if loc else value
         if kind == "string_type":
             return loc, f"{shown(key)} is not a role; roles are {_ROLES}"
-        return loc, f"{key!r} is not a role; roles are {_ROLES}" + _close_role(key)
+        return loc, f"{_said(key)} is not a role; roles are {_ROLES}" + _close_role(key)
 
     where = _Where(loc)
     # a missing item of a fixed-length tuple, e.g. dribble: {to: [1200]}: about the tuple as written
@@ -263,12 +268,12 @@ def explain(err: Any) -> tuple[tuple[Any, ...], str]:
         if where.action is not None and parent is ACTION_MODELS[where.action]:
             keys = _keys(parent)
             has = f"its parameters are: {', '.join(keys)}" if keys else "it has no parameters"
-            return loc, f"{where.action} has no parameter {name!r}; {_did_you_mean(name, keys)}{has}"
+            return loc, f"{where.action} has no parameter {_key(name)}; {_did_you_mean(name, keys)}{has}"
         keys = _keys(parent) if parent is not None else []
         allowed = f"the fields here are: {', '.join(keys)}" if keys else ""
-        return loc, f"unknown field {name!r}; {_did_you_mean(name, keys)}{allowed}".rstrip("; ")
+        return loc, f"unknown field {_key(name)}; {_did_you_mean(name, keys)}{allowed}".rstrip("; ")
 
-    if kind in ("string_type",):
+    if kind == "string_type":
         quote = " (put it in quotes to make it text)" if isinstance(value, int | float) else ""
         return loc, f"expected text, got {shown(value)}{quote}"
     if kind == "string_too_long":
@@ -281,10 +286,10 @@ def explain(err: Any) -> tuple[tuple[Any, ...], str]:
     if kind == "string_pattern_mismatch":
         pattern = ctx.get("pattern", "")
         if pattern.startswith("^tm"):
-            return loc, f"{value!r} is not a role; roles are {_ROLES}" + _close_role(value)
+            return loc, f"{_said(value)} is not a role; roles are {_ROLES}" + _close_role(value)
         if where.key == (Case, "id", 0):
             if isinstance(value, str) and "~" in value:
-                return loc, f"{value!r} is not a valid case id: '~' is reserved for generated mirrored twins"
+                return loc, f"{_said(value)} is not a valid case id: '~' is reserved for generated mirrored twins"
             return loc, (f"{_said(value)} is not a valid case id: use letters, digits, '_', '.', '-', starting "
                          "with a letter or digit ('~' is reserved for generated mirrored twins)")
         return loc, f"{shown(value)} does not have the expected form"
@@ -292,7 +297,7 @@ def explain(err: Any) -> tuple[tuple[Any, ...], str]:
     if kind in ("list_type", "tuple_type", "dict_type", "model_type", "model_attributes_type"):
         return loc, _shape_message(kind, value, where)
     if kind in ("too_long", "too_short"):
-        meaning = _LENGTHS.get(where.key)  # type: ignore[arg-type]
+        meaning = _LENGTHS.get(where.key)
         n = ctx.get("actual_length", len(value) if hasattr(value, "__len__") else "?")
         if meaning:
             if where.key == (Case, "solution", 1):

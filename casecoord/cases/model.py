@@ -276,8 +276,8 @@ class Case(_Model):
     description: Annotated[str, StringConstraints(min_length=1, strip_whitespace=True)] = Field(
         description="a sentence saying what the play does"
     )
-    roles: list[Role] = Field(min_length=1, max_length=4, description="tm1..tmN in this order, N = 1..4")
-    problem: Problem = Field(description="the situation: ball, teammates and opponents")
+    roles: list[Role] = Field(min_length=1, max_length=4, description="the roles, tm1..tmN in this order, N = 1..4")
+    problem: Problem = Field(description="the situation (the ball, the teammates and the opponents)")
     scope: Scope = Field(description="the ellipses around the case's ball and opponents inside which it applies")
     solution: dict[Role, ActionList] = Field(description="one action list per role")
     tags: list[Annotated[str, StringConstraints(min_length=1)]] = Field(
