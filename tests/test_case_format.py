@@ -107,7 +107,7 @@ MESSAGES = [
     ("roles: [tm1, tm2]", "roles: []", "[0].roles", "a case has 1 to 4 roles (tm1..tm4), got 0"),
     ("roles: [tm1, tm2]", "roles: tm1", "[0].roles", "expected a list, got the text 'tm1', e.g. roles: [tm1, tm2]"),
     ("- id: demo-pass", "- id: " + "x" * 41, "[0].id", "an id has at most 40 characters, this one has 41"),
-    ("- id: demo-pass", "- id: 42", "[0].id", "expected text, got the number 42 (put it in quotes to make it text)"),
+    ("- id: demo-pass", "- id: 42", "[0].id", "expected text, got the number 42; put it in quotes to make it text"),
     ("- id: demo-pass", "- id: demo pass!", "[0].id", "'demo pass!' is not a valid case id: use letters, digits, "
      "'_', '.', '-', starting with a letter or digit ('~' is reserved for generated mirrored twins)"),
     ("- id: demo-pass", "- id: demo-pass~m", "[0].id",
@@ -138,7 +138,7 @@ MESSAGES = [
     ("shoot: {target: left}", "shoot: {target: centre}", "[0].solution.tm2[2].shoot.target",
      "'centre' is not a shot target; did you mean 'center'? write one of: center, left, right"),
     ("pass: {to: tm2}", "pass:", "[0].solution.tm1[1].pass.to",
-     "pass needs 'to' (the role that receives the pass): write pass: {to: tm2}"),
+     "pass needs 'to', the role that receives the pass: write pass: {to: tm2}"),
     ("pass: {to: tm2}", "pass: tm2", "[0].solution.tm1[1]",
      "the parameters of pass are a mapping: write pass: {to: tm2}"),
     ("pass: {to: tm2}", "pass", "[0].solution.tm1[1]", "pass needs parameters: write pass: {to: tm2}"),
@@ -363,3 +363,41 @@ def test_the_documented_report_is_what_the_loader_says(capsys, monkeypatch):
     monkeypatch.chdir(ROOT)
     assert main(["cases", "validate", "docs/examples/mistakes.yaml"]) == 1
     assert capsys.readouterr().err == block
+
+
+def _paths(node, path=()):
+    yield path
+    if isinstance(node, dict):
+        for k, v in node.items():
+            yield from _paths(v, (*path, k))
+    elif isinstance(node, list):
+        for i, v in enumerate(node):
+            yield from _paths(v, (*path, i))
+
+
+WRONG = [None, "x", 7, -1e9, True, [], [1, 2], {}, {"x": 1}, "tm9"]
+
+
+def test_any_wrong_value_anywhere_gets_a_located_message_in_words(tmp_path):
+    """Every value of a good case replaced by each of a set of wrong ones: the loader answers with located
+    errors in its own words (or loads the case, when the value happens to be valid), and never fails otherwise."""
+    import copy
+
+    good = yaml.safe_load(GOOD_CASE)
+    pydantic_words = ("Input should", "Field required", "Extra inputs", "should have at", "String should",
+                      "valid dictionary", "Value error", "after validation", "[key]")
+    path = tmp_path / "case.yaml"
+    for where in list(_paths(good))[1:]:
+        for wrong in WRONG:
+            data = copy.deepcopy(good)
+            node = data
+            for part in where[:-1]:
+                node = node[part]
+            node[where[-1]] = wrong
+            path.write_text(yaml.safe_dump(data, sort_keys=False))
+            try:
+                load_library([path])
+            except LibraryError as exc:
+                for e in exc.errors:
+                    assert e.line >= 1 and e.column >= 1 and e.path, str(e)
+                    assert not any(w in e.message for w in pydantic_words), (where, wrong, str(e))

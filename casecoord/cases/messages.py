@@ -70,6 +70,7 @@ class _Where:
         self.below = 0  # container steps (list items, mapping values) since the field
         self.action: str | None = None  # the action whose parameter this is
         self.known = True
+        self.loc = loc
         self.type: Any = None
         tp: Any = Case
         for part in loc:
@@ -216,6 +217,9 @@ def _example(where: _Where) -> str:
 
 def _with_example(text: str, where: _Where) -> str:
     example = _example(where)
+    role = where.loc[-1] if where.below == 1 and where.loc else None
+    if isinstance(role, str) and example.startswith("tm1:"):  # the role's own entry
+        example = role + example[3:]
     return f"{text}, e.g. {example}" if example else text
 
 
@@ -257,7 +261,7 @@ def explain(err: Any) -> tuple[tuple[Any, ...], str]:
     if kind == "missing":
         name = loc[-1] if loc else "?"
         if where.action is not None and where.owner is ACTION_MODELS[where.action]:
-            what = f" ({where.info.description})" if where.info is not None and where.info.description else ""
+            what = f", {where.info.description}" if where.info is not None and where.info.description else ""
             return loc, f"{where.action} needs '{name}'{what}: write {ACTION_EXAMPLES[where.action]}"
         what = f": {where.info.description}" if where.info is not None and where.info.description else ""
         return loc, _with_example(f"required field is missing{what}", where)
@@ -274,7 +278,7 @@ def explain(err: Any) -> tuple[tuple[Any, ...], str]:
         return loc, f"unknown field {_key(name)}; {_did_you_mean(name, keys)}{allowed}".rstrip("; ")
 
     if kind == "string_type":
-        quote = " (put it in quotes to make it text)" if isinstance(value, int | float) else ""
+        quote = "; put it in quotes to make it text" if isinstance(value, int | float) else ""
         return loc, f"expected text, got {shown(value)}{quote}"
     if kind == "string_too_long":
         limit = ctx.get("max_length")

@@ -249,15 +249,15 @@ def describe_action(action: _Model) -> str:
 
 
 class Problem(_Model):
-    ball: Point = Field(description="where the ball is, e.g. {x: 0, y: 300}")
+    ball: Point = Field(description="where the ball is")
     defending_goal: Literal["-x", "+x"] = Field(
         "-x", description="the goal the team defends; '+x' cases are turned 180 degrees at load"
     )
     teammates: dict[Role, Pose] = Field(
-        description="each role's initial position and heading, e.g. {tm1: {x: -200, y: 0, theta: 0}}"
+        description="each role's initial position and heading"
     )
     opponents: list[Point] = Field(
-        default_factory=list, max_length=4, description="the opponents' positions, e.g. [{x: 1200, y: 300}]"
+        default_factory=list, max_length=4, description="the opponents' positions"
     )
 
 
@@ -281,7 +281,7 @@ class Case(_Model):
     scope: Scope = Field(description="the ellipses around the case's ball and opponents inside which it applies")
     solution: dict[Role, ActionList] = Field(description="one action list per role")
     tags: list[Annotated[str, StringConstraints(min_length=1)]] = Field(
-        default_factory=list, description="words to find the case by, e.g. [pass, shot]"
+        default_factory=list, description="words to find the case by"
     )
     mirror: bool = Field(True, description="also generate the y-mirrored twin (id suffix '~m') at load")
 
