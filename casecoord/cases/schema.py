@@ -47,6 +47,11 @@ def file_schema() -> dict[str, Any]:
         entry["anyOf"] = [as_mapping, {"const": name}] if name in BARE_ACTIONS else [as_mapping]
         defs[title] = entry
     _tidy(schema)
+    # a list of cases or one case; as if/then/else rather than anyOf, so that an editor names the wrong field
+    # of a case instead of "not valid under any of the given schemas"
+    if schema.pop("anyOf", None) is not None:
+        case = {"$ref": "#/$defs/Case"}
+        schema.update({"if": {"type": "array"}, "then": {"items": case}, "else": case})
     schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"
     schema["title"] = "casecoord case file"
     schema["description"] = "One case or a list of cases (see docs/case-format.md)."
