@@ -116,6 +116,8 @@ def case_files(paths: Iterable[str | Path]) -> tuple[list[Path], list[CaseError]
             files.extend(found)
         elif p.is_file():
             files.append(p)
+        elif p.exists():
+            errors.append(CaseError(str(p), 1, 1, "(file)", "not a plain file or a directory"))
         else:
             errors.append(CaseError(str(p), 1, 1, "(file)", "no such file or directory"))
     seen: set[Path] = set()
