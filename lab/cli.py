@@ -465,18 +465,27 @@ def cmd_security(args: argparse.Namespace) -> int:
     from pydantic import ValidationError
 
     from casecoord.team import TeamSection
-    from lab.security import init
+    from lab.security import Exists, init, written_by
 
     robots = list(args.robots)
     try:
         TeamSection(name=args.team, robots=tuple(robots), retriever=args.retriever or robots[0])
     except ValidationError as exc:
         raise UsageError("; ".join(e["msg"].removeprefix("Value error, ") for e in exc.errors())) from None
-    written = init(Path(args.dir), args.team, robots, args.retriever, args.host)
-    print(f"wrote {len(written)} files under {args.dir}: a CA, certificates for "
-          f"{', '.join(k for k in written if k not in ('ca', 'acl'))}, and the router's access control (acl.json5)")
-    print(f"use them: [bus] tls = \"{args.dir}\", connect = [\"tls/<router host>:7447\"]; "
-          f"casecoord router --listen tls/0.0.0.0:7447 --tls {args.dir}")
+    try:
+        certs = init(args.dir, args.team, robots, args.retriever, args.host, force=args.force)
+    except Exists as exc:
+        raise CliError(str(exc)) from None
+    files = [p for p in written_by(args.dir, robots) if p.is_file()]
+    names = [k for k in certs if k not in ("ca", "acl")]
+    print(f"wrote {len(files)} files in {args.dir}/ for team {args.team}:")
+    print("  ca.pem, ca.key         the team's certificate authority (keep ca.key off the robots)")
+    print(f"  NAME.pem, NAME.key     a certificate and key for each of: {', '.join(names)}")
+    print("  acl.json5              the router's access control: each daemon writes only under its own keys")
+    print("use them in the team config (tls is relative to the config's folder, or absolute):")
+    print(f'  [bus] tls = "{args.dir.resolve()}"')
+    print('        connect = ["tls/<the router\'s host>:7447"]')
+    print(f"and run the router with: casecoord router --listen tls/0.0.0.0:7447 --tls {args.dir}")
     return 0
 
 
@@ -681,6 +690,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--retriever", type=A.ROBOT, help="the robot that runs the coordinator (default: the first)")
     s.add_argument("--host", action="append", type=A.HOST,
                    help="a name or address the router is reached at (repeatable)")
+    s.add_argument("--force", action="store_true", help="replace the certificates of a folder that has them")
     s.set_defaults(func=cmd_security)
 
     p = sub.add_parser("intrude", help="the other team on our network: forgeries and replays (testing defences)")

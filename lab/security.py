@@ -99,12 +99,28 @@ def acl(team: str, robots: list[str], retriever: str) -> dict[str, Any]:
             "policies": policies}
 
 
+class Exists(Exception):
+    """The directory already holds a team's certificates (a new CA would lock every robot out)."""
+
+
+def written_by(directory: Path, robots: list[str]) -> list[Path]:
+    """Every file :func:`init` writes, in the order it writes them."""
+    return [directory / "ca.key", directory / "ca.pem",
+            *(directory / f"{n}.{ext}" for n in daemon_names(robots) for ext in ("key", "pem")),
+            directory / "acl.json5"]
+
+
 def init(directory: Path, team: str = "blue", robots: list[str] | None = None, retriever: str | None = None,
-         hosts: list[str] | None = None) -> dict[str, Path]:
-    """Write the CA, the certificates, the ACL and a TLS team config under ``directory``; the paths written."""
+         hosts: list[str] | None = None, force: bool = False) -> dict[str, Path]:
+    """Write the CA, a certificate and key per daemon and the router's ACL under ``directory``; the certificates
+    and the ACL by name (``ca``, ``robot-1``, ..., ``acl``). :class:`Exists` when a CA is there, unless
+    ``force``."""
     robots = robots or ["1", "2"]
     retriever = retriever or robots[0]
     hosts = ["localhost", "127.0.0.1", *(hosts or [])]
+    if (directory / "ca.pem").exists() and not force:
+        raise Exists(f"{directory} already holds a CA (ca.pem): new certificates would lock out every daemon that "
+                     "has the old ones; give --force to replace them all")
     directory.mkdir(parents=True, exist_ok=True)
     out: dict[str, Path] = {}
     ca_key = ec.generate_private_key(ec.SECP256R1())

@@ -157,3 +157,17 @@ def test_console_script_is_installed():
     cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "lab.cli"]
     done = subprocess.run([*cmd, "cases", "validate"], cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert done.returncode == 0 and done.stdout.startswith("OK: "), done.stderr
+
+
+def test_security_init_reports_what_it_wrote_and_keeps_a_team_s_certificates(capsys, tmp_path):
+    sec = tmp_path / "sec"
+    assert main(["security", "init", str(sec), "--robots", "1,2,3", "--team", "red"]) == 0
+    out = capsys.readouterr().out
+    on_disk = sorted(p.name for p in sec.iterdir())
+    assert f"wrote {len(on_disk)} files in {sec}/ for team red" in out and len(on_disk) == 2 + 2 * 7 + 1
+    assert "robot-1, robot-2, robot-3, retriever, fieldsim, router, lab" in out
+    assert f'tls = "{sec.resolve()}"' in out
+    before = (sec / "ca.pem").read_bytes()
+    assert main(["security", "init", str(sec)]) == 1
+    assert "already holds a CA" in capsys.readouterr().err and (sec / "ca.pem").read_bytes() == before
+    assert main(["security", "init", str(sec), "--force"]) == 0 and (sec / "ca.pem").read_bytes() != before

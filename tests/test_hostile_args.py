@@ -10,6 +10,7 @@ import argparse
 import asyncio
 import contextlib
 import io
+import itertools
 import os
 import subprocess
 import sys
@@ -133,7 +134,8 @@ def argv_for(path: tuple[str, ...], parser: argparse.ArgumentParser, tmp: Path) 
             if a.option_strings and a.required:
                 out += [a.option_strings[0], *VALID[a.dest]]
             elif not a.option_strings and a.nargs in (None, "+", 1):
-                out += VALID.get(a.dest, [str(tmp / "sec")] if a.dest == "dir" else VALID[a.dest])
+                fresh = tmp / f"sec{next(FRESH)}"  # a new folder each time: security init refuses to overwrite
+                out += VALID.get(a.dest, [str(fresh)] if a.dest == "dir" else VALID[a.dest])
         return out
 
     for a in acts:
@@ -149,6 +151,7 @@ def argv_for(path: tuple[str, ...], parser: argparse.ArgumentParser, tmp: Path) 
 
 
 FILES: dict[str, Path] = {}
+FRESH = itertools.count()
 
 
 def run_main(main: Callable[[list[str]], int], argv: list[str]) -> tuple[int | str, str]:
