@@ -17,6 +17,15 @@ XY = tuple[float, float]
 STAND_OFF = 380.0  # mm: no initial position is closer to the ball than this (a robot is 300 mm long)
 
 
+class ProtocolError(RuntimeError):
+    """A state machine asked for a change of state that its table of transitions does not have: a bug."""
+
+
+def check_transition(table: dict[tuple[str, str], str], machine: str, old: str, new: str) -> None:
+    if (old, new) not in table:
+        raise ProtocolError(f"{old} -> {new} is not a transition of the {machine}'s state machine")
+
+
 @dataclass(frozen=True, slots=True)
 class Transition:
     """A state machine transition (robots and the coordinator record them for logs and tests)."""

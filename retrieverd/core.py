@@ -1,4 +1,4 @@
-"""The retriever/coordinator state machine (SPEC §4, the paper's Figure 2a), sans-IO.
+"""The retriever/coordinator state machine (the paper's Figure 2a; docs/coordination.md), sans-IO.
 
 ``INIT`` (localise) -> ``SEARCH`` (while the ball is not seen) -> ``RETRIEVE`` (from its own perception and the
 teammates' reported positions) -> ``SEND_INFO`` (the assignment to the robots) -> ``WAIT_SYNC`` (until every
@@ -17,7 +17,7 @@ from casecoord.ballmodel import BallModel, rotate
 from casecoord.budget import Budget
 from casecoord.cases.library import Library
 from casecoord.config import CoordinationConfig, FieldConfig
-from casecoord.execution import Transition, plan_case, walk_time, within_scope
+from casecoord.execution import Transition, check_transition, plan_case, walk_time, within_scope
 from casecoord.messaging import Messenger, Outgoing
 from casecoord.percepts import Perception
 from casecoord.protocol import ENDED_PHASES, Abort, Assign, Done, Go, Message, Ready, Status, TeamState
@@ -25,6 +25,20 @@ from casecoord.retrieval import Query, Retriever, Robot
 
 INIT, SEARCH, RETRIEVE, SEND_INFO = "INIT", "SEARCH", "RETRIEVE", "SEND_INFO"
 WAIT_SYNC, EXECUTE = "WAIT_SYNC", "EXECUTE"
+STATES = (INIT, SEARCH, RETRIEVE, SEND_INFO, WAIT_SYNC, EXECUTE)
+# The whole machine in one place, (from, to) -> when: the paper's Figure 2a. The Coordinator refuses any other
+# change of state, and the docs' figure is drawn from this table (lab.diagrams).
+TRANSITIONS: dict[tuple[str, str], str] = {
+    (INIT, SEARCH): "localised, no ball",
+    (INIT, RETRIEVE): "localised, ball seen",
+    (SEARCH, RETRIEVE): "ball seen",
+    (RETRIEVE, SEARCH): "ball lost",
+    (RETRIEVE, SEND_INFO): "a case retrieved",
+    (SEND_INFO, WAIT_SYNC): "Assign sent",
+    (WAIT_SYNC, EXECUTE): "all Ready: Go",
+    (WAIT_SYNC, INIT): "abort",
+    (EXECUTE, INIT): "all Done, or abort",
+}
 
 
 @dataclass
@@ -315,5 +329,6 @@ class Coordinator:
 
     def _goto(self, t: float, state: str, why: str) -> None:
         if state != self.state:
+            check_transition(TRANSITIONS, "coordinator", self.state, state)
             self.transitions.append(Transition(t, self.messenger.me, self.state, state, why))
             self.state = state

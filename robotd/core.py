@@ -1,4 +1,4 @@
-"""The robot's default state machine (SPEC §4, the paper's Figure 2b), sans-IO.
+"""The robot's default state machine (the paper's Figure 2b; docs/coordination.md), sans-IO.
 
 ``WAIT_INFO`` (implicit behaviours) -> an assignment arrives -> ``ADAPT`` (walk to the initial position) ->
 ready -> ``WAIT_AT_POS`` -> go -> ``EXECUTE`` (the robot's own actions) -> done -> ``WAIT_END`` -> the end of
@@ -21,7 +21,15 @@ from casecoord.budget import Budget
 from casecoord.cases.library import Library
 from casecoord.cases.model import Dribble, GetBall, GoTo, Kick, Pass, Receive, Shoot, Wait
 from casecoord.config import CoordinationConfig, FieldConfig
-from casecoord.execution import PlannedAction, RolePlan, Transition, plan_case, walk_time, within_scope
+from casecoord.execution import (
+    PlannedAction,
+    RolePlan,
+    Transition,
+    check_transition,
+    plan_case,
+    walk_time,
+    within_scope,
+)
 from casecoord.messaging import Messenger, Outgoing
 from casecoord.percepts import Command, Perception
 from casecoord.protocol import ABORT_REASONS, ENDED_PHASES, Abort, Assign, Done, Go, Message, Ready, Status, TeamState
@@ -29,6 +37,17 @@ from robotd import skills
 from robotd.implicit import Implicit
 
 WAIT_INFO, ADAPT, WAIT_AT_POS, EXECUTE, WAIT_END = "WAIT_INFO", "ADAPT", "WAIT_AT_POS", "EXECUTE", "WAIT_END"
+STATES = (WAIT_INFO, ADAPT, WAIT_AT_POS, EXECUTE, WAIT_END)
+# The whole machine in one place, (from, to) -> when: the paper's Figure 2b. RobotBrain refuses any other change
+# of state, and the docs' figure is drawn from this table (lab.diagrams).
+TRANSITIONS: dict[tuple[str, str], str] = {
+    (WAIT_INFO, ADAPT): "assignment",
+    (ADAPT, WAIT_AT_POS): "at position: Ready",
+    (WAIT_AT_POS, EXECUTE): "Go",
+    (EXECUTE, WAIT_END): "actions done: Done",
+    (WAIT_END, WAIT_INFO): "end (Done for all)",
+    **{(s, WAIT_INFO): "abort" for s in (ADAPT, WAIT_AT_POS, EXECUTE)},
+}
 
 
 @dataclass
@@ -482,5 +501,6 @@ class RobotBrain:
 
     def _goto(self, t: float, state: str, why: str) -> None:
         if state != self.state:
+            check_transition(TRANSITIONS, "robot", self.state, state)
             self.transitions.append(Transition(t, self.me, self.state, state, why))
             self.state = state
