@@ -674,7 +674,9 @@ def up(args: Any) -> int:
                     await asyncio.wait_for(stop.wait(), 0.5)
                 final = next((json.loads(d) for _, d in reports.drain() if b'"final":true' in d), None)
                 if final is not None:
-                    say(f"finished: {final['t']:.1f} s simulated in {final['wall_s']:.1f} s, kicks {final['kicks']}")
+                    k = final["kicks"]
+                    say(f"finished: {final['t']:.1f} s simulated in {final['wall_s']:.1f} s; kicks: "
+                        f"{k.get('pass', 0)} to pass, {k.get('to_goal', 0)} to goal, {k.get('free', 0)} free balls")
                     break
                 dead = procs.failed()
                 if dead:
