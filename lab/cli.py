@@ -30,8 +30,9 @@ class CliError(Exception):
 
 def _config_file(args: argparse.Namespace, name: str) -> Path | None:
     """``name`` in the configuration directory, or None (the built-in defaults) when it is not there."""
-    if args.config:
-        folder = Path(args.config)
+    given = getattr(args, "config_after", None) or args.config
+    if given:
+        folder = Path(given)
     else:
         folder = config_dir()
         if "CASECOORD_CONFIG" in os.environ and not folder.is_dir():
@@ -46,7 +47,8 @@ def _field_config(args: argparse.Namespace) -> Any:
 
 def _load(args: argparse.Namespace, paths: Sequence[str] | None = None) -> Library:
     retrieval = load_retrieval_config(_config_file(args, "retrieval.toml"))
-    return load_library(paths or args.library or [DEFAULT_LIBRARY], _field_config(args), retrieval)
+    given = [*(args.library or []), *(getattr(args, "library_after", None) or [])]
+    return load_library(paths or given or [DEFAULT_LIBRARY], _field_config(args), retrieval)
 
 
 def _write_outputs(args: argparse.Namespace, data: dict[str, Any], log_rows: list[dict[str, Any]]) -> None:
@@ -563,37 +565,50 @@ def _channel_args(p: argparse.ArgumentParser) -> None:
 def build_parser() -> argparse.ArgumentParser:
     parser = A.Parser(
         prog="casecoord", description="Case-based multi-robot coordination for robot soccer.",
-        epilog="exit status: 0 success, 1 bad input (a file, the library, the config, an unknown case id), "
-               "2 usage (an option or a value out of range)",
+        epilog="--config and --library may also follow the command. Exit status: 0 success, 1 bad input (a file, "
+               "the library, the config, an unknown case id), 2 usage (an option or a value out of range, a missing "
+               "file), 3 the Zenoh network could not be reached (up, router, intrude)",
     )
     parser.add_argument("--config", metavar="DIR", type=A.input_dir(),
                         help="configuration directory (default: $CASECOORD_CONFIG or ./config)")
     parser.add_argument("--library", metavar="PATH", action="append", type=A.input_path(),
                         help=f"case file or directory; repeatable (default: {DEFAULT_LIBRARY}/)")
     sub = parser.add_subparsers(dest="command", required=True)
+    # the same two options after the command too (`casecoord game --library my-plays`), added to those before it
+    library = A.Parser(add_help=False)
+    library.add_argument("--config", metavar="DIR", type=A.input_dir(), dest="config_after",
+                         help="configuration directory (also before the command)")
+    library.add_argument("--library", metavar="PATH", action="append", type=A.input_path(), dest="library_after",
+                         help=f"case file or directory; repeatable (also before the command; default: "
+                              f"{DEFAULT_LIBRARY}/)")
 
     cases = sub.add_parser("cases", help="the case library")
     csub = cases.add_subparsers(dest="cases_command", required=True)
-    p = csub.add_parser("validate", help="check case files; every error as file:line:column: field: message")
+    p = csub.add_parser("validate", parents=[library],
+                        help="check case files; every error as file:line:column: field: message")
     p.add_argument("paths", nargs="*", metavar="PATH", type=A.input_path(),
                    help="case files or directories (default: the library)")
     p.set_defaults(func=cmd_validate)
-    p = csub.add_parser("list", help="table of the cases")
+    p = csub.add_parser("list", parents=[library],
+                        help="table of the cases")
     p.add_argument("--json", action="store_true", help="a JSON list of objects instead")
     p.set_defaults(func=cmd_list)
     p = csub.add_parser("schema", help="JSON Schema of the case file format (for editors)")
     p.set_defaults(func=cmd_schema)
-    p = csub.add_parser("show", help="one case as text (and optionally its picture)")
+    p = csub.add_parser("show", parents=[library],
+                        help="one case as text (and optionally its picture)")
     p.add_argument("id")
     p.add_argument("--png", metavar="FILE", type=A.output_file(*IMAGE), help="also draw it to this PNG")
     p.add_argument("--yaml", action="store_true", help="also print it in the file format (normalised)")
     p.set_defaults(func=cmd_show)
-    p = csub.add_parser("render", help="one PNG per case")
+    p = csub.add_parser("render", parents=[library],
+                        help="one PNG per case")
     p.add_argument("ids", nargs="*", metavar="ID", help="case ids (default: all)")
     p.add_argument("--out", default="out/cases", metavar="DIR", type=A.output_dir(),
                    help="output directory (default: out/cases)")
     p.set_defaults(func=cmd_render)
-    p = csub.add_parser("coverage", help="per team size, the share of ball positions some case without opponents "
+    p = csub.add_parser("coverage", parents=[library],
+                        help="per team size, the share of ball positions some case without opponents "
                         "covers, and the gaps")
     p.add_argument("--step", type=A.number("mm", 10.0, 1000.0), default=50.0, metavar="MM",
                    help="grid spacing of the ball positions (default 50 mm)")
@@ -606,7 +621,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("log", metavar="LOG", type=A.input_file())
     p.add_argument("--json", action="store_true", help="also print the tables as one JSON line, last")
     p.set_defaults(func=cmd_stats)
-    p = csub.add_parser("try", help="play one case N times on the simulated field from its own problem situation "
+    p = csub.add_parser("try", parents=[library],
+                        help="play one case N times on the simulated field from its own problem situation "
                         "(experiment 1's noise): its success rate and why it fails")
     p.add_argument("id")
     p.add_argument("--n", type=A.integer("runs", 1, 10_000), default=50, help="number of runs (default 50)")
@@ -620,7 +636,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="also print the report as one JSON line, last")
     p.set_defaults(func=cmd_try)
 
-    p = sub.add_parser("retrieve", help="rank the cases for a situation, with explanations")
+    p = sub.add_parser("retrieve", parents=[library],
+                        help="rank the cases for a situation, with explanations")
     p.add_argument("--ball", nargs=2, type=A.COORDINATE, required=True, metavar=("X", "Y"),
                    help="the ball (mm, inside the field lines)")
     p.add_argument("--robot", action=A.Fields, slots=(A.ROBOT, A.COORDINATE, A.COORDINATE, A.DEGREES),
@@ -637,7 +654,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_retrieve)
 
-    p = sub.add_parser("sim", help="a scripted game on the simulated field (fieldsim), with a replay")
+    p = sub.add_parser("sim", parents=[library],
+                        help="a scripted game on the simulated field (fieldsim), with a replay")
     p.add_argument("--minutes", type=A.MINUTES, default=60.0, help="simulated minutes (default 60)")
     p.add_argument("--robots", type=A.integer("robots", 1, 4), default=2, help="1 to 4 (default 2)")
     p.add_argument("--opponents", type=A.integer("opponents", 0, 2), default=0,
@@ -656,14 +674,16 @@ def build_parser() -> argparse.ArgumentParser:
                    help="seconds of play in the GIF (default 30)")
     p.set_defaults(func=cmd_sim)
 
-    p = sub.add_parser("trials", help="experiment 1: single case executions by two robots, classified")
+    p = sub.add_parser("trials", parents=[library],
+                        help="experiment 1: single case executions by two robots, classified")
     p.add_argument("--n", type=A.integer("trials", 1, 100_000), default=210,
                    help="number of trials (default 210, as the paper)")
     _experiment_args(p, "simple")
     p.add_argument("--progress", action="store_true", help="show the progress bar even when not on a terminal")
     p.set_defaults(func=cmd_trials)
 
-    p = sub.add_parser("game", help="experiment 2: a game with cases and implicit behaviours, or implicit only")
+    p = sub.add_parser("game", parents=[library],
+                        help="experiment 2: a game with cases and implicit behaviours, or implicit only")
     p.add_argument("--minutes", type=A.MINUTES, default=60.0, help="simulated minutes per mode (default 60)")
     p.add_argument("--mode", choices=["cbr", "implicit", "both"], default="both")
     _experiment_args(p, "reliable")

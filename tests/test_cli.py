@@ -171,3 +171,17 @@ def test_security_init_reports_what_it_wrote_and_keeps_a_team_s_certificates(cap
     assert main(["security", "init", str(sec)]) == 1
     assert "already holds a CA" in capsys.readouterr().err and (sec / "ca.pem").read_bytes() == before
     assert main(["security", "init", str(sec), "--force"]) == 0 and (sec / "ca.pem").read_bytes() != before
+
+
+def test_library_and_config_may_follow_the_command(capsys, write, tmp_path):
+    mine = write(GOOD_CASE, "mine.yaml")
+    assert main(["cases", "list", "--library", str(mine)]) == 0
+    out = capsys.readouterr().out
+    assert "demo-pass" in out and "2 cases (1 defined" in out
+    assert main(["--library", str(CASES), "cases", "list", "--library", str(mine), "--json"]) == 0
+    ids = {r["id"] for r in json.loads(capsys.readouterr().out)}
+    assert "demo-pass" in ids and "mid-centre-give-and-go" in ids  # added to those before the command
+    (tmp_path / "conf").mkdir()
+    (tmp_path / "conf" / "retrieval.toml").write_text("[retrieval]\nmax_cost = 100\n")
+    assert main(["retrieve", *ROBOTS, "--config", str(tmp_path / "conf"), "--json"]) == 0
+    assert all(c["cost"] <= 100 for c in json.loads(capsys.readouterr().out)["candidates"])
