@@ -575,9 +575,10 @@ def build_parser() -> argparse.ArgumentParser:
                         help=f"case file or directory; repeatable (default: {DEFAULT_LIBRARY}/)")
     sub = parser.add_subparsers(dest="command", required=True)
     # the same two options after the command too (`casecoord game --library my-plays`), added to those before it
-    library = A.Parser(add_help=False)
-    library.add_argument("--config", metavar="DIR", type=A.input_dir(), dest="config_after",
-                         help="configuration directory (also before the command)")
+    config = A.Parser(add_help=False)
+    config.add_argument("--config", metavar="DIR", type=A.input_dir(), dest="config_after",
+                        help="configuration directory (also before the command)")
+    library = A.Parser(add_help=False, parents=[config])
     library.add_argument("--library", metavar="PATH", action="append", type=A.input_path(), dest="library_after",
                          help=f"case file or directory; repeatable (also before the command; default: "
                               f"{DEFAULT_LIBRARY}/)")
@@ -654,7 +655,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_retrieve)
 
-    p = sub.add_parser("sim", parents=[library],
+    p = sub.add_parser("sim", parents=[config],
                         help="a scripted game on the simulated field (fieldsim), with a replay")
     p.add_argument("--minutes", type=A.MINUTES, default=60.0, help="simulated minutes (default 60)")
     p.add_argument("--robots", type=A.integer("robots", 1, 4), default=2, help="1 to 4 (default 2)")
