@@ -217,7 +217,11 @@ def test_the_zenoh_config_asks_for_the_low_latency_transport_and_one_way_gossip_
 async def test_peers_that_meet_through_gossip_all_hear_each_other() -> None:
     """Four peers that know only a rendezvous find each other through gossip and talk directly. Over the
     LowLatency transport, two peers that dialled each other at the same time kept, now and then, a link that
-    carried nothing (2 of every 5 meshes here); with one-way dials, none does."""
+    carried nothing (2 of every 5 meshes here); with one-way dials, none does.
+
+    Five sessions in one process share one GIL: a publisher declared (on its first put) while the others' samples
+    flow once hung for good in Zenoh's routing lock (the declaring thread held the GIL, so the callback threads
+    that would have emptied Zenoh's bounded channels could not run). The publishers are declared first."""
     import time
 
     keys = Keys("t")
@@ -228,6 +232,8 @@ async def test_peers_that_meet_through_gossip_all_hear_each_other() -> None:
             peers = [await Bus(BusConfig(mode="peer", connect=(sock,), listen=("tcp/127.0.0.1:0",))).open()
                      for _ in range(4)]
             try:
+                for i, p in enumerate(peers):  # declare the publishers before any traffic (see below)
+                    p.put(keys.team_state(str(i)), b"x")
                 inboxes = [p.subscribe(keys.team_state("*")) for p in peers]
                 heard: list[set[str]] = [set() for _ in peers]
                 end = time.monotonic() + 10.0
