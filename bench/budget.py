@@ -1,4 +1,4 @@
-"""Experiment 2 under the SPL message budget (SPEC §7: 1200 messages per team per 20-minute game): the same
+"""Experiment 2 under the SPL message budget (docs/domain.md: 1200 messages per team per 20-minute game): the same
 seeded cbr games with and without ``--budget spl``, in process. Per row: team messages on the air (a broadcast
 once; the retriever robot and its coordinator talk without the air), cases started and succeeded, passes and the
 pass share, kicks to goal. Prints a table and, with ``--json``, one JSON object of the figures as the last line.

@@ -14,7 +14,7 @@ of its first copy: the reliable protocol re-acks a retransmission whose first ac
 decides whether such a duplicate may pass), and a replay after that. A replay inside that time is
 byte-for-byte a retransmission: it can only make the receiver ack again. Sans-IO: nothing here reads a clock.
 
-Limits (README, "Authentication"): a receiver that restarts has no window yet, so until the sender's next
+Limits (docs/hardening.md, "Authentication"): a receiver that restarts has no window yet, so until the sender's next
 message it cannot tell a replay from the current epoch's unseen messages; keep team keys per event.
 """
 

@@ -1,4 +1,4 @@
-"""A message budget (SPEC §7: an SPL team may send at most 1200 messages per 20-minute game, each at most 128
+"""A message budget (docs/domain.md: an SPL team may send at most 1200 messages per 20-minute game, each at most 128
 bytes; going over costs the game). Sans-IO.
 
 A message here is a packet on the air: a broadcast counts once, and a message between the robot and the

@@ -161,7 +161,7 @@ ZENOH_RUNTIMES = ("app", "acc", "tx", "rx", "net")
 
 @dataclass(frozen=True)
 class Keys:
-    """The key expressions of one team (README, "Key expressions")."""
+    """The key expressions of one team (docs/protocol.md, "Key expressions")."""
 
     team: str
 

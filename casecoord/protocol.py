@@ -1,4 +1,4 @@
-"""Team and coordination messages, and their msgpack wire form (SPEC §4; the SPL 128-byte team-message limit).
+"""Team and coordination messages, and their msgpack wire form (docs/protocol.md; the SPL 128-byte limit).
 
 Every message is a frozen dataclass in process; on the wire it is a msgpack array
 ``[version, type, sender, seq, ...]`` with positions in whole millimetres and angles in milliradians.

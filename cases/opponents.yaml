@@ -1,4 +1,4 @@
-# Two-robot plays against one or two opponents (the lineage's 2-vs-2 setting: a defender and a goalie).
+# Two-robot plays against one or two opponents (the 2-vs-2 setting: a defender and a goalie; docs/fieldsim.md).
 # Opponent scopes are ellipses around each case opponent; the pass and shot lanes must stay clear.
 
 - id: opp-mid-defender-ahead-wing-pass

@@ -1,5 +1,5 @@
-# One-robot cases: the fallback when the teammate is not available (SPEC §3: fewer robots when no case with
-# as many robots as available matches).
+# One-robot cases: the fallback when the teammate is not available (retrieval takes cases with fewer robots when
+# none with as many robots as available matches: docs/retrieval.md).
 
 - id: solo-goal-area-clear
   description: Alone in front of our goal, clear the ball straight up the field.

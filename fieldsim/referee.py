@@ -1,6 +1,6 @@
-"""The referee: classifies every kick as a pass, a kick to goal or a free ball (SPEC §5), counts, and resets.
+"""The referee: classifies every kick as a pass, a kick to goal or a free ball (docs/domain.md), counts, and resets.
 
-Operational definitions (SPEC §5, [ours]):
+Operational definitions (ours, so that both teams of the paper's experiment 2 are scored alike):
 
 * **to_goal**: the ball enters the opponent penalty area (or the goal) before any robot touches it again. A
   kick from inside that area counts when the ball leaves over the opponent end line (goal or wide) first.

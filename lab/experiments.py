@@ -9,7 +9,7 @@ from casecoord.channel import ChannelConfig
 from casecoord.config import FieldConfig
 
 # Calibrated against the paper's experiment 1 (simple protocol: 61.9 % success, 10.5 % timeouts, 27.6 % lost
-# messages, 210 trials); see the README: 7.5 % of frames lost on every link, 20 ms latency, and robots whose
+# messages, 210 trials); docs/experiments.md: 7.5 % of frames lost on every link, 20 ms latency, and robots whose
 # localisation drifts more often and further than by default (an episode every 20 s, of 700 mm).
 PAPER_CHANNEL = {"loss": 0.075, "latency": 0.02, "jitter": 0.01}
 PAPER_LOCALISATION = {"drift_rate": 0.05, "drift_xy": 700.0}

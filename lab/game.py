@@ -1,4 +1,4 @@
-"""Experiment 2 (SPEC §5): a game of two robots of one team, no opponents, with case-based coordination plus
+"""Experiment 2 (docs/experiments.md): a game of two robots of one team, no opponents, with case-based coordination plus
 the implicit behaviours (``cbr``) or the implicit behaviours alone (``implicit``).
 
 The ball starts at the centre, the robots in their defence area. After a kick to goal (the ball entering the

@@ -1,4 +1,4 @@
-"""Experiment 1 (SPEC §5): single case executions by two robots, classified as the paper did.
+"""Experiment 1 (docs/experiments.md): single case executions by two robots, classified as the paper did.
 
 Each trial places two robots and the ball at seeded random positions where a 2-robot case applies (the ball
 inside the case's scope, each robot a few hundred millimetres from its adapted initial position, facing

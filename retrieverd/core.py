@@ -1,4 +1,4 @@
-"""The retriever/coordinator state machine (SPEC §4, the paper's Figure 2a), sans-IO.
+"""The retriever/coordinator state machine (docs/coordination.md, the paper's Figure 2a), sans-IO.
 
 ``INIT`` (localise) -> ``SEARCH`` (while the ball is not seen) -> ``RETRIEVE`` (from its own perception and the
 teammates' reported positions) -> ``SEND_INFO`` (the assignment to the robots) -> ``WAIT_SYNC`` (until every

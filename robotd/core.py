@@ -1,4 +1,4 @@
-"""The robot's default state machine (SPEC §4, the paper's Figure 2b), sans-IO.
+"""The robot's default state machine (docs/coordination.md, the paper's Figure 2b), sans-IO.
 
 ``WAIT_INFO`` (implicit behaviours) -> an assignment arrives -> ``ADAPT`` (walk to the initial position) ->
 ready -> ``WAIT_AT_POS`` -> go -> ``EXECUTE`` (the robot's own actions) -> done -> ``WAIT_END`` -> the end of

@@ -1,4 +1,4 @@
-"""The implicit, role-based behaviours (SPEC §4): what every robot does outside cases, and all the paper's
+"""The implicit, role-based behaviours (docs/coordination.md): what every robot does outside cases, and all the paper's
 baseline team does.
 
 Roles are decided by each robot from its own belief and its teammates' team states (no negotiation): the

@@ -1,4 +1,4 @@
-"""The case file format as pydantic models (SPEC §3).
+"""The case file format as pydantic models (docs/case-format.md).
 
 A case file holds one case (a mapping) or several (a list). In a file an action is written as a one-key mapping
 ``{name: {params}}`` (``get_ball`` may also be a bare string); in memory it is a model with a ``kind`` tag.

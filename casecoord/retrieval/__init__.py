@@ -1,4 +1,4 @@
-"""Case retrieval (SPEC §3): a vectorised :class:`Retriever` and a plain-Python reference that agree."""
+"""Case retrieval (docs/retrieval.md): a vectorised :class:`Retriever` and a plain-Python reference that agree."""
 
 from casecoord.retrieval.common import Candidate, Query, Robot, adapted_actions, adapted_positions
 from casecoord.retrieval.reference import Verdict, evaluate

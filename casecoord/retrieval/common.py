@@ -1,6 +1,6 @@
 """What both retrieval implementations share: the query, the candidate, adaptation and the ranking rule.
 
-Rules (SPEC §3):
+Rules (docs/retrieval.md):
 
 * ball: ``q = ((xb - xc) / tau_x)^2 + ((yb - yc) / tau_y)^2``; a case is a candidate iff ``q < 1``
   (``sim_B = exp(-q) > exp(-1)``).
