@@ -107,3 +107,30 @@ def test_nothing_in_the_repository_refers_to_documents_outside_it() -> None:
         text = path.read_text(errors="replace")
         found += [f"{path.relative_to(ROOT)}: {word!r}" for word in OUTSIDE if word in text]
     assert not found, "references to documents outside the repository:\n" + "\n".join(found)
+
+
+def rewrite_cli_md() -> None:
+    """Put the parsers' current ``--help`` into docs/cli.md's help blocks (after an option changed)."""
+    import contextlib
+    import io
+    import os
+
+    os.environ["COLUMNS"] = "80"
+    page = DOCS / "cli.md"
+
+    def current(m: re.Match[str]) -> str:
+        words = m.group(1).split()
+        if words[0] in DAEMONS:
+            parser, argv = importlib.import_module(DAEMONS[words[0]]).build_parser(), ["--help"]
+        else:
+            parser, argv = build_parser(), [*words[1:], "--help"]
+        out = io.StringIO()
+        with contextlib.redirect_stdout(out), contextlib.suppress(SystemExit):
+            parser.parse_args(argv)
+        return f"```\n$ {m.group(1)} --help\n{out.getvalue().rstrip()}\n```"
+
+    page.write_text(HELP_BLOCK.sub(current, page.read_text()))
+
+
+if __name__ == "__main__":  # python -m tests.test_docs_pages
+    rewrite_cli_md()
