@@ -1,20 +1,23 @@
 """The commands in README.md and docs/ work as written, and print what the docs say they print.
 
 Every ```sh block runs as a bash script, and every ```console block (or plain ``` block whose first line
-starts with ``$ ``) runs its ``$ `` lines, in a fresh copy of
-the repository (the files git tracks, plus the venv), one copy per page so that a tutorial's steps build on each
-other. A console block's other lines are what the command printed: they must appear in that order ("..." skips
-any lines; times and speeds may differ). A block under ``<!-- check: parse -->`` (a long game, a benchmark, a
-deployment) is only parsed: each casecoord, robotd, retrieverd or fieldsim command must be accepted by the real
-argument parser, and each make target must exist. Nothing else is left out.
+starts with ``$ ``) runs its ``$ `` lines in one shell, in a fresh copy of the repository (the files git tracks,
+plus the venv), one copy per page so that a tutorial's steps build on each other. A console block's other lines
+are what the command printed: they must appear in that order (other lines may come between them, as a shown
+"..." says; a line ending in " ..." is the beginning of one; times and speeds may differ). A block under
+``<!-- check: parse -->`` (a long game, a benchmark, a deployment) is only parsed: each casecoord, robotd,
+retrieverd or fieldsim command must be accepted by the real argument parser, and each make target must exist.
+Nothing else is left out.
 """
 
 from __future__ import annotations
 
+import contextlib
 import os
 import re
 import shlex
 import shutil
+import signal
 import subprocess
 import sys
 from dataclasses import dataclass
@@ -26,7 +29,7 @@ from .conftest import ROOT
 
 PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").rglob("*.md"))]
 BIN = Path(sys.executable).parent
-TIMES = re.compile(r"\d+(\.\d+)?\s*(s|ms|µs)\b|\d+(\.\d+)?x real time|\d+:\d\d(<\d+:\d\d)?")
+TIMES = re.compile(r"\d+(\.\d+)?\s*(s|ms|µs)\b|\d+(\.\d+)?x real time|\d+(:\d\d)+")
 
 
 @dataclass
@@ -81,22 +84,22 @@ def env() -> dict[str, str]:
 
 
 def matches(expected: list[str], actual: str) -> str | None:
-    """None when the expected lines appear in order in ``actual``; else the first one that does not."""
+    """None when the expected lines appear in ``actual`` in their order (other lines may come between: a shown
+    "..." says so to the reader), a line that ends in " ..." matching any line it begins; else the first expected
+    line that does not appear."""
     got = [TIMES.sub("T", x.rstrip()) for x in actual.splitlines()]
-    k, skip = 0, False
+    k = 0
     for want in expected:
         if want.strip() == "...":
-            skip = True
             continue
         w = TIMES.sub("T", want.rstrip())
-        while k < len(got) and got[k] != w:
-            if not skip:
-                return want
+        prefix = w.endswith(" ...")
+        w = w.removesuffix(" ...")
+        while k < len(got) and not (got[k].startswith(w) if prefix else got[k] == w):
             k += 1
         if k == len(got):
             return want
         k += 1
-        skip = False
     return None
 
 
@@ -146,32 +149,71 @@ def pages(tmp_path_factory):
     return {page: workspace(tmp_path_factory.mktemp(page.stem)) for page in PAGES}
 
 
+BLOCK_TIMEOUT = 180  # s: a block that takes longer belongs under <!-- check: parse -->
+
+
+def shell(script: str, here: Path) -> tuple[int, str]:
+    """Run a bash script in its own process group, stdout and stderr together; whatever it left running (a
+    background job) is stopped after it."""
+    proc = subprocess.Popen(["bash", "-c", "exec 2>&1\n" + script], cwd=here, env=env(), text=True,
+                            stdout=subprocess.PIPE, start_new_session=True)
+    try:
+        out, _ = proc.communicate(timeout=BLOCK_TIMEOUT)
+        code = proc.returncode
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        out, _ = proc.communicate()
+        code = -1
+        out += f"\n(still running after {BLOCK_TIMEOUT} s: killed)"
+    with contextlib.suppress(ProcessLookupError, PermissionError):
+        os.killpg(proc.pid, signal.SIGTERM)
+    return code, out
+
+
+def run_block(block: Block, here: Path) -> list[tuple[str, list[str], int, str]]:
+    """Each command of the block, run one after the other in one shell (``$?`` and ``cd`` carry over): (command,
+    expected lines, exit status, output with stderr)."""
+    cmds = commands_of(block)
+    if block.lang == "sh":
+        code, out = shell("set -euo pipefail\n" + block.text, here)
+        return [(block.text, [], code, out)]
+    parts = ["__rc=0"]
+    for i, (command, _) in enumerate(cmds):  # $? after a marker is the previous command's, as the reader expects
+        parts += [f"printf '\\n@@cmd {i}@@\\n'", "(exit $__rc)", command, "__rc=$?",
+                  f"printf '\\n@@rc {i} %d@@\\n' $__rc"]
+    _, output = shell("\n".join(parts), here)
+    out = []
+    for i, (command, expected) in enumerate(cmds):
+        m = re.search(rf"\n@@cmd {i}@@\n(.*?)\n?@@rc {i} (\d+)@@", output, re.S)
+        out.append((command, expected, int(m[2]), m[1]) if m else (command, expected, -1, output[-1500:]))
+    return out
+
+
 @pytest.mark.parametrize("page", PAGES, ids=lambda p: str(p.relative_to(ROOT)))
-def test_every_command_of_the_page_works_as_written(page, pages, capsys):
+def test_every_command_of_the_page_works_as_written(page, pages):
     here = pages[page]
     bad = []
     for block in blocks(page):
         where = f"{page.relative_to(ROOT)}:{block.line}"
-        for command, expected in commands_of(block):
-            if block.parse_only:
+        if block.parse_only:
+            for command, _ in commands_of(block):
                 bad += [f"{where}: {p}" for p in parse_check(command)]
-                continue
-            with capsys.disabled():
-                proc = subprocess.run(["bash", "-euo", "pipefail", "-c", command], cwd=here, env=env(),
-                                      capture_output=True, text=True, timeout=300)
-            shown = (proc.stdout + proc.stderr)[-1500:]
-            if proc.returncode != 0 and not (expected and matches(expected, proc.stdout + proc.stderr) is None):
-                bad.append(f"{where}: `{command[:200]}` exited {proc.returncode}:\n{shown}")
-            elif "Traceback" in proc.stderr:
+            continue
+        for command, expected, code, output in run_block(block, here):
+            shown = output[-1500:]
+            if code != 0 and not (expected and matches(expected, output) is None):
+                bad.append(f"{where}: `{command[:200]}` exited {code}:\n{shown}")
+            elif "Traceback" in output:
                 bad.append(f"{where}: `{command[:200]}` printed a traceback:\n{shown}")
-            elif expected and (missing := matches(expected, proc.stdout + proc.stderr)) is not None:
+            elif expected and (missing := matches(expected, output)) is not None:
                 bad.append(f"{where}: `{command[:200]}` did not print {missing!r}; it printed:\n{shown}")
     assert not bad, "\n\n".join(bad)
 
 
 def test_the_checker_finds_wrong_output_and_unknown_options():
     assert matches(["a", "...", "c"], "a\nb\nc\n") is None
-    assert matches(["a", "c"], "a\nb\nc\n") == "c"
+    assert matches(["c", "a"], "a\nb\nc\n") == "a"
+    assert matches(["a", "b and ..."], "a\nb and more\n") is None and matches(["b and ..."], "b\n") == "b and ..."
     assert matches(["done in 1.5 s (30x real time)"], "done in 2.25 s (41x real time)") is None
     assert parse_check("casecoord game --minutes 60 --mode both") == []
     assert parse_check("casecoord game --minuts 60") and parse_check("make no-such-target")
