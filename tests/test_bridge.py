@@ -2,7 +2,8 @@
 retrieverd as processes, the bridge standing for both robots, over a unix-socket router. robotd steps the
 bridge's perceptions, the bridge takes robotd's answers, and its stand-in robots walk to the ball and grab it;
 bad commands are counted, a robot whose robotd stopped stands, and SIGTERM ends the bridge with exit 0. Its exit
-codes for a bad command line or config (2) and no network (3).
+codes for a bad command line or config (2) and no network (3), and the bridge through a router over mutual TLS
+with the team's access control.
 
 Every test has a timeout, and its children are stopped (SIGTERM, then SIGKILL) in a ``finally``."""
 
@@ -21,9 +22,11 @@ from pathlib import Path
 import msgpack
 import pytest
 
-from casecoord.bus import Inbox, Keys
+from casecoord.bus import Bus, BusConfig, Inbox, Keys
 from casecoord.percepts import Command, ContractError, Perception, decode_command, decode_perception, encode_command
 from lab.processes import Processes, Router, daemon_commands, unix_endpoint, write_team
+from lab.security import init
+from tests.test_crashes import free_port, listening
 from tests.test_daemons import a_team, short_dir
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -171,3 +174,42 @@ def test_without_the_network_it_exits_3(tmp_path: Path) -> None:
     assert r.returncode == 3, r.stderr
     assert f"cannot join the Zenoh network: no answer from the router at {endpoint}" in r.stderr, r.stderr
     assert "Traceback" not in r.stderr
+
+
+def test_over_mutual_tls_the_router_lets_the_bridge_put_perceptions(tmp_path: Path) -> None:
+    """With ``[bus] tls`` the bridge is the field (the ``fieldsim`` certificate, which the access control lets
+    put ``perception/*``): robotd 1 answers it through a TLS router that enforces the team's rules."""
+    base = short_dir(tmp_path)
+    sec = base / "sec"
+    init(sec)
+    port = free_port()
+    endpoint = f"tls/127.0.0.1:{port}"
+    path = write_team(base / "team", endpoint, tls=sec, lockstep=False)
+    procs = Processes(base / "logs")
+
+    async def scenario() -> Watch:
+        procs.spawn("router", [PY, "-m", "lab.cli", "router", "--listen", endpoint, "--tls", str(sec)])
+        await listening(port, 30)
+        lab = Bus(BusConfig(mode="client", connect=(endpoint,), tls=str(sec)), identity="lab")
+        await lab.open()
+        try:
+            watch = Watch(lab.subscribe(KEYS.perception("*")), lab.subscribe(KEYS.command("*")))
+            procs.start({"robotd.1": daemon_commands(path, ("1",), fieldsim=False)["robotd.1"],
+                         "bridge": bridge(path, "--robot", "1")})
+            await watch.until(lambda: len(watch.answered["1"]) >= 30, 40, procs)
+            procs.kill("bridge", signal.SIGTERM)
+            return watch
+        finally:
+            await lab.close()
+
+    try:
+        watch = asyncio.run(scenario())
+    finally:
+        codes = procs.stop()
+    log = procs.log_tail("bridge", 200)
+    assert codes["bridge"] == 0 and "Traceback" not in log, log
+    assert all(c == 0 for c in codes.values()), procs.explain(codes)
+    assert watch.seen["1"] and not watch.seen["2"]
+    assert {c.frame for c in watch.answered["1"]} <= {p.frame for p in watch.seen["1"]}
+    commands = int(re.findall(r"robot_1=\d+ perceptions, (\d+) commands, 0 rejected", log)[0])
+    assert commands >= 30, log
