@@ -23,8 +23,11 @@ from typing import Any
 
 import msgpack
 
+from casecoord.percepts import MAX_TIME
+
 VERSION = 1
 MAX_BYTES = 128
+MAX_TIME_MS = round(MAX_TIME * 1000)  # a team state's time: the perceptions' (wall-clock seconds are allowed)
 
 # robot state machine states (robotd) and coordinator states (retrieverd), as sent in team states
 ROBOT_STATES = ("WAIT_INFO", "ADAPT", "WAIT_AT_POS", "EXECUTE", "WAIT_END")
@@ -277,9 +280,10 @@ def decode(data: bytes) -> Message | Rejected:
                 code = _int(state, 0, 10 + len(COORDINATOR_STATES) - 1, "state")
                 if len(ROBOT_STATES) <= code < 10:
                     raise ValueError("unknown state")
-                return TeamState(sender, seq, _int(t, 0, 2**40, "time") / 1000, float(_int(x, -10000, 10000, "x")),
-                                 float(_int(y, -10000, 10000, "y")), _int(th, -7000, 7000, "theta") / 1000, ball,
-                                 _int(age, 0, 65535, "ball age") / 1000, _state_name(code),
+                return TeamState(sender, seq, _int(t, 0, MAX_TIME_MS, "time") / 1000,
+                                 float(_int(x, -10000, 10000, "x")), float(_int(y, -10000, 10000, "y")),
+                                 _int(th, -7000, 7000, "theta") / 1000, ball, _int(age, 0, 65535, "ball age") / 1000,
+                                 _state_name(code),
                                  _int(exec_id, 0, 65535, "exec id"))
             case 2:
                 exec_id, case, mirror, digest, robots, bx, by = body

@@ -112,9 +112,11 @@ def test_the_bridge_and_robotd_close_the_loop(tmp_path: Path) -> None:
     assert rc == 0 and "Traceback" not in log, log
     assert "bridge info: stopped robot_1=" in log, log
     assert all(c == 0 for c in codes.values()), procs.explain(codes)
-    # robotd (and the coordinator, for robot 1) stepped the bridge's perceptions, and refused none
+    # robotd (and the coordinator, for robot 1) stepped the bridge's perceptions, and refused none; the team
+    # states they sent, stamped with the perceptions' (wall-clock) time, reached the others
     for r in reports.values():
         assert r["frames"] > 0 and r["rejected_perceptions"] == 0, r
+        assert r["traffic"]["received"] > 0 and not r["traffic"]["rejected"], r["traffic"]
     # robotd answered the frames the bridge sent, and the bridge took every answer but the three bad ones
     for rid in ("1", "2"):
         sent = {p.frame for p in watch.seen[rid]}

@@ -5,8 +5,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from casecoord.percepts import MAX_TIME
 from casecoord.protocol import (
     MAX_BYTES,
+    MAX_TIME_MS,
     Abort,
     Ack,
     Assign,
@@ -52,6 +54,16 @@ def test_a_four_robot_assignment_of_the_shipped_library_fits(shipped):
 def test_positions_are_rounded_to_millimetres():
     m = decode(encode(TeamState("1", 1, 1.2345, 10.4, -10.6, 0.12345, (1.5, 2.5), 0.25, "ADAPT", 3)))
     assert (m.x, m.y, m.theta, m.ball, m.t) == (10.0, -11.0, 0.123, (2.0, 2.0), 1.234)
+
+
+def test_a_team_state_carries_the_perceptions_time_up_to_wall_clock_seconds():
+    """A perception's time may be wall-clock seconds (casecoord.percepts.MAX_TIME); the robot's team states carry
+    it (a real robot's perception layer stamps its frames so)."""
+    for t in (1_754_000_000.123, MAX_TIME):
+        m = TeamState("robot6", 2**32 - 1, t, -2700.0, 1800.0, -3.141, (-2999.0, 2999.0), 65.535, "WAIT_AT_POS", 65535)
+        assert len(encode(m)) <= MAX_BYTES and decode(encode(m)).t == pytest.approx(t, abs=1e-3)
+    late = encode(TeamState("1", 1, MAX_TIME + 1.0, 0.0, 0.0, 0.0, None, 0.0, "WAIT_INFO"))
+    assert decode(late) == Rejected(f"TeamState: time must be an integer in 0..{MAX_TIME_MS}")
 
 
 def test_oversized_messages_are_refused_on_both_sides():
