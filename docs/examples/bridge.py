@@ -42,7 +42,6 @@ class Robot:
     x: float
     y: float
     theta: float
-    start: tuple[float, float, float] = (0.0, 0.0, 0.0)  # where it was switched on: its odometry's origin
     walk: tuple[float, float, float] = (0.0, 0.0, 0.0)
     holding: bool = False
     held_since: float = 0.0
@@ -55,6 +54,7 @@ class Robot:
     rejected: int = 0
     sent: dict[int, float] = field(default_factory=dict)  # frame -> when its perception went out (monotonic)
     latency: float | None = None  # s from a perception to the command that answers it
+    start: tuple[float, float, float] = field(init=False)  # where it was switched on: its odometry's origin
 
     def __post_init__(self) -> None:
         self.start = (self.x, self.y, self.theta)
@@ -70,11 +70,12 @@ class StandIn:
     # --- PERCEPTION: replace with your robot's perception and localisation ----------------------------------
 
     def perceive(self, r: Robot, t: float) -> Perception:
-        """What robot ``r`` perceives at time ``t`` (s, shared by the team's robots: here the wall clock)."""
-        pc = self.config.perception
-        lx, ly = relative((r.x, r.y, r.theta), *self.ball)
-        seen = r.holding or (math.hypot(lx, ly) <= pc.max_range and abs(math.atan2(ly, lx)) <= math.radians(
-            pc.fov_half))
+        """What robot ``r`` perceives at time ``t`` (s, on a clock the team's robots share: here the wall clock).
+
+        Yours: the pose your localisation believes (field frame, mm, rad in [-pi, pi]); the ball as seen now,
+        turned into the field frame through that same pose, or the last estimate when not seen; your odometry
+        (dead reckoning, no jumps) or None; what the robot sees of the others (``opponents`` matter to robotd)."""
+        seen = r.holding or self._in_view(r, *self.ball)
         if seen:
             r.ball, r.seen_at = self.ball, t
         mates = tuple((o.rid, o.x, o.y) for o in self.robots.values() if o is not r and self._in_view(r, o.x, o.y))
@@ -219,15 +220,18 @@ class Bridge:
 def main(argv: list[str] | None = None) -> int:
     quit_on_signals()
     p = base_parser("bridge", "An example bridge: stand-in robots' perceptions out, robotd's commands in.")
-    p.add_argument("--robot", type=ROBOTS, help="the robots it stands for, e.g. 1,2 (default: every robot of the team)")
-    p.add_argument("--rate", type=number("Hz", 1.0, 200.0), default=30.0, help="perceptions per second (default 30)")
+    p.add_argument("--robot", type=ROBOTS, metavar="IDS",
+                   help="the robots it stands for, e.g. 1,2 (default: every robot of the team)")
+    p.add_argument("--rate", type=number("Hz", 1.0, 200.0), default=30.0, metavar="HZ",
+                   help="perceptions per second, per robot (default 30)")
     p.add_argument("--ball", nargs=2, type=COORDINATE, default=(0.0, 0.0), metavar=("X", "Y"),
                    help="where the ball lies, mm, field frame (default: the centre)")
     p.add_argument("--pose", action=Fields, slots=(ROBOT, COORDINATE, COORDINATE, DEGREES), default=[],
                    metavar=("ID", "X", "Y", "DEGREES"), help="a robot's start pose (default: in our half, facing +x)")
-    p.add_argument("--command-timeout", type=seconds(0.05, 10.0), default=0.5,
+    p.add_argument("--command-timeout", type=seconds(0.05, 10.0), default=0.5, metavar="S",
                    help="s without a command after which a robot stands (default 0.5)")
-    p.add_argument("--status", type=seconds(0.1, 3600.0), default=5.0, help="s between status lines (default 5)")
+    p.add_argument("--status", type=seconds(0.1, 3600.0), default=5.0, metavar="S",
+                   help="s between status lines (default 5)")
     args = p.parse_args(argv)
     log = Log("bridge", args.log_format, args.log_level)
     team = load_or_exit(args.config, log)
