@@ -130,7 +130,9 @@ class RobotBrain:
         if t >= self.next_team_state:
             self.next_team_state = t + self.messenger.config.team_state_period
             ex = self.execution
-            fields = dict(t=t, x=p.x, y=p.y, theta=p.theta, ball=p.ball, ball_age=p.ball_age, state=self.state,
+            # the heading wrapped to [-pi, pi]: a perception layer may count turns, a team state carries one
+            fields = dict(t=t, x=p.x, y=p.y, theta=math.remainder(p.theta, math.tau), ball=p.ball,
+                          ball_age=p.ball_age, state=self.state,
                           exec_id=ex.exec_id if ex else 0)
             if self.budget is None or self.budget.team_state_due(t, TeamState(self.me, 0, **fields)):
                 self._send(t, TeamState, None, **fields)

@@ -114,3 +114,24 @@ def test_truncated_and_corrupted_messages_never_raise(msg, data):
     i = data.draw(st.integers(0, len(raw) - 1))
     raw[i] = data.draw(st.integers(0, 255))
     decode(bytes(raw))  # any outcome but an exception
+
+
+def test_a_robot_wraps_its_heading_for_the_team_state(shipped):
+    """A perception layer may count turns (theta 3 pi + 0.1); the team state carries it wrapped to [-pi, pi], so
+    the teammates do not reject it."""
+    import math
+
+    from casecoord.config import CoordinationConfig, FieldConfig
+    from casecoord.messaging import MessagingConfig, Messenger
+    from casecoord.percepts import Perception
+    from casecoord.protocol import TeamState, decode, encode
+    from robotd.core import RobotBrain
+
+    brain = RobotBrain("1", shipped, FieldConfig(), CoordinationConfig(),
+                       Messenger("1", ["1", "2", "c"], MessagingConfig()), "c")
+    p = Perception("1", 1.0, 30, -1500.0, 200.0, 3 * math.pi + 0.1, (0.0, 0.0), True, 0.0, False)
+    _, out = brain.step(p, [])
+    states = [o.msg for o in out if isinstance(o.msg, TeamState)]
+    assert states and math.isclose(states[0].theta, -math.pi + 0.1, abs_tol=1e-9)
+    back = decode(encode(states[0]))
+    assert isinstance(back, TeamState) and abs(back.theta - (-math.pi + 0.1)) < 1e-3
