@@ -10,8 +10,9 @@ range, and files checked before any work starts.
 * :func:`output_file`, :func:`output_dir`, :func:`input_file`, :func:`input_dir`: paths, checked when parsed;
   an input must exist and be readable, an output must be writable (its missing parent folders may be created).
 
-Exit codes of every console script: 0 success, 1 bad input (an unreadable or invalid file, an unknown case id),
-2 usage (an unknown option, a value out of range), 3 the network could not be reached (daemons).
+Exit codes of every console script: 0 success, 1 bad input (an invalid file, an unknown case id), 2 usage (an
+unknown option, a value out of range, a missing or unreadable path), 3 the network could not be reached
+(daemons, up, router, intrude).
 """
 
 from __future__ import annotations
@@ -28,8 +29,6 @@ from pathlib import Path
 from typing import Any
 
 from casecoord.protocol import MAX_ROBOT_ID
-
-EXIT_OK, EXIT_INPUT, EXIT_USAGE, EXIT_NETWORK = 0, 1, 2, 3
 
 # what ``argparse`` should read as a negative number rather than an option: -1, -1.5, -.5, -1e3, -inf, -nan
 _NEGATIVE = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^-(inf|infinity|nan)$", re.IGNORECASE)

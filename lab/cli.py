@@ -7,7 +7,7 @@ import json
 import os
 import sys
 from collections import Counter
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -51,16 +51,29 @@ def _load(args: argparse.Namespace, paths: Sequence[str] | None = None) -> Libra
     return load_library(paths or given or [DEFAULT_LIBRARY], _field_config(args), retrieval)
 
 
+def _json_file(path: Path, data: Any) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(data, indent=2))
+    return path
+
+
+def _written(option: str, path: Path, write: Callable[[], Path]) -> Path:
+    """``write()``'s path; a failure to write (the disk full, the folder gone since the options were checked) is
+    one clear line."""
+    try:
+        return write()
+    except OSError as exc:
+        raise CliError(f"{option} {path}: cannot write it ({exc.strerror or exc})") from None
+
+
 def _write_outputs(args: argparse.Namespace, data: dict[str, Any], log_rows: list[dict[str, Any]]) -> None:
     """The --json results and the --log records of an experiment command."""
     if args.json:
-        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json).write_text(json.dumps(data, indent=2))
-        print(f"results: {args.json}")
+        print(f"results: {_written('--json', args.json, lambda: _json_file(args.json, data))}")
     if args.log:
         from lab.logs import write_log
 
-        print(f"log: {write_log(args.log, log_rows)} ({len(log_rows)} records)")
+        print(f"log: {_written('--log', args.log, lambda: write_log(args.log, log_rows))} ({len(log_rows)} records)")
 
 
 def _summary(lib: Library) -> str:
@@ -158,7 +171,7 @@ def cmd_show(args: argparse.Namespace) -> int:
     if args.png:
         from casecoord.render import render_case
 
-        print(f"  picture: {render_case(e, lib.config.field, args.png)}")
+        print(f"  picture: {_written('--png', args.png, lambda: render_case(e, lib.config.field, args.png))}")
     return 0
 
 
@@ -169,8 +182,8 @@ def cmd_render(args: argparse.Namespace) -> int:
     entries = [_get(lib, i) for i in args.ids] if args.ids else list(lib.entries)
     out = Path(args.out)
     for e in entries:
-        path = render_case(e, lib.config.field, out / f"{e.id}.png")
-        print(path)
+        png = out / f"{e.id}.png"
+        print(_written("--out", png, lambda e=e, png=png: render_case(e, lib.config.field, png)))
     print(f"{len(entries)} picture(s) in {out}/")
     return 0
 
@@ -185,10 +198,7 @@ def cmd_coverage(args: argparse.Namespace) -> int:
         raise CliError(str(exc)) from None
     print_coverage(cov)
     if args.png:
-        try:
-            print(f"\npicture: {draw_coverage(cov, lib, args.png)}")
-        except OSError as exc:
-            raise CliError(f"--png {args.png}: cannot write it ({exc.strerror or exc})") from None
+        print(f"\npicture: {_written('--png', args.png, lambda: draw_coverage(cov, lib, args.png))}")
     if args.json:
         print(json.dumps(cov.as_json()))
     return 0
@@ -229,10 +239,8 @@ def cmd_try(args: argparse.Namespace) -> int:
         raise CliError(str(exc)) from None
     print_try(report)
     if args.replay:
-        try:
-            print(f"replay: {report.write_replay(args.replay)} ({args.n} runs one after the other)")
-        except OSError as exc:
-            raise CliError(f"--replay {args.replay}: cannot write it ({exc.strerror or exc})") from None
+        path = _written("--replay", args.replay, lambda: report.write_replay(args.replay))
+        print(f"replay: {path} ({args.n} runs one after the other)")
     if args.json:
         print(json.dumps(report.as_json()))
     return 0
@@ -353,17 +361,19 @@ def cmd_sim(args: argparse.Namespace) -> int:
                                reset_on_out=not args.no_reset, record_every=6 if want_trace else None)
     print_summary(result)
     if args.json:
-        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json).write_text(json.dumps(result.summary(), indent=2))
-        print(f"summary: {args.json}")
+        print(f"summary: {_written('--json', args.json, lambda: _json_file(args.json, result.summary()))}")
     if args.log:
-        print(f"event log: {write_log(result, args.log)} ({len(result.referee.log)} events)")
+        path = _written("--log", args.log, lambda: write_log(result, args.log))
+        print(f"event log: {path} ({len(result.referee.log)} events)")
     if args.replay and result.recorder:
         title = f"scripted game: {args.robots} robots, {args.opponents} opponents, seed {args.seed}"
-        path = result.recorder.write_html(args.replay, title, result.summary()["totals"])
+        path = _written("--replay", args.replay,
+                        lambda: result.recorder.write_html(args.replay, title, result.summary()["totals"]))
         print(f"replay: {path}")
     if args.gif and result.recorder:
-        print(f"gif: {result.recorder.write_gif(args.gif, args.gif_start, args.gif_seconds)}")
+        path = _written("--gif", args.gif, lambda: result.recorder.write_gif(args.gif, args.gif_start,
+                                                                               args.gif_seconds))
+        print(f"gif: {path}")
     return 0
 
 
@@ -447,7 +457,8 @@ def cmd_game(args: argparse.Namespace) -> int:
                "library": {"digest": lib.digest, "cases": len(lib), "files": [str(f) for f in lib.files]}}
     _write_outputs(args, game_json(results, args.minutes, args.seed, setting), log_rows)
     if args.plot:
-        print(f"plot: {plot_game(results, args.plot, args.seed, args.engine, lib.digest)}")
+        path = _written("--plot", args.plot, lambda: plot_game(results, args.plot, args.seed, args.engine, lib.digest))
+        print(f"plot: {path}")
     return 0
 
 

@@ -185,3 +185,13 @@ def test_library_and_config_may_follow_the_command(capsys, write, tmp_path):
     (tmp_path / "conf" / "retrieval.toml").write_text("[retrieval]\nmax_cost = 100\n")
     assert main(["retrieve", *ROBOTS, "--config", str(tmp_path / "conf"), "--json"]) == 0
     assert all(c["cost"] <= 100 for c in json.loads(capsys.readouterr().out)["candidates"])
+
+
+def test_an_output_that_cannot_be_written_is_one_clear_line(capsys):
+    """/proc passes the up-front check (a folder root may write in) but refuses new files: the write itself
+    fails, and the command says so and exits 1."""
+    for argv in (["cases", "coverage", "--png", "/proc/cov.png"], ["sim", "--minutes", "0.1", "--json", "/proc/s.json"],
+                 ["cases", "show", "mid-centre-give-and-go", "--png", "/proc/c.png"]):
+        assert main(argv) == 1, argv
+        err = capsys.readouterr().err
+        assert "cannot write it" in err and "/proc/" in err and "Traceback" not in err
