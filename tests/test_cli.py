@@ -190,6 +190,10 @@ def test_library_and_config_may_follow_the_command(capsys, write, tmp_path):
 def test_an_output_that_cannot_be_written_is_one_clear_line(capsys):
     """/proc passes the up-front check (a folder root may write in) but refuses new files: the write itself
     fails, and the command says so and exits 1."""
+    import os
+
+    if os.geteuid() != 0:
+        pytest.skip("needs root: for anyone else /proc is refused up front (exit 2)")
     for argv in (["cases", "coverage", "--png", "/proc/cov.png"], ["sim", "--minutes", "0.1", "--json", "/proc/s.json"],
                  ["cases", "show", "mid-centre-give-and-go", "--png", "/proc/c.png"]):
         assert main(argv) == 1, argv
