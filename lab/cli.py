@@ -441,7 +441,8 @@ def cmd_game(args: argparse.Namespace) -> int:
 
                 cases = tuple(str(Path(f).resolve()) for f in lib.files)
                 result = play_zenoh(config, mode, args.minutes, args.seed, messaging, channel, coord, cases,
-                                    retrieval=lib.retrieval, budget=args.budget, progress=bar.update)
+                                    retrieval=lib.retrieval, budget=args.budget,
+                                    progress=bar.update if bar.shown else None)  # no watching when unseen
             else:
                 hook = (lambda m, mode=mode: log_rows.append({**m, "mode": mode})) if args.log else None
                 result, _ = play(lib, config, mode, args.minutes, args.seed, messaging, channel, coord, log=hook,

@@ -24,6 +24,10 @@ class GameProgress:
                              bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.1f}/{total:g} sim min "
                                         "[{elapsed}<{remaining}{postfix}]", mininterval=0.25, leave=True)
 
+    @property
+    def shown(self) -> bool:
+        return not self.bar.disable
+
     def update(self, sim_seconds: float, cases: int | None = None, kicks: int | None = None) -> None:
         if self.bar.disable:
             return
