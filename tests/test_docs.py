@@ -13,6 +13,7 @@ Nothing else is left out.
 from __future__ import annotations
 
 import contextlib
+import io
 import os
 import re
 import shlex
@@ -136,11 +137,14 @@ def parse_check(command: str) -> list[str]:
         if name == "make":
             problems += [f"make {t}: no such target" for t in words[1:] if "=" not in t and t not in targets]
         elif name in parsers:
+            err = io.StringIO()
             try:
-                parsers[name]().parse_args(words[1:])
+                with contextlib.redirect_stderr(err):
+                    parsers[name]().parse_args(words[1:])
             except SystemExit as exc:
-                if exc.code:
-                    problems.append(f"{line}: refused by the parser")
+                # a file the block's earlier (unrun) steps would have written is fine; anything else is not
+                if exc.code and not re.search(r": (no such file|no such folder)\b", err.getvalue()):
+                    problems.append(f"{line}: refused by the parser: {err.getvalue().strip().splitlines()[-1]}")
     return problems
 
 
