@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: run test lint bench lock clean
+.PHONY: run test lint bench lock wheelhouse deploy-test clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -28,6 +28,17 @@ lint: $(STAMP)
 
 test: $(STAMP) lint
 	$(BIN)/python -m pytest -q
+
+# deploy/wheelhouse: every wheel of requirements.lock and casecoord's own, for offline installs and image builds
+# (deploy/systemd/install.sh --wheelhouse, CASECOORD_WHEELHOUSE=deploy/wheelhouse docker compose ... --build).
+wheelhouse: $(STAMP)
+	$(BIN)/python -m lab.deploy wheelhouse
+
+# The deploy files run for real, as root: the compose trial in containers and the systemd units under systemd,
+# built offline (lab/deploy.py; docs/deployment.md). Needs root; installs docker.io, docker-compose and
+# debootstrap from Debian's packages when they are missing.
+deploy-test: $(STAMP)
+	$(BIN)/python -m lab.deploy test
 
 # Benchmarks run in their own environment, which also holds the peer library they compare against (cbrkit).
 BENCH_VENV := .venv-bench
@@ -63,4 +74,4 @@ lock:
 	for f in requirements.lock requirements-dev.lock; do printf '$(LOCK_HEAD)' | cat - $$f > $$f.new && mv $$f.new $$f; done
 
 clean:
-	rm -rf $(VENV) $(BENCH_VENV) $(LOCK_VENV) out .pytest_cache .ruff_cache .hypothesis
+	rm -rf $(VENV) $(BENCH_VENV) $(LOCK_VENV) out deploy/wheelhouse .pytest_cache .ruff_cache .hypothesis

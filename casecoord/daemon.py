@@ -233,7 +233,8 @@ class Node:
     @property
     def info(self) -> dict[str, Any]:
         return {"role": self.role, "id": self.ident, "digest": self.team.library.digest, "version": VERSION,
-                "pid": os.getpid(), "cases": len(self.team.library.entries), "signed": self.team.key is not None}
+                "pid": os.getpid(), "started": round(self.started, 3), "cases": len(self.team.library.entries),
+                "signed": self.team.key is not None}
 
     async def join(self, stop: asyncio.Event | None = None) -> None:
         """Join the Zenoh network, whatever started first (:meth:`casecoord.bus.Bus.open`): it waits up to

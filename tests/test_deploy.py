@@ -170,14 +170,19 @@ def specifiers(s: str, instance: str | None) -> str:
 
 @pytest.fixture(scope="module")
 def etc(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """/etc/casecoord as deploy/systemd/README.md installs it."""
-    readme = (SYSTEMD / "README.md").read_text()
-    for step in ("deploy/systemd/team.toml /etc/casecoord/team.toml",
-                 "config/field.toml config/retrieval.toml /etc/casecoord/", "cases /etc/casecoord/cases"):
-        assert step in readme, f"deploy/systemd/README.md no longer installs: {step}"
+    """/etc/casecoord as deploy/systemd/install.sh installs it (--router 127.0.0.1; make deploy-test runs the
+    script itself, under systemd)."""
+    script = (SYSTEMD / "install.sh").read_text()
+    for step in ('"$src/deploy/systemd/team.toml" > /etc/casecoord/team.toml',
+                 '"$src/config/field.toml" "$src/config/retrieval.toml" /etc/casecoord/',
+                 'cp -rT "$src/cases" /etc/casecoord/cases'):
+        assert step in script, f"deploy/systemd/install.sh no longer installs: {step}"
     d = tmp_path_factory.mktemp("etc") / "casecoord"
     d.mkdir()
-    shutil.copy(SYSTEMD / "team.toml", d / "team.toml")
+    placeholder = 'connect = ["tcp/192.168.1.10:7447"]'
+    template = (SYSTEMD / "team.toml").read_text()
+    assert placeholder in template, "the template's [bus] connect is the placeholder install.sh replaces"
+    (d / "team.toml").write_text(template.replace(placeholder, 'connect = ["tcp/127.0.0.1:7447"]'))
     shutil.copy(ROOT / "config" / "field.toml", d)
     shutil.copy(ROOT / "config" / "retrieval.toml", d)
     shutil.copytree(ROOT / "cases", d / "cases")
@@ -273,7 +278,10 @@ def test_systemd_analyze_verify(tmp_path: Path) -> None:
 
 
 def compose() -> dict[str, Any]:
-    return yaml.safe_load((COMPOSE / "docker-compose.yml").read_text())
+    """The compose file as docker compose reads it with none of its variables set: ``${NAME:-default}`` is the
+    default."""
+    text = re.sub(r"\$\{[A-Z_]+:-([^}]*)\}", r"\1", (COMPOSE / "docker-compose.yml").read_text())
+    return yaml.safe_load(text)
 
 
 def dockerfile() -> list[list[str]]:
@@ -283,7 +291,7 @@ def dockerfile() -> list[list[str]]:
 
 
 def dockerignored(rel: PurePosixPath) -> bool:
-    patterns = [p.strip() for p in (COMPOSE / "Dockerfile.dockerignore").read_text().splitlines()
+    patterns = [p.strip() for p in (ROOT / ".dockerignore").read_text().splitlines()
                 if p.strip() and not p.startswith("#")]
     prefixes = ["/".join(rel.parts[: i + 1]) for i in range(len(rel.parts))]
     return any(fnmatch.fnmatchcase(x, p) or fnmatch.fnmatchcase(x, p.removeprefix("**/")) or
@@ -310,7 +318,7 @@ def container_map(service: dict[str, Any]) -> Callable[[str], Path]:
                 return source / q.relative_to(target)
         if PurePosixPath("/app") in q.parents:
             rel = q.relative_to("/app")
-            assert not dockerignored(rel), f"{p}: excluded from the image by Dockerfile.dockerignore"
+            assert not dockerignored(rel), f"{p}: excluded from the image by .dockerignore"
             return context / rel
         pytest.fail(f"{p}: neither in the image's /app nor a volume")
 
@@ -361,25 +369,27 @@ def test_compose_layout() -> None:
         assert "command" in s, f"{name}: no command"
         if name != "router":
             assert s["depends_on"]["router"]["condition"] == "service_healthy", name
-    first = dockerfile()[0]
-    assert first == ["FROM", "python:3.11-slim"]
+        assert s["network_mode"] == "host", f"{name}: not on the host's network (dockerd runs without a bridge)"
+    ins = dockerfile()
+    assert ins[0] == ["ARG", "BASE=python:3.11-slim"], "the base image is a build argument, python:3.11-slim"
+    assert all(i[1].split()[0] == "${BASE}" for i in ins if i[0] == "FROM")
     assert any(ins[0] == "RUN" and "pip install -r requirements.lock" in ins[1] and "pip install --no-deps ." in ins[1]
                for ins in dockerfile())  # the locked versions, then casecoord itself
 
 
 def test_compose_team(scratch: Path) -> None:
-    """The compose team: clients of the router service, which listens on the port they connect to, and every
-    robot of the team (and the retriever, and the field) has its container."""
+    """The compose team: clients of the router service (on the host's loopback, as every container uses the
+    host's network), which listens on the endpoint they connect to, and every robot of the team (and the
+    retriever, and the field) has its container."""
     c = compose()
     services = c["services"]
     router = build_parser().parse_args(services["router"]["command"][1:])
-    listen_ports = {e.rsplit(":", 1)[1] for e in router.listen}
+    listening = {e.removeprefix("tcp/") for e in router.listen}
     team = load(compose_config_map(services["robot1"], scratch)("/app/deploy/compose/team.toml"), "compose team")
     assert team.file.bus.mode == "client"
     check_endpoints(team.file.bus.connect, "client", "deploy/compose/team.toml [bus] connect")
     for e in team.file.bus.connect:
-        host, port = e.removeprefix("tcp/").rsplit(":", 1)
-        assert host in services and port in listen_ports, f"connect {e}: not the router service's endpoint"
+        assert e.removeprefix("tcp/") in listening, f"connect {e}: not the router service's endpoint"
     argvs = [s["command"] if isinstance(s["command"], list) else shlex.split(s["command"]) for s in services.values()]
     robots = [a[a.index("--robot") + 1] for a in argvs if a[0] == "robotd"]
     assert sorted(robots) == sorted(team.file.team.robots), f"robot containers {robots}"
@@ -460,3 +470,14 @@ def test_checker_rejects_invalid_config(tmp_path: Path, monkeypatch: pytest.Monk
     bad.write_text((ROOT / "config" / "team.toml").read_text().replace('"1"]', '"1", "c"]'))
     with pytest.raises(pytest.fail.Exception):
         check_command(["retrieverd", "--config", "team.toml"], lambda p: tmp_path / p, monkeypatch, "bad")
+
+
+def test_the_deploy_driver_refuses_a_wrong_command(capsys: pytest.CaptureFixture[str]) -> None:
+    """`python -m lab.deploy` (make wheelhouse, make deploy-test): a usage error is exit 2 with a message; the
+    real run is `make deploy-test`, which `.ci/run` calls after `make test`."""
+    from lab.deploy import main
+
+    with pytest.raises(SystemExit) as info:
+        main(["deploy"])
+    assert info.value.code == 2 and "invalid choice: 'deploy'" in capsys.readouterr().err
+    assert "make deploy-test" in (ROOT / ".ci" / "run").read_text()
