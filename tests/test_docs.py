@@ -171,7 +171,19 @@ def shell(script: str, here: Path) -> tuple[int, str]:
         out += f"\n(still running after {BLOCK_TIMEOUT} s: killed)"
     with contextlib.suppress(ProcessLookupError, PermissionError):
         os.killpg(proc.pid, signal.SIGTERM)
+    stragglers(here)
     return code, out
+
+
+def stragglers(here: Path) -> None:
+    """Stop what a block left running outside its process group (``casecoord up`` starts its daemons in
+    sessions of their own): every process whose command line names the page's copy of the repository."""
+    mark = str(here).encode()
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit() and int(d.name) != os.getpid():
+            with contextlib.suppress(OSError):
+                if mark in (d / "cmdline").read_bytes():
+                    os.kill(int(d.name), signal.SIGKILL)
 
 
 def run_block(block: Block, here: Path) -> list[tuple[str, list[str], int, str]]:
