@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: run test lint bench lock wheelhouse deploy-test clean
+.PHONY: run test lint chromium bench lock wheelhouse deploy-test clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -26,8 +26,18 @@ run: $(STAMP)
 lint: $(STAMP)
 	$(BIN)/ruff check .
 
-test: $(STAMP) lint
+test: $(STAMP) lint chromium
 	$(BIN)/python -m pytest -q
+
+# The replay page's test (tests/test_replay_browser.py) drives Debian's chromium with Playwright, which never
+# downloads a browser of its own. Installs it as root when it is missing; otherwise says how.
+chromium:
+	@if [ -x /usr/bin/chromium ]; then :; \
+	elif [ "$$(id -u)" = 0 ]; then \
+		apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends chromium; \
+	else \
+		echo "chromium is missing: run as root: apt-get install -y --no-install-recommends chromium"; exit 1; \
+	fi
 
 # deploy/wheelhouse: every wheel of requirements.lock and casecoord's own, for offline installs and image builds
 # (deploy/systemd/install.sh --wheelhouse, CASECOORD_WHEELHOUSE=deploy/wheelhouse docker compose ... --build).
