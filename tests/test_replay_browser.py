@@ -1,0 +1,231 @@
+"""The HTML replay (lab/replay.py, lab/replay.html) in a real browser: Debian's chromium driven by Playwright.
+
+The page is opened from file:// as a person would open it, driven with its keys, buttons and fields, and checked
+through what it shows (the info panel's text, a screenshot), against the scene embedded in the same file. Any
+console error or page error fails the test. Playwright never downloads a browser here: it runs /usr/bin/chromium
+(`make chromium` installs it).
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import re
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from lab.replay import write_replay
+
+from .scene_sample import HOSTILE, synthetic_scene
+
+CHROMIUM = Path("/usr/bin/chromium")
+ARGS = ["--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run", "--disable-background-networking",
+        "--disable-component-update", "--disable-sync"]
+VIEW = {"width": 1200, "height": 700}
+SCENE = re.compile(r'<script type="application/json" id="scene">(.*?)</script>', re.S)
+
+
+@pytest.fixture(scope="module")
+def browser(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Any]:
+    if not CHROMIUM.exists():
+        pytest.fail("install chromium: make chromium")
+    from playwright.sync_api import sync_playwright
+
+    old = os.environ.get("PLAYWRIGHT_BROWSERS_PATH")
+    os.environ["PLAYWRIGHT_BROWSERS_PATH"] = str(tmp_path_factory.mktemp("no-browsers"))
+    try:
+        with sync_playwright() as pw:
+            ctx = pw.chromium.launch_persistent_context(
+                str(tmp_path_factory.mktemp("chromium-profile")), executable_path=str(CHROMIUM), args=ARGS,
+                viewport=VIEW, offline=True)
+            yield ctx
+            ctx.close()
+    finally:
+        if old is None:
+            os.environ.pop("PLAYWRIGHT_BROWSERS_PATH", None)
+        else:
+            os.environ["PLAYWRIGHT_BROWSERS_PATH"] = old
+
+
+class Page:
+    """One replay page, with every console error and page error it raised."""
+
+    def __init__(self, ctx: Any, path: Path) -> None:
+        self.errors: list[str] = []
+        self.requests: list[str] = []
+        self.p = ctx.new_page()
+        self.p.on("console", lambda m: self.errors.append(f"console {m.type}: {m.text}") if m.type == "error" else None)
+        self.p.on("pageerror", lambda e: self.errors.append(f"page error: {e}"))
+        self.p.on("request", lambda r: self.requests.append(r.url))
+        self.p.goto(path.as_uri())
+        self.p.wait_for_function("window.replayReady === true", timeout=20_000)
+
+    def text(self, sel: str) -> str:
+        return str(self.p.inner_text(sel)).strip()
+
+    def goto(self, t: float) -> None:
+        self.p.fill("#goto", repr(t))
+        self.p.press("#goto", "Enter")
+
+    def key(self, key: str) -> None:
+        self.p.locator("body").press(key)
+
+    def states(self) -> dict[str, list[str]]:
+        rows = self.p.locator("#states tbody tr")
+        out = {}
+        for i in range(rows.count()):
+            row = rows.nth(i)
+            out[str(row.get_attribute("data-robot"))] = [c.strip() for c in row.locator("td").all_inner_texts()]
+        return out
+
+    def roles(self) -> list[str]:
+        return [x.strip() for x in self.p.locator("#roles li").all_inner_texts()]
+
+    def close(self) -> None:
+        self.p.close()
+        assert self.errors == []
+        assert all(u.startswith("file://") for u in self.requests), self.requests
+
+
+def embedded(path: Path) -> dict[str, Any]:
+    m = SCENE.search(path.read_text())
+    assert m, "no scene in the page"
+    return json.loads(m[1])
+
+
+def state_at(team: dict[str, Any], robot: str, t: float) -> str:
+    """The robot's state at t from the states table: the last transition at or before t."""
+    mine = [s for s in team["states"] if str(s[1]) == robot]
+    done = [s for s in mine if s[0] <= t]
+    return str(done[-1][3]) if done else str(mine[0][2]) if mine else ""
+
+
+def running(team: dict[str, Any], t: float) -> dict[str, Any] | None:
+    started = [e for e in team["executions"] if e["t"] <= t]
+    if not started:
+        return None
+    e = started[-1]
+    return e if e["ended"] is None or t <= e["ended"] else None
+
+
+def check_case_at(page: Page, team: dict[str, Any], t: float) -> dict[str, Any]:
+    """Seek to t with the page's time field; it shows the case running then, its roles and every state."""
+    page.goto(t)
+    assert page.text("#t") == f"{t:.1f} s"
+    e = running(team, t)
+    assert e is not None
+    assert page.text("#case") == e["case"]
+    assert f"exec {e['exec']} " in page.text("#exec")
+    assert sorted(page.roles()) == sorted(f"robot {rid} · {role}" for role, rid in e["roles"].items())
+    shown = page.states()
+    robots = {str(r) for r in e["roles"].values()} | {"c"}
+    for rid in robots:
+        assert shown[rid][2] == state_at(team, rid, t), (rid, t)
+    for role, rid in e["roles"].items():
+        assert shown[str(rid)][1] == role
+    return e
+
+
+def check_next_abort(page: Page, team: dict[str, Any], t: float) -> dict[str, Any]:
+    """From time t, the a key jumps to the next abort; the page shows its robot, reason and detail."""
+    a = next(a for a in team["aborts"] if a["t"] > t)
+    page.key("a")
+    assert page.text("#t") == f"{a['t']:.1f} s"
+    same = [b for b in team["aborts"] if b["t"] == a["t"]]
+    shown = page.text("#abort")
+    assert any(f"robot {b['robot']}" in shown and f" · {b['reason']}" in shown and b["detail"][:30] in shown
+               for b in same), shown
+    assert page.p.locator("#abort.recent").count() == 1
+    return a
+
+
+def check_play(page: Page) -> None:
+    before = page.text("#t")
+    page.key("Space")
+    assert page.text("#play") == "pause"
+    page.p.wait_for_function(f"document.getElementById('t').textContent !== {json.dumps(before)}", timeout=10_000)
+    page.key("Space")
+    assert page.text("#play") == "play"
+    assert float(page.text("#t").removesuffix(" s")) > float(before.removesuffix(" s"))
+
+
+def check_picture(page: Page, out: Path | None = None) -> None:
+    """A screenshot of the page has the field's green, an own robot's red, and many colours."""
+    from PIL import Image
+
+    png = page.p.screenshot(path=str(out) if out else None)
+    img = Image.open(io.BytesIO(png)).convert("RGB")
+    colours = img.getcolors(maxcolors=1 << 20) or []
+    counts = {c: n for n, c in colours}
+    assert len(counts) > 200
+    assert counts.get((0x2E, 0x7D, 0x32), 0) > 50_000  # the grass
+    assert counts.get((0xD3, 0x2F, 0x2F), 0) > 100  # own robots' bodies
+
+
+def test_the_page_embeds_the_scene_safely(tmp_path: Path) -> None:
+    scene = synthetic_scene(30)
+    path = write_replay(scene, tmp_path / "r.html")
+    text = path.read_text()
+    assert embedded(path) == scene
+    assert text.count("</script>") == 2 and "<script>window.hacked" not in text
+    assert "<title>synthetic: 1 minute &lt;b&gt;bold&lt;/b&gt;</title>" in text
+    assert not re.search(r"""(src|href)=["']?(https?:)?//""", text)
+
+
+def test_a_synthetic_replay_in_chromium(browser: Any, tmp_path: Path) -> None:
+    scene = synthetic_scene(60)
+    page = Page(browser, write_replay(scene, tmp_path / "r.html"))
+    cbr, implicit = scene["teams"]
+    assert page.text("#title") == scene["title"]
+    assert page.text("#t") == "0.0 s" and page.text("#case") == "none"
+    check_play(page)
+    e = cbr["executions"][1]
+    check_case_at(page, cbr, e["go"] + 0.1)
+    assert "READY: 1, 2 · GO at" in page.text("#barriers")
+    check_next_abort(page, cbr, e["go"] + 0.1)
+    assert HOSTILE.replace("\u2028", "").split("<")[0].strip() in page.text("#abort")
+    assert page.p.evaluate("window.hacked") is None
+    page.key("n")
+    nxt = next(x for x in cbr["executions"] if x["t"] > cbr["aborts"][0]["t"])
+    assert page.text("#case") == nxt["case"] and page.text("#t") == f"{nxt['t']:.1f} s"
+    page.key("N")
+    page.key("N")
+    assert page.text("#t") == f"{cbr['executions'][1]['t']:.1f} s"
+    t = page.text("#t")
+    page.p.select_option("#team", label="implicit")
+    assert page.text("#teamlabel") == implicit["label"] and page.text("#t") == t
+    assert page.text("#case") == "none" and page.text("#abort") == "none yet"
+    page.key("a")
+    page.key("n")
+    assert page.text("#t") == t
+    page.goto(0.5)  # the ball is unknown here
+    page.p.check("#show-state")
+    page.p.select_option("#team", label="cbr")
+    rows = page.p.locator("#events .ev")
+    assert rows.count() < 80  # the list is virtualised
+    first = rows.nth(0)
+    assert "→" in first.inner_text() or "case" in first.inner_text()
+    page.p.locator("#events .ev", has_text="GO (exec 1)").click()
+    assert page.text("#t") == f"{cbr['barriers'][2][0]:.1f} s"
+    check_picture(page)
+    page.close()
+
+
+@pytest.mark.parametrize("teams", ["none", "bare"])
+def test_empty_replays_open_without_errors(browser: Any, tmp_path: Path, teams: str) -> None:
+    scene = synthetic_scene(10)
+    if teams == "none":
+        scene["teams"] = []
+    else:
+        scene["teams"] = [{"name": "x", "label": "nothing", "robots": [], "frames": [], "states": [],
+                           "executions": [], "barriers": [], "aborts": [], "kicks": [], "events": []}]
+    page = Page(browser, write_replay(scene, tmp_path / "r.html"))
+    for key in ("Space", "n", "N", "a", "A", "ArrowRight", "ArrowLeft"):
+        page.key(key)
+    assert page.text("#case") == "none"
+    page.close()
+
