@@ -198,6 +198,10 @@ class Keys:
         return f"{self.root}/clock"
 
     @property
+    def field(self) -> str:  # fieldsim's true state for watching (JSON: t, ball, robots, events); never an input
+        return f"{self.root}/field"
+
+    @property
     def control(self) -> str:  # the launcher / lab -> every daemon (JSON: op, ...)
         return f"{self.root}/control"
 

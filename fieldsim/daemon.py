@@ -26,6 +26,7 @@ import asyncio
 import contextlib
 import sys
 import time
+from typing import Any
 
 from casecoord.args import MINUTES, SPEED
 from casecoord.bus import Inbox
@@ -51,6 +52,7 @@ from fieldsim.world import OWN, RobotSpec
 
 IDENT = "field"
 CLOCK_EVERY = 15  # frames between clock messages
+FIELD_EVERY = 6  # frames between the true states put for watchers (``field``: the live view, the lab's replays)
 LINGER = 0.5  # s on the bus after the final report, before leaving (the session's close must not overtake it)
 
 
@@ -72,6 +74,7 @@ class FieldDaemon:
         self.lockstep, self.speed, self.minutes = lockstep, speed, minutes
         self.robots = list(team.file.team.robots)
         self.sim = Simulation(team.field, lineup(team), seed=team.file.play.seed)
+        self._field_events: list[dict[str, Any]] = []
         self.node = Node(team, "fieldsim", IDENT, log)
         self.reload = Reload(team, log)  # SIGHUP: fieldsim plays no case, it only announces the library it has
         self.keys = self.node.keys
@@ -189,6 +192,14 @@ class FieldDaemon:
         if frame % CLOCK_EVERY == 0:
             own = sim.referee.counts["own"]
             bus.put_json(keys.clock, {"t": round(sim.t, 3), "frame": frame, "kicks": {k: own[k] for k in CLASSES}})
+        if frame % FIELD_EVERY == 0:
+            w = sim.world
+            bus.put_json(keys.field, {
+                "t": round(sim.t, 3), "frame": frame, "ball": [round(w.bx), round(w.by)],
+                "robots": [[rid, round(w.x[i]), round(w.y[i]), round(w.th[i], 3), "own" if w.team[i] == OWN
+                            else "opponent"] for i, rid in enumerate(w.ids)],
+                "events": self._field_events[-64:]})
+            self._field_events = []
         return frame
 
     def _apply(self, cmds: dict[str, Command], now: float) -> None:
@@ -199,7 +210,9 @@ class FieldDaemon:
                 self.sim.apply(c)
             elif self.lockstep or now - self._last_cmd.get(rid, -1e9) > 0.5:
                 self.sim.apply(Command(rid, self.sim.world.frame))  # no brain: stand
-        self.sim.step()
+        events = self.sim.step()
+        if events:
+            self._field_events += [e.as_dict() for e in events if e.kind != "stop"]
 
     def _done(self) -> bool:
         return self.minutes is not None and self.sim.t >= self.minutes * 60 - 1e-9

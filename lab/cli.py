@@ -401,6 +401,8 @@ def cmd_trials(args: argparse.Namespace) -> int:
     lib, config, channel = _setting(args)
     messaging, coord = protocol_settings(args.protocol, args.deadlines)
     log_rows: list[dict[str, Any]] = []
+    scene = _recorder("trials", "experiment 1: trials one after the other", lib, config, coord, 2) \
+        if args.replay else None
     bar = TrialsProgress(args.n, wanted(args.progress))
     try:
         if args.engine == "zenoh":
@@ -408,22 +410,25 @@ def cmd_trials(args: argparse.Namespace) -> int:
 
             cases = tuple(str(Path(f).resolve()) for f in lib.files)
             report = run_trials_zenoh(lib, config, args.n, messaging, channel, args.seed, coord,
-                                      lambda k, r: bar.update(r.outcome), cases)
+                                      lambda k, r: bar.update(r.outcome), cases, scene=scene)
         else:
             report = run_trials(lib, config, args.n, messaging, channel, args.seed, coord,
                                 progress=lambda k, r: bar.update(r.outcome),
-                                log=log_rows.append if args.log else None)
+                                log=log_rows.append if args.log else None, scene=scene)
     finally:
         bar.close()
     print_trials(report, OUTCOMES)
     _write_outputs(args, report.as_json(), log_rows)
+    if scene is not None:
+        scene.summary = {"trials": args.n, **{k: v for k, v in report.as_json().get("outcomes", {}).items()}}
+        _write_replay(args.replay, f"trials: {args.n}, seed {args.seed} ({args.engine} engine)", config, [scene])
     return 0
 
 
 def cmd_game(args: argparse.Namespace) -> int:
     from casecoord.budget import SPL
     from casecoord.team import protocol_settings
-    from lab.game import game_json, play, plot_game, print_game
+    from lab.game import MODE_LABELS, game_json, play, plot_game, print_game
     from lab.progress import GameProgress, wanted
 
     if args.engine == "zenoh" and args.log:
@@ -433,7 +438,11 @@ def cmd_game(args: argparse.Namespace) -> int:
     log_rows: list[dict[str, Any]] = []
     results = []
     messaging, coord = protocol_settings(args.protocol, args.deadlines)
+    scenes = []
     for mode in modes:
+        scene = _recorder(mode, MODE_LABELS[mode], lib, config, coord, 2) if args.replay else None
+        if scene is not None:
+            scenes.append(scene)
         bar = GameProgress(f"{mode} ({args.engine})", args.minutes, wanted(args.progress))
         try:
             if args.engine == "zenoh":
@@ -442,11 +451,13 @@ def cmd_game(args: argparse.Namespace) -> int:
                 cases = tuple(str(Path(f).resolve()) for f in lib.files)
                 result = play_zenoh(config, mode, args.minutes, args.seed, messaging, channel, coord, cases,
                                     retrieval=lib.retrieval, budget=args.budget,
-                                    progress=bar.update if bar.shown else None)  # no watching when unseen
+                                    progress=bar.update if bar.shown else None,  # no watching when unseen
+                                    scene=scene)
             else:
                 hook = (lambda m, mode=mode: log_rows.append({**m, "mode": mode})) if args.log else None
                 result, _ = play(lib, config, mode, args.minutes, args.seed, messaging, channel, coord, log=hook,
-                                 budget=SPL if args.budget == "spl" else None, progress=bar.update)
+                                 budget=SPL if args.budget == "spl" else None, progress=bar.update,
+                                 scene=scene)
             bar.finish(result)
             results.append(result)
         finally:
@@ -457,10 +468,29 @@ def cmd_game(args: argparse.Namespace) -> int:
                "budget": args.budget, "paper_preset": args.paper,
                "library": {"digest": lib.digest, "cases": len(lib), "files": [str(f) for f in lib.files]}}
     _write_outputs(args, game_json(results, args.minutes, args.seed, setting), log_rows)
+    if args.replay:
+        title = f"game: {args.minutes:g} minutes, seed {args.seed} ({args.engine} engine)"
+        _write_replay(args.replay, title, config, scenes)
     if args.plot:
         path = _written("--plot", args.plot, lambda: plot_game(results, args.plot, args.seed, args.engine, lib.digest))
         print(f"plot: {path}")
     return 0
+
+
+def _recorder(name: str, label: str, lib: Library, config: Any, coord: Any, robots: int) -> Any:
+    from lab.scene import SceneRecorder
+
+    return SceneRecorder(name, label, [(str(i), "own") for i in range(1, robots + 1)], lib, config, coord)
+
+
+def _write_replay(path: Path, title: str, config: Any, scenes: list[Any]) -> None:
+    from lab.replay import write_replay
+    from lab.scene import scene_json
+
+    data = scene_json(title, config.field, [s.data() for s in scenes])
+    written = _written("--replay", path, lambda: write_replay(data, path))
+    size = written.stat().st_size / 1e6
+    print(f"replay: {written} ({size:.1f} MB; open it in a browser)")
 
 
 def cmd_router(args: argparse.Namespace) -> int:
@@ -693,6 +723,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="number of trials (default 210, as the paper)")
     _experiment_args(p, "simple")
     p.add_argument("--progress", action="store_true", help="show the progress bar even when not on a terminal")
+    p.add_argument("--replay", metavar="FILE.html", type=A.output_file(".html", ".htm"),
+                   help="write a self-contained HTML replay of the trials, one after the other")
     p.set_defaults(func=cmd_trials)
 
     p = sub.add_parser("game", parents=[library],
@@ -705,6 +737,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--budget", choices=["off", "spl"], default="off",
                    help="spl: keep the team within 1200 messages per 20-minute game (team states on change only)")
     p.add_argument("--progress", action="store_true", help="show the progress bar even when not on a terminal")
+    p.add_argument("--replay", metavar="FILE.html", type=A.output_file(".html", ".htm"),
+                   help="write a self-contained HTML replay of the game (with --mode both, both teams)")
     p.set_defaults(func=cmd_game)
 
     p = sub.add_parser("router", help="a Zenoh router for robots on several hosts")

@@ -76,6 +76,7 @@ class Engine:
     on_message: Callable[[dict[str, Any]], None] | None = None  # log hook: every send, delivery and drop
     fault: Callable[[float, str, str, Message], bool] | None = None  # fault injection: True drops the frame
     budget: BudgetConfig | None = None  # a message budget for the team (casecoord.budget)
+    watch: Callable[[float, str, Message], None] | None = None  # every message sent (t, sender, message): scenes
 
     def __post_init__(self) -> None:
         self.sim = Simulation(self.config, self.robots, seed=self.seed)
@@ -113,8 +114,11 @@ class Engine:
     def _route(self, src: str, out: list[Outgoing]) -> None:
         t = self.sim.t
         frame = self.config.sim.dt
+        watch = self.watch
         for o in out:
             msg = o.msg
+            if watch is not None:
+                watch(t, src, msg)
             size = len(encode(msg))  # also enforces the 128-byte limit
             kind = type(msg).__name__
             if o.dst is None or not self._local(src, o.dst):

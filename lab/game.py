@@ -24,6 +24,7 @@ from fieldsim.referee import CLASS_NAMES, CLASSES
 from fieldsim.sim import paper_lineup
 from lab.casestats import cases_by_id, engine_rows, transition_rows, worst
 from lab.engine import Engine, long_run
+from lab.scene import EngineFeed, SceneRecorder
 
 PAPER_PERCENT = {"cbr": {"pass": 43.0, "to_goal": 31.0, "free": 26.0},
                  "implicit": {"pass": 15.0, "to_goal": 37.0, "free": 48.0}}
@@ -66,11 +67,13 @@ def play(
     messaging: MessagingConfig | None = None, channel: ChannelConfig | None = None,
     coord: CoordinationConfig | None = None, log: Callable[[dict[str, Any]], None] | None = None,
     budget: BudgetConfig | None = None, progress: Callable[[float, int, int], None] | None = None,
+    scene: SceneRecorder | None = None,
 ) -> tuple[ModeResult, Engine]:
     """One game in one mode (``budget``: under a message budget, with the protocol's settings for one;
     ``progress(sim seconds, cases started, kicks)``: called every simulated second). ``log`` takes every message
     as it goes, then every state machine transition, case execution, robot outcome and field event (kicks,
-    classified kicks, outs, kicks to goal and the ball put back at the centre)."""
+    classified kicks, outs, kicks to goal and the ball put back at the centre). ``scene``: records the game for
+    watching (lab.scene)."""
     messaging, coord = messaging or MessagingConfig(), coord or CoordinationConfig()
     if budget is not None:
         messaging, coord = budget_settings(messaging, coord, budget)
@@ -79,6 +82,12 @@ def play(
     frames = round(minutes * 60 / config.sim.dt)
     chunk = max(1, round(1.0 / config.sim.dt))
     step = eng.step
+    if scene is not None:
+        feed = EngineFeed(eng, scene)
+
+        def step() -> None:
+            eng.step()
+            feed.step()
     own = eng.sim.referee.counts["own"]
     with long_run():
         t0 = time.perf_counter()
@@ -108,7 +117,23 @@ def play(
                          "packets": eng.traffic.packets, "budget": budget.messages * minutes / budget.minutes
                          if budget is not None else None}, wall, per,
                         cases_by_id=cases_by_id(executions, robot_outcomes))
+    if scene is not None:
+        scene.summary = mode_summary(result)
     return result, eng
+
+
+MODE_LABELS = {"cbr": "case-based + implicit (cbr)", "implicit": "implicit only"}
+
+
+def mode_summary(r: ModeResult) -> dict[str, Any]:
+    """The counters of a mode, as a replay's side table shows them."""
+    out: dict[str, Any] = {"minutes": r.minutes}
+    out.update({CLASS_NAMES[k]: f"{r.kicks[k]} ({r.percent[k]:.1f} %)" for k in CLASSES})
+    if r.mode != "implicit":
+        c = r.cases
+        out.update({"cases started": c["started"], "cases succeeded": c["succeeded"],
+                    "cases aborted": sum(c["aborted"].values())})
+    return out
 
 
 def game_json(results: list[ModeResult], minutes: float, seed: int, setting: dict[str, Any] | None = None
@@ -160,7 +185,7 @@ def plot_game(results: list[ModeResult], path: str | Path, seed: int | None = No
     FigureCanvasAgg(fig)
     ax = fig.add_subplot(1, 1, 1)
     colours = {"cbr": "#1e88e5", "implicit": "#fb8c00"}
-    names = {"cbr": "case-based + implicit (cbr)", "implicit": "implicit only"}
+    names = MODE_LABELS
     width = 0.38
     top = 0.0
     for m, r in enumerate(results):

@@ -350,13 +350,15 @@ def play_zenoh(config: FieldConfig, mode: str, minutes: float, seed: int, messag
                cases: tuple[str, ...] = (str(ROOT / "cases"),), workdir: Path | None = None,
                timeout: float | None = None, retrieval: RetrievalConfig | None = None,
                extra: Callable[[Path], dict[str, list[str]]] | None = None, budget: str = "off",
-               low_latency: bool = True, progress: Callable[[float, int, int], None] | None = None) -> Any:
+               low_latency: bool = True, progress: Callable[[float, int, int], None] | None = None,
+               scene: Any = None) -> Any:
     """One game in one mode over the daemons in lockstep; a :class:`lab.game.ModeResult` like the in-process
     engine's. ``extra``: more processes to run beside the daemons (their commands, given the team config; e.g.
     ``casecoord intrude``); they must end by themselves, before the game does. ``low_latency``: ``[sim]
     low_latency``. ``progress(sim seconds, cases started, kicks)``: called twice a second (wall) from fieldsim's
-    clock and the coordinator's announcements."""
-    from lab.game import ModeResult
+    clock and the coordinator's announcements. ``scene``: a :class:`lab.scene.SceneRecorder` that records the game
+    from what the daemons put on Zenoh (fieldsim's true states, team states, coordination messages)."""
+    from lab.game import ModeResult, mode_summary
 
     with tempfile.TemporaryDirectory(prefix="casecoord-") as tmp:
         base = Path(workdir or tmp)
@@ -368,6 +370,11 @@ def play_zenoh(config: FieldConfig, mode: str, minutes: float, seed: int, messag
         robots = team.file.team.robots
         procs = Processes(base / mode / "logs", pin=team.file.sim.pin)
         procs.finite.add("fieldsim")  # it exits 0 once its final report is out
+        scene_feed = None
+        if scene is not None:
+            from lab.scene import ZenohFeed
+
+            scene_feed = ZenohFeed(scene, Keys(team.name), team.key, team.file.team.retriever)
 
         async def run() -> tuple[dict[str, Any], dict[str, dict[str, Any]], float]:
             async with Router((endpoint,), team.name, mode="peer", key=team.key) as router:
@@ -378,11 +385,15 @@ def play_zenoh(config: FieldConfig, mode: str, minutes: float, seed: int, messag
                     procs.spawn(name, cmd)
                 watch = asyncio.create_task(_report_progress(router.bus, Keys(team.name), team.key, progress)) \
                     if progress is not None else None
+                scenes = asyncio.create_task(watch_scene(router.bus, scene_feed)) if scene_feed else None
                 try:
                     final = await router.wait_final(timeout or 120 + minutes * 60, procs)
                 finally:
-                    if watch is not None:
-                        watch.cancel()
+                    for task in (watch, scenes):
+                        if task is not None:
+                            task.cancel()
+                if scene_feed is not None:
+                    _drain_scene(scene_feed)
                 total = time.perf_counter() - t0
                 want = {f"robot/{r}" for r in robots} | {f"retriever/{team.file.team.retriever}"}
                 reports = await router.collect(want)
@@ -427,7 +438,51 @@ def play_zenoh(config: FieldConfig, mode: str, minutes: float, seed: int, messag
                                 "control_rejected": {**{n: r.get("control_rejected", {}) for n, r in reports.items()},
                                                      "fieldsim/field": final.get("control_rejected", {})}},
                         cases_by_id=cases_by_id(executions, robot_outcomes))
+    if scene is not None:
+        reconcile_scene(scene, records, {r: reports[f"robot/{r}"].get("outcomes", []) for r in robots
+                                         if f"robot/{r}" in reports})
+        scene.summary = mode_summary(result)
     return result
+
+
+async def watch_scene(bus: Bus, feed: Any, perceptions: bool = False) -> None:
+    """Feed a :class:`lab.scene.ZenohFeed` from the team's keys until cancelled (``perceptions``: also every
+    robot's perception, for a field without fieldsim: a few hundred samples a second)."""
+    from lab.scene import keys_to_subscribe
+
+    inbox = None
+    for key in keys_to_subscribe(feed.keys):
+        if perceptions or "/perception/" not in key:
+            inbox = bus.subscribe(key, maxlen=4096, inbox=inbox)
+    feed.inbox = inbox
+    while True:
+        for key_expr, data in await inbox.get(timeout=0.5):
+            feed.take(key_expr, data)
+
+
+def _drain_scene(feed: Any) -> None:
+    inbox = getattr(feed, "inbox", None)
+    if inbox is not None:
+        for key_expr, data in inbox.drain():
+            feed.take(key_expr, data)
+
+
+def reconcile_scene(scene: Any, records: list[Any], outcomes: dict[str, list[Any]] | None = None,
+                    offset: float = 0.0) -> None:
+    """The coordinator's own records and the robots' outcomes (their final reports) complete what the messages
+    said of each execution and abort: the outcome, who decided it and why (an Abort carries only its reason)."""
+    detail = {(rid, o[0], o[1]): o[5] for rid, os_ in (outcomes or {}).items() for o in os_}
+    for a in scene.aborts:
+        a["detail"] = detail.get((a["robot"], a["exec"], a["case"])) or a["detail"]
+    by_id: dict[int, list[Any]] = {}
+    for r in records:
+        by_id.setdefault(r[0], []).append(r)
+    for ex in scene.executions:
+        for r in by_id.get(ex["exec"], []):
+            if r[1] == ex["case"] and abs(r[3] + offset - ex["t"]) < 2.0:
+                ex.update(outcome=r[4] or ex["outcome"], origin=r[5] or ex["origin"], detail=r[6] or ex["detail"],
+                          ended=round(r[7] + offset, 3) if r[4] else ex["ended"])
+                break
 
 
 async def _report_progress(bus: Bus, keys: Keys, key: bytes | None, progress: Callable[[float, int, int], None]

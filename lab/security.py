@@ -77,8 +77,8 @@ def acl(team: str, robots: list[str], retriever: str) -> dict[str, Any]:
            for r in robots},
         "retriever": [f"{root}/coord/c/*", f"{root}/sync/retriever", f"{root}/alive/retriever/{retriever}",
                       f"{root}/info/retriever/{retriever}", f"{root}/report/retriever/{retriever}"],
-        "fieldsim": [f"{root}/perception/*", f"{root}/clock", f"{root}/alive/fieldsim/*", f"{root}/info/fieldsim/*",
-                     f"{root}/report/fieldsim/*"],
+        "fieldsim": [f"{root}/perception/*", f"{root}/clock", f"{root}/field", f"{root}/alive/fieldsim/*",
+                     f"{root}/info/fieldsim/*", f"{root}/report/fieldsim/*"],
         "lab": [f"{root}/control"],
     }
     rules: list[dict[str, Any]] = [

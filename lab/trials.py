@@ -179,9 +179,13 @@ def judge(k: int, placed: str, record: tuple[str, str, str] | None, t: float,
 def run_trials(
     library: Library, config: FieldConfig, n: int, messaging: MessagingConfig, channel: ChannelConfig, seed: int,
     coord: CoordinationConfig | None = None, progress: Callable[[int, TrialResult], None] | None = None,
-    log: Callable[[dict[str, Any]], None] | None = None,
+    log: Callable[[dict[str, Any]], None] | None = None, scene: Any = None,
 ) -> TrialsReport:
-    """``n`` seeded trials; the same seed gives the same results."""
+    """``n`` seeded trials; the same seed gives the same results. ``scene``: a :class:`lab.scene.SceneRecorder`
+    that records them one after the other (each starts 2 s after the last one's end, with a ``run`` event)."""
+    from lab.scene import EngineFeed
+
+    offset = 0.0
     lib = trial_library(library)
     results = []
     traffic: Counter[str] = Counter()
@@ -189,7 +193,19 @@ def run_trials(
         for k in range(n):
             hook = (lambda m, k=k: log({**m, "trial": k})) if log else None
             eng, entry = build_trial(lib, config, k, messaging, channel, seed, coord, hook)
-            eng.run(TRIAL_LIMIT, finished)
+            if scene is None:
+                eng.run(TRIAL_LIMIT, finished)
+            else:
+                scene.note(offset, "run", f"trial {k + 1}: the ball placed for {entry.id}")
+                feed = EngineFeed(eng, scene, offset)
+                for _ in range(round(TRIAL_LIMIT / config.sim.dt)):
+                    eng.step()
+                    feed.step()
+                    if finished(eng):
+                        break
+                scene.next_sample = -math.inf
+                feed.step()
+                offset += eng.t + 2.0
             recs = eng.coordinator.records
             record = (recs[0].case_id, recs[0].outcome, recs[0].detail) if recs else None
             result = judge(k, entry.id, record, eng.t,
