@@ -18,7 +18,9 @@ from typing import Any
 
 import pytest
 
+from lab.cli import main
 from lab.replay import write_replay
+from lab.scene import Timeline
 
 from .scene_sample import HOSTILE, synthetic_scene
 
@@ -98,10 +100,19 @@ def embedded(path: Path) -> dict[str, Any]:
 
 
 def state_at(team: dict[str, Any], robot: str, t: float) -> str:
-    """The robot's state at t from the states table: the last transition at or before t."""
+    """The robot's state at t from the states table: the last transition at or before t (before the first one,
+    the state it left)."""
     mine = [s for s in team["states"] if str(s[1]) == robot]
     done = [s for s in mine if s[0] <= t]
     return str(done[-1][3]) if done else str(mine[0][2]) if mine else ""
+
+
+def counters_text(team: dict[str, Any], t: float) -> str:
+    """What the page's counters say at t, from lab.scene's Timeline (kicks by class once classified, cases)."""
+    c = Timeline(team).at(t).counters
+    kicks = " · ".join(f"{name} {c.get(name, 0)}" for name in ("kick to pass", "kick to goal", "free ball"))
+    return (f"{kicks}\ncases started {c.get('cases started', 0)} · succeeded {c.get('cases succeeded', 0)}"
+            f" · aborted {c.get('cases aborted', 0)}")
 
 
 def running(team: dict[str, Any], t: float) -> dict[str, Any] | None:
@@ -123,10 +134,18 @@ def check_case_at(page: Page, team: dict[str, Any], t: float) -> dict[str, Any]:
     assert sorted(page.roles()) == sorted(f"robot {rid} · {role}" for role, rid in e["roles"].items())
     shown = page.states()
     robots = {str(r) for r in e["roles"].values()} | {"c"}
+    snap = Timeline(team).at(t)
+    assert snap.execution is not None and snap.execution["exec"] == e["exec"]
     for rid in robots:
         assert shown[rid][2] == state_at(team, rid, t), (rid, t)
+    for r in snap.robots:
+        if r.side == "opponent" and r.id not in shown:
+            continue
+        assert shown[r.id][2] == r.state and shown[r.id][1] == (r.role or "")
+    assert shown["c"][2] == snap.coordinator
     for role, rid in e["roles"].items():
         assert shown[str(rid)][1] == role
+    assert page.p.inner_text("#counters").strip() == counters_text(team, t)
     return e
 
 
@@ -229,3 +248,67 @@ def test_empty_replays_open_without_errors(browser: Any, tmp_path: Path, teams: 
     assert page.text("#case") == "none"
     page.close()
 
+
+
+@pytest.fixture(scope="module")
+def game(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    path = tmp_path_factory.mktemp("game") / "game.html"
+    assert main(["game", "--minutes", "3", "--mode", "both", "--seed", "1",
+                 "--replay", str(path)]) == 0
+    return path
+
+
+def test_a_game_replay_in_chromium(browser: Any, game: Path, tmp_path: Path) -> None:
+    scene = embedded(game)
+    assert [t["name"] for t in scene["teams"]] == ["cbr", "implicit"]
+    cbr, implicit = scene["teams"]
+    page = Page(browser, game)
+    assert page.text("#title") == scene["title"]
+    check_play(page)
+    # a case that reached its GO: half-way through its execution, and while the robots walk to their positions
+    e = next(x for x in cbr["executions"] if x["go"] is not None and x["ended"] is not None and len(x["roles"]) > 1)
+    during = round((e["go"] + e["ended"]) / 2, 3)
+    check_case_at(page, cbr, during)
+    assert "GO at" in page.text("#barriers")
+    ready = [b for b in cbr["barriers"] if b[1] == e["exec"] and b[2] == "READY" and b[0] < e["go"]]
+    if ready and ready[0][0] > e["t"]:
+        check_case_at(page, cbr, ready[0][0])
+        assert page.text("#barriers").startswith(f"READY: {ready[0][3]} · no GO yet")
+    # the next abort, with its reason and detail; then the case jumps land on executions' starts
+    assert cbr["aborts"], "seed 1's 3 minutes have aborts"
+    a = check_next_abort(page, cbr, during if e["ended"] < cbr["aborts"][-1]["t"] else 0.0)
+    page.key("N")
+    before = [x for x in cbr["executions"] if x["t"] < a["t"]]
+    assert page.text("#t") == f"{before[-1]['t']:.1f} s" and page.text("#case") == before[-1]["case"]
+    page.key("n")
+    assert page.text("#t") == f"{a['t']:.1f} s" or page.text("#case") != before[-1]["case"]
+    # the other team at the same time: no case, no state machines of cases, its own counters
+    t = page.text("#t")
+    page.p.select_option("#team", label="implicit")
+    assert page.text("#t") == t and page.text("#teamlabel") == implicit["label"]
+    assert page.text("#case") == "none" and page.roles() == []
+    assert page.p.inner_text("#counters").strip() == counters_text(implicit, float(t.removesuffix(" s")))
+    check_picture(page)
+    page.p.select_option("#team", label="cbr")
+    check_case_at(page, cbr, during)
+    check_picture(page, tmp_path / "game.png")
+    page.close()
+
+
+def test_a_trials_replay_in_chromium(browser: Any, tmp_path: Path) -> None:
+    path = tmp_path / "trials.html"
+    assert main(["trials", "--n", "3", "--replay", str(path)]) == 0
+    scene = embedded(path)
+    (team,) = scene["teams"]
+    runs = [e for e in team["events"] if e["kind"] == "run"]
+    assert len(runs) == 3
+    page = Page(browser, path)
+    assert page.p.locator("#teambox").is_hidden()
+    assert page.p.locator("#events .ev.field", has_text=runs[0]["why"]).count() == 1
+    page.key("n")
+    first = team["executions"][0]
+    assert page.text("#case") == first["case"]
+    check_case_at(page, team, first["t"] + 0.5 * ((first["ended"] or first["t"] + 1) - first["t"]))
+    check_play(page)
+    check_picture(page)
+    page.close()
