@@ -12,6 +12,7 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import json
+import math
 import os
 import secrets
 import signal
@@ -716,6 +717,12 @@ def up(args: Any) -> int:
             say(f"{who}: the first perception from robot {rid} came (field time {arrivals.t:.1f} s)")
 
         watcher = asyncio.create_task(watch_status(bus, keys, state, team.key, arrivals, first))
+        from lab.scene import SceneRecorder, ZenohFeed
+
+        scene = SceneRecorder(team.name, f"team {team.name} ({tf.team.mode})", [(r, "own") for r in tf.team.robots],
+                              team.library, team.field, team.coord, limit=UP_SCENE_LIMIT)
+        feed = ZenohFeed(scene, keys, team.key, tf.team.retriever)
+        scenes = asyncio.create_task(watch_scene(bus, feed, perceptions=args.no_fieldsim))
         code, last = 0, 0.0
         try:
             procs.start(commands)
@@ -751,9 +758,13 @@ def up(args: Any) -> int:
                     last = now
         finally:
             watcher.cancel()
+            scenes.cancel()
             codes = procs.stop()
+            _drain_scene(feed)
             await bus.close()
         print(("\n" if tty and code == 0 else "") + "stopped: " + ", ".join(f"{n} {c}" for n, c in codes.items()))
+        for line in write_up_scene(scene, procs.logs, f"casecoord up: team {team.name}", team.field.field):
+            print(line)
         for n in sorted(procs.hung):
             print(f"{n} did not stop within 5 s and was killed; its threads' stacks are in {procs.logs / n}.log")
         return code if code or all(c == 0 for c in codes.values()) else 1
@@ -761,12 +772,37 @@ def up(args: Any) -> int:
     return asyncio.run(main())
 
 
+UP_SCENE_LIMIT = 500_000  # items kept per list of the scene (frames: 5 a second, so the last 27 hours)
+
+
+def write_up_scene(scene: Any, logs: Path, title: str, geometry: Any) -> list[str]:
+    """``casecoord up``'s record of what it ran, in its logs folder: ``replay.html`` and ``game.mcap``; the
+    lines to print (a failure to write is one line, not a traceback)."""
+    from lab.logs import write_log
+    from lab.replay import write_replay
+    from lab.scene import scene_json, scene_rows
+
+    data = scene_json(title, geometry, [scene.data()])
+    out = []
+    for name, write in (("replay.html", lambda p: write_replay(data, p)),
+                        ("game.mcap", lambda p: write_log(p, scene_rows(data)))):
+        path = logs / name
+        try:
+            write(path)
+            out.append(f"{name}: {path} ({path.stat().st_size / 1e6:.1f} MB)")
+        except OSError as exc:
+            out.append(f"{name}: could not write {path}: {exc.strerror or exc}")
+    return out
+
+
 def run_trials_zenoh(library: Any, config: FieldConfig, n: int, messaging: MessagingConfig, channel: ChannelConfig,
                      seed: int, coord: CoordinationConfig | None = None, progress: Any = None,
-                     cases: tuple[str, ...] = (str(ROOT / "cases"),), workdir: Path | None = None) -> Any:
+                     cases: tuple[str, ...] = (str(ROOT / "cases"),), workdir: Path | None = None,
+                     scene: Any = None) -> Any:
     """Experiment 1 over the daemons in lockstep: the same seeded trials as :func:`lab.trials.run_trials`, each
     set up in fieldsim and in fresh brains by a ``trial`` control message, run until the coordinator's execution
-    ended and every robot is back in WAIT_INFO (or the trial limit), and judged the same way."""
+    ended and every robot is back in WAIT_INFO (or the trial limit), and judged the same way. ``scene``: a
+    :class:`lab.scene.SceneRecorder` that records them one after the other, from what the daemons put on Zenoh."""
     from casecoord.trials import TRIAL_LIMIT, trial_library
     from lab.trials import TrialsReport, judge, trial_setup
 
@@ -781,10 +817,22 @@ def run_trials_zenoh(library: Any, config: FieldConfig, n: int, messaging: Messa
         procs = Processes(base / "trials" / "logs", pin=team.file.sim.pin)
         everyone = {f"robot/{r}" for r in robots} | {f"retriever/{me}", "fieldsim/field"}
         results, traffic = [], Counter()
+        scene_feed = None
+        if scene is not None:
+            from lab.scene import ZenohFeed
+
+            scene_feed = ZenohFeed(scene, Keys(team.name), team.key, me)
 
         async def one(router: Router, k: int) -> Any:
             entry, ball, specs, run_seed = trial_setup(lib, config, k, seed)
             tid = f"t{k}"
+            if scene_feed is not None:
+                _drain_scene(scene_feed)
+                scene.close_open(scene.t, "the trial ended")
+                start = scene.t + 2.0 if k else 0.0
+                scene_feed.offset, scene_feed.last = start, start
+                scene.note(start, "run", f"trial {k + 1}: the ball placed for {entry.id}")
+                scene.next_sample = -math.inf
             await router.control({"op": "trial", "id": tid, "seed": run_seed, "ball": list(ball),
                                   "robots": [[s.id, s.x, s.y, s.theta] for s in specs], "limit": TRIAL_LIMIT},
                                  everyone, tid, procs=procs)
@@ -812,6 +860,10 @@ def run_trials_zenoh(library: Any, config: FieldConfig, n: int, messaging: Messa
                     break
             rec = ret["records"][0] if ret["records"] else None
             outcomes = {r: [(o[2], o[5]) for o in got[f"robot/{r}"]["outcomes"]] for r in robots}
+            if scene_feed is not None:
+                _drain_scene(scene_feed)
+                reconcile_scene(scene, ret["records"], {r: got[f"robot/{r}"]["outcomes"] for r in robots},
+                                scene_feed.offset)
             for name in (f"robot/{r}" for r in robots):
                 traffic["sent"] += got[name]["traffic"]["sent"]
                 traffic["bytes"] += got[name]["traffic"]["bytes"]
@@ -826,10 +878,15 @@ def run_trials_zenoh(library: Any, config: FieldConfig, n: int, messaging: Messa
             async with Router((endpoint,), team.name, mode="peer", key=team.key) as router:
                 procs.start(daemon_commands(path, robots, trials=True))
                 await router.wait_alive(everyone, 60, procs)
-                for k in range(n):
-                    results.append(await one(router, k))
-                    if progress:
-                        progress(k, results[-1])
+                scenes = asyncio.create_task(watch_scene(router.bus, scene_feed)) if scene_feed else None
+                try:
+                    for k in range(n):
+                        results.append(await one(router, k))
+                        if progress:
+                            progress(k, results[-1])
+                finally:
+                    if scenes is not None:
+                        scenes.cancel()
 
         try:
             asyncio.run(run())

@@ -547,3 +547,31 @@ class ZenohFeed:
             rec.end(t, m.exec_id, "success", COORDINATOR, "every robot done")
         elif isinstance(m, Status) and m.phase in ENDED_PHASES:
             rec.end(t, m.exec_id, "success" if m.phase == "ended" else m.phase, COORDINATOR, f"status {m.phase}")
+
+
+def scene_rows(data: dict[str, Any]) -> list[dict[str, Any]]:
+    """The log records (lab.logs) a scene holds: transitions, executions, the robots' aborts and the field's
+    kicks and events; with several teams, each row names its team as ``mode``."""
+    rows: list[dict[str, Any]] = []
+    many = len(data["teams"]) > 1
+    for team in data["teams"]:
+        tag = {"mode": team["name"]} if many else {}
+        rows += [{"t": t, "event": "transition", "robot": r, "from": old, "to": new, "why": why, **tag}
+                 for t, r, old, new, why in team["states"]]
+        for ex in team["executions"]:
+            robots = list(ex["roles"].values())
+            rows.append({"t": ex["t"], "event": "execution", "exec_id": ex["exec"], "case": ex["case"],
+                         "robots": robots, "roles": list(ex["roles"]), "outcome": ex["outcome"],
+                         "origin": ex["origin"], "detail": ex["detail"],
+                         "ended": ex["ended"] if ex["ended"] is not None else 0.0, **tag})
+        rows += [{"t": a["t"], "event": "outcome", "robot": a["robot"], "exec_id": a["exec"], "case": a["case"],
+                  "outcome": a["reason"], "origin": a["robot"], "detail": a["detail"], **tag}
+                 for a in team["aborts"] if a["robot"] != COORDINATOR]
+        for k in team["kicks"]:
+            rows.append({"t": k["t"], "event": "field", "kind": "kick", "robots": [k["robot"]], "type": k["type"],
+                         "from": k["from"], **tag})
+            if k["class"] is not None:
+                rows.append({"t": k["until"], "event": "field", "kind": "classified", "robots": [k["robot"]],
+                             "class": k["class"], "kicked_at": k["t"], "ball": k["to"], **tag})
+        rows += [{**e, "event": "field", **tag} for e in team["events"]]
+    return sorted(rows, key=lambda r: r["t"])
