@@ -397,7 +397,8 @@ def cmd_trials(args: argparse.Namespace) -> int:
     from lab.trials import OUTCOMES, run_trials
 
     if args.engine == "zenoh" and args.log:
-        raise UsageError("--log needs --engine inproc (the daemons log to their own files)")
+        raise UsageError("trials --log needs --engine inproc (its analysis reads the coordinator's transitions; "
+                         "the daemons log to their own files)")
     lib, config, channel = _setting(args)
     messaging, coord = protocol_settings(args.protocol, args.deadlines)
     log_rows: list[dict[str, Any]] = []
@@ -431,8 +432,6 @@ def cmd_game(args: argparse.Namespace) -> int:
     from lab.game import MODE_LABELS, game_json, play, plot_game, print_game
     from lab.progress import GameProgress, wanted
 
-    if args.engine == "zenoh" and args.log:
-        raise UsageError("--log needs --engine inproc (the daemons log to their own files)")
     lib, config, channel = _setting(args)
     modes = ["cbr", "implicit"] if args.mode == "both" else [args.mode]
     log_rows: list[dict[str, Any]] = []
@@ -440,7 +439,7 @@ def cmd_game(args: argparse.Namespace) -> int:
     messaging, coord = protocol_settings(args.protocol, args.deadlines)
     scenes = []
     for mode in modes:
-        scene = _recorder(mode, MODE_LABELS[mode], lib, config, coord, 2) if args.replay else None
+        scene = _recorder(mode, MODE_LABELS[mode], lib, config, coord, 2) if args.replay or args.log else None
         if scene is not None:
             scenes.append(scene)
         bar = GameProgress(f"{mode} ({args.engine})", args.minutes, wanted(args.progress))
@@ -467,9 +466,13 @@ def cmd_game(args: argparse.Namespace) -> int:
     setting = {"engine": args.engine, "protocol": args.protocol, "deadlines": coord.deadlines,
                "budget": args.budget, "paper_preset": args.paper,
                "library": {"digest": lib.digest, "cases": len(lib), "files": [str(f) for f in lib.files]}}
+    title = f"game: {args.minutes:g} minutes, seed {args.seed} ({args.engine} engine)"
+    if args.log and args.engine == "zenoh":  # what the lab saw on Zenoh (each daemon's messages are in its log)
+        from lab.scene import scene_json, scene_rows
+
+        log_rows = scene_rows(scene_json(title, config.field, [s.data() for s in scenes]), tag=True)
     _write_outputs(args, game_json(results, args.minutes, args.seed, setting), log_rows)
     if args.replay:
-        title = f"game: {args.minutes:g} minutes, seed {args.seed} ({args.engine} engine)"
         _write_replay(args.replay, title, config, scenes)
     if args.plot:
         path = _written("--plot", args.plot, lambda: plot_game(results, args.plot, args.seed, args.engine, lib.digest))

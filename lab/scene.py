@@ -549,11 +549,11 @@ class ZenohFeed:
             rec.end(t, m.exec_id, "success" if m.phase == "ended" else m.phase, COORDINATOR, f"status {m.phase}")
 
 
-def scene_rows(data: dict[str, Any]) -> list[dict[str, Any]]:
+def scene_rows(data: dict[str, Any], tag: bool = False) -> list[dict[str, Any]]:
     """The log records (lab.logs) a scene holds: transitions, executions, the robots' aborts and the field's
-    kicks and events; with several teams, each row names its team as ``mode``."""
+    kicks and events; with several teams or ``tag``, each row names its team as ``mode``."""
     rows: list[dict[str, Any]] = []
-    many = len(data["teams"]) > 1
+    many = tag or len(data["teams"]) > 1
     for team in data["teams"]:
         tag = {"mode": team["name"]} if many else {}
         rows += [{"t": t, "event": "transition", "robot": r, "from": old, "to": new, "why": why, **tag}
