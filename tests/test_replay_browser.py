@@ -164,6 +164,8 @@ def check_next_abort(page: Page, team: dict[str, Any], t: float) -> dict[str, An
 
 def check_play(page: Page) -> None:
     before = page.text("#t")
+    page.key("+")
+    assert page.p.input_value("#speed") == "16"
     page.key("Space")
     assert page.text("#play") == "pause"
     page.p.wait_for_function(f"document.getElementById('t').textContent !== {json.dumps(before)}", timeout=10_000)
@@ -276,12 +278,16 @@ def test_a_game_replay_in_chromium(browser: Any, game: Path, tmp_path: Path) -> 
         assert page.text("#barriers").startswith(f"READY: {ready[0][3]} · no GO yet")
     # the next abort, with its reason and detail; then the case jumps land on executions' starts
     assert cbr["aborts"], "seed 1's 3 minutes have aborts"
-    a = check_next_abort(page, cbr, during if e["ended"] < cbr["aborts"][-1]["t"] else 0.0)
+    start = during if cbr["aborts"][-1]["t"] > during else 0.0
+    page.goto(start)
+    a = check_next_abort(page, cbr, start)
     page.key("N")
-    before = [x for x in cbr["executions"] if x["t"] < a["t"]]
-    assert page.text("#t") == f"{before[-1]['t']:.1f} s" and page.text("#case") == before[-1]["case"]
+    before = [x for x in cbr["executions"] if x["t"] < a["t"]][-1]
+    assert page.text("#t") == f"{before['t']:.1f} s" and page.text("#case") == before["case"]
     page.key("n")
-    assert page.text("#t") == f"{a['t']:.1f} s" or page.text("#case") != before[-1]["case"]
+    after = next(x for x in cbr["executions"] if x["t"] > before["t"])
+    assert page.text("#t") == f"{after['t']:.1f} s" and page.text("#case") == after["case"]
+    assert f"exec {after['exec']} " in page.text("#exec")
     # the other team at the same time: no case, no state machines of cases, its own counters
     t = page.text("#t")
     page.p.select_option("#team", label="implicit")
