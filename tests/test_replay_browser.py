@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import io
 import json
+import math
 import os
 import re
 from collections.abc import Iterator
@@ -115,6 +116,11 @@ def counters_text(team: dict[str, Any], t: float) -> str:
             f" · aborted {c.get('cases aborted', 0)}")
 
 
+def js_round(v: float) -> int:
+    """JavaScript's Math.round (halves go up)."""
+    return math.floor(v + 0.5)
+
+
 def running(team: dict[str, Any], t: float) -> dict[str, Any] | None:
     started = [e for e in team["executions"] if e["t"] <= t]
     if not started:
@@ -132,6 +138,9 @@ def check_case_at(page: Page, team: dict[str, Any], t: float) -> dict[str, Any]:
     assert page.text("#case") == e["case"]
     assert f"exec {e['exec']} " in page.text("#exec")
     assert sorted(page.roles()) == sorted(f"robot {rid} · {role}" for role, rid in e["roles"].items())
+    assert page.text("#targets") == "positions: " + " · ".join(
+        f"{rid} ({js_round(x)}, {js_round(y)}) {js_round(math.degrees(th))}°"
+        for rid, (x, y, th) in e["targets"].items())
     shown = page.states()
     robots = {str(r) for r in e["roles"].values()} | {"c"}
     snap = Timeline(team).at(t)
