@@ -14,6 +14,7 @@ import math
 import os
 import re
 from collections.abc import Iterator
+from decimal import ROUND_HALF_UP, Decimal
 from pathlib import Path
 from typing import Any
 
@@ -116,6 +117,11 @@ def counters_text(team: dict[str, Any], t: float) -> str:
             f" · aborted {c.get('cases aborted', 0)}")
 
 
+def seconds(t: float) -> str:
+    """How the page writes a time: JavaScript's toFixed(1) (the exact value, halves up), then " s"."""
+    return f"{Decimal(t).quantize(Decimal('0.1'), ROUND_HALF_UP)} s"
+
+
 def js_round(v: float) -> int:
     """JavaScript's Math.round (halves go up)."""
     return math.floor(v + 0.5)
@@ -132,7 +138,7 @@ def running(team: dict[str, Any], t: float) -> dict[str, Any] | None:
 def check_case_at(page: Page, team: dict[str, Any], t: float) -> dict[str, Any]:
     """Seek to t with the page's time field; it shows the case running then, its roles and every state."""
     page.goto(t)
-    assert page.text("#t") == f"{t:.1f} s"
+    assert page.text("#t") == seconds(t)
     e = running(team, t)
     assert e is not None
     assert page.text("#case") == e["case"]
@@ -162,7 +168,7 @@ def check_next_abort(page: Page, team: dict[str, Any], t: float) -> dict[str, An
     """From time t, the a key jumps to the next abort; the page shows its robot, reason and detail."""
     a = next(a for a in team["aborts"] if a["t"] > t)
     page.key("a")
-    assert page.text("#t") == f"{a['t']:.1f} s"
+    assert page.text("#t") == seconds(a["t"])
     same = [b for b in team["aborts"] if b["t"] == a["t"]]
     shown = page.text("#abort")
     assert any(f"robot {b['robot']}" in shown and f" · {b['reason']}" in shown and b["detail"][:30] in shown
@@ -221,10 +227,10 @@ def test_a_synthetic_replay_in_chromium(browser: Any, tmp_path: Path) -> None:
     assert page.p.evaluate("window.hacked") is None
     page.key("n")
     nxt = next(x for x in cbr["executions"] if x["t"] > cbr["aborts"][0]["t"])
-    assert page.text("#case") == nxt["case"] and page.text("#t") == f"{nxt['t']:.1f} s"
+    assert page.text("#case") == nxt["case"] and page.text("#t") == seconds(nxt["t"])
     page.key("N")
     page.key("N")
-    assert page.text("#t") == f"{cbr['executions'][1]['t']:.1f} s"
+    assert page.text("#t") == seconds(cbr["executions"][1]["t"])
     t = page.text("#t")
     page.p.select_option("#team", label="implicit")
     assert page.text("#teamlabel") == implicit["label"] and page.text("#t") == t
@@ -240,7 +246,7 @@ def test_a_synthetic_replay_in_chromium(browser: Any, tmp_path: Path) -> None:
     first = rows.nth(0)
     assert "→" in first.inner_text() or "case" in first.inner_text()
     page.p.locator("#events .ev", has_text="GO (exec 1)").click()
-    assert page.text("#t") == f"{cbr['barriers'][2][0]:.1f} s"
+    assert page.text("#t") == seconds(cbr["barriers"][2][0])
     check_picture(page)
     page.close()
 
@@ -292,10 +298,10 @@ def test_a_game_replay_in_chromium(browser: Any, game: Path, tmp_path: Path) -> 
     a = check_next_abort(page, cbr, start)
     page.key("N")
     before = [x for x in cbr["executions"] if x["t"] < a["t"]][-1]
-    assert page.text("#t") == f"{before['t']:.1f} s" and page.text("#case") == before["case"]
+    assert page.text("#t") == seconds(before["t"]) and page.text("#case") == before["case"]
     page.key("n")
     after = next(x for x in cbr["executions"] if x["t"] > before["t"])
-    assert page.text("#t") == f"{after['t']:.1f} s" and page.text("#case") == after["case"]
+    assert page.text("#t") == seconds(after["t"]) and page.text("#case") == after["case"]
     assert f"exec {after['exec']} " in page.text("#exec")
     # the other team at the same time: no case, no state machines of cases, its own counters
     t = page.text("#t")
