@@ -330,6 +330,12 @@ def test_a_trials_replay_in_chromium(browser: Any, tmp_path: Path) -> None:
     first = team["executions"][0]
     assert page.text("#case") == first["case"]
     check_case_at(page, team, first["t"] + 0.5 * ((first["ended"] or first["t"] + 1) - first["t"]))
+    # each trial numbers its executions from 1 again: the second trial's case shows only its own barriers
+    second = team["executions"][1]
+    assert second["exec"] == first["exec"]
+    ready = sorted(b[0] for b in team["barriers"] if b[0] >= second["t"] and b[1] == second["exec"])
+    check_case_at(page, team, (second["t"] + ready[0]) / 2)
+    assert page.text("#barriers") == "READY: none yet · no GO yet"
     check_play(page)
     check_picture(page)
     page.close()
