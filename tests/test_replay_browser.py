@@ -245,6 +245,8 @@ def test_a_synthetic_replay_in_chromium(browser: Any, tmp_path: Path) -> None:
     assert rows.count() < 80  # the list is virtualised
     first = rows.nth(0)
     assert "→" in first.inner_text() or "case" in first.inner_text()
+    page.goto(15.0)  # the ball is unknown from 14 s to 16 s
+    page.goto(0.5)
     page.p.locator("#events .ev", has_text="GO (exec 1)").click()
     assert page.text("#t") == seconds(cbr["barriers"][2][0])
     check_picture(page)
