@@ -102,11 +102,11 @@ def main(argv: list[str] | None = None) -> int:
         raise SystemExit("install chromium: make chromium")
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "game.html"
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         with contextlib.redirect_stdout(io.StringIO()):
             rc = casecoord(["game", "--minutes", f"{args.minutes:g}", "--mode", "both", "--seed", str(args.seed),
                             "--replay", str(path)])
-        play_s = time.perf_counter() - t0
+        play_s, play_cpu = time.perf_counter() - t0, time.process_time() - c0
         if rc:
             raise SystemExit(f"casecoord game exited {rc}")
         scene = scene_of(path)
@@ -120,7 +120,8 @@ def main(argv: list[str] | None = None) -> int:
         "minutes": args.minutes, "seed": args.seed, "teams": [t["name"] for t in scene["teams"]],
         "frames": sum(len(t["frames"]) for t in scene["teams"]),
         "transitions": sum(len(t["states"]) for t in scene["teams"]),
-        "play_and_write_s": round(play_s, 2), "write_s": round(write_s, 3), "size_mb": round(mb, 2),
+        "play_and_write_s": round(play_s, 2), "play_and_write_cpu_s": round(play_cpu, 2),
+        "write_s": round(write_s, 3), "size_mb": round(mb, 2),
         "open_s": [round(x, 3) for x in opens], "open_median_s": round(statistics.median(opens), 3),
         "open_max_s": round(max(opens), 3), "seek_case_ms": round(1000 * statistics.median(seen["seek_s"]), 3),
         "list_transitions_ms": round(1000 * statistics.median(seen["transitions_list_s"]), 1),
@@ -130,7 +131,7 @@ def main(argv: list[str] | None = None) -> int:
     }
     rows = [
         ("game", f"{args.minutes:g} minutes, --mode both, seed {args.seed}, in process", ""),
-        ("play + record + write", f"{play_s:.1f} s", "(both teams)"),
+        ("play + record + write", f"{play_s:.1f} s ({play_cpu:.1f} s of CPU)", "(both teams)"),
         ("write the page alone", f"{1000 * write_s:.0f} ms", ""),
         ("file size", f"{mb:.2f} MB", f"target <= {MAX_MB:g} MB"),
         ("open in chromium", f"median {figures['open_median_s']:.3f} s, max {figures['open_max_s']:.3f} s "
