@@ -241,10 +241,7 @@ def test_a_synthetic_replay_in_chromium(browser: Any, tmp_path: Path) -> None:
     page.goto(0.5)  # the ball is unknown here
     page.p.check("#show-state")
     page.p.select_option("#team", label="cbr")
-    rows = page.p.locator("#events .ev")
-    assert rows.count() < 80  # the list is virtualised
-    first = rows.nth(0)
-    assert "→" in first.inner_text() or "case" in first.inner_text()
+    assert page.p.locator("#events .ev", has_text="c: INIT → SEARCH (started)").count() == 1
     page.goto(15.0)  # the ball is unknown from 14 s to 16 s
     page.goto(0.5)
     page.p.locator("#events .ev", has_text="GO (exec 1)").click()
@@ -314,6 +311,12 @@ def test_a_game_replay_in_chromium(browser: Any, game: Path, tmp_path: Path) -> 
     check_picture(page)
     page.p.select_option("#team", label="cbr")
     check_case_at(page, cbr, during)
+    # with every transition listed, the list holds only the rows in view
+    page.p.check("#show-state")
+    assert len(cbr["states"]) > 150 and page.p.locator("#events .ev").count() < 60
+    now = float(page.p.locator("#events .ev.now").inner_text().split(None, 1)[0])  # the current row
+    last = max(s[0] for s in cbr["states"] if s[0] <= during)
+    assert round(last, 1) <= now <= round(during, 1)
     check_picture(page, tmp_path / "game.png")
     page.close()
 
