@@ -314,7 +314,7 @@ def test_a_game_replay_in_chromium(browser: Any, game: Path, tmp_path: Path) -> 
     # with every transition listed, the list holds only the rows in view
     page.p.check("#show-state")
     assert len(cbr["states"]) > 150 and page.p.locator("#events .ev").count() < 60
-    now = float(page.p.locator("#events .ev.now").inner_text().split(None, 1)[0])  # the current row
+    now = float(page.p.locator("#events .ev.now .et").inner_text())  # the current row's time
     last = max(s[0] for s in cbr["states"] if s[0] <= during)
     assert round(last, 1) <= now <= round(during, 1)
     check_picture(page, tmp_path / "game.png")
