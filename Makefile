@@ -18,10 +18,11 @@ $(STAMP): pyproject.toml requirements-dev.lock | $(BIN)/python
 
 # The main job: the paper's experiment 2, an hour of play with case-based coordination and with the implicit
 # team alone, compared as in the paper's Figure 3 (game.png), played by the daemons over Zenoh (fieldsim,
-# retrieverd, two robotd) in lockstep. The library is checked first.
+# retrieverd, two robotd) in lockstep, with a replay to watch (out/game.html). The library is checked first.
 run: $(STAMP)
 	$(BIN)/casecoord cases validate
-	$(BIN)/casecoord game --minutes 60 --mode both --engine zenoh --plot game.png --json out/game.json
+	$(BIN)/casecoord game --minutes 60 --mode both --engine zenoh --plot game.png --json out/game.json \
+		--replay out/game.html
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
