@@ -492,8 +492,9 @@ def _write_replay(path: Path, title: str, config: Any, scenes: list[Any]) -> Non
 
     data = scene_json(title, config.field, [s.data() for s in scenes])
     written = _written("--replay", path, lambda: write_replay(data, path))
-    size = written.stat().st_size / 1e6
-    print(f"replay: {written} ({size:.1f} MB; open it in a browser)")
+    from lab.scene import size_text
+
+    print(f"replay: {written} ({size_text(written.stat().st_size)}; open it in a browser)")
 
 
 def cmd_router(args: argparse.Namespace) -> int:

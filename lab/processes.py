@@ -719,7 +719,7 @@ def up(args: Any) -> int:
         watcher = asyncio.create_task(watch_status(bus, keys, state, team.key, arrivals, first))
         from lab.scene import SceneRecorder, ZenohFeed
 
-        scene = SceneRecorder(team.name, f"team {team.name} ({tf.team.mode})", [(r, "own") for r in tf.team.robots],
+        scene = SceneRecorder(team.name, f"team {team.name} ({tf.play.mode})", [(r, "own") for r in tf.team.robots],
                               team.library, team.field, team.coord, limit=UP_SCENE_LIMIT)
         feed = ZenohFeed(scene, keys, team.key, tf.team.retriever)
         scenes = asyncio.create_task(watch_scene(bus, feed, perceptions=args.no_fieldsim))
@@ -780,7 +780,7 @@ def write_up_scene(scene: Any, logs: Path, title: str, geometry: Any) -> list[st
     lines to print (a failure to write is one line, not a traceback)."""
     from lab.logs import write_log
     from lab.replay import write_replay
-    from lab.scene import scene_json, scene_rows
+    from lab.scene import scene_json, scene_rows, size_text
 
     data = scene_json(title, geometry, [scene.data()])
     out = []
@@ -789,7 +789,7 @@ def write_up_scene(scene: Any, logs: Path, title: str, geometry: Any) -> list[st
         path = logs / name
         try:
             write(path)
-            out.append(f"{name}: {path} ({path.stat().st_size / 1e6:.1f} MB)")
+            out.append(f"{name}: {path} ({size_text(path.stat().st_size)})")
         except OSError as exc:
             out.append(f"{name}: could not write {path}: {exc.strerror or exc}")
     return out

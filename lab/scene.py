@@ -329,6 +329,11 @@ class Timeline:
         return Snapshot(t, ball, trail, robots, ex, dict(counters), self.state_at(COORDINATOR, t))
 
 
+def size_text(n: int) -> str:
+    """A file's size as a person reads it."""
+    return f"{n / 1e6:.1f} MB" if n >= 100_000 else f"{max(1, round(n / 1000))} kB"
+
+
 def scene_json(title: str, geometry: FieldGeometry, teams: list[dict[str, Any]],
                summary: dict[str, Any] | None = None) -> dict[str, Any]:
     """The whole scene of a run: the field, and one or more teams' :meth:`SceneRecorder.data`."""

@@ -6,7 +6,9 @@ Every test has a timeout, and its children are stopped (SIGTERM, then SIGKILL) i
 from __future__ import annotations
 
 import asyncio
+import json
 import os
+import re
 import subprocess
 import sys
 import time
@@ -23,6 +25,7 @@ from casecoord.protocol import Abort, Message, Rejected
 from casecoord.team import load_team, protocol_settings
 from casecoord.transport import decode_signed
 from lab.game import play
+from lab.logs import read_log
 from lab.processes import Processes, Router, daemon_commands, play_zenoh, unix_endpoint, write_team
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -213,3 +216,13 @@ def test_casecoord_up_runs_the_team_and_stops_it(tmp_path: Path) -> None:
     assert "finished: 30.0 s simulated" in r.stdout
     assert "stopped: fieldsim 0, retrieverd 0, robotd.1 0, robotd.2 0" in r.stdout
     assert (base / "logs" / "robotd.1.log").read_text().count("up role=robot") == 1
+    # what it ran, to watch: the replay page and the MCAP log in its logs folder
+    assert f"replay.html: {base / 'logs' / 'replay.html'}" in r.stdout and "game.mcap: " in r.stdout
+    page = (base / "logs" / "replay.html").read_text()
+    scene = json.loads(re.search(r'<script type="application/json" id="scene">(.*?)</script>', page, re.S)[1])
+    (team,) = scene["teams"]
+    assert [r["id"] for r in team["robots"]] == ["1", "2"]
+    assert team["frames"][-1][0] >= 29.0 and len(team["frames"]) >= 140
+    assert {s[3] for s in team["states"]} >= {"ADAPT", "WAIT_AT_POS"} and team["executions"]
+    rows = read_log(base / "logs" / "game.mcap")
+    assert [x["case"] for x in rows if x.get("event") == "execution"] == [e["case"] for e in team["executions"]]
