@@ -193,14 +193,19 @@ class FieldDaemon:
             own = sim.referee.counts["own"]
             bus.put_json(keys.clock, {"t": round(sim.t, 3), "frame": frame, "kicks": {k: own[k] for k in CLASSES}})
         if frame % FIELD_EVERY == 0:
-            w = sim.world
-            bus.put_json(keys.field, {
-                "t": round(sim.t, 3), "frame": frame, "ball": [round(w.bx), round(w.by)],
-                "robots": [[rid, round(w.x[i]), round(w.y[i]), round(w.th[i], 3), "own" if w.team[i] == OWN
-                            else "opponent"] for i, rid in enumerate(w.ids)],
-                "events": self._field_events[-64:]})
-            self._field_events = []
+            self._put_field()
         return frame
+
+    def _put_field(self) -> None:
+        """The true state and the field's events since the last one, for watchers (never an input)."""
+        sim = self.sim
+        w = sim.world
+        self.node.bus.put_json(self.keys.field, {
+            "t": round(sim.t, 3), "frame": w.frame, "ball": [round(w.bx), round(w.by)],
+            "robots": [[rid, round(w.x[i]), round(w.y[i]), round(w.th[i], 3), "own" if w.team[i] == OWN
+                        else "opponent"] for i, rid in enumerate(w.ids)],
+            "events": self._field_events[-64:]})
+        self._field_events = []
 
     def _apply(self, cmds: dict[str, Command], now: float) -> None:
         for rid in self.robots:
@@ -302,9 +307,11 @@ class FieldDaemon:
         why = self._held()
         if why == "limit":  # the trial ran out of time
             self.paused = True
+            self._put_field()
             bus.put_json(keys.report("fieldsim", IDENT), {**self.report(), "request": f"{self.trial}:limit"})
         elif why == "done":
             self.finished, self.paused = True, True
+            self._put_field()  # the last frames' events
             self.wake.release()
             bus.put_json(keys.report("fieldsim", IDENT), {**self.report(), "request": None})
             self.log.info("finished", t=round(self.sim.t, 1), wall_s=round(self.wall, 2),

@@ -379,6 +379,8 @@ def play_zenoh(config: FieldConfig, mode: str, minutes: float, seed: int, messag
 
         async def run() -> tuple[dict[str, Any], dict[str, dict[str, Any]], float]:
             async with Router((endpoint,), team.name, mode="peer", key=team.key) as router:
+                scenes = asyncio.create_task(watch_scene(router.bus, scene_feed)) if scene_feed else None
+                await asyncio.sleep(0)  # subscribed before the first frame
                 t0 = time.perf_counter()
                 procs.start(daemon_commands(path, robots))
                 for name, cmd in (extra(path) if extra else {}).items():
@@ -386,7 +388,6 @@ def play_zenoh(config: FieldConfig, mode: str, minutes: float, seed: int, messag
                     procs.spawn(name, cmd)
                 watch = asyncio.create_task(_report_progress(router.bus, Keys(team.name), team.key, progress)) \
                     if progress is not None else None
-                scenes = asyncio.create_task(watch_scene(router.bus, scene_feed)) if scene_feed else None
                 try:
                     final = await router.wait_final(timeout or 120 + minutes * 60, procs)
                 finally:

@@ -539,19 +539,33 @@ class ZenohFeed:
             if old != m.state:
                 rec.transition(t, m.sender, old or "", m.state, "team state")
         elif isinstance(m, Assign):
-            rec.assign(t, m.exec_id, m.case + (MIRROR_SUFFIX if m.mirror else ""), m.robots, m.ball)
+            if rec.assign(t, m.exec_id, m.case + (MIRROR_SUFFIX if m.mirror else ""), m.robots, m.ball):
+                self._coordinator(t, "WAIT_SYNC", "Assign sent")
         elif isinstance(m, Ready):
             rec.barrier(t, m.exec_id, "READY", m.sender)
         elif isinstance(m, Go):
             rec.barrier(t, m.exec_id, "GO", COORDINATOR)
+            self._coordinator(t, "EXECUTE", "all Ready: Go")
         elif isinstance(m, Abort):
             rec.abort(t, m.sender, m.exec_id, m.reason, f"decided by {m.origin}")
             if m.sender == COORDINATOR:
-                rec.end(t, m.exec_id, m.reason, m.origin, f"decided by {m.origin}")
+                self._ended(t, m.exec_id, m.reason, m.origin, f"decided by {m.origin}")
         elif isinstance(m, Done) and m.sender == COORDINATOR and m.all_done:
-            rec.end(t, m.exec_id, "success", COORDINATOR, "every robot done")
+            self._ended(t, m.exec_id, "success", COORDINATOR, "every robot done")
         elif isinstance(m, Status) and m.phase in ENDED_PHASES:
-            rec.end(t, m.exec_id, "success" if m.phase == "ended" else m.phase, COORDINATOR, f"status {m.phase}")
+            self._ended(t, m.exec_id, "success" if m.phase == "ended" else m.phase, COORDINATOR, f"status {m.phase}")
+
+    def _ended(self, t: float, exec_id: int, outcome: str, origin: str, detail: str) -> None:
+        if exec_id in self.rec._open:
+            self.rec.end(t, exec_id, outcome, origin, detail)
+            self._coordinator(t, "INIT", "abort" if outcome != "success" else "all Done")
+
+    def _coordinator(self, t: float, state: str, why: str) -> None:
+        """The coordinator's state as its messages show it (it sends no team state): WAIT_SYNC after an Assign,
+        EXECUTE after its Go, INIT after the end; its SEARCH and RETRIEVE are not seen."""
+        old = self.rec.state.get(COORDINATOR, "")
+        if old != state:
+            self.rec.transition(t, COORDINATOR, old, state, f"{why} (from its messages)")
 
 
 def scene_rows(data: dict[str, Any], tag: bool = False) -> list[dict[str, Any]]:

@@ -197,5 +197,8 @@ def test_a_game_over_the_daemons_is_recorded_from_zenoh(shipped) -> None:
     assert {c: classes.count(c) for c in CLASSES} == result.kicks
     frames = data["frames"]
     assert len(frames) >= 0.9 * 90 / rec.every and all(v is not None for v in frames[-1])
-    assert {s[1] for s in data["states"]} == {"1", "2"}
-    assert {"ADAPT", "WAIT_AT_POS", "EXECUTE"} <= {s[3] for s in data["states"]}
+    assert {s[1] for s in data["states"]} == {"1", "2", "c"}
+    assert {"ADAPT", "WAIT_AT_POS", "EXECUTE"} <= {s[3] for s in data["states"] if s[1] != "c"}
+    coordinator = [s[3] for s in data["states"] if s[1] == "c"]  # from its messages: it sends no team state
+    assert coordinator[:3] == ["WAIT_SYNC", "EXECUTE", "INIT"] and coordinator.count("WAIT_SYNC") == len(
+        data["executions"])
