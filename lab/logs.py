@@ -5,14 +5,20 @@ field's events (kicks, classified kicks, outs, kicks to goal, the ball put back 
 
 ``.mcap`` files use JSON message encoding with JSON schemas, one topic per record kind (``/messages``,
 ``/transitions``, ``/executions``, ``/outcomes``, ``/field``, ``/trials``), so Foxglove opens them; any other
-suffix gives JSON lines. :func:`read_log`
-reads either back, and :func:`analyze` recomputes experiment 1's table from a log alone.
+suffix gives JSON lines. Given the run's scene (``lab.scene.scene_json``), an ``.mcap`` log also holds what
+Foxglove draws, in its own schemas (protobuf): ``/scene`` (a ``foxglove.SceneUpdate`` per frame, 5 Hz; with two
+teams one topic per team, ``/cbr/scene`` and ``/implicit/scene``, on the same clock as their rows),
+``/scene/field`` (the field's lines, once), ``/tf`` (the frame ``field``) and ``/log`` (``foxglove.Log``: every
+transition, case start and end, and abort). :func:`read_log` reads the JSON records of either back (it skips
+the scene), and :func:`analyze` recomputes experiment 1's table from a log alone.
 """
 
 from __future__ import annotations
 
+import heapq
 import json
 from collections import Counter
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -47,7 +53,9 @@ _SCHEMAS = {
 TRIAL_SPAN = 1000.0  # seconds of log time reserved for each trial, so that times stay in order
 
 
-def write_log(path: str | Path, rows: list[dict[str, Any]]) -> Path:
+def write_log(path: str | Path, rows: list[dict[str, Any]], scene: dict[str, Any] | None = None) -> Path:
+    """Write ``rows`` as an MCAP log (``.mcap``) or JSON lines (any other suffix); ``scene``: the run's scene
+    JSON, drawn in an MCAP log's Foxglove topics (JSON lines leave it out)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     if path.suffix != ".mcap":
@@ -65,13 +73,61 @@ def write_log(path: str | Path, rows: list[dict[str, Any]]) -> Path:
             sid = writer.register_schema(schema["title"], "jsonschema", json.dumps(schema).encode())
             channels[topic] = writer.register_channel(topic, "json", sid)
         ordered = sorted(rows, key=lambda r: (r.get("trial", 0), r.get("t", 0.0)))
-        for seq, row in enumerate(ordered):
-            ns = int((row.get("trial", 0) * TRIAL_SPAN + row.get("t", 0.0)) * 1e9)
-            topic = TOPICS.get(row.get("event", ""), "/other")
-            writer.add_message(channels[topic], log_time=ns, publish_time=ns, sequence=seq,
-                               data=json.dumps(row).encode())
+        streams = [((int((row.get("trial", 0) * TRIAL_SPAN + row.get("t", 0.0)) * 1e9),
+                     channels[TOPICS.get(row.get("event", ""), "/other")], json.dumps(row).encode())
+                    for row in ordered)]
+        if scene is not None:
+            streams += _scene_streams(writer, scene)
+        for seq, (ns, channel, data) in enumerate(heapq.merge(*streams, key=lambda m: m[0])):
+            writer.add_message(channel, log_time=ns, publish_time=ns, sequence=seq, data=data)
         writer.finish()
     return path
+
+
+SCENE_EVERY = 0.2  # seconds between two scene messages in a log (5 Hz)
+
+
+def _scene_streams(writer: Any, scene: dict[str, Any]) -> list[Iterator[tuple[int, int, bytes]]]:
+    """The Foxglove topics of a scene, each a stream of (log time in ns, channel, data) in time order."""
+    import foxglove.messages as fm
+
+    from lab import foxglove as fx
+    from lab.scene import Timeline
+
+    def channel(topic: str, message: Any) -> int:
+        schema = message.get_schema()
+        sid = writer.register_schema(schema.name, schema.encoding, schema.data)
+        return writer.register_channel(topic, "protobuf", sid)
+
+    teams = scene.get("teams", [])
+    field = scene["field"]
+    start = min((team["frames"][0][0] for team in teams if team.get("frames")), default=0.0)
+    ns0 = int(start * 1e9)
+    streams: list[Iterator[tuple[int, int, bytes]]] = [
+        iter([(ns0, channel("/tf", fm.FrameTransform), fx.frame_transform(start).encode())]),
+        iter([(ns0, channel("/scene/field", fm.SceneUpdate), fx.field_update(field, start).encode())])]
+    log_channel = channel("/log", fm.Log)
+    entries = []
+    for team in teams:
+        topic = "/scene" if len(teams) == 1 else f"/{team['name']}/scene"
+        streams.append(_team_scenes(Timeline(team), team, field, channel(topic, fm.SceneUpdate)))
+        entries.append((int(t * 1e9), log_channel, log.encode())
+                       for t, log in fx.log_entries(team, "" if len(teams) == 1 else f"{team['name']}/"))
+    streams.append(heapq.merge(*entries, key=lambda m: m[0]))
+    return streams
+
+
+def _team_scenes(timeline: Any, team: dict[str, Any], field: dict[str, Any], channel: int
+                 ) -> Iterator[tuple[int, int, bytes]]:
+    from lab import foxglove as fx
+
+    last = None
+    for frame in team.get("frames", []):
+        t = frame[0]
+        if last is not None and t < last + SCENE_EVERY - 1e-6:
+            continue
+        last = t
+        yield int(t * 1e9), channel, fx.scene_update(timeline.at(t), field).encode()
 
 
 def read_log(path: str | Path) -> list[dict[str, Any]]:
@@ -92,7 +148,7 @@ def read_log(path: str | Path) -> list[dict[str, Any]]:
     with path.open("rb") as fh:
         try:
             return [_record(m.data, f"record {n}")
-                    for n, (_, _, m) in enumerate(make_reader(fh).iter_messages(), 1)]
+                    for n, (_, c, m) in enumerate(make_reader(fh).iter_messages(), 1) if c.message_encoding == "json"]
         except (McapError, struct.error, EOFError) as exc:
             raise ValueError(f"not a readable MCAP file ({type(exc).__name__}: {exc or 'truncated'})") from None
 
