@@ -66,14 +66,21 @@ def _written(option: str, path: Path, write: Callable[[], Path]) -> Path:
         raise CliError(f"{option} {path}: cannot write it ({exc.strerror or exc})") from None
 
 
-def _write_outputs(args: argparse.Namespace, data: dict[str, Any], log_rows: list[dict[str, Any]]) -> None:
-    """The --json results and the --log records of an experiment command."""
+def _write_outputs(args: argparse.Namespace, data: dict[str, Any], log_rows: list[dict[str, Any]],
+                   scene: dict[str, Any] | None = None) -> None:
+    """The --json results and the --log records of an experiment command (``scene``: drawn in an MCAP log)."""
     if args.json:
         print(f"results: {_written('--json', args.json, lambda: _json_file(args.json, data))}")
     if args.log:
         from lab.logs import write_log
 
-        print(f"log: {_written('--log', args.log, lambda: write_log(args.log, log_rows))} ({len(log_rows)} records)")
+        path = _written("--log", args.log, lambda: write_log(args.log, log_rows, scene))
+        print(f"log: {path} ({len(log_rows)} records{', with the scene for Foxglove' if scene else ''})")
+
+
+def _scene_wanted(args: argparse.Namespace) -> bool:
+    """A scene is recorded for --replay and for an MCAP --log (Foxglove draws it)."""
+    return bool(args.replay or (args.log and Path(args.log).suffix == ".mcap"))
 
 
 def _summary(lib: Library) -> str:
@@ -402,7 +409,7 @@ def cmd_trials(args: argparse.Namespace) -> int:
     messaging, coord = protocol_settings(args.protocol, args.deadlines)
     log_rows: list[dict[str, Any]] = []
     scene = _recorder("trials", "experiment 1: trials one after the other", lib, config, coord, 2) \
-        if args.replay else None
+        if _scene_wanted(args) else None
     bar = TrialsProgress(args.n, wanted(args.progress))
     try:
         if args.engine == "zenoh":
@@ -418,10 +425,12 @@ def cmd_trials(args: argparse.Namespace) -> int:
     finally:
         bar.close()
     print_trials(report, OUTCOMES)
-    _write_outputs(args, report.as_json(), log_rows)
+    title = f"trials: {args.n}, seed {args.seed} ({args.engine} engine)"
     if scene is not None:
         scene.summary = {"trials": args.n, **{k: v for k, v in report.as_json().get("outcomes", {}).items()}}
-        _write_replay(args.replay, f"trials: {args.n}, seed {args.seed} ({args.engine} engine)", config, [scene])
+    _write_outputs(args, report.as_json(), log_rows, _scene_data(title, config, [scene]) if scene else None)
+    if args.replay:
+        _write_replay(args.replay, title, config, [scene])
     return 0
 
 
@@ -440,7 +449,7 @@ def cmd_game(args: argparse.Namespace) -> int:
     messaging, coord = protocol_settings(args.protocol, args.deadlines)
     scenes = []
     for mode in modes:
-        scene = _recorder(mode, MODE_LABELS[mode], lib, config, coord, 2) if args.replay else None
+        scene = _recorder(mode, MODE_LABELS[mode], lib, config, coord, 2) if _scene_wanted(args) else None
         if scene is not None:
             scenes.append(scene)
         bar = GameProgress(f"{mode} ({args.engine})", args.minutes, wanted(args.progress))
@@ -467,9 +476,10 @@ def cmd_game(args: argparse.Namespace) -> int:
     setting = {"engine": args.engine, "protocol": args.protocol, "deadlines": coord.deadlines,
                "budget": args.budget, "paper_preset": args.paper,
                "library": {"digest": lib.digest, "cases": len(lib), "files": [str(f) for f in lib.files]}}
-    _write_outputs(args, game_json(results, args.minutes, args.seed, setting), log_rows)
+    title = f"game: {args.minutes:g} minutes, seed {args.seed} ({args.engine} engine)"
+    _write_outputs(args, game_json(results, args.minutes, args.seed, setting), log_rows,
+                   _scene_data(title, config, scenes) if scenes else None)
     if args.replay:
-        title = f"game: {args.minutes:g} minutes, seed {args.seed} ({args.engine} engine)"
         _write_replay(args.replay, title, config, scenes)
     if args.plot:
         path = _written("--plot", args.plot, lambda: plot_game(results, args.plot, args.seed, args.engine, lib.digest))
@@ -483,11 +493,16 @@ def _recorder(name: str, label: str, lib: Library, config: Any, coord: Any, robo
     return SceneRecorder(name, label, [(str(i), "own") for i in range(1, robots + 1)], lib, config, coord)
 
 
-def _write_replay(path: Path, title: str, config: Any, scenes: list[Any]) -> None:
-    from lab.replay import write_replay
+def _scene_data(title: str, config: Any, scenes: list[Any]) -> dict[str, Any]:
     from lab.scene import scene_json
 
-    data = scene_json(title, config.field, [s.data() for s in scenes])
+    return scene_json(title, config.field, [s.data() for s in scenes])
+
+
+def _write_replay(path: Path, title: str, config: Any, scenes: list[Any]) -> None:
+    from lab.replay import write_replay
+
+    data = _scene_data(title, config, scenes)
     written = _written("--replay", path, lambda: write_replay(data, path))
     size = written.stat().st_size / 1e6
     print(f"replay: {written} ({size:.1f} MB; open it in a browser)")

@@ -15,10 +15,11 @@ the scene), and :func:`analyze` recomputes experiment 1's table from a log alone
 
 from __future__ import annotations
 
+import bisect
 import heapq
 import json
 from collections import Counter
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -101,24 +102,26 @@ def _scene_streams(writer: Any, scene: dict[str, Any]) -> list[Iterator[tuple[in
 
     teams = scene.get("teams", [])
     field = scene["field"]
-    start = min((team["frames"][0][0] for team in teams if team.get("frames")), default=0.0)
+    clocks = [_log_clock(team) for team in teams]
+    start = min((clock(team["frames"][0][0]) for clock, team in zip(clocks, teams, strict=True)
+                 if team.get("frames")), default=0.0)
     ns0 = int(start * 1e9)
     streams: list[Iterator[tuple[int, int, bytes]]] = [
         iter([(ns0, channel("/tf", fm.FrameTransform), fx.frame_transform(start).encode())]),
         iter([(ns0, channel("/scene/field", fm.SceneUpdate), fx.field_update(field, start).encode())])]
     log_channel = channel("/log", fm.Log)
     entries = []
-    for team in teams:
+    for clock, team in zip(clocks, teams, strict=True):
         topic = "/scene" if len(teams) == 1 else f"/{team['name']}/scene"
-        streams.append(_team_scenes(Timeline(team), team, field, channel(topic, fm.SceneUpdate)))
-        entries.append((int(t * 1e9), log_channel, log.encode())
+        streams.append(_team_scenes(Timeline(team), team, field, channel(topic, fm.SceneUpdate), clock))
+        entries.append((int(clock(t) * 1e9), log_channel, log.encode())
                        for t, log in fx.log_entries(team, "" if len(teams) == 1 else f"{team['name']}/"))
     streams.append(heapq.merge(*entries, key=lambda m: m[0]))
     return streams
 
 
-def _team_scenes(timeline: Any, team: dict[str, Any], field: dict[str, Any], channel: int
-                 ) -> Iterator[tuple[int, int, bytes]]:
+def _team_scenes(timeline: Any, team: dict[str, Any], field: dict[str, Any], channel: int,
+                 clock: Callable[[float], float]) -> Iterator[tuple[int, int, bytes]]:
     from lab import foxglove as fx
 
     last = None
@@ -127,7 +130,21 @@ def _team_scenes(timeline: Any, team: dict[str, Any], field: dict[str, Any], cha
         if last is not None and t < last + SCENE_EVERY - 1e-6:
             continue
         last = t
-        yield int(t * 1e9), channel, fx.scene_update(timeline.at(t), field).encode()
+        yield int(clock(t) * 1e9), channel, fx.scene_update(timeline.at(t), field).encode()
+
+
+def _log_clock(team: dict[str, Any]) -> Callable[[float], float]:
+    """Scene times on the log's clock. Trials put their runs one after the other in the scene (a ``run`` event
+    at each start) but each at ``trial * TRIAL_SPAN`` in the log's rows: the k-th run goes to the k-th span."""
+    starts = [e["t"] for e in team.get("events", []) if e.get("kind") == "run"]
+
+    def clock(t: float) -> float:
+        if not starts or t < starts[0]:
+            return t
+        k = bisect.bisect_right(starts, t) - 1
+        return k * TRIAL_SPAN + (t - starts[k])
+
+    return clock
 
 
 def read_log(path: str | Path) -> list[dict[str, Any]]:
