@@ -554,6 +554,12 @@ def cmd_up(args: argparse.Namespace) -> int:
     return up(args)
 
 
+def cmd_view(args: argparse.Namespace) -> int:
+    from lab.view import view
+
+    return view(args)
+
+
 def cmd_analyze(args: argparse.Namespace) -> int:
     from lab.logs import analyze, read_log
 
@@ -795,6 +801,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--logs", default="out/logs", type=A.output_dir(),
                    help="the daemons' log files (default out/logs)")
     p.set_defaults(func=cmd_up)
+
+    p = sub.add_parser("view", help="the team's game live in Foxglove (a Foxglove WebSocket server)")
+    p.add_argument("--config", default="config/team.toml", type=A.input_file(),
+                   help="the team config (default config/team.toml)")
+    p.add_argument("--host", default="127.0.0.1", type=A.HOST, help="address to serve on (default 127.0.0.1)")
+    p.add_argument("--port", default=8765, type=A.integer("a TCP port", 0, 65535), help="port (default 8765)")
+    p.add_argument("--queue", default=256, type=A.integer("messages", 4, 100_000),
+                   help="messages queued for each Foxglove client at most; a client that reads slower loses the "
+                        "oldest (default 256)")
+    p.set_defaults(func=cmd_view)
 
     p = sub.add_parser("analyze", help="recompute experiment 1's table from a trials log (.mcap or .jsonl)")
     p.add_argument("file", type=A.input_file())

@@ -11,7 +11,7 @@ entity that lives forever. Positions are in metres on the frame ``field`` (x alo
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Iterator, Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
 import foxglove.messages as fm
@@ -223,45 +223,40 @@ def _log(t: float, level: fm.LogLevel, name: str, message: str) -> tuple[float, 
     return t, fm.Log(timestamp=stamp(t), level=level, message=message, name=name)
 
 
+def transition_log(row: Sequence[Any], prefix: str = "") -> tuple[float, fm.Log]:
+    """A transition ``[t, robot, old, new, why]`` (Info)."""
+    t, robot, old, new, why = row
+    return _log(t, fm.LogLevel.Info, f"{prefix}{robot}", f"{old} -> {new}" + (f": {why}" if why else ""))
+
+
+def start_log(ex: Mapping[str, Any], prefix: str = "") -> tuple[float, fm.Log]:
+    """A case execution's start (Info, from the coordinator ``c``)."""
+    roles = ", ".join(f"{role}={rid}" for role, rid in ex.get("roles", {}).items())
+    return _log(ex["t"], fm.LogLevel.Info, f"{prefix}c", f"case {ex['case']} started (exec {ex['exec']}: {roles})")
+
+
+def end_log(ex: Mapping[str, Any], prefix: str = "") -> tuple[float, fm.Log]:
+    """A case execution's end (Info for a success, else Warning)."""
+    level = fm.LogLevel.Info if ex.get("outcome") == "success" else fm.LogLevel.Warning
+    detail = f": {ex['detail']}" if ex.get("detail") else ""
+    return _log(ex["ended"], level, f"{prefix}c",
+                f"exec {ex['exec']} ({ex['case']}) ended: {ex.get('outcome') or 'unknown'}{detail}")
+
+
+def abort_log(ab: Mapping[str, Any], prefix: str = "") -> tuple[float, fm.Log]:
+    """A robot's abort (Warning; the name is the robot's)."""
+    return _log(ab["t"], fm.LogLevel.Warning, f"{prefix}{ab['robot']}",
+                f"aborted exec {ab.get('exec')} ({ab.get('case')}): {ab.get('reason')}: {ab.get('detail', '')}")
+
+
 def log_entries(team: Mapping[str, Any], name_prefix: str = "") -> list[tuple[float, fm.Log]]:
     """A team's scene data (``SceneRecorder.data()``) as Foxglove log lines, by time: each transition (Info),
-    each case's start and end (Info, from the coordinator ``c``), each abort (Warning). The name is the robot's
-    id (``c``: the coordinator), after ``name_prefix`` (``cbr/`` with two teams in one log)."""
-    return sorted((_entries(team, name_prefix)), key=lambda e: e[0])
-
-
-def _entries(team: Mapping[str, Any], prefix: str) -> Iterator[tuple[float, fm.Log]]:
-    info, warning = fm.LogLevel.Info, fm.LogLevel.Warning
-    for t, robot, old, new, why in team.get("states", []):
-        yield _log(t, info, f"{prefix}{robot}", f"{old} -> {new}" + (f": {why}" if why else ""))
+    each case's start and end (from the coordinator ``c``), each abort (Warning). The name is the robot's id
+    (``c``: the coordinator), after ``name_prefix`` (``cbr/`` with two teams in one log)."""
+    out = [transition_log(row, name_prefix) for row in team.get("states", [])]
     for ex in team.get("executions", []):
-        yield _log(ex["t"], info, f"{prefix}c", f"case {ex['case']} started (exec {ex['exec']}: "
-                   + ", ".join(f"{role}={rid}" for role, rid in ex.get("roles", {}).items()) + ")")
+        out.append(start_log(ex, name_prefix))
         if ex.get("ended") is not None:
-            level = info if ex.get("outcome") == "success" else warning
-            detail = f": {ex['detail']}" if ex.get("detail") else ""
-            yield _log(ex["ended"], level, f"{prefix}c",
-                       f"exec {ex['exec']} ({ex['case']}) ended: {ex.get('outcome') or 'unknown'}{detail}")
-    for ab in team.get("aborts", []):
-        yield _log(ab["t"], warning, f"{prefix}{ab['robot']}",
-                   f"aborted exec {ab.get('exec')} ({ab.get('case')}): {ab.get('reason')}: {ab.get('detail', '')}")
-
-
-class LogCursor:
-    """The log lines of a growing (possibly bounded) team record that were not handed out yet (live view)."""
-
-    def __init__(self) -> None:
-        self._last = -math.inf
-        self._seen: set[tuple[Any, ...]] = set()
-
-    def new(self, team: Mapping[str, Any]) -> list[tuple[float, fm.Log]]:
-        out = []
-        for t, log in log_entries(team):
-            key = (t, log.encode())
-            if t < self._last or key in self._seen:
-                continue
-            if t > self._last:
-                self._last, self._seen = t, set()
-            self._seen.add(key)
-            out.append((t, log))
-        return out
+            out.append(end_log(ex, name_prefix))
+    out += [abort_log(ab, name_prefix) for ab in team.get("aborts", [])]
+    return sorted(out, key=lambda e: e[0])
