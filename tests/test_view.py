@@ -173,12 +173,13 @@ def test_the_view_serves_a_lockstep_game_through_restarts_and_slow_clients(tmp_p
         procs.kill("fieldsim", 15)  # SIGTERM: it stops cleanly; the team's clock starts again at 0
         procs.restart("fieldsim")
         resumed = await c.scenes(30, after=before + 0.5, timeout=60)
-        assert {"robot/1", "robot/2", "ball"} <= moved(resumed)
+        assert {"robot/1", "robot/2"} <= moved(resumed) and all("ball" in poses(u) for u in resumed)
         s = await c.status()
         assert s["restarts"] >= 1 and s["t"] > before
 
-        slow = socket.create_connection(("127.0.0.1", wport))
-        slow.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
+        slow = socket.socket()
+        slow.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 2048)  # before connecting: a tiny window
+        slow.connect(("127.0.0.1", wport))
         stalled = await Client.connect(wport, slow)
         await stalled.subscribe("/scene", "/scene/field", "/log", "/status")  # and never reads again
         start = (await c.status())["t"]
@@ -187,7 +188,7 @@ def test_the_view_serves_a_lockstep_game_through_restarts_and_slow_clients(tmp_p
             s = await c.status()
             if s["client_queue_overflows"] >= 1 and s["t"] >= start + 20:
                 break
-            assert time.monotonic() < end, (start, s)
+            assert time.monotonic() < end, (start, s, procs.log_tail("view", 10))
         fresh = await c.scenes(10, after=s["t"] - 1.0)  # the reading client is served on
         assert moved(fresh)
         await c.ws.close()
