@@ -162,9 +162,10 @@ def lane_arrow(lane: Mapping[str, Any]) -> fm.ArrowPrimitive:
                              head_diameter=0.11, color=colour(LANE_COLOURS.get(lane.get("kind", ""), "#ce93d8")))
 
 
-def case_entity(execution: Mapping[str, Any], robots: Iterable[Any], t: float) -> fm.SceneEntity:
+def case_entity(execution: Mapping[str, Any], robots: Iterable[Any], t: float,
+                label_at: tuple[float, float] = (0.0, 2050.0)) -> fm.SceneEntity:
     """The running case: its lanes, each robot's adapted target (a disc and its heading, a thin line from the
-    robot to it) and the case's name at the top of the field."""
+    robot to it) and the case's name at ``label_at`` (mm; above the field's top line)."""
     where = {r.id: r for r in robots}
     arrows = [lane_arrow(lane) for lane in execution.get("lanes", [])]
     cylinders, lines = [], []
@@ -181,7 +182,7 @@ def case_entity(execution: Mapping[str, Any], robots: Iterable[Any], t: float) -
                                           points=[_point(where[rid].x, where[rid].y, 0.01), _point(x, y, 0.01)],
                                           color=colour(c, 0.6)))
     roles = ", ".join(f"{role}={rid}" for role, rid in execution.get("roles", {}).items())
-    text = fm.TextPrimitive(pose=pose(0, 0, 0.5), billboard=True, font_size=13.0, scale_invariant=True,
+    text = fm.TextPrimitive(pose=pose(*label_at, 0.1), billboard=True, font_size=13.0, scale_invariant=True,
                             color=colour("#fff176"),
                             text=f"exec {execution.get('exec')}: {execution.get('case')} ({roles})")
     return fm.SceneEntity(timestamp=stamp(t), frame_id=FRAME, id="case", lifetime=FOREVER, arrows=arrows,
@@ -207,7 +208,7 @@ def scene_update(snapshot: Snapshot, geometry: FieldGeometry | Mapping[str, Any]
     else:
         deletions.append(fm.SceneEntityDeletion(timestamp=stamp(t), id="ball"))
     if snapshot.execution is not None:
-        entities.append(case_entity(snapshot.execution, snapshot.robots, t))
+        entities.append(case_entity(snapshot.execution, snapshot.robots, t, (0.0, g.half_width + 250)))
     else:
         deletions.append(fm.SceneEntityDeletion(timestamp=stamp(t), id="case"))
     entities.append(fm.SceneEntity(
