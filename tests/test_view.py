@@ -1,6 +1,6 @@
 """``casecoord view``: a lockstep team on a router, the view as a process, and Foxglove WebSocket clients
 (the ``websockets`` library) that decode the scene with protobuf from the schema the server advertises. The
-scene moves, resumes after fieldsim restarts, and a client that never reads slows nobody: the team's clock
+scene moves, resumes after fieldsim and the router restart, and a client that never reads slows nobody: the team's clock
 advances and the view says that client's queue overflowed. Without fieldsim (a real field), the team states
 alone make the scene."""
 
@@ -176,6 +176,12 @@ def test_the_view_serves_a_lockstep_game_through_restarts_and_slow_clients(tmp_p
         assert {"robot/1", "robot/2"} <= moved(resumed) and all("ball" in poses(u) for u in resumed)
         s = await c.status()
         assert s["restarts"] >= 1 and s["t"] > before
+
+        procs.kill("router", 15)  # every session loses its link; Zenoh clients reconnect by themselves
+        procs.restart("router")
+        await listening(zport, 30)
+        again = await c.scenes(20, after=scene_time(resumed[-1]) + 0.5, timeout=60)
+        assert {"robot/1", "robot/2"} <= moved(again)
 
         slow = socket.socket()
         slow.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 2048)  # before connecting: a tiny window
