@@ -1,4 +1,4 @@
-"""A picture of what Foxglove's 3D panel is sent (docs/watching-foxglove.md): one scene of a short seeded game,
+"""A picture of what Foxglove's 3D panel is sent (docs/watching.md): one scene of a short seeded game,
 encoded as the logs and the live view encode it, decoded again with protobuf from the sdk's schema, and its
 primitives drawn top-down with matplotlib. It is a rendering of the scene messages, not a screenshot of Foxglove.
 
