@@ -66,14 +66,21 @@ def _written(option: str, path: Path, write: Callable[[], Path]) -> Path:
         raise CliError(f"{option} {path}: cannot write it ({exc.strerror or exc})") from None
 
 
-def _write_outputs(args: argparse.Namespace, data: dict[str, Any], log_rows: list[dict[str, Any]]) -> None:
-    """The --json results and the --log records of an experiment command."""
+def _write_outputs(args: argparse.Namespace, data: dict[str, Any], log_rows: list[dict[str, Any]],
+                   scene: dict[str, Any] | None = None) -> None:
+    """The --json results and the --log records of an experiment command (``scene``: drawn in an MCAP log)."""
     if args.json:
         print(f"results: {_written('--json', args.json, lambda: _json_file(args.json, data))}")
     if args.log:
         from lab.logs import write_log
 
-        print(f"log: {_written('--log', args.log, lambda: write_log(args.log, log_rows))} ({len(log_rows)} records)")
+        path = _written("--log", args.log, lambda: write_log(args.log, log_rows, scene))
+        print(f"log: {path} ({len(log_rows)} records{', with the scene for Foxglove' if scene else ''})")
+
+
+def _scene_wanted(args: argparse.Namespace) -> bool:
+    """A scene is recorded for --replay and for an MCAP --log (Foxglove draws it)."""
+    return bool(args.replay or (args.log and Path(args.log).suffix == ".mcap"))
 
 
 def _summary(lib: Library) -> str:
@@ -403,7 +410,7 @@ def cmd_trials(args: argparse.Namespace) -> int:
     messaging, coord = protocol_settings(args.protocol, args.deadlines)
     log_rows: list[dict[str, Any]] = []
     scene = _recorder("trials", "experiment 1: trials one after the other", lib, config, coord, 2) \
-        if args.replay else None
+        if _scene_wanted(args) else None
     bar = TrialsProgress(args.n, wanted(args.progress))
     try:
         if args.engine == "zenoh":
@@ -419,10 +426,12 @@ def cmd_trials(args: argparse.Namespace) -> int:
     finally:
         bar.close()
     print_trials(report, OUTCOMES)
-    _write_outputs(args, report.as_json(), log_rows)
+    title = f"trials: {args.n}, seed {args.seed} ({args.engine} engine)"
     if scene is not None:
         scene.summary = {"trials": args.n, **{k: v for k, v in report.as_json().get("outcomes", {}).items()}}
-        _write_replay(args.replay, f"trials: {args.n}, seed {args.seed} ({args.engine} engine)", config, [scene])
+    _write_outputs(args, report.as_json(), log_rows, _scene_data(title, config, [scene]) if scene else None)
+    if args.replay:
+        _write_replay(args.replay, title, config, [scene])
     return 0
 
 
@@ -467,11 +476,12 @@ def cmd_game(args: argparse.Namespace) -> int:
                "budget": args.budget, "paper_preset": args.paper,
                "library": {"digest": lib.digest, "cases": len(lib), "files": [str(f) for f in lib.files]}}
     title = f"game: {args.minutes:g} minutes, seed {args.seed} ({args.engine} engine)"
+    data = _scene_data(title, config, scenes) if scenes else None
     if args.log and args.engine == "zenoh":  # what the lab saw on Zenoh (each daemon's messages are in its log)
-        from lab.scene import scene_json, scene_rows
+        from lab.scene import scene_rows
 
-        log_rows = scene_rows(scene_json(title, config.field, [s.data() for s in scenes]), tag=True)
-    _write_outputs(args, game_json(results, args.minutes, args.seed, setting), log_rows)
+        log_rows = scene_rows(data, tag=True)
+    _write_outputs(args, game_json(results, args.minutes, args.seed, setting), log_rows, data)
     if args.replay:
         _write_replay(args.replay, title, config, scenes)
     if args.plot:
@@ -486,11 +496,16 @@ def _recorder(name: str, label: str, lib: Library, config: Any, coord: Any, robo
     return SceneRecorder(name, label, [(str(i), "own") for i in range(1, robots + 1)], lib, config, coord)
 
 
-def _write_replay(path: Path, title: str, config: Any, scenes: list[Any]) -> None:
-    from lab.replay import write_replay
+def _scene_data(title: str, config: Any, scenes: list[Any]) -> dict[str, Any]:
     from lab.scene import scene_json
 
-    data = scene_json(title, config.field, [s.data() for s in scenes])
+    return scene_json(title, config.field, [s.data() for s in scenes])
+
+
+def _write_replay(path: Path, title: str, config: Any, scenes: list[Any]) -> None:
+    from lab.replay import write_replay
+
+    data = _scene_data(title, config, scenes)
     written = _written("--replay", path, lambda: write_replay(data, path))
     from lab.scene import size_text
 
@@ -541,6 +556,12 @@ def cmd_up(args: argparse.Namespace) -> int:
     from lab.processes import up
 
     return up(args)
+
+
+def cmd_view(args: argparse.Namespace) -> int:
+    from lab.view import view
+
+    return view(args)
 
 
 def cmd_analyze(args: argparse.Namespace) -> int:
@@ -784,6 +805,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--logs", default="out/logs", type=A.output_dir(),
                    help="the daemons' log files (default out/logs)")
     p.set_defaults(func=cmd_up)
+
+    p = sub.add_parser("view", help="the team's game live in Foxglove (a Foxglove WebSocket server)")
+    p.add_argument("--config", default="config/team.toml", type=A.input_file(),
+                   help="the team config (default config/team.toml)")
+    p.add_argument("--host", default="127.0.0.1", type=A.HOST, help="address to serve on (default 127.0.0.1)")
+    p.add_argument("--port", default=8765, type=A.integer("a TCP port", 0, 65535), help="port (default 8765)")
+    p.add_argument("--queue", default=256, type=A.integer("messages", 4, 100_000),
+                   help="messages queued for each Foxglove client at most; a client that reads slower loses the "
+                        "oldest (default 256)")
+    p.set_defaults(func=cmd_view)
 
     p = sub.add_parser("analyze", help="recompute experiment 1's table from a trials log (.mcap or .jsonl)")
     p.add_argument("file", type=A.input_file())
