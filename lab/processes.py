@@ -762,7 +762,7 @@ def up(args: Any) -> int:
             scenes.cancel()
             codes = procs.stop()
             _drain_scene(feed)
-            await bus.close()
+            clean.append(await bus.close())
         print(("\n" if tty and code == 0 else "") + "stopped: " + ", ".join(f"{n} {c}" for n, c in codes.items()))
         for line in write_up_scene(scene, procs.logs, f"casecoord up: team {team.name}", team.field.field):
             print(line)
@@ -770,7 +770,13 @@ def up(args: Any) -> int:
             print(f"{n} did not stop within 5 s and was killed; its threads' stacks are in {procs.logs / n}.log")
         return code if code or all(c == 0 for c in codes.values()) else 1
 
-    return asyncio.run(main())
+    clean: list[bool] = []
+    code = asyncio.run(main())
+    if clean and not clean[0]:  # the session's close timed out: Zenoh's threads would hold the process forever
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    return code
 
 
 UP_SCENE_LIMIT = 500_000  # items kept per list of the scene (frames: 5 a second, so the last 27 hours)
