@@ -44,5 +44,6 @@ def render(scene: dict[str, Any]) -> str:
 def write_replay(scene: dict[str, Any], path: str | Path) -> Path:
     """Write the replay page of ``scene`` (lab/scene.py's scene_json) to ``path``; returns the path."""
     path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(render(scene), encoding="utf-8")
     return path
