@@ -792,7 +792,7 @@ def write_up_scene(scene: Any, logs: Path, title: str, geometry: Any) -> list[st
     data = scene_json(title, geometry, [scene.data()])
     out = []
     for name, write in (("replay.html", lambda p: write_replay(data, p)),
-                        ("game.mcap", lambda p: write_log(p, scene_rows(data)))):
+                        ("game.mcap", lambda p: write_log(p, scene_rows(data), data))):
         path = logs / name
         try:
             write(path)

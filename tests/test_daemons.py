@@ -226,3 +226,7 @@ def test_casecoord_up_runs_the_team_and_stops_it(tmp_path: Path) -> None:
     assert {s[3] for s in team["states"]} >= {"ADAPT", "WAIT_AT_POS"} and team["executions"]
     rows = read_log(base / "logs" / "game.mcap")
     assert [x["case"] for x in rows if x.get("event") == "execution"] == [e["case"] for e in team["executions"]]
+    from tests.test_foxglove import read_topics
+
+    scenes = read_topics(base / "logs" / "game.mcap")["/scene"]  # Foxglove's scene, decoded with its schema
+    assert len(scenes) >= 100 and {e.id for e in scenes[-1][1].entities} >= {"robot/1", "robot/2", "ball"}
