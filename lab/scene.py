@@ -33,6 +33,7 @@ CLASS_NAMES = {"pass": "kick to pass", "to_goal": "kick to goal", "free": "free 
 LANE_KINDS = ("pass", "shoot", "kick", "dribble")
 KEPT_EVENTS = frozenset({"out", "goal", "penalty_area", "reset", "score", "goal_scored", "run"})
 TRAIL_S = 3.0
+BAD_REASONS = 32  # distinct reasons counted for unreadable payloads; the rest are "other"
 
 
 @dataclass(slots=True)
@@ -142,6 +143,8 @@ class SceneRecorder:
         if exec_id in self._open:
             return None
         self.clock(t)
+        if self._open:  # one case at a time: an older one whose end was not seen is over
+            self.close_open(t, "its end was not seen before the next case started")
         ex: dict[str, Any] = {"exec": exec_id, "case": case_id, "t": round(t, 3), "ended": None, "outcome": "",
                               "origin": "", "detail": "", "roles": {}, "targets": {}, "lanes": [],
                               "ready": None, "go": None, "ball": [round(ball[0]), round(ball[1])]}
@@ -366,12 +369,20 @@ class EngineFeed:
         t += self.offset
         rec = self.rec
         if isinstance(msg, Assign):
+            self._ends()  # the last case's end first, if it came in this frame
             case = msg.case + (MIRROR_SUFFIX if msg.mirror else "")
             rec.assign(t, msg.exec_id, case, msg.robots, msg.ball)
         elif isinstance(msg, Ready):
             rec.barrier(t, msg.exec_id, "READY", msg.sender)
         elif isinstance(msg, Go):
             rec.barrier(t, msg.exec_id, "GO", COORDINATOR)
+
+    def _ends(self) -> None:
+        records = self.eng.coordinator.records
+        for r in records[max(0, self._records - 1):]:
+            if r.outcome and r.exec_id in self.rec._open:
+                self.rec.end(r.ended + self.offset, r.exec_id, r.outcome, r.origin, r.detail)
+        self._records = len(records)
 
     def step(self) -> None:
         eng, rec, off = self.eng, self.rec, self.offset
@@ -388,11 +399,7 @@ class EngineFeed:
                     if o.outcome != "success":
                         rec.abort(o.t + off, rid, o.exec_id, o.outcome, o.detail)
                 self._outcomes[rid] = len(b.outcomes)
-        records = eng.coordinator.records
-        for r in records[max(0, self._records - 1):]:
-            if r.outcome and r.exec_id in rec._open:
-                rec.end(r.ended + off, r.exec_id, r.outcome, r.origin, r.detail)
-        self._records = len(records)
+        self._ends()
         if len(eng.events) > self._events:
             for e in eng.events[self._events:]:
                 d = e.as_dict()
@@ -445,11 +452,15 @@ class ZenohFeed:
         try:
             self._take(str(key_expr), bytes(payload))
         except Exception as exc:  # a watcher never dies of what it reads
-            self.bad[f"{type(exc).__name__}"] += 1
+            self._bad(type(exc).__name__)
+
+    def _bad(self, reason: str) -> None:
+        """Count a payload it could not read; a forger's endless variety of reasons goes under "other"."""
+        self.bad[reason if reason in self.bad or len(self.bad) < BAD_REASONS else "other"] += 1
 
     def _take(self, key_expr: str, payload: bytes) -> None:
         if not key_expr.startswith(self.root):
-            self.bad["foreign key"] += 1
+            self._bad("foreign key")
             return
         parts = key_expr[len(self.root):].split("/")
         kind = parts[0]
@@ -466,7 +477,7 @@ class ZenohFeed:
         elif (kind == "team" and len(parts) == 2) or (kind == "coord" and len(parts) == 3):
             self._message(self._decode(self.key, key_expr, payload))
         else:
-            self.bad["unknown key"] += 1
+            self._bad("unknown key")
 
     def _t(self, t: float) -> float:
         """The team's time ``t`` on the scene's clock."""
@@ -506,10 +517,10 @@ class ZenohFeed:
         try:
             p = decode_perception(payload)
         except ContractError:
-            self.bad["perception"] += 1
+            self._bad("perception")
             return
         if p.robot != rid:
-            self.bad["perception under another robot's key"] += 1
+            self._bad("perception under another robot's key")
             return
         if self.source == "field":
             return
@@ -524,7 +535,7 @@ class ZenohFeed:
     def _message(self, m: Message | Rejected) -> None:
         rec = self.rec
         if isinstance(m, Rejected):
-            self.bad[m.reason.split(" (", 1)[0][:60]] += 1
+            self._bad(m.reason.split(" (", 1)[0][:60])
             return
         t = rec.t
         if isinstance(m, TeamState):

@@ -202,3 +202,20 @@ def test_a_game_over_the_daemons_is_recorded_from_zenoh(shipped) -> None:
     coordinator = [s[3] for s in data["states"] if s[1] == "c"]  # from its messages: it sends no team state
     assert coordinator[:3] == ["WAIT_SYNC", "EXECUTE", "INIT"] and coordinator.count("WAIT_SYNC") == len(
         data["executions"])
+
+
+def test_a_missed_end_and_forged_reasons_stay_bounded(shipped) -> None:
+    from lab.scene import BAD_REASONS
+
+    rec, feed, keys = _feed(shipped)
+    entry = next(e for e in shipped.entries if len(e.case.roles) == 2 and not e.mirrored)
+    digest = bytes.fromhex(shipped.digest[:16])
+    for k in range(1, 301):  # the coordinator's ends are all lost
+        feed.take(keys.coord("c", "all"), encode(Assign("c", k, k, entry.id, False, digest, ("1", "2"), (0.0, 0.0))))
+        feed.take(keys.coord("1", "c"), encode(Ready("1", k, k)))
+    assert len(rec._open) == 1 and len(rec._barriers) == 1
+    assert len(rec.data()["executions"]) == 300 and rec.data()["executions"][0]["ended"] is not None
+    for k in range(500):  # a forger's endless variety of unreadable messages
+        feed.take(keys.coord("c", "all"), bytes([0x94, 2 + k % 100, 1, 0xA1, 0x63, 0]))  # versions 2..101
+        feed.take(keys.root + f"/junk{k}", b"x")
+    assert len(feed.bad) == BAD_REASONS + 1 and feed.bad["other"] > 0 and sum(feed.bad.values()) == 1000
