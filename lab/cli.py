@@ -428,7 +428,9 @@ def cmd_trials(args: argparse.Namespace) -> int:
     print_trials(report, OUTCOMES)
     title = f"trials: {args.n}, seed {args.seed} ({args.engine} engine)"
     if scene is not None:
-        scene.summary = {"trials": args.n, **{k: v for k, v in report.as_json().get("outcomes", {}).items()}}
+        results = report.as_json()
+        scene.summary = {"trials": args.n, "succeeded": results["succeeded"],
+                         **{f"failed: {k}": v for k, v in results["failed"].items()}}
     _write_outputs(args, report.as_json(), log_rows, _scene_data(title, config, [scene]) if scene else None)
     if args.replay:
         _write_replay(args.replay, title, config, [scene])
