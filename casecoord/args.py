@@ -275,6 +275,9 @@ class PathArg:
         if path.exists() and (path.is_dir() != (self.kind == "output_dir")):
             raise argparse.ArgumentTypeError(f"{path}: " + ("a folder, not a file" if path.is_dir() else
                                                              "a file, not a folder"))
+        if self.kind == "output_file" and (path.is_fifo() or path.is_socket()):
+            raise argparse.ArgumentTypeError(f"{path}: a FIFO or a socket, not a file (the write would wait for a "
+                                             "reader, after the whole run)")
         if path.exists() and not os.access(path, os.W_OK):
             raise argparse.ArgumentTypeError(f"{path}: permission denied")
         _writable_parent(path)

@@ -74,13 +74,27 @@ def _write_outputs(args: argparse.Namespace, data: dict[str, Any], log_rows: lis
     if args.log:
         from lab.logs import write_log
 
-        path = _written("--log", args.log, lambda: write_log(args.log, log_rows, scene))
-        print(f"log: {path} ({len(log_rows)} records{', with the scene for Foxglove' if scene else ''})")
+        mcap = Path(args.log).suffix == ".mcap"
+        path = _written("--log", args.log, lambda: write_log(args.log, log_rows, scene if mcap else None))
+        print(f"log: {path} ({len(log_rows)} records{', with the scene for Foxglove' if scene and mcap else ''})")
 
 
 def _scene_wanted(args: argparse.Namespace) -> bool:
-    """A scene is recorded for --replay and for an MCAP --log (Foxglove draws it)."""
-    return bool(args.replay or (args.log and Path(args.log).suffix == ".mcap"))
+    """A scene is recorded for --replay and for an MCAP --log (Foxglove draws it); over the daemons also for any
+    --log (its records are the scene's)."""
+    return bool(args.replay or (args.log and (Path(args.log).suffix == ".mcap" or args.engine == "zenoh")))
+
+
+def _distinct_outputs(args: argparse.Namespace, *options: str) -> None:
+    """Two outputs of one run must not be one file (the second would overwrite the first, after the run)."""
+    seen: dict[Path, str] = {}
+    for name in options:
+        value = getattr(args, name, None)
+        if value:
+            path = Path(value).resolve()
+            if path in seen:
+                raise UsageError(f"--{seen[path]} and --{name} name the same file, {value}: give each its own")
+            seen[path] = name
 
 
 def _summary(lib: Library) -> str:
@@ -406,6 +420,7 @@ def cmd_trials(args: argparse.Namespace) -> int:
     if args.engine == "zenoh" and args.log:
         raise UsageError("trials --log needs --engine inproc (its analysis reads the coordinator's transitions; "
                          "the daemons log to their own files)")
+    _distinct_outputs(args, "json", "log", "replay")
     lib, config, channel = _setting(args)
     messaging, coord = protocol_settings(args.protocol, args.deadlines)
     log_rows: list[dict[str, Any]] = []
@@ -443,6 +458,7 @@ def cmd_game(args: argparse.Namespace) -> int:
     from lab.game import MODE_LABELS, game_json, play, plot_game, print_game
     from lab.progress import GameProgress, wanted
 
+    _distinct_outputs(args, "json", "log", "replay", "plot")
     lib, config, channel = _setting(args)
     modes = ["cbr", "implicit"] if args.mode == "both" else [args.mode]
     log_rows: list[dict[str, Any]] = []
@@ -450,7 +466,7 @@ def cmd_game(args: argparse.Namespace) -> int:
     messaging, coord = protocol_settings(args.protocol, args.deadlines)
     scenes = []
     for mode in modes:
-        scene = _recorder(mode, MODE_LABELS[mode], lib, config, coord, 2) if args.replay or args.log else None
+        scene = _recorder(mode, MODE_LABELS[mode], lib, config, coord, 2) if _scene_wanted(args) else None
         if scene is not None:
             scenes.append(scene)
         bar = GameProgress(f"{mode} ({args.engine})", args.minutes, wanted(args.progress))

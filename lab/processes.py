@@ -764,6 +764,7 @@ def up(args: Any) -> int:
             _drain_scene(feed)
             clean.append(await bus.close())
         print(("\n" if tty and code == 0 else "") + "stopped: " + ", ".join(f"{n} {c}" for n, c in codes.items()))
+        print(f"writing {procs.logs / 'replay.html'} and game.mcap ({len(scene.frames)} frames) ...", flush=True)
         for line in write_up_scene(scene, procs.logs, f"casecoord up: team {team.name}", team.field.field):
             print(line)
         for n in sorted(procs.hung):

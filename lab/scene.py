@@ -33,6 +33,7 @@ CLASS_NAMES = {"pass": "kick to pass", "to_goal": "kick to goal", "free": "free 
 LANE_KINDS = ("pass", "shoot", "kick", "dribble")
 KEPT_EVENTS = frozenset({"out", "goal", "penalty_area", "reset", "score", "goal_scored", "run"})
 TRAIL_S = 3.0
+OPEN_MAX = 180.0  # s: a case still open this long after its Assign ended unheard (the live view lets it go)
 BAD_REASONS = 32  # distinct reasons counted for unreadable payloads; the rest are "other"
 
 
@@ -91,7 +92,7 @@ class SceneRecorder:
         self.state: dict[str, str] = {}
         self._open: dict[int, dict[str, Any]] = {}  # running executions by exec id
         self._barriers: set[tuple[int, str, str]] = set()
-        self._aborted: set[tuple[int, str]] = set()
+        self._aborted: dict[tuple[int, str], None] = {}  # the newest aborts (a robot's may follow the case's end)
         self._kick_at: dict[float, dict[str, Any]] = {}
         self._case_of: dict[int, str] = {}  # the case of each execution seen lately (a robot's late abort)
         self.counters: Counter[str] = Counter()
@@ -140,8 +141,9 @@ class SceneRecorder:
                ) -> dict[str, Any] | None:
         """A case execution starts (an Assign; repeats of one are ignored). Its roles, adapted positions and
         lanes come from the library, as the robots plan them."""
-        if exec_id in self._open:
-            return None
+        old = self._open.get(exec_id)
+        if old is not None and old["case"] == case_id and tuple(old["roles"].values()) == tuple(robots):
+            return None  # a retransmission
         self.clock(t)
         if self._open:  # one case at a time: an older one whose end was not seen is over
             self.close_open(t, "its end was not seen before the next case started")
@@ -170,6 +172,8 @@ class SceneRecorder:
                         pos = a.target
                     elif a.kind == "get_ball":
                         pos = ball
+        for key in [k for k in self._aborted if k[0] == exec_id]:  # an id used again (a coordinator restarted)
+            del self._aborted[key]
         self.executions.append(ex)
         self._open[exec_id] = ex
         self._case_of[exec_id] = case_id
@@ -179,8 +183,9 @@ class SceneRecorder:
         return ex
 
     def barrier(self, t: float, exec_id: int, kind: str, robot: str) -> None:
-        """READY (a robot at its position) or GO (the coordinator's go); repeats are ignored."""
-        if (exec_id, kind, robot) in self._barriers:
+        """READY (a robot at its position) or GO (the coordinator's go) of the running case; repeats, and the
+        barriers of a case not running (late, or its Assign unheard), are ignored."""
+        if (exec_id, kind, robot) in self._barriers or exec_id not in self._open:
             return
         self._barriers.add((exec_id, kind, robot))
         self.clock(t)
@@ -196,7 +201,9 @@ class SceneRecorder:
     def abort(self, t: float, robot: str, exec_id: int, reason: str, detail: str = "") -> None:
         if (exec_id, robot) in self._aborted:
             return
-        self._aborted.add((exec_id, robot))
+        self._aborted[(exec_id, robot)] = None
+        if len(self._aborted) > 256:
+            self._aborted.pop(next(iter(self._aborted)))
         self.clock(t)
         self.aborts.append({"t": round(t, 3), "robot": robot, "exec": exec_id,
                             "case": self._case_of.get(exec_id), "reason": reason, "detail": detail})
@@ -208,8 +215,7 @@ class SceneRecorder:
         self.clock(t)
         ex.update(ended=round(t, 3), outcome=outcome, origin=origin, detail=detail)
         self.counters["cases succeeded" if outcome == "success" else "cases aborted"] += 1
-        self._barriers = {b for b in self._barriers if b[0] != exec_id}
-        self._aborted = {a for a in self._aborted if a[0] != exec_id}
+        self._barriers.clear()  # one case at a time
 
     def close_open(self, t: float, why: str) -> None:
         """Forget the executions still running (their end was not seen), without an outcome."""
@@ -257,6 +263,9 @@ class SceneRecorder:
 
     def now(self) -> Snapshot:
         ex = next(reversed(self._open.values()), None) if self._open else None
+        if ex is not None and self.t - ex["t"] > OPEN_MAX:  # its end was not heard
+            self.close_open(self.t, f"no end heard within {OPEN_MAX:g} s")
+            ex = None
         robots = []
         for rid, side in self.robots:
             p = self.poses.get(rid)

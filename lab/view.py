@@ -111,6 +111,25 @@ def execution_row(ex: Mapping[str, Any]) -> dict[str, Any]:
             "ended": ex["ended"], "ready": ex.get("ready"), "go": ex.get("go")}
 
 
+def bind_problem(host: str, port: int) -> tuple[int, str] | None:
+    """Why the server could not listen on ``host:port``, with the exit code (None: it can): 2 for a name that
+    does not resolve, 3 (as the router) for an address this host does not have or a port taken."""
+    import socket
+
+    try:
+        infos = socket.getaddrinfo(host, port, type=socket.SOCK_STREAM, flags=socket.AI_PASSIVE)
+    except (socket.gaierror, UnicodeError, OverflowError) as exc:
+        return 2, f"not an address or a name this host resolves ({exc})"
+    family, kind, proto, _, address = infos[0]
+    with socket.socket(family, kind, proto) as s:
+        s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            s.bind(address)
+        except OSError as exc:
+            return 3, f"cannot listen there ({exc.strerror or exc})"
+    return None
+
+
 def view(args: Any) -> int:
     """``casecoord view``; exit 0 on Ctrl-C or SIGTERM, 2 for a config that cannot work, 3 when the network
     cannot be joined or the port cannot be listened on."""
@@ -123,6 +142,10 @@ def view(args: Any) -> int:
     except TeamError as exc:
         print(f"{who}: invalid configuration\n{exc}", file=sys.stderr)
         return 2
+    problem = bind_problem(args.host, args.port)
+    if problem is not None:  # before joining the team: not after a wait for the router
+        print(f"{who}: --host {args.host} --port {args.port}: {problem[1]}", file=sys.stderr)
+        return problem[0]
 
     async def main() -> int:
         import foxglove

@@ -199,3 +199,19 @@ def test_an_output_that_cannot_be_written_is_one_clear_line(capsys):
         assert main(argv) == 1, argv
         err = capsys.readouterr().err
         assert "cannot write it" in err and "/proc/" in err and "Traceback" not in err
+
+
+def test_outputs_that_would_block_or_overwrite_are_refused_before_the_run(capsys, tmp_path):
+    import os
+
+    fifo = tmp_path / "replay.html"
+    os.mkfifo(fifo)
+    with pytest.raises(SystemExit) as exc:  # a usage error, from the parser
+        main(["game", "--minutes", "60", "--replay", str(fifo)])
+    out, err = capsys.readouterr()
+    assert exc.value.code == 2 and "a FIFO or a socket, not a file" in err and "kick class" not in out
+    same = str(tmp_path / "same.html")
+    code, out, err = run(capsys, "game", "--minutes", "60", "--replay", same, "--log", same)
+    assert code == 2 and "--log and --replay name the same file" in err and "kick class" not in out
+    code, out, err = run(capsys, "game", "--minutes", "0.2", "--mode", "cbr", "--log", str(tmp_path / "g.jsonl"))
+    assert code == 0 and "with the scene" not in out  # JSON lines hold no scene

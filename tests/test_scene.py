@@ -219,3 +219,27 @@ def test_a_missed_end_and_forged_reasons_stay_bounded(shipped) -> None:
         feed.take(keys.coord("c", "all"), bytes([0x94, 2 + k % 100, 1, 0xA1, 0x63, 0]))  # versions 2..101
         feed.take(keys.root + f"/junk{k}", b"x")
     assert len(feed.bad) == BAD_REASONS + 1 and feed.bad["other"] > 0 and sum(feed.bad.values()) == 1000
+
+
+def test_late_messages_and_a_restarted_coordinator(shipped) -> None:
+    rec, feed, keys = _feed(shipped)
+    two = [e for e in shipped.entries if len(e.case.roles) == 2 and not e.mirrored][:2]
+    digest = bytes.fromhex(shipped.digest[:16])
+    for k in range(1, 2001):  # every end heard, then a robot's late abort and a repeated Ready
+        feed.take(keys.coord("c", "all"), encode(Assign("c", k, k, two[0].id, False, digest, ("1", "2"), (0.0, 0.0))))
+        feed.take(keys.coord("c", "all"), encode(Abort("c", k, k, "timeout", "2")))
+        feed.take(keys.coord("1", "c"), encode(Abort("1", k, k, "timeout", "2")))
+        feed.take(keys.coord("1", "c"), encode(Ready("1", k, k)))
+    assert len(rec._aborted) <= 256 and not rec._barriers and not rec._open
+    assert len([a for a in rec.aborts if a["robot"] == "1"]) == 2000  # each late abort is shown once
+    # the coordinator restarts and numbers its cases from 1 again, with exec 1's end unheard
+    feed.take(keys.coord("c", "all"), encode(Assign("c", 1, 1, two[0].id, False, digest, ("1", "2"), (0.0, 0.0))))
+    feed.take(keys.coord("c", "all"), encode(Assign("c", 1, 1, two[1].id, False, digest, ("2", "1"), (0.0, 0.0))))
+    feed.take(keys.coord("1", "c"), encode(Ready("1", 2, 1)))
+    now = rec.now().execution
+    assert now["case"] == two[1].id and now["roles"] == dict(zip(two[1].case.roles, ("2", "1"), strict=True))
+    assert rec.barriers[-1][2:] == ["READY", "1"]
+    # a case whose end is never heard stops showing after a while
+    for k in range(1000):
+        feed.take(keys.clock, json.dumps({"t": 300.0 + k}).encode())
+    assert rec.now().execution is None

@@ -235,3 +235,18 @@ def test_without_fieldsim_the_team_states_make_the_scene() -> None:
     assert labels == {"robot/1": "1 · WAIT_INFO", "robot/2": "2 · ADAPT"}
     assert [s[1:4] for s in rec.states] == [["1", "", "WAIT_INFO"], ["2", "", "WAIT_INFO"],
                                             ["2", "WAIT_INFO", "ADAPT"]]
+
+
+def test_a_bad_address_is_refused_before_joining_the_team() -> None:
+    import subprocess
+
+    cmd = [sys.executable, "-m", "lab.cli", "view"]
+    r = subprocess.run([*cmd, "--host", "no-such-host.invalid"], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert "not an address or a name this host resolves" in r.stderr and len(r.stderr.splitlines()) == 1
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        r = subprocess.run([*cmd, "--port", str(port)], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 3 and "cannot listen there (Address already in use)" in r.stderr
