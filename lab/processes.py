@@ -763,13 +763,15 @@ def up(args: Any) -> int:
             codes = procs.stop()
             _drain_scene(feed)
             clean.append(await bus.close())
-        print(("\n" if tty and code == 0 else "") + "stopped: " + ", ".join(f"{n} {c}" for n, c in codes.items()))
+        print(("\n" if tty and code == 0 else "") + "stopped: " + ", ".join(f"{n} {c}" for n, c in codes.items())
+              + (" (-15: ended by the stop while still starting)" if -signal.SIGTERM in codes.values() else ""))
         print(f"writing {procs.logs / 'replay.html'} and game.mcap ({len(scene.frames)} frames) ...", flush=True)
         for line in write_up_scene(scene, procs.logs, f"casecoord up: team {team.name}", team.field.field):
             print(line)
         for n in sorted(procs.hung):
             print(f"{n} did not stop within 5 s and was killed; its threads' stacks are in {procs.logs / n}.log")
-        return code if code or all(c == 0 for c in codes.values()) else 1
+        # a daemon that our SIGTERM found still starting (before its handler) ends by it: a clean stop too
+        return code if code or all(c in (0, -signal.SIGTERM) for c in codes.values()) else 1
 
     clean: list[bool] = []
     code = asyncio.run(main())

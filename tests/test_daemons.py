@@ -230,3 +230,19 @@ def test_casecoord_up_runs_the_team_and_stops_it(tmp_path: Path) -> None:
 
     scenes = read_topics(base / "logs" / "game.mcap")["/scene"]  # Foxglove's scene, decoded with its schema
     assert len(scenes) >= 100 and {e.id for e in scenes[-1][1].entities} >= {"robot/1", "robot/2", "ball"}
+
+
+def test_casecoord_up_stopped_while_starting_is_a_clean_stop(tmp_path: Path) -> None:
+    import signal
+
+    base = short_dir(tmp_path)
+    path = write_team(base / "team", unix_endpoint(base))
+    p = subprocess.Popen([sys.executable, "-m", "lab.cli", "up", "--config", str(path), "--lockstep",
+                          "--logs", str(base / "logs")], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                         cwd=ROOT)
+    first = p.stdout.readline()  # the daemons were just started
+    assert first.startswith("casecoord up: fieldsim, retrieverd"), first
+    p.send_signal(signal.SIGTERM)
+    out = first + p.communicate(timeout=60)[0]
+    assert p.returncode == 0, out
+    assert "Traceback" not in out and "replay.html: " in out and "game.mcap: " in out
