@@ -214,36 +214,52 @@ def test_the_zenoh_config_asks_for_the_low_latency_transport_and_one_way_gossip_
     assert '"greater-zid"' in off.zenoh_config().get_json("scouting/gossip/autoconnect_strategy")
 
 
+PEER = """
+import asyncio, json, sys, time
+from casecoord.bus import Bus, BusConfig, Keys
+
+async def main(me, sock):
+    keys = Keys("t")
+    bus = await Bus(BusConfig(mode="peer", connect=(sock,), listen=("tcp/127.0.0.1:0",))).open()
+    inbox = bus.subscribe(keys.team_state("*"))
+    heard, end = set(), time.monotonic() + 10.0
+    while time.monotonic() < end and len(heard) < 3:
+        bus.put(keys.team_state(me), b"x")
+        await asyncio.sleep(0.05)
+        heard |= {k.rsplit("/", 1)[-1] for k, _ in inbox.drain()} - {me}
+    for _ in range(20):  # the others may still be waiting for this one
+        bus.put(keys.team_state(me), b"x")
+        await asyncio.sleep(0.05)
+    print(json.dumps(sorted(heard)), flush=True)
+    await bus.close()
+
+asyncio.run(main(sys.argv[1], sys.argv[2]))
+"""
+
+
 async def test_peers_that_meet_through_gossip_all_hear_each_other() -> None:
     """Four peers that know only a rendezvous find each other through gossip and talk directly. Over the
     LowLatency transport, two peers that dialled each other at the same time kept, now and then, a link that
     carried nothing (2 of every 5 meshes here); with one-way dials, none does.
 
-    Five sessions in one process share one GIL: a publisher declared (on its first put) while the others' samples
-    flow once hung for good in Zenoh's routing lock (the declaring thread held the GIL, so the callback threads
-    that would have emptied Zenoh's bounded channels could not run). The publishers are declared first."""
-    import time
+    Each peer is a process of its own, as a daemon is: five sessions in one process share one GIL, and there a
+    declaration made while the others' samples flow hung now and then in Zenoh's routing lock (the declaring
+    thread held the GIL that the callback threads emptying Zenoh's bounded channels needed), which no daemon
+    can meet."""
+    import json
+    import subprocess
+    import sys
 
-    keys = Keys("t")
     for _ in range(3):
         with tempfile.TemporaryDirectory(prefix="cc-bus-", dir="/tmp") as d:
             sock = f"unixsock-stream/{Path(d) / 'r.sock'}"
             rendezvous = await Bus(BusConfig(mode="peer", listen=(sock,))).open()
-            peers = [await Bus(BusConfig(mode="peer", connect=(sock,), listen=("tcp/127.0.0.1:0",))).open()
-                     for _ in range(4)]
             try:
-                for i, p in enumerate(peers):  # declare the publishers before any traffic (see below)
-                    p.put(keys.team_state(str(i)), b"x")
-                inboxes = [p.subscribe(keys.team_state("*")) for p in peers]
-                heard: list[set[str]] = [set() for _ in peers]
-                end = time.monotonic() + 10.0
-                while time.monotonic() < end and any(len(h) < 3 for h in heard):
-                    for i, p in enumerate(peers):
-                        p.put(keys.team_state(str(i)), b"x")
-                    await asyncio.sleep(0.05)
-                    for i, inbox in enumerate(inboxes):
-                        heard[i] |= {k.rsplit("/", 1)[-1] for k, _ in inbox.drain()} - {str(i)}
-                assert all(len(h) == 3 for h in heard), f"who heard whom: {heard}"
+                peers = [subprocess.Popen([sys.executable, "-c", PEER, str(i), sock], stdout=subprocess.PIPE,
+                                          stderr=subprocess.PIPE, text=True) for i in range(4)]
+                outs = [await asyncio.to_thread(p.communicate, timeout=60) for p in peers]
             finally:
-                for p in (*peers, rendezvous):
-                    await p.close()
+                await rendezvous.close()
+            assert all(p.returncode == 0 for p in peers), [o[1][-2000:] for o in outs]
+            heard = [set(json.loads(o[0].strip().splitlines()[-1])) for o in outs]
+            assert all(len(h) == 3 for h in heard), f"who heard whom: {heard}"
