@@ -177,10 +177,14 @@ class Engine:
             self.events += events
         return events
 
-    def run(self, seconds: float, until: Callable[[Engine], bool] | None = None) -> None:
+    def run(self, seconds: float, until: Callable[[Engine], bool] | None = None,
+            each: Callable[[], None] | None = None) -> None:
+        """``seconds`` of frames, or fewer once ``until`` says so; ``each`` runs after every frame (a scene)."""
         frames = round(seconds / self.config.sim.dt)
         for _ in range(frames):
             self.step()
+            if each is not None:
+                each()
             if until is not None and until(self):
                 break
 

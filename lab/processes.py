@@ -447,16 +447,23 @@ def play_zenoh(config: FieldConfig, mode: str, minutes: float, seed: int, messag
     return result
 
 
-async def watch_scene(bus: Bus, feed: Any, perceptions: bool = False) -> None:
-    """Feed a :class:`lab.scene.ZenohFeed` from the team's keys until cancelled (``perceptions``: also every
-    robot's perception, for a field without fieldsim: a few hundred samples a second)."""
+def subscribe_scene(bus: Bus, feed: Any, perceptions: bool = False, maxlen: int = 4096) -> Any:
+    """Subscribe the keys a :class:`lab.scene.ZenohFeed` takes into one bounded inbox (kept as ``feed.inbox``;
+    its overflow counts the samples dropped); ``perceptions``: also every robot's perception, for a field
+    without fieldsim (a few hundred samples a second)."""
     from lab.scene import keys_to_subscribe
 
     inbox = None
     for key in keys_to_subscribe(feed.keys):
         if perceptions or "/perception/" not in key:
-            inbox = bus.subscribe(key, maxlen=4096, inbox=inbox)
+            inbox = bus.subscribe(key, maxlen=maxlen, inbox=inbox)
     feed.inbox = inbox
+    return inbox
+
+
+async def watch_scene(bus: Bus, feed: Any, perceptions: bool = False) -> None:
+    """Feed a :class:`lab.scene.ZenohFeed` from the team's keys (:func:`subscribe_scene`) until cancelled."""
+    inbox = subscribe_scene(bus, feed, perceptions)
     while True:
         for key_expr, data in await inbox.get(timeout=0.5):
             feed.take(key_expr, data)
@@ -657,19 +664,26 @@ async def join(bus: Bus, stop: asyncio.Event | None, who: str) -> int | None:
     return None
 
 
+def team_or_say(path: str | Path, who: str) -> Any:
+    """The team config at ``path``, or None after saying on stderr why it is invalid (the command exits 2)."""
+    from casecoord.team import TeamError
+
+    try:
+        return load_team(path)
+    except TeamError as exc:
+        print(f"{who}: invalid configuration\n{exc}", file=sys.stderr)
+        return None
+
+
 def up(args: Any) -> int:
     """``casecoord up``: the team's daemons as children, a live status line, and a clean stop on Ctrl-C. It runs
     the team's router itself (over TLS too, as ``router`` with the team's access control), or with
     ``--no-router`` joins the one in ``[bus] connect`` as ``lab``, waiting for it like the daemons do. Exit 0
     when stopped or the game ended, 1 when a daemon failed, 2 for a config or usage that cannot work, 3 when
     the network cannot be joined."""
-    from casecoord.team import TeamError
-
     who = "casecoord up"
-    try:
-        team = load_team(args.config)
-    except TeamError as exc:
-        print(f"{who}: invalid configuration\n{exc}", file=sys.stderr)
+    team = team_or_say(args.config, who)
+    if team is None:
         return 2
     if args.no_fieldsim and args.minutes is not None:
         print(f"{who}: --minutes ends fieldsim's game; with --no-fieldsim nothing would end it (stop with Ctrl-C)",

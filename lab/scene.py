@@ -16,7 +16,7 @@ import bisect
 import json
 import math
 from collections import Counter, deque
-from collections.abc import Callable, Iterable, MutableSequence
+from collections.abc import Callable, Iterable, Mapping, MutableSequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -588,6 +588,13 @@ class ZenohFeed:
             self.rec.transition(t, COORDINATOR, old, state, f"{why} (from its messages)")
 
 
+def execution_record(ex: Mapping[str, Any]) -> dict[str, Any]:
+    """A scene's execution as the logs' execution records have it (without the planned geometry)."""
+    return {"t": ex["t"], "exec_id": ex["exec"], "case": ex["case"], "robots": list(ex["roles"].values()),
+            "roles": list(ex["roles"]), "outcome": ex["outcome"], "origin": ex["origin"], "detail": ex["detail"],
+            "ended": ex["ended"]}
+
+
 def scene_rows(data: dict[str, Any], tag: bool = False) -> list[dict[str, Any]]:
     """The log records (lab.logs) a scene holds: transitions, executions, the robots' aborts and the field's
     kicks and events; with several teams or ``tag``, each row names its team as ``mode``."""
@@ -598,11 +605,9 @@ def scene_rows(data: dict[str, Any], tag: bool = False) -> list[dict[str, Any]]:
         rows += [{"t": t, "event": "transition", "robot": r, "from": old, "to": new, "why": why, **tag}
                  for t, r, old, new, why in team["states"]]
         for ex in team["executions"]:
-            robots = list(ex["roles"].values())
-            rows.append({"t": ex["t"], "event": "execution", "exec_id": ex["exec"], "case": ex["case"],
-                         "robots": robots, "roles": list(ex["roles"]), "outcome": ex["outcome"],
-                         "origin": ex["origin"], "detail": ex["detail"],
-                         "ended": ex["ended"] if ex["ended"] is not None else 0.0, **tag})
+            row = execution_record(ex)
+            rows.append({**row, "event": "execution", "ended": row["ended"] if row["ended"] is not None else 0.0,
+                         **tag})
         rows += [{"t": a["t"], "event": "outcome", "robot": a["robot"], "exec_id": a["exec"], "case": a["case"],
                   "outcome": a["reason"], "origin": a["robot"], "detail": a["detail"], **tag}
                  for a in team["aborts"] if a["robot"] != COORDINATOR]

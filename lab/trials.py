@@ -198,11 +198,7 @@ def run_trials(
             else:
                 scene.note(offset, "run", f"trial {k + 1}: the ball placed for {entry.id}")
                 feed = EngineFeed(eng, scene, offset)
-                for _ in range(round(TRIAL_LIMIT / config.sim.dt)):
-                    eng.step()
-                    feed.step()
-                    if finished(eng):
-                        break
+                eng.run(TRIAL_LIMIT, finished, feed.step)
                 scene.next_sample = -math.inf
                 feed.step()
                 offset += eng.t + 2.0

@@ -105,10 +105,10 @@ def status_line(s: Mapping[str, Any]) -> str:
 
 
 def execution_row(ex: Mapping[str, Any]) -> dict[str, Any]:
-    """An execution as ``/executions`` shows it (the scene's record, without the planned geometry)."""
-    return {"t": ex["t"], "exec_id": ex["exec"], "case": ex["case"], "robots": list(ex["roles"].values()),
-            "roles": list(ex["roles"]), "outcome": ex["outcome"], "origin": ex["origin"], "detail": ex["detail"],
-            "ended": ex["ended"], "ready": ex.get("ready"), "go": ex.get("go")}
+    """An execution as ``/executions`` shows it: the logs' record, and when its barriers passed."""
+    from lab.scene import execution_record
+
+    return {**execution_record(ex), "ready": ex.get("ready"), "go": ex.get("go")}
 
 
 def bind_problem(host: str, port: int) -> tuple[int, str] | None:
@@ -133,14 +133,11 @@ def bind_problem(host: str, port: int) -> tuple[int, str] | None:
 def view(args: Any) -> int:
     """``casecoord view``; exit 0 on Ctrl-C or SIGTERM, 2 for a config that cannot work, 3 when the network
     cannot be joined or the port cannot be listened on."""
-    from casecoord.team import TeamError, load_team
-    from lab.processes import join
+    from lab.processes import join, subscribe_scene, team_or_say
 
     who = "casecoord view"
-    try:
-        team = load_team(args.config)
-    except TeamError as exc:
-        print(f"{who}: invalid configuration\n{exc}", file=sys.stderr)
+    team = team_or_say(args.config, who)
+    if team is None:
         return 2
     problem = bind_problem(args.host, args.port)
     if problem is not None:  # before joining the team: not after a wait for the router
@@ -152,7 +149,7 @@ def view(args: Any) -> int:
         from foxglove.channels import FrameTransformChannel, LogChannel, SceneUpdateChannel
 
         from lab import foxglove as fx
-        from lab.scene import SceneRecorder, ZenohFeed, keys_to_subscribe
+        from lab.scene import SceneRecorder, ZenohFeed
 
         stop = asyncio.Event()
         loop = asyncio.get_running_loop()
@@ -182,11 +179,7 @@ def view(args: Any) -> int:
         executions = foxglove.Channel("/executions", message_encoding="json", context=ctx)
         transitions = foxglove.Channel("/transitions", message_encoding="json", context=ctx)
         status_channel = foxglove.Channel("/status", message_encoding="json", context=ctx)
-        inbox = None
-        for key in keys_to_subscribe(keys):
-            if "/perception/" not in key:
-                inbox = bus.subscribe(key, maxlen=INBOX, inbox=inbox)
-        feed.inbox = inbox
+        inbox = subscribe_scene(bus, feed, maxlen=INBOX)
         print(f"view: ws://{args.host}:{server.port} ({PROTOCOL}), team {team.name}; open it in Foxglove: Open "
               f"connection, Foxglove WebSocket", flush=True)
         seen_states: dict[Any, None] = {}
