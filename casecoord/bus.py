@@ -378,6 +378,14 @@ class Bus:
             await asyncio.sleep(0.02)
         return True
 
+    def declare(self, *keys: str) -> None:
+        """Declare the publishers of ``keys`` now, at the start, rather than on their first put (a declaration
+        late in a run, while peers leave, is when Zenoh's routing lock is busiest)."""
+        with self._declaring:
+            for key in keys:
+                if key not in self._publishers:
+                    self._publishers[key] = self.session.declare_publisher(key, express=self.config.express)
+
     def put(self, key: str, payload: bytes) -> None:
         if self.send_hook is not None and not self.send_hook(key, payload):
             self.dropped += 1

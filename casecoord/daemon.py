@@ -245,9 +245,11 @@ class Node:
         except (BusConfigError, Unreachable, Interrupted) as exc:
             raise SystemExit(join_failure(exc, self.log)) from None
 
-    def announce(self) -> None:
-        """Declare the liveliness token: call once the subscriptions are in place. What was loaded so far (the
+    def announce(self, *puts: str) -> None:
+        """Declare the liveliness token: call once the subscriptions are in place. The publishers of the report,
+        the info and ``puts`` (the keys this daemon writes) are declared first. What was loaded so far (the
         library, the config, the modules) leaves the garbage collector's scans: no long pauses mid-game."""
+        self.bus.declare(self.keys.report(self.role, self.ident), self.keys.info(self.role, self.ident), *puts)
         gc.collect()
         gc.freeze()
         self.bus.token(self.keys.alive(self.role, self.ident))

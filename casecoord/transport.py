@@ -77,6 +77,11 @@ class Transport:
         k = self.keys
         return [k.coord("*", self.me), k.coord("*", "all"), k.team_state("*")]
 
+    def publications(self) -> list[str]:
+        """The key expressions this endpoint writes."""
+        k = self.keys
+        return [k.team_state(self.me), k.coord(self.me, "all"), *(k.coord(self.me, p) for p in self.peers)]
+
     def send(self, t: float, out: Iterable[Outgoing]) -> None:
         for o in out:
             msg = o.msg

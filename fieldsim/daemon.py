@@ -342,7 +342,7 @@ class FieldDaemon:
         events = self._events = bus.subscribe(keys.control)  # control ops and tokens, told apart by their keys
         bus.watch(keys.alive("robot", "*"), inbox=events)
         bus.watch(keys.alive("retriever", "*"), inbox=events)
-        node.announce()
+        node.announce(keys.clock, keys.field, *(keys.perception(r) for r in self.robots))
         beat = asyncio.create_task(node.heartbeat())
         stopper = wake_on(stop, events)
         lock = bus.lock

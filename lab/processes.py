@@ -128,6 +128,12 @@ def daemon_commands(config: Path, robots: tuple[str, ...], fieldsim: bool = True
     return out
 
 
+def process_name(daemon: str) -> str:
+    """The process of a daemon named as on the bus (``robot/1`` -> ``robotd.1``, ``retriever/1`` -> ``retrieverd``)."""
+    role, _, ident = daemon.partition("/")
+    return {"robot": f"robotd.{ident}", "retriever": "retrieverd"}.get(role, role)
+
+
 def cpu_plan(names: Iterable[str], cpus: Iterable[int]) -> dict[str, set[int]]:
     """The CPUs of a one-host team's daemons (by process name, as :func:`daemon_commands` names them). With a CPU
     for each, each has its own. With fewer, fieldsim and retrieverd share the first (in lockstep one works while
@@ -327,8 +333,10 @@ class Router:
         while not all((name, request) in self.got for name in want):
             now = time.monotonic()
             if now > end:
-                missing = [n for n in want if (n, request) not in self.got]
-                raise TimeoutError(f"no answer to {op.get('op')} from {', '.join(sorted(missing))}")
+                missing = sorted(n for n in want if (n, request) not in self.got)
+                tails = "" if procs is None else "".join(
+                    f"\n{n}'s log ends:\n{procs.log_tail(process_name(n))}" for n in missing)
+                raise TimeoutError(f"no answer to {op.get('op')} from {', '.join(missing)}{tails}")
             if now - sent >= 1.0:
                 self.put_control(op)
                 sent = now
@@ -398,7 +406,7 @@ def play_zenoh(config: FieldConfig, mode: str, minutes: float, seed: int, messag
                     _drain_scene(scene_feed)
                 total = time.perf_counter() - t0
                 want = {f"robot/{r}" for r in robots} | {f"retriever/{team.file.team.retriever}"}
-                reports = await router.collect(want)
+                reports = await router.collect(want, 30.0, procs)
                 rss.update(procs.peak_rss_mb())
                 return final, reports, total
 

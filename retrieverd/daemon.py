@@ -180,7 +180,7 @@ class RetrieverDaemon:
             bus.handle(keys.perception(self.me), self._perception)
             control = bus.subscribe(keys.control)
             robots = bus.watch(keys.alive("robot", "*"))
-            node.announce()
+            node.announce(keys.sync(SYNC_ID), *tr.publications())
             beat = asyncio.create_task(node.heartbeat())
             # token losses act at once, not at the next frame
             watcher = asyncio.create_task(node.follow(robots, self._liveliness, self.throttle))

@@ -204,7 +204,7 @@ class RobotDaemon:
                 bus.handle(k, self._sample)
             control = bus.subscribe(keys.control)
             coordinator = bus.watch(keys.alive("retriever", "*"))
-            node.announce()
+            node.announce(keys.command(self.rid), *tr.publications())
             beat = asyncio.create_task(node.heartbeat())
             watcher = asyncio.create_task(node.follow(coordinator, self._coordinator_presence, self.throttle))
             stopper = wake_on(stop, control)
