@@ -203,6 +203,13 @@ class CoordinationConfig(_Strict):
     stall_after: float = Field(2.5, gt=0)
     progress_step: float = Field(100.0, gt=0)
     max_extension: float = Field(8.0, ge=0)
+    # failover (docs/failover.md), in the team's clock: the active coordinator's Lead every heartbeat s; a
+    # standby claims the next term once no Lead came for lease s (at once when the leader's token vanished),
+    # stagger s later for each live candidate ahead of it in the list; a new coordinator settles this long
+    heartbeat: float = Field(0.1, gt=0, le=1.0)
+    lease: float = Field(0.5, gt=0, le=10.0)
+    stagger: float = Field(0.2, ge=0, le=5.0)
+    takeover_settle: float = Field(0.3, ge=0, le=5.0)
 
 
 class _RetrievalFile(_Strict):

@@ -209,7 +209,7 @@ class Node:
 
         return Transport(bus, self.keys, me, [*t.file.team.robots, COORDINATOR], t.file.channel, t.file.play.seed,
                          local, key=t.key, reliable=t.messaging.mode == "reliable",
-                         retransmit=t.messaging.deadline + 1.0, on_reject=rejected)
+                         retransmit=t.messaging.deadline + 1.0, on_reject=rejected, shared=COORDINATOR)
 
     async def follow(self, tokens: Any, handle: Callable[[list[tuple[str, bytes]], bool], None],
                      throttle: Throttle) -> None:

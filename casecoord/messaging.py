@@ -16,9 +16,9 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from casecoord.protocol import Ack, Message, Status, TeamState
+from casecoord.protocol import Ack, Lead, Message, Status, TeamState
 
-_UNACKED = (TeamState, Ack, Status)
+_UNACKED = (TeamState, Ack, Status, Lead)
 
 
 class MessagingConfig(BaseModel):
@@ -50,7 +50,8 @@ class _Pending:
 
 class Messenger:
     """One endpoint (a robot or the coordinator): numbers what it sends, and in reliable mode acks what it
-    gets, drops duplicates and retransmits until acked."""
+    gets, drops duplicates and retransmits until acked. Every message it builds carries :attr:`term` (the
+    coordinator's own; a robot's, the highest it has heard); an ack, the term of what it acknowledges."""
 
     def __init__(self, me: str, peers: list[str], config: MessagingConfig) -> None:
         self.me = me
@@ -58,6 +59,7 @@ class Messenger:
         self.config = config
         self.reliable = config.mode == "reliable"
         self.seq = 0
+        self.term = 0
         self.pending: dict[tuple[str, int], _Pending] = {}
         self._seen: dict[str, tuple[set[int], deque[int]]] = {}
         self.counts = {"sent": 0, "retransmitted": 0, "expired": 0, "duplicates": 0, "acks": 0}
@@ -65,7 +67,7 @@ class Messenger:
     def send(self, now: float, kind: type, dst: str | None = None, **fields: Any) -> list[Outgoing]:
         """Build a ``kind`` message from this endpoint and send it to ``dst`` (None: all peers) at ``now``."""
         self.seq += 1
-        msg = kind(self.me, self.seq, **fields)
+        msg = kind(self.me, self.seq, **fields, term=self.term)
         self.counts["sent"] += 1
         if self.reliable and not isinstance(msg, _UNACKED):
             c = self.config
@@ -83,7 +85,7 @@ class Messenger:
             return msg, []
         self.seq += 1
         self.counts["acks"] += 1
-        ack = [Outgoing(msg.sender, Ack(self.me, self.seq, msg.sender, msg.seq))]
+        ack = [Outgoing(msg.sender, Ack(self.me, self.seq, msg.sender, msg.seq, msg.term))]
         seen, order = self._seen.setdefault(msg.sender, (set(), deque()))
         if msg.seq in seen:
             self.counts["duplicates"] += 1

@@ -1,7 +1,9 @@
 """Team and coordination messages, and their msgpack wire form (docs/protocol.md; the SPL 128-byte limit).
 
 Every message is a frozen dataclass in process; on the wire it is a msgpack array
-``[version, type, sender, seq, ...]`` with positions in whole millimetres and angles in milliradians.
+``[version, type, sender, seq, term, ...]`` with positions in whole millimetres and angles in milliradians.
+``term`` is the coordinator's term (docs/failover.md): a coordinator's messages carry its own, a robot's the
+highest it has heard (0: none yet). A robot obeys only the highest term it has heard.
 :func:`decode` never raises: malformed or foreign payloads come back as :class:`Rejected` with a reason.
 
 The messages:
@@ -14,6 +16,7 @@ The messages:
 * ``Ack``: acknowledges a message (reliable messaging).
 * ``Status``: the coordinator's periodic re-announcement of the current execution (reliable messaging), so a
   robot that missed a message catches up.
+* ``Lead``: the active coordinator's heartbeat: it leads its term from the robot ``host``.
 """
 
 from __future__ import annotations
@@ -25,13 +28,14 @@ import msgpack
 
 from casecoord.percepts import MAX_TIME
 
-VERSION = 1
+VERSION = 2  # 2: the term in every message, and Lead
+MAX_TERM = 2**32 - 1
 MAX_BYTES = 128
 MAX_TIME_MS = round(MAX_TIME * 1000)  # a team state's time: the perceptions' (wall-clock seconds are allowed)
 
 # robot state machine states (robotd) and coordinator states (retrieverd), as sent in team states
 ROBOT_STATES = ("WAIT_INFO", "ADAPT", "WAIT_AT_POS", "EXECUTE", "WAIT_END")
-COORDINATOR_STATES = ("INIT", "SEARCH", "RETRIEVE", "SEND_INFO", "WAIT_SYNC", "EXECUTE")
+COORDINATOR_STATES = ("INIT", "SEARCH", "RETRIEVE", "SEND_INFO", "WAIT_SYNC", "EXECUTE", "STANDBY")
 ABORT_REASONS = ("timeout", "network", "lost_case", "refused")
 # a Status of an aborted execution names the reason (one of ABORT_REASONS); "aborted" is a reason not said
 PHASES = ("assigned", "executing", "ended", "aborted", *ABORT_REASONS)
@@ -50,6 +54,7 @@ class TeamState:
     ball_age: float
     state: str
     exec_id: int = 0
+    term: int = 0
 
 
 @dataclass(frozen=True, slots=True)
@@ -62,6 +67,7 @@ class Assign:
     digest: bytes  # first 8 bytes of the library digest
     robots: tuple[str, ...]  # robot for tm1, tm2, ...
     ball: tuple[float, float]
+    term: int = 0
 
     @property
     def case_id(self) -> str:
@@ -73,6 +79,7 @@ class Ready:
     sender: str
     seq: int
     exec_id: int
+    term: int = 0
 
 
 @dataclass(frozen=True, slots=True)
@@ -80,6 +87,7 @@ class Go:
     sender: str
     seq: int
     exec_id: int
+    term: int = 0
 
 
 @dataclass(frozen=True, slots=True)
@@ -88,6 +96,7 @@ class Done:
     seq: int
     exec_id: int
     all_done: bool = False
+    term: int = 0
 
 
 @dataclass(frozen=True, slots=True)
@@ -97,6 +106,7 @@ class Abort:
     exec_id: int
     reason: str
     origin: str
+    term: int = 0
 
 
 @dataclass(frozen=True, slots=True)
@@ -105,6 +115,7 @@ class Ack:
     seq: int
     of: str  # whose message
     acked: int  # its seq
+    term: int = 0
 
 
 @dataclass(frozen=True, slots=True)
@@ -118,13 +129,22 @@ class Status:
     digest: bytes
     robots: tuple[str, ...]
     ball: tuple[float, float]
+    term: int = 0
 
     def assignment(self) -> Assign:
         return Assign(self.sender, self.seq, self.exec_id, self.case, self.mirror, self.digest, self.robots,
-                      self.ball)
+                      self.ball, self.term)
 
 
-Message = TeamState | Assign | Ready | Go | Done | Abort | Ack | Status
+@dataclass(frozen=True, slots=True)
+class Lead:
+    sender: str
+    seq: int
+    host: str  # the robot the coordinator runs on
+    term: int = 0
+
+
+Message = TeamState | Assign | Ready | Go | Done | Abort | Ack | Status | Lead
 
 
 @dataclass(frozen=True, slots=True)
@@ -152,7 +172,8 @@ _REASON_KINDS = (("not bytes", "not bytes"), ("not msgpack", "not msgpack"), ("n
                  ("unsupported version", "unsupported version"), ("unknown message type", "unknown message type"))
 
 
-_TYPES: dict[type, int] = {TeamState: 1, Assign: 2, Ready: 3, Go: 4, Done: 5, Abort: 6, Ack: 7, Status: 8}
+_TYPES: dict[type, int] = {TeamState: 1, Assign: 2, Ready: 3, Go: 4, Done: 5, Abort: 6, Ack: 7, Status: 8,
+                          Lead: 9}
 _NAMES = {v: k.__name__ for k, v in _TYPES.items()}
 
 
@@ -190,12 +211,14 @@ def _body(m: Message) -> list[Any]:
         case Status():
             return [m.exec_id, PHASES.index(m.phase), m.case, m.mirror, m.digest, list(m.robots), _mm(m.ball[0]),
                     _mm(m.ball[1])]
+        case Lead():
+            return [m.host]
     raise TypeError(f"not a message: {m!r}")
 
 
 def encode(m: Message) -> bytes:
     """The wire form; raises ``ValueError`` for a message that would not fit in 128 bytes."""
-    data = msgpack.packb([VERSION, _TYPES[type(m)], m.sender, m.seq, *_body(m)], use_bin_type=True)
+    data = msgpack.packb([VERSION, _TYPES[type(m)], m.sender, m.seq, m.term, *_body(m)], use_bin_type=True)
     if len(data) > MAX_BYTES:
         raise ValueError(f"{type(m).__name__} encodes to {len(data)} bytes, over the {MAX_BYTES}-byte limit")
     return data
@@ -244,7 +267,7 @@ def _robots(v: Any) -> tuple[str, ...]:
     return tuple(_robot_id(r) for r in v)
 
 
-_ARITY = {1: 8, 2: 7, 3: 1, 4: 1, 5: 2, 6: 3, 7: 2, 8: 8}
+_ARITY = {1: 8, 2: 7, 3: 1, 4: 1, 5: 2, 6: 3, 7: 2, 8: 8, 9: 1}
 
 
 def decode(data: bytes) -> Message | Rejected:
@@ -257,9 +280,9 @@ def decode(data: bytes) -> Message | Rejected:
         items = msgpack.unpackb(bytes(data), raw=False, strict_map_key=True, use_list=True)
     except Exception as exc:
         return Rejected(f"not msgpack ({type(exc).__name__})")
-    if not isinstance(items, list) or len(items) < 4:
-        return Rejected("not a [version, type, sender, seq, ...] array")
-    version, kind, sender, seq, *body = items
+    if not isinstance(items, list) or len(items) < 5:
+        return Rejected("not a [version, type, sender, seq, term, ...] array")
+    version, kind, sender, seq, term, *body = items
     if version != VERSION:
         return Rejected(f"unsupported version {version!r} (this side speaks {VERSION})")
     if type(kind) is not int or kind not in _ARITY:  # a corrupted type may be any msgpack value, even a map
@@ -270,6 +293,7 @@ def decode(data: bytes) -> Message | Rejected:
     try:
         sender = _robot_id(sender)
         seq = _int(seq, 0, 2**32 - 1, "seq")
+        term = _int(term, 0, MAX_TERM, "term")
         match kind:
             case 1:
                 t, x, y, th, ball, age, state, exec_id = body
@@ -284,28 +308,30 @@ def decode(data: bytes) -> Message | Rejected:
                                  float(_int(x, -10000, 10000, "x")), float(_int(y, -10000, 10000, "y")),
                                  _int(th, -7000, 7000, "theta") / 1000, ball, _int(age, 0, 65535, "ball age") / 1000,
                                  _state_name(code),
-                                 _int(exec_id, 0, 65535, "exec id"))
+                                 _int(exec_id, 0, 65535, "exec id"), term)
             case 2:
                 exec_id, case, mirror, digest, robots, bx, by = body
                 return Assign(sender, seq, _int(exec_id, 0, 65535, "exec id"), _case(case), _bool(mirror, "mirror"),
-                              _digest(digest), _robots(robots), _ball(bx, by))
+                              _digest(digest), _robots(robots), _ball(bx, by), term)
             case 3:
-                return Ready(sender, seq, _int(body[0], 0, 65535, "exec id"))
+                return Ready(sender, seq, _int(body[0], 0, 65535, "exec id"), term)
             case 4:
-                return Go(sender, seq, _int(body[0], 0, 65535, "exec id"))
+                return Go(sender, seq, _int(body[0], 0, 65535, "exec id"), term)
             case 5:
-                return Done(sender, seq, _int(body[0], 0, 65535, "exec id"), _bool(body[1], "all_done"))
+                return Done(sender, seq, _int(body[0], 0, 65535, "exec id"), _bool(body[1], "all_done"), term)
             case 6:
                 exec_id, reason, origin = body
                 return Abort(sender, seq, _int(exec_id, 0, 65535, "exec id"),
-                             ABORT_REASONS[_int(reason, 0, len(ABORT_REASONS) - 1, "reason")], _robot_id(origin))
+                             ABORT_REASONS[_int(reason, 0, len(ABORT_REASONS) - 1, "reason")], _robot_id(origin), term)
             case 7:
-                return Ack(sender, seq, _robot_id(body[0]), _int(body[1], 0, 2**32 - 1, "acked seq"))
+                return Ack(sender, seq, _robot_id(body[0]), _int(body[1], 0, 2**32 - 1, "acked seq"), term)
             case 8:
                 exec_id, phase, case, mirror, digest, robots, bx, by = body
                 return Status(sender, seq, _int(exec_id, 0, 65535, "exec id"),
                               PHASES[_int(phase, 0, len(PHASES) - 1, "phase")], _case(case), _bool(mirror, "mirror"),
-                              _digest(digest), _robots(robots), _ball(bx, by))
+                              _digest(digest), _robots(robots), _ball(bx, by), term)
+            case 9:
+                return Lead(sender, seq, _robot_id(body[0]), term)
     except (ValueError, TypeError) as exc:
         return Rejected(f"{name}: {exc}")
     return Rejected("unreachable")  # pragma: no cover

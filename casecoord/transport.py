@@ -36,8 +36,11 @@ class Transport:
     def __init__(self, bus: Bus, keys: Keys, me: str, endpoints: Iterable[str], channel: ChannelConfig,
                  seed: int, local: str | None = None, key: bytes | None = None, reliable: bool = True,
                  clock: Callable[[], float] = time.time, retransmit: float = 5.0,
-                 on_reject: Callable[[str, str], None] | None = None) -> None:
+                 on_reject: Callable[[str, str], None] | None = None, shared: str | None = None) -> None:
         self.bus, self.keys, self.me = bus, keys, me
+        # the endpoint several processes speak as (the coordinator candidates): their messages are told apart
+        # by term, so one of them hears the others, and sequence windows are kept per term
+        self.shared = shared
         self.peers = [e for e in endpoints if e != me]
         self.local = local  # the endpoint on the same robot (lossless, not counted)
         self.config = channel
@@ -150,13 +153,14 @@ class Transport:
             if msg.sender != sender:
                 self._reject("sender differs from its key", key)
                 continue
-            if sender == self.me or receiver not in (self.me, "all"):
+            if (sender == self.me and sender != self.shared) or receiver not in (self.me, "all"):
                 continue  # our own broadcast, or not for us
-            if sender not in self.peers:
+            if sender not in self.peers and sender != self.shared:
                 self._reject("unknown sender", key)
                 continue
             if verifier is not None:
-                fresh = verifier.fresh(sender, epoch, msg.seq, now)
+                fresh = verifier.fresh(sender if sender != self.shared else f"{sender}#{msg.term}", epoch, msg.seq,
+                                       now)
                 if fresh == "duplicate" and (not self.reliable or isinstance(msg, _UNACKED)):
                     fresh = "replay: a duplicate"
                 if fresh.startswith("replay"):

@@ -25,7 +25,20 @@ import msgpack
 from casecoord.auth import ControlAuth, Signer, Verifier, epoch_at
 from casecoord.daemon import Log, control_op
 from casecoord.percepts import Command, Perception, decode_command, decode_perception, encode_command, encode_perception
-from casecoord.protocol import MAX_BYTES, Abort, Assign, Done, Go, Ready, Rejected, Status, TeamState, decode, encode
+from casecoord.protocol import (
+    MAX_BYTES,
+    Abort,
+    Assign,
+    Done,
+    Go,
+    Lead,
+    Ready,
+    Rejected,
+    Status,
+    TeamState,
+    decode,
+    encode,
+)
 from casecoord.team import COORDINATOR, Team
 from fieldsim.daemon import FieldDaemon
 from retrieverd.daemon import RetrieverDaemon
@@ -101,6 +114,7 @@ class Fuzzer:
                        enumerate([*t.file.team.robots, COORDINATOR, "9"])} if t.key else {}  # 9: not in the team
         self.control_auth = ControlAuth(t.key) if t.key else None
         self.seq = 1
+        self.term = 1  # the coordinators' term the fuzzer speaks
         self.t = 0.0
         self.frame = 0
 
@@ -126,13 +140,16 @@ class Fuzzer:
         case = r.choice([*self.cases[:5], "no-such-case", "x" * 40])
         digest = r.choice([self.digest, bytes(8), r.randbytes(8)])
         ball = (float(r.randint(-10000, 10000)), float(r.randint(-10000, 10000)))
+        self.term += r.random() < 0.01  # now and then a newer term; older ones keep coming
+        term = r.choice([self.term - 1, 0]) if r.random() < 0.2 else self.term
         return r.choice([
-            Assign(sender, seq, ex, case, r.random() < 0.5, digest, robots, ball),
+            Assign(sender, seq, ex, case, r.random() < 0.5, digest, robots, ball, term),
             Status(sender, seq, ex, r.choice(["assigned", "executing", "ended", "lost_case"]), case, False, digest,
-                   robots, ball),
-            Go(sender, seq, ex), Ready(sender, seq, ex), Done(sender, seq, ex, r.random() < 0.5),
-            Abort(sender, seq, ex, r.choice(["timeout", "network", "lost_case", "refused"]), sender),
-            TeamState(sender, seq, self.t, ball[0], ball[1], 0.0, ball, 0.1, "WAIT_INFO", ex),
+                   robots, ball, term),
+            Go(sender, seq, ex, term), Ready(sender, seq, ex, term), Done(sender, seq, ex, r.random() < 0.5, term),
+            Abort(sender, seq, ex, r.choice(["timeout", "network", "lost_case", "refused"]), sender, term),
+            TeamState(sender, seq, self.t, ball[0], ball[1], 0.0, ball, 0.1, "WAIT_INFO", ex, term),
+            Lead(sender, seq, r.choice([sender, "1", "9"]), term),
         ])
 
     def _junk(self, valid: bytes) -> bytes:
@@ -293,7 +310,8 @@ class Fuzzer:
             "crashes": len(self.crashes),
             "by_target": {t: {"inputs": self.inputs[t], **dict(self.outcomes.get(t, {}))} for t in TARGETS},
             "robotd": {"transport": dict(rb.transport.rejected), "refused": dict(rb.brain.rejected),
-                       "ignored": dict(rb.brain.ignored), "perceptions": rb.rejected_perceptions,
+                       "ignored": dict(rb.brain.ignored), "older_terms": dict(rb.brain.refused_terms),
+                       "perceptions": rb.rejected_perceptions,
                        "steps": rb.frames, "control": dict(rb.node.control_rejected)},
             "retrieverd": {"transport": dict(rt.transport.rejected), "ignored": dict(rt.coordinator.ignored),
                            "perceptions": rt.rejected_perceptions, "steps": rt.frames,

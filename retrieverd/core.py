@@ -6,12 +6,23 @@ robot of the case is ready at its initial position, itself included) -> ``EXECUT
 finished) -> ``INIT``. When a robot aborts, or a barrier is not reached in time, it tells every robot to abort;
 the outcome of every execution is recorded. In reliable mode it re-announces the execution's state
 periodically (``Status``) so that a robot that missed a message catches up.
+
+Failover (docs/failover.md): every robot listed in ``[team] coordinators`` runs a coordinator; one is active per
+term and the others wait in ``STANDBY``. Terms only grow, and candidate ``k`` of ``n`` only claims terms
+``t`` with ``t % n == k``, so two candidates never claim the same term. The active one sends a ``Lead``
+heartbeat (with more than one candidate); a standby that hears none for ``lease`` seconds (or sees the leader's
+liveliness token vanish) claims the next term of its own, ``stagger`` seconds later for each live candidate
+ahead of it. A coordinator that hears a higher term, from a coordinator or a robot, steps down at once and ends
+its execution (``network``). The active coordinator stays active until it fails: a returning candidate that
+ranks higher waits as a standby (no flapping).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 from casecoord.ballmodel import BallModel, rotate
 from casecoord.budget import Budget
@@ -20,15 +31,16 @@ from casecoord.config import CoordinationConfig, FieldConfig
 from casecoord.execution import Transition, check_transition, plan_case, walk_time, within_scope
 from casecoord.messaging import Messenger, Outgoing
 from casecoord.percepts import Perception
-from casecoord.protocol import ENDED_PHASES, Abort, Assign, Done, Go, Message, Ready, Status, TeamState
+from casecoord.protocol import ENDED_PHASES, Abort, Assign, Done, Go, Lead, Message, Ready, Status, TeamState
 from casecoord.retrieval import Query, Retriever, Robot
 
 INIT, SEARCH, RETRIEVE, SEND_INFO = "INIT", "SEARCH", "RETRIEVE", "SEND_INFO"
-WAIT_SYNC, EXECUTE = "WAIT_SYNC", "EXECUTE"
-STATES = (INIT, SEARCH, RETRIEVE, SEND_INFO, WAIT_SYNC, EXECUTE)
-# The whole machine in one place, (from, to) -> when: the paper's Figure 2a. The Coordinator refuses any other
-# change of state, and the docs' figure is drawn from this table (lab.diagrams).
+WAIT_SYNC, EXECUTE, STANDBY = "WAIT_SYNC", "EXECUTE", "STANDBY"
+STATES = (STANDBY, INIT, SEARCH, RETRIEVE, SEND_INFO, WAIT_SYNC, EXECUTE)
+# The whole machine in one place, (from, to) -> when: the paper's Figure 2a, and the failover's STANDBY. The
+# Coordinator refuses any other change of state, and the docs' figure is drawn from this table (lab.diagrams).
 TRANSITIONS: dict[tuple[str, str], str] = {
+    (STANDBY, INIT): "elected: claims a term",
     (INIT, SEARCH): "localised, no ball",
     (INIT, RETRIEVE): "localised, ball seen",
     (SEARCH, RETRIEVE): "ball seen",
@@ -38,6 +50,8 @@ TRANSITIONS: dict[tuple[str, str], str] = {
     (WAIT_SYNC, EXECUTE): "all Ready: Go",
     (WAIT_SYNC, INIT): "abort",
     (EXECUTE, INIT): "all Done, or abort",
+    # a higher term: it steps down (during an execution, it aborts it first: to INIT, then STANDBY)
+    **{(s, STANDBY): "higher term" for s in (INIT, SEARCH, RETRIEVE)},
 }
 
 
@@ -54,6 +68,7 @@ class Record:
     detail: str = ""
     ended: float = 0.0
     ready_at: float | None = None
+    term: int = 0
 
 
 @dataclass
@@ -64,15 +79,30 @@ class Coordinator:
     config: FieldConfig
     coord: CoordinationConfig
     messenger: Messenger
-    state: str = INIT
+    state: str = STANDBY
     records: list[Record] = field(default_factory=list)
     ignored: dict[str, int] = field(default_factory=dict)  # messages that did not concern an execution, by reason
     transitions: list[Transition] = field(default_factory=list)
     active: bool = True  # False: never retrieves (the implicit-only team)
     max_executions: int | None = None  # stop retrieving after this many (the trials run exactly one)
     budget: Budget | None = None  # a message budget (casecoord.budget): a case starts only when it is affordable
+    candidates: tuple[str, ...] = ()  # the robots that may coordinate, in order (default: only this one)
+    on_event: Callable[[tuple[Any, ...]], None] | None = None  # its claims, for lab.invariants
 
     def __post_init__(self) -> None:
+        self.candidates = tuple(self.candidates) or (self.me,)
+        if self.me not in self.candidates:
+            raise ValueError(f"robot {self.me!r} is not one of the coordinator candidates {list(self.candidates)}")
+        self.rank = self.candidates.index(self.me)
+        self.term = 0  # the highest term heard, or its own while it leads
+        self.leader: str | None = None  # the robot whose coordinator leads self.term
+        self.claims: list[tuple[float, int]] = []  # (when, term) of every term it claimed
+        self.stepped_down: list[tuple[float, int, int]] = []  # (when, its term, the higher term heard)
+        self.down: set[str] = set()  # candidates whose liveliness token is gone
+        self.started: float | None = None
+        self.last_lead = 0.0  # when the leader of self.term was last heard (or, before any, when it started)
+        self.leader_gone_at: float | None = None  # when the leader's token vanished
+        self.next_lead = 0.0
         self.retriever = Retriever(self.library)
         self.mates: dict[str, TeamState] = {}
         self.exec_id = 0
@@ -98,23 +128,130 @@ class Coordinator:
 
     # --- the frame ------------------------------------------------------------------------------------
 
+    @property
+    def leading(self) -> bool:
+        return self.state != STANDBY
+
     def step(self, p: Perception, inbox: list[Message]) -> list[Outgoing]:
         t = p.t
         self._out = []
+        if self.started is None:
+            self.started = self.last_lead = t
         if self.active:
             self._ball_model.observe(p)  # the ball as the retriever robot sees it, in its odometry frame
         for m in inbox:
+            if not self._heard(t, m):
+                continue
             msg, acks = self.messenger.receive(t, m)
             self._out += acks
             if msg is not None:
                 self._on_message(t, msg)
-        self._run(t, p)
+        if self.state == STANDBY:
+            self._elect(t)
+        else:
+            self._run(t, p)
+            self._lead(t)
         self._announce(t)
         self._out += self.messenger.tick(t)
         if self.budget is not None:
             self.budget.spend(t, self._out)
         return self._out
 
+
+    # --- terms ----------------------------------------------------------------------------------------
+
+    def _count(self, why: str) -> None:
+        self.ignored[why] = self.ignored.get(why, 0) + 1
+
+    def _heard(self, t: float, m: Message) -> bool:
+        """The term of a message: a higher one makes it step down; a coordinator's of the current term is a
+        heartbeat. True when the message is for the state machine: team states always (positions), the rest
+        only of its own term while it leads."""
+        from_coordinator = m.sender == self.messenger.me
+        if m.term > self.term:
+            if self.leading:
+                self._step_down(t, m.term)
+            self.term = m.term
+            self.leader = m.host if isinstance(m, Lead) else self._host_of(m.term)
+            self.leader_gone_at = None if self.leader not in self.down else t
+            self.last_lead = t
+        elif from_coordinator and m.term == self.term and not self.leading:
+            self.last_lead = t
+            if isinstance(m, Lead) and m.host != self.leader:
+                self._count("a Lead whose host does not own its term")
+        if isinstance(m, TeamState):
+            return True
+        if from_coordinator:
+            if m.term < self.term:
+                self._count("an older term")
+            return False  # another coordinator's: only its term matters here
+        if not self.leading or m.term != self.term:
+            self._count("an older term" if m.term < self.term else "not its term")
+            return False
+        return True
+
+    def _host_of(self, term: int) -> str:
+        return self.candidates[term % len(self.candidates)]
+
+    def candidate_up(self, t: float, robot: str, up: bool) -> None:
+        """A candidate's liveliness token came or went (the daemon watches them; the engine simulates them):
+        the leader's gone means no waiting for its lease."""
+        if up:
+            self.down.discard(robot)
+            if robot == self.leader:
+                self.leader_gone_at = None
+            return
+        self.down.add(robot)
+        if robot == self.leader and robot != self.me:
+            self.leader_gone_at = t
+
+    def _elect(self, t: float) -> None:
+        """A standby: claim the next term of its own once the leader is silent for a lease (or gone), after
+        the live candidates ahead of it had their turn."""
+        c = self.coord
+        if t - self.started < c.lease:  # first listen: a team that runs already says its term
+            return
+        ahead = sum(1 for r in self.candidates[:self.rank] if r not in self.down and r != self.leader)
+        if self.leader_gone_at is not None:
+            due = self.leader_gone_at + c.stagger * ahead
+        else:
+            due = self.last_lead + c.lease + c.stagger * ahead
+        if t < due:
+            return
+        n = len(self.candidates)
+        term = self.term + 1
+        term += (self.rank - term) % n
+        old = self.term
+        self.term, self.leader, self.leader_gone_at = term, self.me, None
+        self.messenger.term = term
+        self.messenger.cancel()
+        self.claims.append((t, term))
+        if self.on_event is not None:
+            self.on_event(("claim", t, self.me, term))
+        self.mates = {r: s for r, s in self.mates.items() if s.term <= term}
+        self.settle_until = max(self.settle_until, t + c.takeover_settle)
+        self.next_retrieve = 0.0
+        self.next_lead = t
+        self._goto(t, INIT, f"claims term {term} (after term {old})")
+        self._lead(t)
+
+    def _lead(self, t: float) -> None:
+        """The heartbeat, when a standby could take over: a Lead at once on a claim, then every ``heartbeat`` s.
+        (A lone candidate's term reaches the robots with its first assignment.)"""
+        if t < self.next_lead or len(self.candidates) < 2:
+            return
+        self.next_lead = t + self.coord.heartbeat
+        self._send(t, Lead, None, host=self.me)
+
+    def _step_down(self, t: float, higher: int) -> None:
+        """A higher term exists: end its execution (the robots that still follow it learn why) and stand by."""
+        rec = self.record
+        self.stepped_down.append((t, self.term, higher))
+        if rec is not None and not rec.outcome:
+            self._fail(t, "network", f"failover: term {higher} took over from term {self.term}")
+        self.messenger.cancel()
+        self.last_status = None
+        self._goto(t, STANDBY, f"heard term {higher}, above its term {self.term}")
 
     def replace_library(self, library: Library) -> bool:
         """Take a new case library (a reload), between executions only; False while one is running."""
@@ -130,6 +267,8 @@ class Coordinator:
         self._out = []
         self.mates.pop(robot, None)
         self.messenger.forget(robot)
+        if not self.leading:
+            return self._out
         rec = self.record
         if rec is not None and not rec.outcome and robot in rec.robots and self.state in (WAIT_SYNC, EXECUTE):
             self._fail(t, "network", f"robot {robot} is gone (its liveliness token vanished)")
@@ -194,11 +333,14 @@ class Coordinator:
     def _available(self, t: float, p: Perception) -> list[Robot]:
         robots = [Robot(self.me, p.x, p.y, math.degrees(p.theta))]
         for rid, s in self.mates.items():
-            if rid != self.me and t - s.t <= self.coord.teammate_timeout and s.state == "WAIT_INFO":
+            if rid != self.me and t - s.t <= self.coord.teammate_timeout and s.state == "WAIT_INFO" and \
+                    s.term <= self.term:
                 robots.append(Robot(rid, s.x, s.y, math.degrees(s.theta)))
         return robots
 
     def _retrieve(self, t: float, p: Perception, ball: tuple[float, float]) -> None:
+        if self._exhausted():
+            return
         if math.hypot(*self._ball_model.velocity()) > self.coord.ball_still:
             return
         if self.budget is not None and not self.budget.can_afford(t, self.budget.config.case_cost):
@@ -216,7 +358,7 @@ class Coordinator:
         self.exec_id = self.exec_id % 65535 + 1
         robots_for = tuple(r for _, r in c.assignment)
         base = entry.base_id
-        self.record = Record(self.exec_id, c.case_id, robots_for, t)
+        self.record = Record(self.exec_id, c.case_id, robots_for, t, term=self.term)
         self.records.append(self.record)
         self.ready, self.done = set(), set()
         self._send(t, Assign, None, exec_id=self.exec_id, case=base, mirror=entry.mirrored, digest=self.digest,
@@ -306,7 +448,8 @@ class Coordinator:
         self._status(t, "ended" if outcome == "success" else outcome)  # the robots that missed it learn why
         self.status_until = t + 2.0
         self.settle_until = t + 1.0
-        self._goto(t, INIT, f"{outcome}: {why}")
+        if self.leading:
+            self._goto(t, INIT, f"{outcome}: {why}")
 
     # --- re-announcement (reliable mode) ----------------------------------------------------------------
 
@@ -314,11 +457,11 @@ class Coordinator:
         rec = self.record
         entry = self.library.get(rec.case_id)
         self.last_status = Status(self.me, 0, rec.exec_id, phase, entry.base_id, entry.mirrored, self.digest,
-                                  rec.robots, self.case_ball)
+                                  rec.robots, self.case_ball, rec.term)
         self.next_status = t + self.messenger.config.status_period
 
     def _announce(self, t: float) -> None:
-        if not self.messenger.reliable or self.last_status is None or t < self.next_status:
+        if not self.messenger.reliable or self.last_status is None or t < self.next_status or not self.leading:
             return
         s = self.last_status
         if s.phase in ENDED_PHASES and t > self.status_until:

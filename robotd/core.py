@@ -9,13 +9,19 @@ the action (numbered from 1 in the role's list, as in the case file) that timed 
 
 :meth:`RobotBrain.step` takes the frame's perception and received messages and returns the command for the
 body and the messages to send.
+
+Terms (docs/failover.md): the robot obeys only the highest term it has heard from a coordinator. A message of
+an older term is refused and counted (:attr:`RobotBrain.refused_terms`); a higher term ends the execution it
+plays (``network``, the detail names the failover) and its messages carry the new term from then on.
 """
 
 from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 from casecoord.budget import Budget
 from casecoord.cases.library import Library
@@ -32,7 +38,19 @@ from casecoord.execution import (
 )
 from casecoord.messaging import Messenger, Outgoing
 from casecoord.percepts import Command, Perception
-from casecoord.protocol import ABORT_REASONS, ENDED_PHASES, Abort, Assign, Done, Go, Message, Ready, Status, TeamState
+from casecoord.protocol import (
+    ABORT_REASONS,
+    ENDED_PHASES,
+    Abort,
+    Assign,
+    Done,
+    Go,
+    Lead,
+    Message,
+    Ready,
+    Status,
+    TeamState,
+)
 from robotd import skills
 from robotd.implicit import Implicit
 
@@ -73,6 +91,7 @@ class Execution:
     history: deque[tuple[float, float]] = field(default_factory=deque)
     progress_t: float = 0.0  # when it was last progress_step closer than earlier in that window
     adapt_frames: int = 0  # frames it was not yet at the initial position (0: ready when the assignment came)
+    term: int = 0  # the coordinator's term that assigned it
 
 
 @dataclass
@@ -83,6 +102,7 @@ class Outcome:
     origin: str  # who decided it
     t: float
     detail: str = ""
+    term: int = 0
 
 
 @dataclass
@@ -101,8 +121,14 @@ class RobotBrain:
     transitions: list[Transition] = field(default_factory=list)
     rejected: dict[str, int] = field(default_factory=dict)  # refused assignments, by reason
     ignored: dict[str, int] = field(default_factory=dict)  # messages that did not concern us, by reason
+    candidates: tuple[str, ...] = ()  # the robots that may coordinate, in order (the term's owner: term % n)
+    refused_terms: dict[str, int] = field(default_factory=dict)  # coordinator messages of an older term, by type
+    on_event: Callable[[tuple[Any, ...]], None] | None = None  # terms, starts and ends, for lab.invariants
 
     def __post_init__(self) -> None:
+        self.term = 0  # the highest term heard from a coordinator
+        self.leader: str | None = None  # the robot whose coordinator leads it
+        self.terms: deque[tuple[float, int, str | None]] = deque(maxlen=256)  # (when, term, leader) adopted
         self.ready_frames: deque[tuple[int, int]] = deque(maxlen=32)  # (execution, frames walked before ready)
         self.body = skills.Body(self.config)
         self.implicit = Implicit(self.me, self.config)
@@ -190,14 +216,45 @@ class RobotBrain:
     def _ignore(self, why: str) -> None:
         self.ignored[why] = self.ignored.get(why, 0) + 1
 
+    def _adopt(self, t: float, m: Message) -> None:
+        """A higher term: its coordinator leads from now on; the execution of the older term ends."""
+        old = self.term
+        self.term = self.messenger.term = m.term
+        self.leader = m.host if isinstance(m, Lead) else (
+            self.candidates[m.term % len(self.candidates)] if self.candidates else None)
+        self.terms.append((t, m.term, self.leader))
+        if self.on_event is not None:
+            self.on_event(("term", t, self.me, m.term))
+        on = f" (the coordinator on robot {self.leader})" if self.leader else ""
+        self._end(t, "network", self.coordinator, f"failover: term {m.term}{on} took over from term {old}")
+        self.messenger.forget(self.coordinator)  # the new coordinator numbers its messages anew
+        self.messenger.cancel()
+        self.finished.clear()
+        if old:
+            self.next_team_state = t  # the new coordinator learns at once that this robot follows it
+
     def _on_message(self, t: float, m: Message) -> None:
         if isinstance(m, TeamState):
             self.mates[m.sender] = m
             return
         ex = self.execution
-        if isinstance(m, Assign | Go | Status) and m.sender != self.coordinator:
+        if isinstance(m, Assign | Go | Status | Lead) and m.sender != self.coordinator:
             self._ignore(f"{type(m).__name__} not from the coordinator")
             return
+        if m.sender == self.coordinator:
+            if m.term < self.term:
+                kind = type(m).__name__
+                self.refused_terms[kind] = self.refused_terms.get(kind, 0) + 1
+                return
+            if m.term > self.term:
+                self._adopt(t, m)
+                ex = self.execution
+            if isinstance(m, Lead):
+                if self.candidates and m.host != self.candidates[m.term % len(self.candidates)]:
+                    self._ignore("a Lead whose host does not own its term")
+                else:
+                    self.leader = m.host
+                return
         if isinstance(m, Assign):
             self._assigned(t, m, executing=False)
             return
@@ -270,7 +327,7 @@ class RobotBrain:
             fx, fy = b.field_point(*own)
             if within_scope(fx - m.ball[0], fy - m.ball[1], tau, self.coord.scope_margin):
                 ref = own
-        ex = Execution(m.exec_id, m.case_id, role, plan, m.ball, tau, t, ref, go_seen=executing,
+        ex = Execution(m.exec_id, m.case_id, role, plan, m.ball, tau, t, ref, go_seen=executing, term=m.term,
                        execute_eta=max(pl.eta(self.coord.action_margin) for pl in plans.values()),
                        actions=max(len(pl.actions) for pl in plans.values()),
                        robots=dict(zip(entry.case.roles, m.robots, strict=False)))
@@ -278,6 +335,8 @@ class RobotBrain:
         d = self.body.distance(x, y)
         ex.deadline = t + walk_time(d, math.pi, self.config, self.coord) + self.coord.adapt_margin
         self.execution = ex
+        if self.on_event is not None:
+            self.on_event(("start", t, self.me, ex.term, ex.exec_id))
         self._set_skill(t, skills.GoTo(x, y, th, self.coord.position_tolerance, self.coord.heading_tolerance))
         self._goto(t, ADAPT, f"assigned {m.case_id} as {role}")
 
@@ -495,7 +554,9 @@ class RobotBrain:
         ex = self.execution
         if ex is None:
             return
-        self.outcomes.append(Outcome(ex.exec_id, ex.case_id, outcome, origin, t, why))
+        self.outcomes.append(Outcome(ex.exec_id, ex.case_id, outcome, origin, t, why, ex.term))
+        if self.on_event is not None:
+            self.on_event(("end", t, self.me, ex.term, ex.exec_id, outcome))
         self.finished.add(ex.exec_id)
         self.execution = None
         self._failed = None

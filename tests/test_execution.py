@@ -43,6 +43,8 @@ def first_success(lib):
 def test_a_successful_execution_goes_through_every_state(lib):
     _, eng = first_success(lib)
     seen = states(eng, "c")
+    assert seen[0] == ("STANDBY", "INIT")  # it listened for a lease, heard no term, and claimed one
+    seen = seen[1:]
     if seen[0] == ("INIT", "SEARCH"):  # the retriever robot first turned to find the ball
         assert seen[1] == ("SEARCH", "RETRIEVE")
         seen = [("INIT", "RETRIEVE"), *seen[2:]]

@@ -70,6 +70,8 @@ def test_a_seeded_fuzz_run_crashes_nothing_and_counts_every_reason(tmp_path: Pat
         assert {"bad tag (forged, corrupted or another team's key)", "replay or clock skew", "not JSON"} <= \
             set(side["control"])
     assert {"digest", "unknown_case"} <= set(robot["refused"])  # wrong library, unknown case: refused, said why
+    assert {"Assign", "Go", "Lead"} <= set(robot["older_terms"])  # a coordinator's older term: refused, counted
+    assert "an older term" in retriever["ignored"]
     assert "another execution" in robot["ignored"] and "Go not from the coordinator" in robot["ignored"]
     assert "another execution" in retriever["ignored"]
     assert r["fieldsim"]["rejected"] > 0

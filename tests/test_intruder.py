@@ -62,7 +62,8 @@ def test_an_intruder_is_refused_every_time_and_changes_nothing(tmp_path: Path) -
         sender = key.split("/")[3]
         for r in receivers(key):
             forged[NAMES[r]] += counts.get("forged", 0)
-            if r != sender:  # one's own message, replayed, is skipped as one's own
+            if r != sender or sender == COORDINATOR:  # one's own, replayed, is skipped as one's own; but the
+                # coordinator's endpoint is shared by its candidates, so each one reads the others' (and its own)
                 replayed[NAMES[r]] += counts.get("replay", 0)
     rejected = z.engine["rejected"]
     # every forgery refused by its tag, every replay as a replay, to the message (the intruder's puts block

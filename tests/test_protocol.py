@@ -8,12 +8,14 @@ from hypothesis import strategies as st
 from casecoord.percepts import MAX_TIME
 from casecoord.protocol import (
     MAX_BYTES,
+    MAX_TERM,
     MAX_TIME_MS,
     Abort,
     Ack,
     Assign,
     Done,
     Go,
+    Lead,
     Ready,
     Rejected,
     Status,
@@ -22,17 +24,21 @@ from casecoord.protocol import (
     encode,
 )
 
+T = MAX_TERM  # the largest term: every message carries one
 WORST = [
-    TeamState("robot6", 2**32 - 1, 86399.999, -2700.0, 1800.0, -3.141, (-2999.0, 2999.0), 65.535, "WAIT_AT_POS", 65535),
+    TeamState("robot6", 2**32 - 1, 86399.999, -2700.0, 1800.0, -3.141, (-2999.0, 2999.0), 65.535, "WAIT_AT_POS", 65535,
+              T),
+    TeamState("robot6", 2**32 - 1, 86399.999, -2700.0, 1800.0, -3.141, None, 65.535, "STANDBY", 65535, T),
     Assign("coord6", 2**32 - 1, 65535, "x" * 40, True, b"\xff" * 8, ("robot1", "robot2", "robot3", "robot4"),
-           (-2700.0, 1800.0)),
+           (-2700.0, 1800.0), T),
     Status("coord6", 2**32 - 1, 65535, "executing", "x" * 40, True, b"\xff" * 8,
-           ("robot1", "robot2", "robot3", "robot4"), (-2700.0, 1800.0)),
-    Ready("robot6", 2**32 - 1, 65535),
-    Go("coord6", 2**32 - 1, 65535),
-    Done("robot6", 2**32 - 1, 65535, True),
-    Abort("robot6", 2**32 - 1, 65535, "lost_case", "robot6"),
-    Ack("robot6", 2**32 - 1, "coord6", 2**32 - 1),
+           ("robot1", "robot2", "robot3", "robot4"), (-2700.0, 1800.0), T),
+    Ready("robot6", 2**32 - 1, 65535, T),
+    Go("coord6", 2**32 - 1, 65535, T),
+    Done("robot6", 2**32 - 1, 65535, True, T),
+    Abort("robot6", 2**32 - 1, 65535, "lost_case", "robot6", T),
+    Ack("robot6", 2**32 - 1, "coord6", 2**32 - 1, T),
+    Lead("coord6", 2**32 - 1, "robot6", T),
 ]
 
 
@@ -76,20 +82,23 @@ def test_oversized_messages_are_refused_on_both_sides():
     ("data", "reason"),
     [
         (b"\xc1", "not msgpack"),
-        (msgpack.packb({"a": 1}), "not a [version, type, sender, seq, ...] array"),
-        (msgpack.packb([2, 3, "1", 1, 5]), "unsupported version 2"),
-        (msgpack.packb([1, 99, "1", 1]), "unknown message type 99"),
-        (msgpack.packb([1, {"a": 1}, "1", 1]), "unknown message type {'a': 1}"),  # unhashable: no TypeError
-        (msgpack.packb([1, True, "1", 1, 5]), "unknown message type True"),
-        (msgpack.packb([1, 3, "1", 1]), "Ready: expected 1 fields, got 0"),
-        (msgpack.packb([1, 3, "", 1, 5]), "Ready: a robot id is a string"),
-        (msgpack.packb([1, 3, "1", -1, 5]), "Ready: seq must be an integer"),
-        (msgpack.packb([1, 3, "1", 1, True]), "Ready: exec id must be an integer"),
-        (msgpack.packb([1, 6, "1", 1, 5, 9, "1"]), "Abort: reason must be an integer in 0..3"),
-        (msgpack.packb([1, 2, "c", 1, 5, "case", False, b"short", ["1"], 0, 0]), "Assign: the digest is 8 bytes"),
-        (msgpack.packb([1, 2, "c", 1, 5, "case", False, b"12345678", [], 0, 0]), "names 1..4 robots"),
-        (msgpack.packb([1, 1, "1", 1, 0, 0, 0, 0, [1], 0, 0, 0]), "ball must be [x, y] or nil"),
-        (msgpack.packb([1, 1, "1", 1, 0, 0, 0, 0, None, 0, 7, 0]), "unknown state"),
+        (msgpack.packb({"a": 1}), "not a [version, type, sender, seq, term, ...] array"),
+        (msgpack.packb([1, 3, "1", 1, 0, 5]), "unsupported version 1"),
+        (msgpack.packb([2, 99, "1", 1, 0]), "unknown message type 99"),
+        (msgpack.packb([2, {"a": 1}, "1", 1, 0]), "unknown message type {'a': 1}"),  # unhashable: no TypeError
+        (msgpack.packb([2, True, "1", 1, 0, 5]), "unknown message type True"),
+        (msgpack.packb([2, 3, "1", 1, 0]), "Ready: expected 1 fields, got 0"),
+        (msgpack.packb([2, 3, "", 1, 0, 5]), "Ready: a robot id is a string"),
+        (msgpack.packb([2, 3, "1", -1, 0, 5]), "Ready: seq must be an integer"),
+        (msgpack.packb([2, 3, "1", 1, -1, 5]), "Ready: term must be an integer in 0..4294967295"),
+        (msgpack.packb([2, 3, "1", 1, 2**32, 5]), "Ready: term must be an integer"),
+        (msgpack.packb([2, 3, "1", 1, 0, True]), "Ready: exec id must be an integer"),
+        (msgpack.packb([2, 6, "1", 1, 0, 5, 9, "1"]), "Abort: reason must be an integer in 0..3"),
+        (msgpack.packb([2, 2, "c", 1, 0, 5, "case", False, b"short", ["1"], 0, 0]), "Assign: the digest is 8 bytes"),
+        (msgpack.packb([2, 2, "c", 1, 0, 5, "case", False, b"12345678", [], 0, 0]), "names 1..4 robots"),
+        (msgpack.packb([2, 1, "1", 1, 0, 0, 0, 0, 0, [1], 0, 0, 0]), "ball must be [x, y] or nil"),
+        (msgpack.packb([2, 1, "1", 1, 0, 0, 0, 0, 0, None, 0, 7, 0]), "unknown state"),
+        (msgpack.packb([2, 9, "c", 1, 3, ""]), "Lead: a robot id is a string"),
         ("not bytes", "not bytes"),
     ],
 )

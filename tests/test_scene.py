@@ -216,7 +216,7 @@ def test_a_missed_end_and_forged_reasons_stay_bounded(shipped) -> None:
     assert len(rec._open) == 1 and len(rec._barriers) == 1
     assert len(rec.data()["executions"]) == 300 and rec.data()["executions"][0]["ended"] is not None
     for k in range(500):  # a forger's endless variety of unreadable messages
-        feed.take(keys.coord("c", "all"), bytes([0x94, 2 + k % 100, 1, 0xA1, 0x63, 0]))  # versions 2..101
+        feed.take(keys.coord("c", "all"), bytes([0x95, 3 + k % 100, 1, 0xA1, 0x63, 0, 0]))  # versions 3..102
         feed.take(keys.root + f"/junk{k}", b"x")
     assert len(feed.bad) == BAD_REASONS + 1 and feed.bad["other"] > 0 and sum(feed.bad.values()) == 1000
 

@@ -1,0 +1,156 @@
+"""Failover in the in-process engine: elections and takeovers of the real cores, the invariant checker, and
+deterministic simulation testing under a seeded fault scheduler (lab.dst; docs/failover.md)."""
+
+import os
+
+import pytest
+
+from casecoord.channel import ChannelConfig
+from casecoord.config import FieldConfig
+from casecoord.messaging import MessagingConfig
+from lab.dst import DST_COORD, describe, lineup, plan, run_seed, run_seeds
+from lab.engine import Engine
+from lab.invariants import Checker
+from retrieverd.core import STANDBY
+
+CONFIG = FieldConfig()
+DST_BUDGET_S = float(os.environ.get("CASECOORD_DST_SECONDS", "75"))  # wall time for the seed sweep
+
+
+def team(shipped, candidates=("1", "2"), robots=3, seed=1, protocol="reliable", checker=None):
+    return Engine(CONFIG, shipped, lineup(robots), DST_COORD, MessagingConfig(mode=protocol), ChannelConfig(),
+                  seed=seed, candidates=candidates, on_event=checker.feed if checker else None)
+
+
+def run_until(eng, seconds, until=None):
+    end = eng.t + seconds
+    while eng.t < end:
+        eng.step()
+        if until is not None and until(eng):
+            return True
+    return False
+
+
+def test_one_candidate_is_elected_and_the_others_stand_by(shipped):
+    eng = team(shipped, ("2", "1", "3"))
+    run_until(eng, 3.0)
+    states = {h: c.state for h, c in eng.coords.items()}
+    assert states["1"] == states["3"] == STANDBY and states["2"] != STANDBY, states
+    assert [term for _, term in eng.coords["2"].claims] == [3]  # candidate 0 of 3 claims terms 3, 6, ...
+    assert {b.term for b in eng.brains.values()} == {3} and {b.leader for b in eng.brains.values()} == {"2"}
+
+
+def test_a_killed_coordinator_is_replaced_within_a_second_and_play_goes_on(shipped):
+    checker = Checker()
+    eng = team(shipped, checker=checker)
+    assert run_until(eng, 30.0, lambda e: any(r.outcome == "" for r in e.coords["1"].records))  # a case runs
+    t0 = eng.t
+    eng.crash("c@1")
+    assert run_until(eng, 3.0, lambda e: e.coords["2"].leading)
+    took = eng.t - t0
+    assert took <= 1.0, took
+    term = eng.coords["2"].term
+    assert run_until(eng, 10.0, lambda e: any(r.term == term for r in e.coords["2"].records))
+    ends = [o for b in eng.brains.values() for o in b.outcomes if "failover" in o.detail or "gone" in o.detail]
+    assert ends and all(o.outcome == "network" for o in ends)
+    eng.quiesce()
+    run_until(eng, 30.0)
+    assert not checker.finish(eng.t), checker.violations
+
+
+def test_a_hung_coordinator_that_wakes_up_is_not_obeyed_and_steps_down(shipped):
+    checker = Checker()
+    eng = team(shipped, checker=checker)
+    run_until(eng, 5.0)
+    old = eng.coords["1"]
+    assert old.leading
+    t0 = eng.t
+    eng.hang("c@1")
+    assert run_until(eng, 3.0, lambda e: e.coords["2"].leading)
+    assert eng.t - t0 <= 1.0
+    run_until(eng, 3.0)
+    refused_before = sum(sum(b.refused_terms.values()) for b in eng.brains.values())
+    eng.resume("c@1")  # it wakes with its old term and its old inbox
+    run_until(eng, 2.0)
+    assert old.state == STANDBY and old.stepped_down and old.stepped_down[-1][2] == eng.coords["2"].term
+    assert sum(sum(b.refused_terms.values()) for b in eng.brains.values()) >= refused_before
+    assert all(b.term == eng.coords["2"].term for b in eng.brains.values())
+    eng.quiesce()
+    run_until(eng, 30.0)
+    assert not checker.finish(eng.t), checker.violations
+
+
+def test_a_partition_elects_one_coordinator_per_side_and_one_term_wins_on_heal(shipped):
+    checker = Checker()
+    eng = team(shipped, ("1", "2"), robots=3, checker=checker)
+    run_until(eng, 5.0)
+    eng.partition([{"1"}, {"2", "3"}])
+    assert run_until(eng, 3.0, lambda e: e.coords["2"].leading and e.coords["1"].leading
+                     and e.brains["3"].term == e.coords["2"].term)
+    assert eng.brains["1"].term == eng.coords["1"].term < eng.brains["3"].term == eng.coords["2"].term
+    run_until(eng, 5.0)
+    eng.partition(None)
+    t0 = eng.t
+    assert run_until(eng, 2.0, lambda e: len({b.term for b in e.brains.values()}) == 1
+                     and sum(c.leading for c in e.coords.values()) == 1)
+    assert eng.t - t0 <= 1.0
+    eng.quiesce()
+    run_until(eng, 30.0)
+    assert not checker.finish(eng.t), checker.violations
+
+
+def test_the_coordinator_stays_where_it_is_when_a_higher_candidate_returns(shipped):
+    eng = team(shipped)
+    run_until(eng, 3.0)
+    eng.crash("c@1")
+    run_until(eng, 3.0)
+    term = eng.coords["2"].term
+    eng.restart("c@1")  # the first candidate is back: it listens, hears term `term`, and stands by
+    run_until(eng, 5.0)
+    assert eng.coords["2"].leading and eng.coords["2"].term == term and eng.coords["1"].state == STANDBY
+    for _ in range(5):  # a flapping candidate never takes the lead back
+        eng.crash("c@1")
+        run_until(eng, 0.4)
+        eng.restart("c@1")
+        run_until(eng, 0.6)
+    assert eng.coords["2"].leading and eng.coords["2"].term == term
+
+
+def test_no_false_takeover_without_faults_under_loss(shipped):
+    eng = Engine(CONFIG, shipped, lineup(3), DST_COORD, MessagingConfig(mode="reliable"), ChannelConfig(loss=0.1),
+                 seed=4, candidates=("1", "2", "3"))
+    run_until(eng, 60.0)
+    assert len(eng.claims()) == 1, eng.claims()
+
+
+def test_the_checker_finds_what_it_is_for():
+    c = Checker()
+    c.feed_all([("claim", 0.5, "1", 2), ("claim", 0.6, "2", 2), ("term", 1.0, "3", 2), ("term", 1.1, "3", 2),
+                ("start", 2.0, "3", 1, 1), ("start", 3.0, "3", 2, 2), ("end", 4.0, "3", 2, 1, "success"),
+                ("term", 5.0, "4", 4), ("start", 6.0, "4", 4, 1)])
+    rules = [v.rule for v in c.finish(10.0)]
+    assert rules == ["one coordinator per term", "terms only grow", "obeys the highest term it heard",
+                     "one execution at a time", "one execution at a time", "every execution ends"]
+
+
+def test_a_seed_replays_exactly(shipped):
+    a, b = run_seed(11, shipped, CONFIG, 10.0), run_seed(11, shipped, CONFIG, 10.0)
+    assert (a.executions, a.ended, a.terms, a.takeovers, describe(a)) == \
+        (b.executions, b.ended, b.terms, b.takeovers, describe(b))
+    assert plan(11, 10.0) == plan(11, 10.0) and plan(11, 10.0) != plan(12, 10.0)
+
+
+def test_seeded_faults_never_break_the_invariants(shipped):
+    """As many seeds as fit in CASECOORD_DST_SECONDS of wall time on two processes (75 s by default, at least
+    200 seeds; bench/failover.py runs more). A failing seed is printed with its faults, and replays exactly."""
+    results = run_seeds(shipped, CONFIG, first=1000, count=200, budget_s=DST_BUDGET_S, workers=2)
+    bad = [r for r in results if not r.ok]
+    if bad:
+        pytest.fail(f"invariants broken; replay with `casecoord dst --seed {bad[0].seed}`:\n{describe(bad[0])}")
+    assert [r.seed for r in results] == list(range(1000, 1000 + len(results)))
+    kinds = {f.kind for r in results for f in r.faults}
+    assert kinds == {"crash", "hang", "robot_crash", "partition", "duplicate", "reorder", "burst_loss"}
+    assert sum(r.executions for r in results) > len(results)  # they played, not only failed over
+    assert sum(len(r.takeovers) for r in results) > 0
+    print(f"{len(results)} seeds, {sum(r.executions for r in results)} executions, "
+          f"{sum(r.terms for r in results)} terms")
