@@ -10,7 +10,7 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal
+from typing import Any, Literal
 
 from pydantic import Field, ValidationError, model_validator
 
@@ -50,6 +50,13 @@ class TeamSection(_Strict):
     name: str = Field("blue", pattern=f"^{TEAM.pattern}$")  # the key-expression chunk casecoord/<name>/...
     robots: tuple[str, ...] = ("1", "2")
     retriever: str = "1"  # the robot that runs the coordinator
+    # the robots that may run it, in order (docs/failover.md); empty: the retriever alone. The first is the one
+    # that starts active; with more than one, a standby takes over when the active one fails
+    coordinators: tuple[str, ...] = ()
+
+    @property
+    def candidates(self) -> tuple[str, ...]:
+        return self.coordinators or (self.retriever,)
 
     @model_validator(mode="after")
     def _retriever_plays(self) -> TeamSection:
@@ -59,9 +66,28 @@ class TeamSection(_Strict):
             if not ROBOT_ID.fullmatch(r) or r in RESERVED:
                 raise ValueError(f"robot id {r!r}: 1 to {MAX_ROBOT_ID} ASCII letters or digits (the messages' limit),"
                                  f" and none of {', '.join(sorted(RESERVED))} (key-expression words)")
+        if self.coordinators:
+            if len(set(self.coordinators)) != len(self.coordinators):
+                raise ValueError(f"coordinators must be distinct, got {list(self.coordinators)}")
+            strangers = [c for c in self.coordinators if c not in self.robots]
+            if strangers:
+                raise ValueError(f"coordinators {strangers} are not robots of the team {list(self.robots)}")
         if self.retriever not in self.robots:
             raise ValueError(f"retriever {self.retriever!r} is not one of the robots {list(self.robots)}")
+        if self.coordinators and self.retriever != self.coordinators[0]:
+            raise ValueError(f"retriever {self.retriever!r} must be the first of the coordinators "
+                             f"{list(self.coordinators)} (or left out)")
         return self
+
+    @model_validator(mode="before")
+    @classmethod
+    def _retriever_first(cls, data: Any) -> Any:
+        """Without a retriever, the first of the coordinators is it."""
+        if isinstance(data, dict) and "retriever" not in data and data.get("coordinators"):
+            first = data["coordinators"][0] if isinstance(data["coordinators"], list | tuple) else None
+            if isinstance(first, str):
+                return {**data, "retriever": first}
+        return data
 
 
 class PlaySection(_Strict):

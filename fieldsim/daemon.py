@@ -5,8 +5,9 @@ Each frame it publishes every robot's perception on ``perception/<id>`` and take
 ``command/<id>``.
 
 * Lockstep (like rcssserver's synch mode): a frame advances only once every registered participant answered
-  the previous one. The participants are the robots and the retriever whose liveliness tokens are alive. A robot
-  answers with its command, the retriever on ``sync/retriever``. A participant silent for ``answer_timeout``
+  the previous one. The participants are the robots and the coordinators (every candidate, docs/failover.md)
+  whose liveliness tokens are alive. A robot answers with its command, a coordinator on
+  ``sync/retriever/<robot>``. A participant silent for ``answer_timeout``
   is skipped for that frame, and a robot without a command stands. So games run as fast as the processes allow:
   the answer that completes a frame steps the world and puts the next frame's perceptions at once, on Zenoh's
   callback thread (:meth:`casecoord.bus.Bus.handle`, under the bus's lock). The event loop takes over whenever
@@ -79,7 +80,7 @@ class FieldDaemon:
         self.reload = Reload(team, log)  # SIGHUP: fieldsim plays no case, it only announces the library it has
         self.keys = self.node.keys
         self.throttle = Throttle(log)
-        self.alive: set[str] = set()  # robot ids, and "retriever"
+        self.alive: set[str] = set()  # robot ids, and "retriever/<id>" for each coordinator
         self.skipped = 0  # participant-frames that timed out
         self.stale = 0  # commands for another frame
         self.rejected = 0
@@ -87,7 +88,7 @@ class FieldDaemon:
         self.finished = False
         self._last_cmd: dict[str, float] = {}
         self._due = 0.0  # real time: when the next frame is due (perf_counter)
-        self._sync_key = self.keys.sync("retriever")
+        self._sync_prefix = self.keys.sync("retriever/")
         self.wake = WakeLatency(log)
         # lockstep: the frame whose perceptions are out (None: none is), who was up for it, who answered, and how
         self.open_frame: int | None = None
@@ -111,9 +112,12 @@ class FieldDaemon:
     def _liveliness(self, samples: list[tuple[str, bytes]]) -> None:
         for key, change in samples:
             parts = key.split("/")
-            who = parts[-1] if parts[-2] == "robot" else "retriever"
+            who = parts[-1] if parts[-2] == "robot" else f"retriever/{parts[-1]}"
             if parts[-2] == "robot" and who not in self.robots:
                 self.throttle.warn("liveliness of a robot not in the team", robot=who)
+                continue
+            if parts[-2] != "robot" and parts[-1] not in self.team.file.team.candidates:
+                self.throttle.warn("liveliness of a coordinator that is not a candidate", robot=parts[-1])
                 continue
             if change == b"+":
                 self.alive.add(who)
@@ -159,9 +163,10 @@ class FieldDaemon:
         cmds: dict[str, Command] = {}
         answered: set[str] = set()
         for key, data in samples:
-            if key == self._sync_key:
+            if key.startswith(self._sync_prefix):
+                who = key[len(self._sync_prefix) - len("retriever/"):]
                 if frame is None or int.from_bytes(data[:8], "little") == frame:
-                    answered.add("retriever")
+                    answered.add(who)
                 continue
             if "/sync/" in key:
                 self.rejected += 1
@@ -223,7 +228,7 @@ class FieldDaemon:
         return self.minutes is not None and self.sim.t >= self.minutes * 60 - 1e-9
 
     async def _wait_start(self, events: Inbox, stop: asyncio.Event) -> None:
-        want = {*self.robots, "retriever"}
+        want = {*self.robots, *(f"retriever/{c}" for c in self.team.file.team.candidates)}
         end = time.monotonic() + self.team.file.sim.start_timeout
         while not stop.is_set() and not want <= self.alive and time.monotonic() < end:
             samples = await events.get(timeout=0.1)
@@ -338,7 +343,7 @@ class FieldDaemon:
         await node.join(stop)
         bus.on_handler_error = self._handler_error
         bus.handle(keys.command("*"), self._answer)
-        bus.handle(keys.sync("*"), self._answer)
+        bus.handle(keys.sync("**"), self._answer)
         events = self._events = bus.subscribe(keys.control)  # control ops and tokens, told apart by their keys
         bus.watch(keys.alive("robot", "*"), inbox=events)
         bus.watch(keys.alive("retriever", "*"), inbox=events)

@@ -289,7 +289,7 @@ class Fuzzer:
             for _ in range(r.randint(1, 4)):
                 rid = r.choice([*self.team.file.team.robots, "9"])
                 c = encode_command(Command(rid, self.frame, r.uniform(-500, 500)))
-                samples.append((r.choice([self.keys.command(rid), self.keys.sync("retriever"),
+                samples.append((r.choice([self.keys.command(rid), self.keys.sync(f"retriever/{self.ret}"),
                                           self.keys.sync("x")]), c if r.random() < 0.5 else self._junk(c)))
             self.field._commands(samples, self.frame if r.random() < 0.5 else None)
             return samples[0]

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 
@@ -91,8 +92,25 @@ class Checker:
         for e in events:
             self.feed(e)
 
-    def finish(self, t: float) -> list[Violation]:
-        """The run is over (after a quiet tail long enough for every deadline): every execution ended."""
+    def finish(self, t: float, grace: float = 0.0) -> list[Violation]:
+        """The run is over: every execution ended, but for those younger than ``grace`` s (a run stopped
+        mid-game; 0 after a quiet tail long enough for every deadline)."""
         for who, (term, exec_id, since) in sorted(self.open.items()):
-            self._bad(t, who, "every execution ends", f"{term}/{exec_id} open since {since:.3f}")
+            if since <= t - grace:
+                self._bad(t, who, "every execution ends", f"{term}/{exec_id} open since {since:.3f}")
         return self.violations
+
+
+def check_logs(paths: Iterable[str | Path], grace: float = 60.0) -> Checker:
+    """The invariants over the event logs of every daemon of a run (``robotd --events``, ``retrieverd
+    --events``; casecoord.eventlog): all events in the team's clock, each file in its own order."""
+    from casecoord.eventlog import read_events
+
+    events = []
+    for n, path in enumerate(sorted(Path(p) for p in paths)):
+        events += [(float(e[1]), n, k, tuple(e)) for k, e in enumerate(read_events(path))]
+    events.sort(key=lambda e: e[:3])
+    c = Checker()
+    c.feed_all(e[3] for e in events)
+    c.finish(max((e[0] for e in events), default=0.0), grace)
+    return c

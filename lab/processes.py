@@ -78,13 +78,13 @@ def write_team(directory: Path, endpoint: str, *, mode: str = "cbr", messaging: 
                speed: float = 1.0, minutes: float | None = None, cases: tuple[str, ...] = (str(ROOT / "cases"),),
                name: str = "blue", peer: bool = False, retrieval: RetrievalConfig | None = None,
                sign: bool = True, budget: str = "off", tls: Path | None = None, low_latency: bool = True,
-               connect_timeout: float | None = None) -> Path:
+               connect_timeout: float | None = None, coordinators: tuple[str, ...] = ()) -> Path:
     """A team config for daemons that connect to ``endpoint``, with its field and retrieval configs next to it
     (the retrieval config: the lab library's, so that both engines retrieve alike). ``peer``: the
     daemons are Zenoh peers that find each other through ``endpoint`` and then talk directly (one hop less than
     through a router); else clients of the router at ``endpoint``. ``sign``: a fresh random team key in
     ``team.key`` (mode 0600) next to the config, and every message signed with it. ``connect_timeout``: ``[bus]
-    connect_timeout`` (None: the default)."""
+    connect_timeout`` (None: the default). ``coordinators``: ``[team] coordinators``, the failover's candidates."""
     directory.mkdir(parents=True, exist_ok=True)
     (directory / "field.toml").write_text(toml_text((config or FieldConfig()).model_dump()))
     (directory / "retrieval.toml").write_text(toml_text({"retrieval": (retrieval or RetrievalConfig()).model_dump()}))
@@ -93,7 +93,8 @@ def write_team(directory: Path, endpoint: str, *, mode: str = "cbr", messaging: 
     if minutes is not None:
         sim["minutes"] = minutes
     tables: dict[str, Any] = {
-        "team": {"name": name, "robots": list(robots), "retriever": robots[0]},
+        "team": {"name": name, "robots": list(robots), "retriever": (coordinators or robots)[0],
+                 **({"coordinators": list(coordinators)} if coordinators else {})},
         "bus": ({"mode": "peer", "connect": [endpoint], "listen": ["tcp/127.0.0.1:0"], "lease_ms": 2000} if peer
                 else {"mode": "client", "connect": [endpoint], "lease_ms": 2000, "tls": str(tls) if tls else None}),
         "play": {"mode": mode, "protocol": messaging.mode, "deadlines": coord.deadlines, "seed": seed,
@@ -115,23 +116,38 @@ def write_team(directory: Path, endpoint: str, *, mode: str = "cbr", messaging: 
 
 
 def daemon_commands(config: Path, robots: tuple[str, ...], fieldsim: bool = True,
-                    fieldsim_args: tuple[str, ...] = (), trials: bool = False) -> dict[str, list[str]]:
-    """The command line of every daemon of a team, by name (``trials``: experiment 1, all with ``--trials``)."""
+                    fieldsim_args: tuple[str, ...] = (), trials: bool = False, coordinators: tuple[str, ...] = (),
+                    events: Path | None = None) -> dict[str, list[str]]:
+    """The command line of every daemon of a team, by name (``trials``: experiment 1, all with ``--trials``).
+    With several ``coordinators`` (the failover's candidates), one retrieverd per candidate, ``retrieverd.<id>``.
+    ``events``: a folder where robotd and retrieverd record their events (casecoord.eventlog)."""
     py = sys.executable
     extra = ["--trials"] if trials else []
     out: dict[str, list[str]] = {}
+
+    def record(name: str) -> list[str]:
+        return ["--events", str(events / f"{name}.mcap")] if events is not None else []
+
     if fieldsim:
         out["fieldsim"] = [py, "-m", "fieldsim.daemon", "--config", str(config), *fieldsim_args, *extra]
-    out["retrieverd"] = [py, "-m", "retrieverd.daemon", "--config", str(config), *extra]
+    if len(coordinators) > 1:
+        for c in coordinators:
+            out[f"retrieverd.{c}"] = [py, "-m", "retrieverd.daemon", "--config", str(config), "--robot", c,
+                                      *record(f"retrieverd.{c}"), *extra]
+    else:
+        out["retrieverd"] = [py, "-m", "retrieverd.daemon", "--config", str(config), *record("retrieverd"), *extra]
     for rid in robots:
-        out[f"robotd.{rid}"] = [py, "-m", "robotd.daemon", "--config", str(config), "--robot", rid, *extra]
+        out[f"robotd.{rid}"] = [py, "-m", "robotd.daemon", "--config", str(config), "--robot", rid,
+                                *record(f"robotd.{rid}"), *extra]
     return out
 
 
-def process_name(daemon: str) -> str:
-    """The process of a daemon named as on the bus (``robot/1`` -> ``robotd.1``, ``retriever/1`` -> ``retrieverd``)."""
+def process_name(daemon: str, coordinators: tuple[str, ...] = ()) -> str:
+    """The process of a daemon named as on the bus (``robot/1`` -> ``robotd.1``, ``retriever/1`` -> ``retrieverd``,
+    or ``retrieverd.1`` with several coordinator candidates)."""
     role, _, ident = daemon.partition("/")
-    return {"robot": f"robotd.{ident}", "retriever": "retrieverd"}.get(role, role)
+    retriever = f"retrieverd.{ident}" if len(coordinators) > 1 else "retrieverd"
+    return {"robot": f"robotd.{ident}", "retriever": retriever}.get(role, role)
 
 
 def cpu_plan(names: Iterable[str], cpus: Iterable[int]) -> dict[str, set[int]]:
@@ -139,13 +155,16 @@ def cpu_plan(names: Iterable[str], cpus: Iterable[int]) -> dict[str, set[int]]:
     for each, each has its own. With fewer, fieldsim and retrieverd share the first (in lockstep one works while
     the other waits for the frame) and the robots take the others in turn. With one CPU, nobody is pinned."""
     cpus = sorted(cpus)
-    daemons = [n for n in names if n in ("fieldsim", "retrieverd") or n.startswith("robotd.")]
+    def coordinating(n: str) -> bool:
+        return n in ("fieldsim", "retrieverd") or n.startswith("retrieverd.")
+
+    daemons = [n for n in names if coordinating(n) or n.startswith("robotd.")]
     if len(cpus) < 2:
         return {}
     if len(cpus) >= len(daemons):
         return {n: {c} for n, c in zip(daemons, cpus, strict=False)}
     robots = [n for n in daemons if n.startswith("robotd.")]
-    plan = {n: {cpus[0]} for n in daemons if n in ("fieldsim", "retrieverd")}
+    plan = {n: {cpus[0]} for n in daemons if coordinating(n)}
     rest = cpus[1:]
     plan.update({n: {rest[i % len(rest)]} for i, n in enumerate(robots)})
     return plan
@@ -187,6 +206,11 @@ class Processes:
 
     def restart(self, name: str) -> subprocess.Popen:
         return self.spawn(name, self.commands[name])
+
+    def send(self, name: str, sig: int) -> None:
+        """Send ``sig`` and return at once (SIGSTOP hangs a daemon, SIGCONT wakes it)."""
+        with contextlib.suppress(ProcessLookupError):
+            self.procs[name].send_signal(sig)
 
     def kill(self, name: str, sig: int = signal.SIGKILL) -> None:
         p = self.procs[name]

@@ -75,8 +75,9 @@ def acl(team: str, robots: list[str], retriever: str) -> dict[str, Any]:
         **{f"robot-{r}": [f"{root}/command/{r}", f"{root}/team/{r}", f"{root}/coord/{r}/*",
                           f"{root}/alive/robot/{r}", f"{root}/info/robot/{r}", f"{root}/report/robot/{r}"]
            for r in robots},
-        "retriever": [f"{root}/coord/c/*", f"{root}/sync/retriever", f"{root}/alive/retriever/{retriever}",
-                      f"{root}/info/retriever/{retriever}", f"{root}/report/retriever/{retriever}"],
+        # every coordinator candidate (docs/failover.md) runs as the retriever, on its own robot
+        "retriever": [f"{root}/coord/c/*", f"{root}/sync/retriever/*", f"{root}/alive/retriever/*",
+                      f"{root}/info/retriever/*", f"{root}/report/retriever/*"],
         "fieldsim": [f"{root}/perception/*", f"{root}/clock", f"{root}/field", f"{root}/alive/fieldsim/*",
                      f"{root}/info/fieldsim/*", f"{root}/report/fieldsim/*"],
         "lab": [f"{root}/control"],

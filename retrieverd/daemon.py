@@ -2,7 +2,7 @@
 
 It runs on the retriever robot: it reads that robot's perceptions (``perception/<retriever>``), and each one is
 a step of the sans-IO :class:`~retrieverd.core.Coordinator` with the messages received since the last. After the
-step it answers fieldsim's lockstep frame on ``sync/retriever``. The step runs on Zenoh's callback thread
+step it answers fieldsim's lockstep frame on ``sync/retriever/<robot>``. The step runs on Zenoh's callback thread
 (:meth:`casecoord.bus.Bus.handle`), under the bus's lock, which the event loop takes for control ops and
 liveliness. It watches the robots' liveliness tokens: a robot whose token vanishes while it plays a case aborts
 that case at once.
@@ -16,6 +16,7 @@ import sys
 import time
 from typing import Any
 
+from casecoord.args import ROBOT, output_file
 from casecoord.daemon import (
     Log,
     Node,
@@ -28,6 +29,7 @@ from casecoord.daemon import (
     run,
     wake_on,
 )
+from casecoord.eventlog import EventLog
 from casecoord.messaging import Messenger
 from casecoord.percepts import ContractError, decode_perception
 from casecoord.presence import Presence
@@ -36,17 +38,21 @@ from casecoord.transport import Transport
 from casecoord.trials import trial_library
 from retrieverd.core import Coordinator
 
-SYNC_ID = "retriever"
-
 
 class RetrieverDaemon:
-    def __init__(self, team: Team, log: Log, trials: bool = False) -> None:
+    def __init__(self, team: Team, log: Log, trials: bool = False, robot: str | None = None,
+                 events: str | None = None) -> None:
         self.team, self.log = team, log
         self.trials = trials  # experiment 1: the lab may reset the coordinator for each trial
         self.rejected_perceptions = 0
         self.step_failures = 0
         tf = team.file
-        self.me = tf.team.retriever
+        self.me = robot or tf.team.retriever
+        if self.me not in tf.team.candidates:
+            log.error("refusing to start: this robot is not a coordinator candidate", robot=self.me,
+                      coordinators=",".join(tf.team.candidates), config=str(team.path))
+            raise SystemExit(2)
+        self.events = EventLog(events) if events else None
         self.node = Node(team, "retriever", self.me, log)
         self.keys = self.node.keys
         self.endpoints = [*tf.team.robots, COORDINATOR]
@@ -57,6 +63,8 @@ class RetrieverDaemon:
         self.t = 0.0
         self.alive: set[str] = set()
         self.presence = Presence()
+        self.candidate_presence = Presence()
+        self._claims_logged = 0
         self.reload = Reload(team, log)  # SIGHUP
         self.in_trial = False  # the coordinator is a trial's (experiment 1), not a game's
         self.transport: Transport | None = None
@@ -65,10 +73,12 @@ class RetrieverDaemon:
     def _coordinator(self, trial: bool = False) -> Coordinator:
         """A fresh coordinator: for play, or for one trial of experiment 1 (the trial library, one execution)."""
         t, tf = self.team, self.team.file
+        self._claims_logged = 0
         return Coordinator(self.me, list(tf.team.robots), trial_library(t.library) if trial else t.library, t.field,
                            t.coord, Messenger(COORDINATOR, self.endpoints, t.messaging),
                            active=tf.play.mode == "cbr", max_executions=1 if trial else None,
-                           budget=t.budget(self.me, coordinator=True))
+                           budget=t.budget(self.me, coordinator=True), candidates=tf.team.candidates,
+                           on_event=self.events.write if self.events else None)
 
     def make_transport(self, bus: Any) -> Transport:
         """The coordinator's messages over ``bus`` (the Zenoh bus, or a stand-in for the fuzzer)."""
@@ -76,7 +86,9 @@ class RetrieverDaemon:
 
     def report(self) -> dict:
         c = self.coordinator
-        return {"role": "retriever", "id": self.me, "frames": self.frames, "state": c.state,
+        return {"role": "retriever", "id": self.me, "frames": self.frames, "state": c.state, "term": c.term,
+                "leading": c.leading, "leader": c.leader, "claims": [[round(t, 3), n] for t, n in c.claims],
+                "stepped_down": [[round(t, 3), a, b] for t, a, b in c.stepped_down],
                 "records": [[r.exec_id, r.case_id, list(r.robots), round(r.started, 3), r.outcome, r.origin,
                              r.detail, round(r.ended, 3)] for r in c.records],
                 "traffic": self.transport.report() if self.transport else {}, "alive": sorted(self.alive),
@@ -124,6 +136,29 @@ class RetrieverDaemon:
             if out and self.transport is not None:
                 self.transport.send(self.t, out)
 
+    def _candidates(self, samples: list[tuple[str, bytes]], connected: bool = True) -> None:
+        """The other candidates' tokens: the leader's gone, a standby claims without waiting for its lease."""
+        seen = []
+        for key, change in samples:
+            rid = self.keys.last(key)
+            if rid == self.me:
+                continue
+            if rid not in self.team.file.team.candidates:
+                self.throttle.warn("liveliness of a coordinator that is not a candidate", robot=rid)
+                continue
+            seen.append((rid, change == b"+"))
+        for rid, up in self.candidate_presence.feed(seen, time.monotonic(), connected):
+            self.coordinator.candidate_up(self.t, rid, up)
+            self.log.info("coordinator candidate " + ("up" if up else "gone"), robot=rid,
+                          leader=self.coordinator.leader)
+
+    def _log_terms(self) -> None:
+        """One line per term claimed and per step down."""
+        c = self.coordinator
+        for t, term in c.claims[self._claims_logged:]:
+            self.log.info("coordinator active: claimed a term", term=term, t=round(t, 3))
+        self._claims_logged = len(c.claims)
+
     def _handle(self, data: bytes) -> None:
         """One perception of the retriever robot: a step of the coordinator, then the lockstep answer."""
         try:
@@ -152,7 +187,8 @@ class RetrieverDaemon:
         if self.trial is not None and recs and recs[0].outcome:  # tell the lab at once that it ended
             bus.put_json(keys.report("retriever", self.me), {**self.report(), "request": f"{self.trial}:ended"})
             self.trial = None
-        bus.put(keys.sync(SYNC_ID), p.frame.to_bytes(8, "little"))
+        bus.put(keys.sync(f"retriever/{self.me}"), p.frame.to_bytes(8, "little"))
+        self._log_terms()
         new = self.reload.pending
         if new is not None and self.coordinator.replace_library(trial_library(new.library) if self.in_trial else
                                                                 new.library):
@@ -171,7 +207,7 @@ class RetrieverDaemon:
     async def main(self, stop: asyncio.Event) -> None:
         node, keys, bus = self.node, self.keys, self.node.bus
         await node.join(stop)
-        beat = watcher = stopper = None
+        beat = watcher = stopper = peers = None
         try:
             with bus.lock:
                 self.transport = tr = self.make_transport(bus)
@@ -180,7 +216,9 @@ class RetrieverDaemon:
             bus.handle(keys.perception(self.me), self._perception)
             control = bus.subscribe(keys.control)
             robots = bus.watch(keys.alive("robot", "*"))
-            node.announce(keys.sync(SYNC_ID), *tr.publications())
+            node.announce(keys.sync(f"retriever/{self.me}"), *tr.publications())
+            candidates = bus.watch(keys.alive("retriever", "*"))
+            peers = asyncio.create_task(node.follow(candidates, self._candidates, self.throttle))
             beat = asyncio.create_task(node.heartbeat())
             # token losses act at once, not at the next frame
             watcher = asyncio.create_task(node.follow(robots, self._liveliness, self.throttle))
@@ -191,25 +229,31 @@ class RetrieverDaemon:
                     with bus.lock:
                         self._control(samples)
         finally:
-            for task in (beat, watcher, stopper):
+            for task in (beat, watcher, stopper, peers):
                 if task is not None:
                     task.cancel()
             await node.leave()
+            if self.events is not None:
+                self.events.close()
             self.log.info("stopped", frames=self.frames, executions=len(self.coordinator.records))
 
 
 def build_parser() -> argparse.ArgumentParser:
     parser = base_parser("retrieverd", "The retriever/coordinator of a team over Zenoh.")
     parser.add_argument("--trials", action="store_true", help="experiment 1: accept the lab's trial resets")
+    parser.add_argument("--robot", type=ROBOT, help="the robot it runs on, one of [team] coordinators (default: "
+                        "[team] retriever)")
+    parser.add_argument("--events", metavar="FILE.mcap", type=output_file(".mcap"),
+                        help="record its claims of terms, for the failover's invariant checker")
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     quit_on_signals()
     args = build_parser().parse_args(argv)
-    log = Log("retrieverd", args.log_format, args.log_level)
+    log = Log("retrieverd" if args.robot is None else f"retrieverd.{args.robot}", args.log_format, args.log_level)
     team = load_or_exit(args.config, log)
-    daemon = RetrieverDaemon(team, log, args.trials)
+    daemon = RetrieverDaemon(team, log, args.trials, args.robot, args.events)
     return run(daemon.main, daemon.reload.request)
 
 

@@ -16,6 +16,7 @@ import sys
 import time
 from typing import Any
 
+from casecoord.args import output_file
 from casecoord.daemon import (
     Log,
     Node,
@@ -28,6 +29,7 @@ from casecoord.daemon import (
     run,
     wake_on,
 )
+from casecoord.eventlog import EventLog
 from casecoord.messaging import Messenger
 from casecoord.percepts import ContractError, decode_perception, encode_command
 from casecoord.presence import Presence
@@ -38,7 +40,7 @@ from robotd.core import RobotBrain
 
 
 class RobotDaemon:
-    def __init__(self, team: Team, rid: str, log: Log, trials: bool = False) -> None:
+    def __init__(self, team: Team, rid: str, log: Log, trials: bool = False, events: str | None = None) -> None:
         if rid not in team.file.team.robots:
             log.error("refusing to start: unknown robot", robot=rid, team=",".join(team.file.team.robots),
                       config=str(team.path))
@@ -48,6 +50,8 @@ class RobotDaemon:
         self.node = Node(team, "robot", rid, log)
         self.keys = self.node.keys
         self.endpoints = [*team.file.team.robots, COORDINATOR]
+        self.events = EventLog(events) if events else None
+        self._restarted = False  # said at its first perception, in the team's clock
         self.brain = self._brain()
         self.throttle = Throttle(log)
         self.frames = 0
@@ -67,9 +71,12 @@ class RobotDaemon:
         (standing and watching outside the case, the trial library)."""
         t = self.team
         library = trial_library(t.library) if trial else t.library
-        local = COORDINATOR if self.rid == t.file.team.retriever else None
+        candidates = t.file.team.candidates
+        local = COORDINATOR if self.rid in candidates else None
         return RobotBrain(self.rid, library, t.field, t.coord, Messenger(self.rid, self.endpoints, t.messaging),
-                          COORDINATOR, behaviours=not trial, budget=t.budget(local))
+                          COORDINATOR, behaviours=not trial, budget=t.budget(local),
+                          candidates=candidates if len(candidates) > 1 else (),
+                          on_event=self.events.write if self.events else None)
 
     def _log_outcomes(self) -> None:
         """One line per execution this robot ended (a refused assignment says why: digest, unknown case)."""
@@ -90,7 +97,9 @@ class RobotDaemon:
 
     def make_transport(self, bus: Any) -> Transport:
         """This robot's messages over ``bus`` (the Zenoh bus, or a stand-in for the fuzzer)."""
-        local = COORDINATOR if self.rid == self.team.file.team.retriever else None
+        candidates = self.team.file.team.candidates
+        # the coordinator on this robot is a lossless local link; with several candidates, "c" is also remote
+        local = COORDINATOR if candidates == (self.rid,) else None
         self._perception_key = self.keys.perception(self.rid)
         return self.node.transport(bus, self.rid, local, self.throttle)
 
@@ -100,7 +109,8 @@ class RobotDaemon:
                 "outcomes": [[o.exec_id, o.case_id, o.outcome, o.origin, round(o.t, 3), o.detail]
                              for o in b.outcomes],
                 "traffic": self.transport.report() if self.transport else {}, "rejected": dict(b.rejected),
-                "ignored": dict(b.ignored),
+                "ignored": dict(b.ignored), "term": b.term, "leader": b.leader,
+                "older_terms": dict(b.refused_terms),
                 "rejected_perceptions": self.rejected_perceptions, "step_failures": self.step_failures,
                 **self.node.health([], self.reload),
                 "ready_frames": list(b.ready_frames)}
@@ -121,16 +131,18 @@ class RobotDaemon:
         return reset
 
     def _coordinator_presence(self, samples: list[tuple[str, bytes]], connected: bool) -> None:
-        """The coordinator's token (``alive/retriever/<id>``): when it is gone for good, the case ends at once
-        and the robot plays on with its implicit behaviours; when it is back, it takes cases again."""
-        mine = self.team.file.team.retriever
-        seen = ((COORDINATOR, change == b"+") for key, change in samples if self.keys.last(key) == mine)
-        for _, up in self.presence.feed(seen, time.monotonic(), connected):
+        """The coordinators' tokens (``alive/retriever/<id>``): when its leader's is gone for good, the case ends
+        at once and the robot plays on with its implicit behaviours until a coordinator (that one back, or a
+        standby with a higher term) assigns it again."""
+        seen = ((self.keys.last(key), change == b"+") for key, change in samples)
+        for rid, up in self.presence.feed(seen, time.monotonic(), connected):
+            if rid != (self.brain.leader or self.team.file.team.retriever):
+                continue
             if up:
-                self.log.info("coordinator up")
+                self.log.info("coordinator up", robot=rid)
                 continue
             out = self.brain.coordinator_lost(self.last_t)
-            self.log.warning("coordinator gone: back to the implicit behaviours", state=self.brain.state)
+            self.log.warning("coordinator gone: back to the implicit behaviours", robot=rid, state=self.brain.state)
             if self.transport is not None:
                 self.transport.send(self.last_t, out)
             self._log_outcomes()
@@ -165,13 +177,19 @@ class RobotDaemon:
             tr.reset(self.team.file.play.seed)
             msgs = []
         self.last_t = p.t
+        if self.events is not None and not self._restarted:
+            self._restarted = True
+            self.events.write(("restart", p.t, self.rid))  # a fresh process: what an old one played ended with it
         before = self.brain.state
+        term = self.brain.term
         cmd, out = self.brain.step(p, msgs)
         self.frames += 1
         tr.send(p.t, out)
         self.node.bus.put(keys.command(self.rid), encode_command(cmd))
         if self.brain.state != before:
             self.log.debug("transition", t=round(p.t, 3), old=before, new=self.brain.state)
+        if self.brain.term != term:
+            self.log.info("follows a new term", term=self.brain.term, leader=self.brain.leader, t=round(p.t, 3))
         self._log_outcomes()
         if self.reload.pending is not None:
             self._take_reload()
@@ -218,6 +236,8 @@ class RobotDaemon:
                 if task is not None:
                     task.cancel()
             await node.leave()
+            if self.events is not None:
+                self.events.close()
             self.log.info("stopped", frames=self.frames)
 
 
@@ -225,6 +245,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser = base_parser("robotd", "One robot's brain (state machine, skills, implicit behaviours) over Zenoh.")
     parser.add_argument("--robot", required=True, help="this robot's id (one of [team] robots)")
     parser.add_argument("--trials", action="store_true", help="experiment 1: accept the lab's trial resets")
+    parser.add_argument("--events", metavar="FILE.mcap", type=output_file(".mcap"),
+                        help="record its terms and executions, for the failover's invariant checker")
     return parser
 
 
@@ -233,7 +255,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     log = Log(f"robotd.{args.robot}", args.log_format, args.log_level)
     team = load_or_exit(args.config, log)
-    daemon = RobotDaemon(team, args.robot, log, args.trials)
+    daemon = RobotDaemon(team, args.robot, log, args.trials, args.events)
     return run(daemon.main, daemon.reload.request)
 
 

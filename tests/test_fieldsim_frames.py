@@ -40,13 +40,13 @@ def field(tmp_path: Path, minutes: float | None = None) -> tuple[FieldDaemon, Bu
     d = FieldDaemon(team, Log("test-fieldsim", "text", "error"), lockstep=True, speed=1.0, minutes=minutes)
     d.node.bus = bus = Bus()
     d._events = events = Events()
-    d.alive = {"1", "2", "retriever"}
+    d.alive = {"1", "2", "retriever/1"}
     return d, bus, events
 
 
 def answer(d: FieldDaemon, who: str, frame: int) -> None:
     if who == "retriever":
-        d._answer(d.keys.sync("retriever"), frame.to_bytes(8, "little"))
+        d._answer(d.keys.sync("retriever/1"), frame.to_bytes(8, "little"))
     else:
         d._answer(d.keys.command(who), encode_command(Command(who, frame, forward=100.0)))
 
@@ -104,7 +104,7 @@ def test_a_vanished_participant_is_not_waited_for_and_a_silent_one_is_skipped(tm
     answer(d, "2", 0)
     d._overdue()
     assert d.open_frame == 0  # the retriever is up and within its deadline
-    d.alive.discard("retriever")  # its token vanished
+    d.alive.discard("retriever/1")  # its token vanished
     d._overdue()
     assert d.sim.world.frame == 1 and d.open_frame == 1 and d.skipped == 0
     answer(d, "1", 1)
