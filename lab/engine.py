@@ -191,6 +191,8 @@ class Engine:
         if node not in self.crashed:
             return
         self.crashed.discard(node)
+        for k in [k for k in self._token if k[0] == node]:  # a fresh process learns every token anew
+            del self._token[k]
         host = self.host[node]
         if node in self.brains:
             self.brains[node] = self._brain(node)
@@ -231,7 +233,7 @@ class Engine:
                 else:
                     self._unseen.pop((obs, subj), None)
                     visible = True
-                if self._token.get((obs, subj), True) == visible:
+                if self._token.get((obs, subj)) == visible:
                     continue
                 self._token[(obs, subj)] = visible
                 self._token_change(obs, subj, visible)

@@ -37,6 +37,7 @@ from casecoord.retrieval import Query, Retriever, Robot
 INIT, SEARCH, RETRIEVE, SEND_INFO = "INIT", "SEARCH", "RETRIEVE", "SEND_INFO"
 WAIT_SYNC, EXECUTE, STANDBY = "WAIT_SYNC", "EXECUTE", "STANDBY"
 STATES = (STANDBY, INIT, SEARCH, RETRIEVE, SEND_INFO, WAIT_SYNC, EXECUTE)
+STEADY = 5  # Leads in a row (each within 3 heartbeats of the last) before their silence is trusted
 # The whole machine in one place, (from, to) -> when: the paper's Figure 2a, and the failover's STANDBY. The
 # Coordinator refuses any other change of state, and the docs' figure is drawn from this table (lab.diagrams).
 TRANSITIONS: dict[tuple[str, str], str] = {
@@ -99,10 +100,16 @@ class Coordinator:
         self.claims: list[tuple[float, int]] = []  # (when, term) of every term it claimed
         self.stepped_down: list[tuple[float, int, int]] = []  # (when, its term, the higher term heard)
         self.down: set[str] = set()  # candidates whose liveliness token is gone
+        self.up: set[str] = set()  # candidates whose liveliness token is there
         self.started: float | None = None
         self.last_lead = 0.0  # when the leader of self.term was last heard (or, before any, when it started)
         self.leader_gone_at: float | None = None  # when the leader's token vanished
         self.next_lead = 0.0
+        # Leads heard in a row from the leader of self.term (not only its term, from the robots): only once they
+        # come steadily does their silence mean a fault; before, only its token's loss does (a standby that just
+        # started hears the leader late and in bursts while its links form)
+        self.beats = 0
+        self.claim_why = ""
         self.retriever = Retriever(self.library)
         self.mates: dict[str, TeamState] = {}
         self.exec_id = 0
@@ -175,7 +182,9 @@ class Coordinator:
             self.leader = m.host if isinstance(m, Lead) else self._host_of(m.term)
             self.leader_gone_at = None if self.leader not in self.down else t
             self.last_lead = t
+            self.beats = int(from_coordinator)
         elif from_coordinator and m.term == self.term and not self.leading:
+            self.beats = self.beats + 1 if t - self.last_lead <= 3 * self.coord.heartbeat else 1
             self.last_lead = t
             if isinstance(m, Lead) and m.host != self.leader:
                 self._count("a Lead whose host does not own its term")
@@ -198,10 +207,12 @@ class Coordinator:
         the leader's gone means no waiting for its lease."""
         if up:
             self.down.discard(robot)
+            self.up.add(robot)
             if robot == self.leader:
                 self.leader_gone_at = None
             return
         self.down.add(robot)
+        self.up.discard(robot)
         if robot == self.leader and robot != self.me:
             self.leader_gone_at = t
 
@@ -214,10 +225,18 @@ class Coordinator:
         ahead = sum(1 for r in self.candidates[:self.rank] if r not in self.down and r != self.leader)
         if self.leader_gone_at is not None:
             due = self.leader_gone_at + c.stagger * ahead
+        elif self.leader is not None and self.beats < STEADY:
+            if self.leader in self.up:  # its token is there: no link to it yet, or it is hung: wait for the token
+                return
+            due = self.last_lead + 4 * c.lease + c.stagger * ahead  # never seen: gone before this one started
         else:
             due = self.last_lead + c.lease + c.stagger * ahead
         if t < due:
             return
+        self.claim_why = ("its leader's token vanished" if self.leader_gone_at is not None else
+                          "no leader yet" if self.leader is None else
+                          f"no Lead from robot {self.leader} since {self.last_lead:.3f}" if self.beats >= STEADY else
+                          f"robot {self.leader} was never heard, nor its token seen")
         n = len(self.candidates)
         term = self.term + 1
         term += (self.rank - term) % n

@@ -156,7 +156,7 @@ class RetrieverDaemon:
         """One line per term claimed and per step down."""
         c = self.coordinator
         for t, term in c.claims[self._claims_logged:]:
-            self.log.info("coordinator active: claimed a term", term=term, t=round(t, 3))
+            self.log.info("coordinator active: claimed a term", term=term, t=round(t, 3), why=c.claim_why)
         self._claims_logged = len(c.claims)
 
     def _handle(self, data: bytes) -> None:
