@@ -237,6 +237,7 @@ class Run:
         files = sorted(self.events.glob("*.mcap"))
         events = [e for p in files for e in read_events(p)]
         claims = sorted((e[1], e[2], e[3]) for e in events if e[0] == "claim")
+        heard = {(e[1], e[2], e[3]): e[4] if len(e) > 4 else None for e in events if e[0] == "claim"}
         starts = sorted((e[1], e[3]) for e in events if e[0] == "start")
         ends = {(e[2], e[3], e[4]): (e[1], e[5]) for e in events if e[0] == "end"}
         opened = {(e[2], e[3], e[4]): e[1] for e in events if e[0] == "start"}
@@ -250,10 +251,13 @@ class Run:
                 if claim is None:
                     continue
                 explained.add(claim)
-                take.append(claim[0] - m.t)
+                # the harness reads the team's clock late (in lockstep, milliseconds of wall time are seconds of
+                # it): the fault came no earlier than the last Lead the new coordinator heard from the old one
+                t_fault = max(m.t, heard.get(claim) or m.t)
+                take.append(claim[0] - t_fault)
                 first = next((s[0] for s in starts if s[1] == claim[2] and s[0] >= claim[0]), None)
                 if first is not None:
-                    nxt.append(first - m.t)
+                    nxt.append(first - t_fault)
                 inflight = {(term, ex) for (rob, term, ex), t0 in opened.items()
                             if term == m.term and t0 <= m.t and ends.get((rob, term, ex), (math.inf, ""))[0] > m.t}
                 lost += sum(1 for term, ex in inflight if not any(
@@ -299,3 +303,58 @@ async def measure(base: Path, kinds: tuple[str, ...], n: int, seed: int = 1, rea
     figures = run.figures()
     figures["codes"] = {name: code for name, code in run.codes.items() if code != 0}
     return figures
+
+
+def trials_with_kill(library: Any, config: Any, n: int, seed: int, candidates: int,
+                     messaging: Any = None) -> dict[str, Any]:
+    """Experiment 1 with the active coordinator killed mid-trial (once its case runs: barriers or execution),
+    in the in-process engine: ``candidates`` coordinator candidates (1: today's single coordinator), the same
+    seeded trials whatever their number. A trial succeeds when a case of it ends in success within the trial's
+    limit after the kill. A single coordinator never comes back here: the robots play on without cases."""
+    from casecoord.channel import ChannelConfig
+    from casecoord.config import CoordinationConfig
+    from casecoord.messaging import MessagingConfig
+    from casecoord.trials import TRIAL_LIMIT, trial_library
+    from fieldsim.world import OWN, RobotSpec
+    from lab.engine import Engine
+    from lab.trials import trial_setup
+
+    lib = trial_library(library)
+    out = {"trials": 0, "killed": 0, "succeeded_after": 0, "lost": 0, "recovery_s": []}
+    for k in range(n):
+        _, ball, specs, engine_seed = trial_setup(lib, config, k, seed)
+        specs = list(specs)
+        while len(specs) < candidates:  # a robot outside the case, at the side line, that can coordinate
+            specs.append(RobotSpec(str(len(specs) + 1), OWN, -1000.0 * len(specs), -config.field.half_width + 300,
+                                   1.57))
+        ids = [s.id for s in specs]
+        eng = Engine(config, lib, specs, CoordinationConfig(), messaging or MessagingConfig(mode="reliable"),
+                     ChannelConfig(), seed=engine_seed, behaviours=False, max_executions=1,
+                     candidates=tuple(ids[:candidates]))
+        eng.sim.referee.reset_on_out = False
+        eng.sim.referee.config = eng.sim.referee.config.model_copy(update={"reset_on_penalty_area": False})
+        eng.sim.world.place_ball(*ball)
+        out["trials"] += 1
+        killed_at = None
+        while eng.t < TRIAL_LIMIT:
+            eng.step()
+            host = eng.leader()
+            if killed_at is None and host is not None and eng.coords[host].state in ("WAIT_SYNC", "EXECUTE"):
+                eng.crash(eng.coordinator_node(host))
+                killed_at = eng.t
+                out["killed"] += 1
+            if killed_at is not None:
+                won = [r for h, c in eng.coords.items() if eng.coordinator_node(h) not in eng.crashed
+                       for r in c.records if r.outcome == "success" and r.started > killed_at]
+                if won:
+                    out["succeeded_after"] += 1
+                    out["recovery_s"].append(round(min(r.ended for r in won) - killed_at, 3))
+                    break
+        else:
+            if killed_at is not None:
+                out["lost"] += 1
+    rec = sorted(out.pop("recovery_s"))
+    out["recovery_p50_s"] = pct(rec, 50)
+    out["recovery_p90_s"] = pct(rec, 90)
+    out["success_after_kill"] = round(out["succeeded_after"] / out["killed"], 3) if out["killed"] else None
+    return out

@@ -245,8 +245,8 @@ class Coordinator:
         self.messenger.term = term
         self.messenger.cancel()
         self.claims.append((t, term))
-        if self.on_event is not None:
-            self.on_event(("claim", t, self.me, term))
+        if self.on_event is not None:  # with the last time it heard the old leader: the fault came after it
+            self.on_event(("claim", t, self.me, term, self.last_lead if self.beats else None))
         self.mates = {r: s for r, s in self.mates.items() if s.term <= term}
         self.settle_until = max(self.settle_until, t + c.takeover_settle)
         self.next_retrieve = 0.0
