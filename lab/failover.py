@@ -102,6 +102,7 @@ class Run:
         self.down: dict[str, float] = {}  # host -> until when (wall) its fault lasts
         self.alive: set[str] = set()  # candidates whose retrieverd token is there
         self.back = 0.0  # when (wall) the last faulted one was back
+        self.expected: set[str] = set()  # processes a caller kills itself: their exits are no fault
 
     def _where(self, name: str) -> str:
         return "fs" if name == "fieldsim" else name.split(".", 1)[1]
@@ -172,7 +173,8 @@ class Run:
             for host, until in list(self.down.items()):
                 if time.monotonic() >= until:
                     self._undo(host)
-            failed = {n: c for n, c in self.procs.failed().items() if n != f"retrieverd.{self._killed()}"}
+            failed = {n: c for n, c in self.procs.failed().items()
+                      if n != f"retrieverd.{self._killed()}" and n not in self.expected}
             if failed:
                 name, code = next(iter(failed.items()))
                 raise RuntimeError(f"{name} exited with {code}:\n{self.procs.log_tail(name)}")

@@ -89,6 +89,8 @@ class Coordinator:
     budget: Budget | None = None  # a message budget (casecoord.budget): a case starts only when it is affordable
     candidates: tuple[str, ...] = ()  # the robots that may coordinate, in order (default: only this one)
     on_event: Callable[[tuple[Any, ...]], None] | None = None  # its claims, for lab.invariants
+    # the candidates' tokens are all known (a daemon sets it once its liveliness query had time to answer)
+    tokens_known: bool = True
 
     def __post_init__(self) -> None:
         self.candidates = tuple(self.candidates) or (self.me,)
@@ -226,9 +228,11 @@ class Coordinator:
         if self.leader_gone_at is not None:
             due = self.leader_gone_at + c.stagger * ahead
         elif self.leader is not None and self.beats < STEADY:
-            if self.leader in self.up:  # its token is there: no link to it yet, or it is hung: wait for the token
+            # not heard steadily yet: its token is there (no link to it yet, or it is hung), or the tokens are not
+            # all known yet: wait for the token's loss; a leader whose token is not there is gone
+            if self.leader in self.up or not self.tokens_known:
                 return
-            due = self.last_lead + 4 * c.lease + c.stagger * ahead  # never seen: gone before this one started
+            due = self.last_lead + c.stagger * ahead
         else:
             due = self.last_lead + c.lease + c.stagger * ahead
         if t < due:
@@ -236,7 +240,7 @@ class Coordinator:
         self.claim_why = ("its leader's token vanished" if self.leader_gone_at is not None else
                           "no leader yet" if self.leader is None else
                           f"no Lead from robot {self.leader} since {self.last_lead:.3f}" if self.beats >= STEADY else
-                          f"robot {self.leader} was never heard, nor its token seen")
+                          f"robot {self.leader} was never heard, and its token is not there")
         n = len(self.candidates)
         term = self.term + 1
         term += (self.rank - term) % n

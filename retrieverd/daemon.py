@@ -53,6 +53,7 @@ class RetrieverDaemon:
                       coordinators=",".join(tf.team.candidates), config=str(team.path))
             raise SystemExit(2)
         self.events = EventLog(events) if events else None
+        self.tokens_known = False  # until the candidates' liveliness query had a second to answer
         self.node = Node(team, "retriever", self.me, log)
         self.keys = self.node.keys
         self.endpoints = [*tf.team.robots, COORDINATOR]
@@ -78,7 +79,8 @@ class RetrieverDaemon:
                            t.coord, Messenger(COORDINATOR, self.endpoints, t.messaging),
                            active=tf.play.mode == "cbr", max_executions=1 if trial else None,
                            budget=t.budget(self.me, coordinator=True), candidates=tf.team.candidates,
-                           on_event=self.events.write if self.events else None)
+                           on_event=self.events.write if self.events else None,
+                           tokens_known=self.tokens_known)
 
     def make_transport(self, bus: Any) -> Transport:
         """The coordinator's messages over ``bus`` (the Zenoh bus, or a stand-in for the fuzzer)."""
@@ -152,6 +154,10 @@ class RetrieverDaemon:
             self.log.info("coordinator candidate " + ("up" if up else "gone"), robot=rid,
                           leader=self.coordinator.leader)
 
+    def _tokens_known(self) -> None:
+        with self.node.bus.lock:
+            self.tokens_known = self.coordinator.tokens_known = True
+
     def _log_terms(self) -> None:
         """One line per term claimed and per step down."""
         c = self.coordinator
@@ -219,6 +225,7 @@ class RetrieverDaemon:
             node.announce(keys.sync(f"retriever/{self.me}"), *tr.publications())
             candidates = bus.watch(keys.alive("retriever", "*"))
             peers = asyncio.create_task(node.follow(candidates, self._candidates, self.throttle))
+            asyncio.get_running_loop().call_later(1.0, self._tokens_known)
             beat = asyncio.create_task(node.heartbeat())
             # token losses act at once, not at the next frame
             watcher = asyncio.create_task(node.follow(robots, self._liveliness, self.throttle))

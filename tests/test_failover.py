@@ -18,7 +18,7 @@ from casecoord.protocol import Assign, Lead, TeamState
 from casecoord.transport import decode_signed
 from lab.invariants import check_logs
 from lab.processes import Router, daemon_commands
-from tests.test_daemons import a_team, next_message
+from tests.test_daemons import a_team, next_message, short_dir
 
 KEYS = Keys("blue")
 CANDIDATES = ("1", "2")
@@ -81,3 +81,104 @@ def test_the_standby_takes_over_within_a_second_and_the_old_one_is_not_obeyed(tm
     assert checked.executions > 0 and not checked.violations, checked.violations
     assert {n: c for n, c in codes.items() if c != 0} == ({"retrieverd.1": -9} if fault == "kill" else {}), \
         procs.explain(codes)
+
+
+def netns_available() -> bool:
+    import os
+    import shutil
+
+    return os.geteuid() == 0 and shutil.which("ip") is not None
+
+
+@pytest.mark.skipif(not netns_available(), reason="network namespaces need root and ip (iproute2)")
+def test_a_partition_elects_on_the_far_side_and_one_term_wins_on_heal(tmp_path: Path) -> None:
+    """Each robot in a network namespace of its own; the active coordinator's robot is cut off the bridge for
+    4 s: the other side elects the standby, and when the cut heals the whole team follows its term."""
+    from lab.failover import Run
+    from lab.netns import Unavailable
+
+    async def scenario() -> tuple[dict, dict, float]:
+        try:
+            run = Run(short_dir(tmp_path), netns=True)
+            async with run:
+                assert await run.until(lambda: run.watch.leader is not None, 90)
+                mark = await run.fault("partition", hold=4.0, phase="execution")
+                await run.follow(4.5)  # healed after 4 s
+                healed = time.monotonic()
+                reports: dict = {}
+                while time.monotonic() - healed < 10:
+                    reports = await collect(run)
+                    terms = {reports[f"robot/{r}"]["term"] for r in ("1", "2", "3")}
+                    leaders = [c for c in CANDIDATES if reports[f"retriever/{c}"]["leading"]]
+                    if len(terms) == 1 and len(leaders) == 1:
+                        break
+                settled = time.monotonic() - healed
+                await run.follow(3.0)
+            return run.figures(), {"mark": mark, **reports}, settled
+        except Unavailable as exc:
+            pytest.skip(str(exc))
+
+    figures, got, settled = asyncio.run(scenario())
+    part = figures["faults"]["partition"]
+    assert part["n"] == 1 and part["takeovers"] == 1 and part["takeover_max_s"] <= 1.0, figures
+    assert figures["conflicts"] == 0 and figures["false_takeovers"] == 0, figures
+    new_term = max(got[f"retriever/{c}"]["term"] for c in CANDIDATES)
+    assert new_term > got["mark"].term and {got[f"robot/{r}"]["term"] for r in ("1", "2", "3")} == {new_term}
+    assert settled <= 10
+
+
+async def collect(run) -> dict:
+    """Every daemon's report, through the harness's bus (a client of the team's router)."""
+    import json
+
+    from casecoord.auth import ControlAuth
+
+    inbox = run.bus.subscribe(KEYS.report("*", "*"))
+    want = {"robot/1", "robot/2", "robot/3", "retriever/1", "retriever/2"}
+    got: dict = {}
+    end = time.monotonic() + 10
+    request = f"t{time.monotonic_ns()}"
+    op = json.dumps({"op": "report", "id": request}).encode()
+    data = ControlAuth(run.key).sign(KEYS.control, op, time.time()) if run.key else op
+    sent = 0.0
+    while set(got) < want and time.monotonic() < end:
+        if time.monotonic() - sent > 1.0:
+            run.bus.put(KEYS.control, data)
+            sent = time.monotonic()
+        for key, payload in await inbox.get(timeout=0.1):
+            r = json.loads(payload)
+            if r.get("request") == request:
+                got["/".join(key.split("/")[-2:])] = r
+    return got
+
+
+def test_a_flapping_candidate_never_takes_the_lead_back(tmp_path: Path) -> None:
+    """The first candidate killed: the second leads. The first then restarts and dies five times in a row:
+    the second keeps its term, and no term is claimed meanwhile."""
+    from lab.failover import Run
+
+    async def scenario() -> tuple[Run, int]:
+        run = Run(short_dir(tmp_path))
+        async with run:
+            assert await run.until(lambda: run.watch.leader == "1", 90)
+            await run.fault("kill", hold=1.0)
+            assert await run.until(lambda: run.watch.leader == "2" and not run.down, 30)
+            await run.follow(2.0)
+            term = run.watch.term
+            name = "retrieverd.1"
+            run.expected.add(name)
+            run.procs.kill(name)
+            await run.follow(0.5)
+            for _ in range(5):  # up for a moment, killed again
+                run.procs.spawn(name, run.commands[name])
+                await run.follow(2.5)
+                run.procs.kill(name)
+                await run.follow(0.5)
+            run.procs.spawn(name, run.commands[name])
+            await run.follow(3.0)
+            assert run.watch.leader == "2" and run.watch.term == term
+        return run, term
+
+    run, _ = asyncio.run(scenario())
+    figures = run.figures()
+    assert figures["terms"] == 2 and figures["false_takeovers"] == 0 and figures["conflicts"] == 0, figures
