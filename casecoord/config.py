@@ -209,6 +209,9 @@ class CoordinationConfig(_Strict):
     heartbeat: float = Field(0.1, gt=0, le=1.0)
     lease: float = Field(0.5, gt=0, le=10.0)
     stagger: float = Field(0.2, ge=0, le=5.0)
+    # ... and, in a daemon, for lease_wall s of the host's clock too: in lockstep the team's clock runs 30-60x
+    # faster, and a Lead a router held for 15 ms would look like a dead leader
+    lease_wall: float = Field(0.3, ge=0, le=10.0)
     takeover_settle: float = Field(0.3, ge=0, le=5.0)
 
 

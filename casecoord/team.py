@@ -104,6 +104,9 @@ class SimSection(_Strict):
     minutes: float | None = Field(None, gt=0)  # stop (and report) after this much sim time; None: run on
     answer_timeout: float = Field(2.0, gt=0)  # s (wall) a lockstep frame waits for a silent participant
     start_timeout: float = Field(30.0, gt=0)  # s (wall) to wait for every configured participant at the start
+    # lockstep: when a coordinator's token vanishes, the frames wait this long (wall) so that the standbys hear of
+    # it before the team's clock, tens of times faster than the wall's, runs on (docs/failover.md)
+    leave_pause: float = Field(0.5, ge=0, le=5.0)
     # lockstep: fieldsim asks the kernel for no CPU wake-up latency while it plays (PM QoS, /dev/cpu_dma_latency;
     # needs root): a lockstep frame is mostly threads waking each other, and idle CPUs wake slowly
     low_latency: bool = True

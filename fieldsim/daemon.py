@@ -88,6 +88,7 @@ class FieldDaemon:
         self.finished = False
         self._last_cmd: dict[str, float] = {}
         self._due = 0.0  # real time: when the next frame is due (perf_counter)
+        self.settle_until = 0.0  # lockstep: no frame before this (monotonic), after a coordinator left
         self._sync_prefix = self.keys.sync("retriever/")
         self.wake = WakeLatency(log)
         # lockstep: the frame whose perceptions are out (None: none is), who was up for it, who answered, and how
@@ -122,6 +123,8 @@ class FieldDaemon:
             if change == b"+":
                 self.alive.add(who)
             else:
+                if who in self.alive and who.startswith("retriever/") and self.lockstep:
+                    self.settle_until = time.monotonic() + self.team.file.sim.leave_pause
                 self.alive.discard(who)
             self.log.info("participant " + ("up" if change == b"+" else "gone"), who=who)
 
@@ -286,6 +289,8 @@ class FieldDaemon:
             return "done"
         if self.lockstep and not self.alive:
             return "nobody"
+        if self.lockstep and time.monotonic() < self.settle_until:
+            return "settle"  # a coordinator left: its standbys hear of it first
         return None
 
     def _may_follow(self) -> bool:
@@ -374,7 +379,9 @@ class FieldDaemon:
                         self._overdue()
                     elif self._between_frames():
                         self._open_frame()
-                    left = self.deadline - time.monotonic() if self.open_frame is not None else 0.2
+                    now = time.monotonic()
+                    left = self.deadline - now if self.open_frame is not None else \
+                        self.settle_until - now if self.settle_until > now else 0.2
                 samples = await events.get(timeout=min(max(left, 0.001), 0.2))
                 with lock:
                     self._take(samples)

@@ -111,6 +111,8 @@ class Coordinator:
         # come steadily does their silence mean a fault; before, only its token's loss does (a standby that just
         # started hears the leader late and in bursts while its links form)
         self.beats = 0
+        self._wall: float | None = None
+        self.last_lead_wall: float | None = None
         self.claim_why = ""
         self.retriever = Retriever(self.library)
         self.mates: dict[str, TeamState] = {}
@@ -141,9 +143,12 @@ class Coordinator:
     def leading(self) -> bool:
         return self.state != STANDBY
 
-    def step(self, p: Perception, inbox: list[Message]) -> list[Outgoing]:
+    def step(self, p: Perception, inbox: list[Message], wall: float | None = None) -> list[Outgoing]:
+        """One frame. ``wall``: the host's monotonic clock (a daemon's); a leader's silence must then also last
+        ``lease_wall`` of it (in lockstep the team's clock runs tens of times faster than the wall's)."""
         t = p.t
         self._out = []
+        self._wall = wall
         if self.started is None:
             self.started = self.last_lead = t
         if self.active:
@@ -188,6 +193,7 @@ class Coordinator:
         elif from_coordinator and m.term == self.term and not self.leading:
             self.beats = self.beats + 1 if t - self.last_lead <= 3 * self.coord.heartbeat else 1
             self.last_lead = t
+            self.last_lead_wall = self._wall
             if isinstance(m, Lead) and m.host != self.leader:
                 self._count("a Lead whose host does not own its term")
         if isinstance(m, TeamState):
@@ -235,6 +241,9 @@ class Coordinator:
             due = self.last_lead + c.stagger * ahead
         else:
             due = self.last_lead + c.lease + c.stagger * ahead
+            if self._wall is not None and self.last_lead_wall is not None and \
+                    self._wall - self.last_lead_wall < c.lease_wall:
+                return
         if t < due:
             return
         self.claim_why = ("its leader's token vanished" if self.leader_gone_at is not None else

@@ -17,6 +17,7 @@ import time
 from typing import Any
 
 from casecoord.args import ROBOT, output_file
+from casecoord.bus import Inbox
 from casecoord.daemon import (
     Log,
     Node,
@@ -54,6 +55,7 @@ class RetrieverDaemon:
             raise SystemExit(2)
         self.events = EventLog(events) if events else None
         self.tokens_known = False  # until the candidates' liveliness query had a second to answer
+        self.peer_tokens: Inbox | None = None
         self.node = Node(team, "retriever", self.me, log)
         self.keys = self.node.keys
         self.endpoints = [*tf.team.robots, COORDINATOR]
@@ -154,6 +156,13 @@ class RetrieverDaemon:
             self.log.info("coordinator candidate " + ("up" if up else "gone"), robot=rid,
                           leader=self.coordinator.leader)
 
+    async def _idle_tokens(self, stop: asyncio.Event) -> None:
+        while not stop.is_set():
+            await asyncio.sleep(0.05)
+            with self.node.bus.lock:
+                if self.peer_tokens.items or self.candidate_presence.pending:
+                    self._candidates(self.peer_tokens.drain(), self.node.bus.connected())
+
     def _tokens_known(self) -> None:
         with self.node.bus.lock:
             self.tokens_known = self.coordinator.tokens_known = True
@@ -178,6 +187,8 @@ class RetrieverDaemon:
             self.throttle.warn("perception of another robot", robot=p.robot)
             return
         tr, keys, bus = self.transport, self.keys, self.node.bus
+        if self.peer_tokens is not None and (self.peer_tokens.items or self.candidate_presence.pending):
+            self._candidates(self.peer_tokens.drain())
         if p.t < self.t - 1.0:  # the field's clock went back: fieldsim restarted, a new game
             self.log.warning("the field's clock went back: a fresh coordinator", was=round(self.t, 2),
                              now=round(p.t, 2))
@@ -186,7 +197,7 @@ class RetrieverDaemon:
         self.t = p.t
         msgs = tr.receive([s for inbox in self.inboxes for s in inbox.drain()], p.t)
         before = self.coordinator.state
-        out = self.coordinator.step(p, msgs)
+        out = self.coordinator.step(p, msgs, time.monotonic())
         self.frames += 1
         tr.send(p.t, out)
         recs = self.coordinator.records
@@ -223,8 +234,12 @@ class RetrieverDaemon:
             control = bus.subscribe(keys.control)
             robots = bus.watch(keys.alive("robot", "*"))
             node.announce(keys.sync(f"retriever/{self.me}"), *tr.publications())
-            candidates = bus.watch(keys.alive("retriever", "*"))
-            peers = asyncio.create_task(node.follow(candidates, self._candidates, self.throttle))
+            # the other candidates' tokens, read at each frame on Zenoh's thread (in lockstep an event loop's
+            # turn is many frames), and by the loop while no frame comes
+            loop = asyncio.get_running_loop()
+            self.peer_tokens = bus.watch(keys.alive("retriever", "*"),
+                                         inbox=Inbox(self.team.file.bus.inbox, loop, passive=True))
+            peers = asyncio.create_task(self._idle_tokens(stop))
             asyncio.get_running_loop().call_later(1.0, self._tokens_known)
             beat = asyncio.create_task(node.heartbeat())
             # token losses act at once, not at the next frame
