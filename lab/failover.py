@@ -101,6 +101,7 @@ class Run:
         self.rng = random.Random(self.seed)
         self.down: dict[str, float] = {}  # host -> until when (wall) its fault lasts
         self.alive: set[str] = set()  # candidates whose retrieverd token is there
+        self.robots_alive: set[str] = set()  # robots whose robotd token is there
         self.back = 0.0  # when (wall) the last faulted one was back
         self.expected: set[str] = set()  # processes a caller kills itself: their exits are no fault
 
@@ -138,6 +139,7 @@ class Run:
         clock_robot = next((r for r in self.robots if r not in self.candidates), self.robots[-1])
         self.watch = Watch(self.key, clock_robot)
         self.tokens = self.bus.watch(KEYS.alive("retriever", "*"))
+        self.bus.watch(KEYS.alive("robot", "*"), inbox=self.tokens)
         self.inbox = self.bus.subscribe(KEYS.coord("c", "all"))
         self.bus.subscribe(KEYS.team_state("*"), inbox=self.inbox)
         self.bus.subscribe(KEYS.perception(clock_robot), inbox=self.inbox)
@@ -169,7 +171,9 @@ class Run:
         while time.monotonic() < end:
             self.watch.take(await self.inbox.get(timeout=0.05))
             for key, change in self.tokens.drain():
-                (self.alive.add if change == b"+" else self.alive.discard)(Keys.last(KEYS, key))
+                who = Keys.last(KEYS, key)
+                seen = self.alive if "/alive/retriever/" in key else self.robots_alive
+                (seen.add if change == b"+" else seen.discard)(who)
             for host, until in list(self.down.items()):
                 if time.monotonic() >= until:
                     self._undo(host)

@@ -103,16 +103,20 @@ def test_a_partition_elects_on_the_far_side_and_one_term_wins_on_heal(tmp_path: 
             async with run:
                 assert await run.until(lambda: run.watch.leader is not None, 90)
                 mark = await run.fault("partition", hold=4.0, phase="execution")
-                await run.follow(4.5)  # healed after 4 s
-                healed = time.monotonic()
+                await run.until(lambda: mark.host not in run.robots_alive, 10)
+                # healed after 4 s; then its robot's link to the router comes back (Zenoh reconnects)
+                assert await run.until(lambda: not run.down and mark.host in run.robots_alive, 30)
+                back = time.monotonic()
                 reports: dict = {}
-                while time.monotonic() - healed < 10:
+                while time.monotonic() - back < 10:
                     reports = await collect(run)
+                    if len(reports) < 5:
+                        continue
                     terms = {reports[f"robot/{r}"]["term"] for r in ("1", "2", "3")}
                     leaders = [c for c in CANDIDATES if reports[f"retriever/{c}"]["leading"]]
                     if len(terms) == 1 and len(leaders) == 1:
                         break
-                settled = time.monotonic() - healed
+                settled = time.monotonic() - back
                 await run.follow(3.0)
             return run.figures(), {"mark": mark, **reports}, settled
         except Unavailable as exc:
@@ -124,7 +128,7 @@ def test_a_partition_elects_on_the_far_side_and_one_term_wins_on_heal(tmp_path: 
     assert figures["conflicts"] == 0 and figures["false_takeovers"] == 0, figures
     new_term = max(got[f"retriever/{c}"]["term"] for c in CANDIDATES)
     assert new_term > got["mark"].term and {got[f"robot/{r}"]["term"] for r in ("1", "2", "3")} == {new_term}
-    assert settled <= 10
+    assert settled <= 1.0, f"one term won {settled:.2f} s after the cut robot was back"  # reports included
 
 
 async def collect(run) -> dict:
