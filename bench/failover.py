@@ -81,8 +81,8 @@ def main() -> int:
     p.add_argument("--quick", action="store_true", help="5 faults of each kind (default 30)")
     p.add_argument("--n", type=int, help="faults of each kind")
     p.add_argument("--seed", type=int, default=1)
-    p.add_argument("--sim-seconds", type=float, help="wall seconds of deterministic simulation (default 60, "
-                   "--quick 20)")
+    p.add_argument("--sim-seconds", type=float, help="wall seconds of deterministic simulation (default 300, "
+                   "--quick 60)")
     p.add_argument("--trials", type=int, help="experiment-1 trials per setting (default 100, --quick 30)")
     p.add_argument("--json", action="store_true", help="print the figures as one JSON object, last")
     a = p.parse_args()
@@ -98,7 +98,7 @@ def main() -> int:
     rt = daemons(("kill", "stop"), n_rt, a.seed + 1, True, netns, True)
     config = FieldConfig()
     library = load_library((str(ROOT / "cases"),), config)
-    budget = a.sim_seconds or (20.0 if a.quick else 60.0)
+    budget = a.sim_seconds or (60.0 if a.quick else 300.0)
     print(f"deterministic simulation: {budget:.0f} s of seeds on 2 processes", file=sys.stderr)
     sims = run_seeds(library, config, first=a.seed * 1_000_000, budget_s=budget, workers=2)
     bad = [r for r in sims if not r.ok]
