@@ -37,6 +37,37 @@ class Transition:
     why: str
 
 
+class Recent:
+    """A set of the newest ``keep`` items added (the oldest forgotten first): the executions a robot ended, whose
+    late messages it ignores, stay bounded over a long game."""
+
+    def __init__(self, keep: int) -> None:
+        self.keep = keep
+        self._items: dict[Any, None] = {}
+
+    def add(self, item: Any) -> None:
+        self._items.pop(item, None)
+        self._items[item] = None
+        if len(self._items) > self.keep:
+            del self._items[next(iter(self._items))]
+
+    def clear(self) -> None:
+        self._items.clear()
+
+    def __contains__(self, item: object) -> bool:
+        return item in self._items
+
+    def __len__(self) -> int:
+        return len(self._items)
+
+
+def keep_newest(items: list, keep: int | None) -> None:
+    """Drop the oldest of ``items`` beyond the newest ``keep`` (None: keep all); a long-running daemon's lists of
+    records and transitions stay bounded."""
+    if keep is not None and len(items) > keep:
+        del items[:len(items) - keep]
+
+
 @dataclass(frozen=True, slots=True)
 class PlannedAction:
     kind: str

@@ -53,6 +53,7 @@ from fieldsim.world import OWN, RobotSpec
 
 IDENT = "field"
 CLOCK_EVERY = 15  # frames between clock messages
+EVENTS_KEPT = 1000  # the referee's newest events kept (the game's counts are kept whole)
 FIELD_EVERY = 6  # frames between the true states put for watchers (``field``: the live view, the lab's replays)
 LINGER = 0.5  # s on the bus after the final report, before leaving (the session's close must not overtake it)
 
@@ -74,7 +75,7 @@ class FieldDaemon:
         self.limit = TRIAL_LIMIT
         self.lockstep, self.speed, self.minutes = lockstep, speed, minutes
         self.robots = list(team.file.team.robots)
-        self.sim = Simulation(team.field, lineup(team), seed=team.file.play.seed)
+        self.sim = Simulation(team.field, lineup(team), seed=team.file.play.seed, keep_events=EVENTS_KEPT)
         self._field_events: list[dict[str, Any]] = []
         self.node = Node(team, "fieldsim", IDENT, log)
         self.reload = Reload(team, log)  # SIGHUP: fieldsim plays no case, it only announces the library it has
@@ -155,7 +156,7 @@ class FieldDaemon:
             raise ValueError(f"trial robots {[s.id for s in specs]} are not the team {self.robots}")
         bx, by = map(float, op["ball"])
         trial, limit = str(op["id"]), float(op.get("limit", TRIAL_LIMIT))
-        sim = Simulation(self.team.field, specs, seed=int(op["seed"]), reset_on_out=False)
+        sim = Simulation(self.team.field, specs, seed=int(op["seed"]), reset_on_out=False, keep_events=EVENTS_KEPT)
         sim.referee.config = sim.referee.config.model_copy(update={"reset_on_penalty_area": False})
         sim.world.place_ball(bx, by)
         self.sim, self.trial, self.limit, self.paused = sim, trial, limit, True

@@ -15,7 +15,7 @@ back at the centre with the robots where they are (``reset_on_penalty_area``). R
 
 from __future__ import annotations
 
-from collections import Counter
+from collections import Counter, deque
 
 from casecoord.config import RefereeConfig
 from fieldsim.world import OPPONENT, OWN, Event, World
@@ -28,11 +28,12 @@ TEAM_NAMES = {OWN: "own", OPPONENT: "opponent"}
 class Referee:
     """Watches a :class:`World` frame by frame: call :meth:`observe` with each step's events."""
 
-    def __init__(self, world: World, config: RefereeConfig | None = None, reset_on_out: bool = True) -> None:
+    def __init__(self, world: World, config: RefereeConfig | None = None, reset_on_out: bool = True,
+                 keep: int | None = None) -> None:
         self.world = world
         self.config = config or world.config.referee
         self.reset_on_out = reset_on_out
-        self.log: list[Event] = []
+        self.log: deque[Event] = deque(maxlen=keep)  # the newest ``keep`` events (None: the whole game's)
         self.counts: dict[str, Counter[str]] = {"own": Counter(), "opponent": Counter()}
         self.totals: Counter[str] = Counter()  # outs, scores, goals, resets of the game
         self._team_of = {rid: world.team[i] for i, rid in enumerate(world.ids)}

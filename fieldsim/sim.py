@@ -30,11 +30,11 @@ class Simulation:
     """One field. Call :meth:`perceive` for each controlled robot, :meth:`apply` its command, then :meth:`step`."""
 
     def __init__(self, config: FieldConfig, robots: Sequence[RobotSpec], seed: int = 0,
-                 scripted_opponents: bool = True, reset_on_out: bool = True) -> None:
+                 scripted_opponents: bool = True, reset_on_out: bool = True, keep_events: int | None = None) -> None:
         self.config = config
         self.world = World(config, robots, seed)
         self.world.place_ball(0.0, 0.0)
-        self.referee = Referee(self.world, reset_on_out=reset_on_out)
+        self.referee = Referee(self.world, reset_on_out=reset_on_out, keep=keep_events)
         self.senses = Senses(self.world, seed)
         self.opponents = opponents_for(self.world) if scripted_opponents else []
         self._index = {rid: i for i, rid in enumerate(self.world.ids)}

@@ -178,7 +178,7 @@ class Engine:
         """No coordinator starts another case (now or after a restart): what runs may end."""
         self.max_executions = 0
         for c in self.coords.values():
-            c.max_executions = len(c.records)
+            c.max_executions = c.started
 
     def crash(self, node: str) -> None:
         """The node's process dies: it stops, its messages in flight to it are lost, its token vanishes."""

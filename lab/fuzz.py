@@ -129,9 +129,10 @@ class Fuzzer:
         s = self.signer.get(sender)
         return s.sign(key, data) if s is not None else data
 
-    def _message(self, sender: str) -> Any:
+    def _message(self, sender: str, to_coordinator: bool = False) -> Any:
         """A well-formed message from ``sender``, often meaningless: unknown cases, wrong digests, stale or future
-        executions, robots that are not in the team."""
+        executions, robots that are not in the team. To the coordinator, mostly of the term it leads (as a robot
+        that follows it says), so that the fuzz reaches past its term filter."""
         r = self.rng
         self.seq += 1
         seq = self.seq
@@ -141,6 +142,8 @@ class Fuzzer:
         digest = r.choice([self.digest, bytes(8), r.randbytes(8)])
         ball = (float(r.randint(-10000, 10000)), float(r.randint(-10000, 10000)))
         self.term += r.random() < 0.01  # now and then a newer term; older ones keep coming
+        if to_coordinator and r.random() < 0.7:
+            self.term = max(self.term, self.retriever.coordinator.term)
         term = r.choice([self.term - 1, 0]) if r.random() < 0.2 else self.term
         return r.choice([
             Assign(sender, seq, ex, case, r.random() < 0.5, digest, robots, ball, term),
@@ -185,7 +188,7 @@ class Fuzzer:
         r = self.rng
         team = [*self.team.file.team.robots, COORDINATOR]
         sender = r.choice([*[s for s in team if s != me], "9"])
-        msg = self._message(sender)
+        msg = self._message(sender, to_coordinator=me == COORDINATOR)
         if isinstance(msg, TeamState):
             key = self.keys.team_state(sender)
         else:

@@ -228,6 +228,25 @@ class Processes:
                         out[name] = round(int(line.split()[1]) / 1024, 1)
         return out
 
+    def usage(self) -> dict[str, dict[str, float]]:
+        """Each running child's resident memory (VmRSS, MB), threads, open file descriptors and, of these, sockets
+        (its Zenoh links and listeners: a daemon opens no other socket), from /proc."""
+        out: dict[str, dict[str, float]] = {}
+        for name, p in self.procs.items():
+            if p.poll() is not None:
+                continue
+            with contextlib.suppress(OSError):
+                status = dict(line.split(":", 1) for line in Path(f"/proc/{p.pid}/status").read_text().splitlines()
+                              if ":" in line)
+                fds = []
+                for fd in os.listdir(f"/proc/{p.pid}/fd"):
+                    with contextlib.suppress(OSError):  # closed meanwhile
+                        fds.append(os.readlink(f"/proc/{p.pid}/fd/{fd}"))
+                out[name] = {"rss_mb": round(int(status["VmRSS"].split()[0]) / 1024, 2),
+                             "threads": int(status["Threads"]), "fds": len(fds),
+                             "sockets": sum(f.startswith("socket:") for f in fds)}
+        return out
+
     def failed(self) -> dict[str, int]:
         """Children that exited on their own, with their exit codes (a ``finite`` one only when it failed)."""
         return {n: p.returncode for n, p in self.procs.items()
@@ -443,10 +462,11 @@ def play_zenoh(config: FieldConfig, mode: str, minutes: float, seed: int, messag
         bad = {n: c for n, c in codes.items() if c != 0}
         if bad:
             raise RuntimeError(f"daemons did not exit cleanly: {bad}")
-    records = reports[f"retriever/{team.file.team.retriever}"]["records"]
+    ret = reports[f"retriever/{team.file.team.retriever}"]
+    records = ret["records"]  # the newest RECORDS_KEPT; the counts are from the totals, which count them all
     library = load_library(cases, config, retrieval)  # the daemons' library, for the roles of the records
-    outcomes = Counter(r[4] or "running" for r in records)
-    cases: dict[str, Any] = {"started": len(records), "succeeded": outcomes["success"],
+    outcomes = Counter(ret["totals"])
+    cases: dict[str, Any] = {"started": ret["records_total"], "succeeded": outcomes["success"],
                              "aborted": {k: outcomes[k] for k in ("timeout", "network", "lost_case")}}
     if outcomes["refused"]:
         cases["aborted"]["refused"] = outcomes["refused"]

@@ -28,7 +28,7 @@ from casecoord.ballmodel import BallModel, rotate
 from casecoord.budget import Budget
 from casecoord.cases.library import Library
 from casecoord.config import CoordinationConfig, FieldConfig
-from casecoord.execution import Transition, check_transition, plan_case, walk_time, within_scope
+from casecoord.execution import Transition, check_transition, keep_newest, plan_case, walk_time, within_scope
 from casecoord.messaging import Messenger, Outgoing
 from casecoord.percepts import Perception
 from casecoord.protocol import ENDED_PHASES, Abort, Assign, Done, Go, Lead, Message, Ready, Status, TeamState
@@ -91,6 +91,9 @@ class Coordinator:
     on_event: Callable[[tuple[Any, ...]], None] | None = None  # its claims, for lab.invariants
     # the candidates' tokens are all known (a daemon sets it once its liveliness query had time to answer)
     tokens_known: bool = True
+    keep: int | None = None  # the newest records and transitions kept (None: all); started and totals count all
+    started: int = 0  # executions started
+    totals: dict[str, int] = field(default_factory=dict)  # executions ended, by outcome
 
     def __post_init__(self) -> None:
         self.candidates = tuple(self.candidates) or (self.me,)
@@ -103,7 +106,7 @@ class Coordinator:
         self.stepped_down: list[tuple[float, int, int]] = []  # (when, its term, the higher term heard)
         self.down: set[str] = set()  # candidates whose liveliness token is gone
         self.up: set[str] = set()  # candidates whose liveliness token is there
-        self.started: float | None = None
+        self.first_t: float | None = None  # the time of its first frame
         self.last_lead = 0.0  # when the leader of self.term was last heard (or, before any, when it started)
         self.leader_gone_at: float | None = None  # when the leader's token vanished
         self.next_lead = 0.0
@@ -149,8 +152,8 @@ class Coordinator:
         t = p.t
         self._out = []
         self._wall = wall
-        if self.started is None:
-            self.started = self.last_lead = t
+        if self.first_t is None:
+            self.first_t = self.last_lead = t
         if self.active:
             self._ball_model.observe(p)  # the ball as the retriever robot sees it, in its odometry frame
         for m in inbox:
@@ -228,11 +231,13 @@ class Coordinator:
         """A standby: claim the next term of its own once the leader is silent for a lease (or gone), after
         the live candidates ahead of it had their turn."""
         c = self.coord
-        if t - self.started < c.lease:  # first listen: a team that runs already says its term
+        if t - self.first_t < c.lease:  # first listen: a team that runs already says its term
             return
         ahead = sum(1 for r in self.candidates[:self.rank] if r not in self.down and r != self.leader)
         if self.leader_gone_at is not None:
             due = self.leader_gone_at + c.stagger * ahead
+        elif self.leader == self.me:  # a term of its own that it does not lead: an earlier run's (or forged)
+            due = self.last_lead + c.stagger * ahead
         elif self.leader is not None and self.beats < STEADY:
             # not heard steadily yet: its token is there (no link to it yet, or it is hung), or the tokens are not
             # all known yet: wait for the token's loss; a leader whose token is not there is gone
@@ -248,6 +253,7 @@ class Coordinator:
             return
         self.claim_why = ("its leader's token vanished" if self.leader_gone_at is not None else
                           "no leader yet" if self.leader is None else
+                          f"term {self.term} is its own, from before it started" if self.leader == self.me else
                           f"no Lead from robot {self.leader} since {self.last_lead:.3f}" if self.beats >= STEADY else
                           f"robot {self.leader} was never heard, and its token is not there")
         n = len(self.candidates)
@@ -360,7 +366,7 @@ class Coordinator:
             for r in missing)
 
     def _exhausted(self) -> bool:
-        return self.max_executions is not None and len(self.records) >= self.max_executions
+        return self.max_executions is not None and self.started >= self.max_executions
 
     def _available(self, t: float, p: Perception) -> list[Robot]:
         robots = [Robot(self.me, p.x, p.y, math.degrees(p.theta))]
@@ -392,6 +398,8 @@ class Coordinator:
         base = entry.base_id
         self.record = Record(self.exec_id, c.case_id, robots_for, t, term=self.term)
         self.records.append(self.record)
+        self.started += 1
+        keep_newest(self.records, self.keep)
         self.ready, self.done = set(), set()
         self._send(t, Assign, None, exec_id=self.exec_id, case=base, mirror=entry.mirrored, digest=self.digest,
                    robots=robots_for, ball=ball)
@@ -477,6 +485,7 @@ class Coordinator:
     def _finish(self, t: float, outcome: str, origin: str, why: str) -> None:
         rec = self.record
         rec.outcome, rec.origin, rec.detail, rec.ended = outcome, origin, why, t
+        self.totals[outcome] = self.totals.get(outcome, 0) + 1
         self._status(t, "ended" if outcome == "success" else outcome)  # the robots that missed it learn why
         self.status_until = t + 2.0
         self.settle_until = t + 1.0
@@ -506,4 +515,5 @@ class Coordinator:
         if state != self.state:
             check_transition(TRANSITIONS, "coordinator", self.state, state)
             self.transitions.append(Transition(t, self.messenger.me, self.state, state, why))
+            keep_newest(self.transitions, self.keep)
             self.state = state

@@ -39,6 +39,8 @@ from casecoord.transport import Transport
 from casecoord.trials import trial_library
 from retrieverd.core import Coordinator
 
+RECORDS_KEPT = 1000  # the newest executions' records (and transitions) kept and reported; totals count all
+
 
 class RetrieverDaemon:
     def __init__(self, team: Team, log: Log, trials: bool = False, robot: str | None = None,
@@ -82,7 +84,7 @@ class RetrieverDaemon:
                            active=tf.play.mode == "cbr", max_executions=1 if trial else None,
                            budget=t.budget(self.me, coordinator=True), candidates=tf.team.candidates,
                            on_event=self.events.write if self.events else None,
-                           tokens_known=self.tokens_known)
+                           tokens_known=self.tokens_known, keep=RECORDS_KEPT)
 
     def make_transport(self, bus: Any) -> Transport:
         """The coordinator's messages over ``bus`` (the Zenoh bus, or a stand-in for the fuzzer)."""
@@ -95,6 +97,7 @@ class RetrieverDaemon:
                 "stepped_down": [[round(t, 3), a, b] for t, a, b in c.stepped_down],
                 "records": [[r.exec_id, r.case_id, list(r.robots), round(r.started, 3), r.outcome, r.origin,
                              r.detail, round(r.ended, 3)] for r in c.records],
+                "records_total": c.started, "totals": dict(c.totals),
                 "traffic": self.transport.report() if self.transport else {}, "alive": sorted(self.alive),
                 "ignored": dict(c.ignored), "rejected_perceptions": self.rejected_perceptions,
                 "step_failures": self.step_failures, **self.node.health(self.inboxes, self.reload)}
@@ -257,7 +260,7 @@ class RetrieverDaemon:
             await node.leave()
             if self.events is not None:
                 self.events.close()
-            self.log.info("stopped", frames=self.frames, executions=len(self.coordinator.records))
+            self.log.info("stopped", frames=self.frames, executions=self.coordinator.started)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -29,9 +29,11 @@ from casecoord.cases.model import Dribble, GetBall, GoTo, Kick, Pass, Receive, S
 from casecoord.config import CoordinationConfig, FieldConfig
 from casecoord.execution import (
     PlannedAction,
+    Recent,
     RolePlan,
     Transition,
     check_transition,
+    keep_newest,
     plan_case,
     walk_time,
     within_scope,
@@ -66,6 +68,7 @@ TRANSITIONS: dict[tuple[str, str], str] = {
     (WAIT_END, WAIT_INFO): "end (Done for all)",
     **{(s, WAIT_INFO): "abort" for s in (ADAPT, WAIT_AT_POS, EXECUTE)},
 }
+FINISHED_KEPT = 256  # ended executions remembered (their late messages are ignored; ids come in order)
 
 
 @dataclass
@@ -124,6 +127,8 @@ class RobotBrain:
     candidates: tuple[str, ...] = ()  # the robots that may coordinate, in order (the term's owner: term % n)
     refused_terms: dict[str, int] = field(default_factory=dict)  # coordinator messages of an older term, by type
     on_event: Callable[[tuple[Any, ...]], None] | None = None  # terms, starts and ends, for lab.invariants
+    keep: int | None = None  # the newest outcomes and transitions kept (None: all); ended counts all
+    ended: int = 0  # executions this robot ended (outcomes ever recorded)
 
     def __post_init__(self) -> None:
         self.term = 0  # the highest term heard from a coordinator
@@ -135,7 +140,7 @@ class RobotBrain:
         self.mates: dict[str, TeamState] = {}
         self.next_team_state = 0.0
         self.digest = bytes.fromhex(self.library.digest[:16])
-        self.finished: set[int] = set()  # executions this robot already ended (late messages are ignored)
+        self.finished = Recent(FINISHED_KEPT)  # executions this robot already ended (late messages are ignored)
         self._out: list[Outgoing] = []
         self._failed: tuple[str, str] | None = None
 
@@ -555,6 +560,8 @@ class RobotBrain:
         if ex is None:
             return
         self.outcomes.append(Outcome(ex.exec_id, ex.case_id, outcome, origin, t, why, ex.term))
+        self.ended += 1
+        keep_newest(self.outcomes, self.keep)
         if self.on_event is not None:
             self.on_event(("end", t, self.me, ex.term, ex.exec_id, outcome))
         self.finished.add(ex.exec_id)
@@ -566,4 +573,5 @@ class RobotBrain:
         if state != self.state:
             check_transition(TRANSITIONS, "robot", self.state, state)
             self.transitions.append(Transition(t, self.me, self.state, state, why))
+            keep_newest(self.transitions, self.keep)
             self.state = state

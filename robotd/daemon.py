@@ -38,6 +38,8 @@ from casecoord.transport import Transport
 from casecoord.trials import trial_library
 from robotd.core import RobotBrain
 
+OUTCOMES_KEPT = 1000  # the newest executions' outcomes (and transitions) kept and reported; outcomes_total counts all
+
 
 class RobotDaemon:
     def __init__(self, team: Team, rid: str, log: Log, trials: bool = False, events: str | None = None) -> None:
@@ -76,16 +78,16 @@ class RobotDaemon:
         return RobotBrain(self.rid, library, t.field, t.coord, Messenger(self.rid, self.endpoints, t.messaging),
                           COORDINATOR, behaviours=not trial, budget=t.budget(local),
                           candidates=candidates if len(candidates) > 1 else (),
-                          on_event=self.events.write if self.events else None)
+                          on_event=self.events.write if self.events else None, keep=OUTCOMES_KEPT)
 
     def _log_outcomes(self) -> None:
         """One line per execution this robot ended (a refused assignment says why: digest, unknown case)."""
-        outcomes = self.brain.outcomes
-        for o in outcomes[self._logged:]:
+        outcomes, ended = self.brain.outcomes, self.brain.ended
+        for o in outcomes[len(outcomes) - min(ended - self._logged, len(outcomes)):]:
             (self.log.warning if o.outcome == "refused" else self.log.info)(
                 "execution ended", exec_id=o.exec_id, case=o.case_id, outcome=o.outcome, origin=o.origin,
                 detail=o.detail)
-        self._logged = len(outcomes)
+        self._logged = ended
         rejected = self.brain.rejected
         if rejected != self._refused:
             for why, n in rejected.items():
@@ -108,6 +110,7 @@ class RobotDaemon:
         return {"role": "robot", "id": self.rid, "frames": self.frames, "state": b.state,
                 "outcomes": [[o.exec_id, o.case_id, o.outcome, o.origin, round(o.t, 3), o.detail]
                              for o in b.outcomes],
+                "outcomes_total": b.ended,
                 "traffic": self.transport.report() if self.transport else {}, "rejected": dict(b.rejected),
                 "ignored": dict(b.ignored), "term": b.term, "leader": b.leader,
                 "older_terms": dict(b.refused_terms),
