@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import contextlib
 import json
 import random
 import signal
@@ -57,17 +58,21 @@ def fault_schedule(hours: int, per_hour: int, seed: int) -> list[tuple[float, st
     return sorted(out)
 
 
-def active_coordinator(procs: Processes) -> str | None:
-    """The coordinator process to kill: the first retrieverd running (``retrieverd``, or ``retrieverd.<id>`` in
-    the candidates' order; the soak's team has one candidate, so it is the active one)."""
+def active_coordinator(procs: Processes, leading: str | None = None) -> str | None:
+    """The coordinator process to kill: the one of candidate ``leading`` (the robot whose retrieverd says it
+    leads), else the first retrieverd running (``retrieverd``, or ``retrieverd.<id>`` in the candidates' order)."""
     names = [n for n in procs.procs if n == "retrieverd" or n.startswith("retrieverd.")]
-    return next((n for n in names if procs.procs[n].poll() is None), None)
+    running = [n for n in names if procs.procs[n].poll() is None]
+    if leading is not None and f"retrieverd.{leading}" in running:
+        return f"retrieverd.{leading}"
+    return running[0] if running else None
 
 
-def fault_target(kind: str, procs: Processes, robots: tuple[str, ...], rng: random.Random) -> str | None:
+def fault_target(kind: str, procs: Processes, robots: tuple[str, ...], rng: random.Random,
+                 leading: str | None = None) -> str | None:
     """The process a fault hits, looked up when it strikes (None: nobody to hit)."""
     if kind == "coordinator_restart":
-        return active_coordinator(procs)
+        return active_coordinator(procs, leading)
     mates = [f"robotd.{r}" for r in robots[1:]]  # robotd.1 runs on the retriever robot: it lives the whole day
     return rng.choice(mates) if mates else None
 
@@ -102,7 +107,7 @@ def judge(samples: list[dict[str, dict[str, float]]], restarts: Counter) -> dict
 
 
 def soak(hours: int, seed: int, per_hour: int, logs: Path | None = None,
-         say: Callable[[str], None] = print) -> dict:
+         say: Callable[[str], None] = print, candidates: int = 2) -> dict:
     """Play the day; the figures (see the module's docstring)."""
     messaging, coord = protocol_settings("reliable")
     schedule = fault_schedule(hours, per_hour, seed)
@@ -114,19 +119,32 @@ def soak(hours: int, seed: int, per_hour: int, logs: Path | None = None,
     with tempfile.TemporaryDirectory(prefix="cc-soak-") as tmp:
         base = logs or Path(tmp)
         endpoint = unix_endpoint(Path(tmp))
+        robots = ("1", "2")
+        coordinators = robots[:candidates] if candidates > 1 else ()
         path = write_team(base / "team", endpoint, peer=True, messaging=messaging, coord=coord, seed=seed,
-                          minutes=hours * 60)
+                          minutes=hours * 60, robots=robots, coordinators=coordinators)
         team = load_team(path)
-        robots = team.file.team.robots
+        cands = team.file.team.candidates
         procs = Processes(base / "logs", pin=team.file.sim.pin)
         procs.finite.add("fieldsim")
-        everyone = {f"robot/{r}" for r in robots} | {f"retriever/{team.file.team.retriever}", "fieldsim/field"}
+        retrievers = {f"retriever/{c}" for c in cands}
+        everyone = {f"robot/{r}" for r in robots} | retrievers | {"fieldsim/field"}
+        killed: Counter = Counter()  # the leading candidate each coordinator restart hit (a failover to the other)
 
         async def run() -> dict:
             async with Router((endpoint,), team.name, mode="peer", key=team.key) as router:
                 clock = router.bus.subscribe(Keys(team.name).clock)
                 t0 = time.perf_counter()
-                procs.start(daemon_commands(path, robots))
+                procs.start(daemon_commands(path, robots, coordinators=coordinators))
+
+                async def leading() -> str | None:
+                    """The candidate whose retrieverd says it leads (asked when a coordinator fault strikes)."""
+                    if len(cands) < 2:
+                        return None
+                    with contextlib.suppress(TimeoutError):
+                        got = await router.collect(retrievers, 10.0, procs)
+                        return next((c for c in cands if got[f"retriever/{c}"].get("leading")), None)
+                    return None
                 await router.wait_alive(everyone, 60, procs)
                 t, due = 0.0, list(schedule)
 
@@ -151,7 +169,10 @@ def soak(hours: int, seed: int, per_hour: int, logs: Path | None = None,
                             continue
                     while due and due[0][0] <= t:
                         _, kind = due.pop(0)
-                        target = fault_target(kind, procs, robots, rng)
+                        lead = await leading() if kind == "coordinator_restart" else None
+                        target = fault_target(kind, procs, robots, rng, lead)
+                        if lead is not None:
+                            killed[lead] += 1
                         if target is not None:
                             procs.kill(target, signal.SIGKILL)
                             procs.restart(target)
@@ -162,7 +183,7 @@ def soak(hours: int, seed: int, per_hour: int, logs: Path | None = None,
                 if len(samples) <= hours:  # the last hour, sampled before the daemons' final reports
                     t = final["t"]
                     sample()
-                want = {f"robot/{r}" for r in robots} | {f"retriever/{team.file.team.retriever}"}
+                want = {f"robot/{r}" for r in robots} | retrievers
                 reports = await router.collect(want, 30.0, procs)
                 return {"final": final, "reports": reports, "wall_s": time.perf_counter() - t0}
 
@@ -174,15 +195,21 @@ def soak(hours: int, seed: int, per_hour: int, logs: Path | None = None,
         if bad:
             raise RuntimeError(f"daemons did not exit cleanly: {procs.explain(codes)}")
     daemons = judge(samples, restarts)
-    ret = got["reports"][f"retriever/{team.file.team.retriever}"]
-    kept = {"records": [len(ret["records"]), ret["records_total"]],  # the newest N of M (of its incarnation)
+    rets = {c: got["reports"][f"retriever/{c}"] for c in cands}
+    kept = {**{f"records.{c}": [len(r["records"]), r["records_total"]] for c, r in rets.items()},  # newest N of M
             **{f"outcomes.{r}": [len(got["reports"][f"robot/{r}"]["outcomes"]),
                                  got["reports"][f"robot/{r}"]["outcomes_total"]] for r in robots}}
+    totals: Counter = Counter()
+    for r in rets.values():
+        totals.update(r.get("totals", {}))
+    claims = sum(len(r.get("claims", [])) for r in rets.values())  # of the candidates' current runs
     lab_ok = len(peers) < 2 or peers[-1] <= peers[1]
     return {"hours": hours, "seed": seed, "wall_s": round(got["wall_s"], 1),
             "realtime_factor": round(hours * HOUR / got["wall_s"], 1), "daemons": daemons,
             "faults": {k: faults[k] for k in FAULT_KINDS}, "lab_peers": peers,
-            "kicks": got["final"]["kicks"], "kept_at_end": kept, "totals_at_end": ret.get("totals"),
+            "kicks": got["final"]["kicks"], "kept_at_end": kept, "totals_at_end": dict(totals),
+            "candidates": list(cands), "claims_at_end": claims, "leaders_killed": dict(killed),
+            "terms_at_end": {c: r.get("term") for c, r in rets.items()},
             "ok": all(d["ok"] for d in daemons.values()) and lab_ok}
 
 
@@ -202,6 +229,10 @@ def table(r: dict) -> str:
                      f"{d['slope_mb_per_h']:>5.2f} MB/h {d['rss_range_mb']:>5.1f} MB {span(d['fds']):>9} "
                      f"{span(d['threads']):>9} {span(d['sessions']):>9}  {'PASS' if d['ok'] else 'FAIL'}")
     lines.append(f"peers of the lab's Zenoh session, hourly: {' '.join(map(str, r['lab_peers']))}")
+    if len(r["candidates"]) > 1:
+        lines.append(f"coordinator candidates {', '.join(r['candidates'])}: restarts of the leading one, by robot: "
+                     + (", ".join(f"{k} {v}" for k, v in sorted(r["leaders_killed"].items())) or "none")
+                     + f"; terms at the end {r['terms_at_end']}")
     lines.append("kept at the end (the newest N of M, since the daemon's last start): "
                  + ", ".join(f"{k} {n} of {m}" for k, (n, m) in r["kept_at_end"].items()))
     lines.append(f"target: after hour 1, <= {SLOPE_TARGET:g} MB per simulated hour per daemon, fds, threads, "
@@ -216,11 +247,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--quick", action="store_true", help="2 simulated hours (a few minutes)")
     parser.add_argument("--seed", type=integer("a seed", 0), default=1)
     parser.add_argument("--faults-per-hour", type=integer("faults per simulated hour", 0, 60), default=3)
+    parser.add_argument("--candidates", type=integer("coordinator candidates", 1, 2), default=2,
+                        help="coordinator candidates (default 2: a coordinator restart is a failover to the other)")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args(argv)
     hours = 2 if args.quick else args.hours
     try:
-        r = soak(hours, args.seed, args.faults_per_hour, say=lambda line: print(line, flush=True))
+        r = soak(hours, args.seed, args.faults_per_hour, say=lambda line: print(line, flush=True),
+                 candidates=args.candidates)
     except (RuntimeError, TimeoutError) as exc:
         print(f"soak: {exc}", file=sys.stderr)
         return 1

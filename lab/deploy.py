@@ -12,10 +12,11 @@ own, the offline install a team makes before it travels to a venue.
 3. writes the wheelhouse (cached by the lock's hash; casecoord's wheel always anew);
 4. builds the image of ``deploy/compose/Dockerfile`` offline from the wheelhouse and runs the shipped
    ``deploy/compose/docker-compose.yml`` for a lockstep game, kills a robot's daemon in its container mid-game,
-   and checks that the restart policy brings it back and that it plays cases again;
+   and checks that the restart policy brings it back and that it plays cases again, then kills the active
+   coordinator and checks that the standby candidate takes over and plays cases to success;
 5. runs the shipped systemd units under a real systemd (a container whose PID 1 is systemd), installed by
    ``deploy/systemd/install.sh``: ``systemd-analyze verify``, start, cases played, a SIGKILLed robotd brought back
-   by ``Restart=``, and a clean ``systemctl stop``;
+   by ``Restart=``, a SIGKILLed active coordinator replaced by the standby, and a clean ``systemctl stop``;
 6. tears everything down, whatever happened, and prints a table and, last, one JSON line.
 
 Every command's output is in ``out/deploy/``. Exit status: 0 every check passed, 1 one failed, 2 not root.
@@ -33,7 +34,7 @@ import socket
 import subprocess
 import sys
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -49,8 +50,8 @@ DEBIAN = {"dockerd": "docker.io", "docker": "docker.io", "docker-compose": "dock
 PROJECT = "casecoord-deploytest"
 SYSTEMD_CONTAINER = "casecoord-deploytest-systemd"
 ROUTER = ("127.0.0.1", 7447)
-UNITS = ("casecoord-router", "fieldsim", "retrieverd", "robotd@1", "robotd@2")
-COMPOSE_MINUTES = 20  # simulated minutes of the compose game (lockstep: about half a minute)
+UNITS = ("casecoord-router", "fieldsim", "retrieverd@1", "retrieverd@2", "robotd@1", "robotd@2")
+COMPOSE_MINUTES = 30  # simulated minutes of the compose game (lockstep: under a minute)
 
 
 class Failed(Exception):
@@ -238,6 +239,19 @@ class Team:
                         got["/".join(key.split("/")[-2:])] = r
         return got
 
+    def clock(self) -> Callable[[], float]:
+        """The team's clock: the latest ``t`` of fieldsim's clock messages (simulated time in lockstep)."""
+        sub = self.bus.subscribe(self.keys.clock)
+        last = [0.0]
+
+        def now() -> float:
+            for _, data in sub.drain():
+                with contextlib.suppress(ValueError, TypeError, AttributeError):
+                    last[0] = max(last[0], float(json.loads(data).get("t", 0.0)))
+            return last[0]
+
+        return now
+
     def close(self) -> None:
         self.loop.run_until_complete(self.bus.close())
         self.loop.close()
@@ -250,7 +264,44 @@ def successes(report: dict[str, Any]) -> int:
     return sum(1 for r in rows or [] if r[k] == "success")
 
 
-DAEMONS = ("fieldsim/field", "retriever/1", "robot/1", "robot/2")
+DAEMONS = ("fieldsim/field", "retriever/1", "retriever/2", "robot/1", "robot/2")
+CANDIDATES = ("retriever/1", "retriever/2")  # the coordinator candidates of the shipped team configs
+
+
+def leader(team: Team) -> str | None:
+    """The candidate that leads now (its report says ``leading``), if one does."""
+    reports = team.report(CANDIDATES)
+    return next((n for n in CANDIDATES if reports[n].get("leading")), None)
+
+
+def started_total(reports: dict[str, dict[str, Any]]) -> int:
+    """Executions the candidates started, each in its current run (a restarted one counts from its restart)."""
+    return sum(int(reports[n].get("records_total", len(reports[n].get("records", [])))) for n in CANDIDATES)
+
+
+def failover(team: Team, killer: Callable[[str], Callable[[], None]], sim_t: Callable[[], float], what: str,
+             out: dict[str, Any]) -> None:
+    """SIGKILL the active coordinator (``killer(candidate)`` finds its process and returns what kills it), then
+    check that the other candidate claims a term and plays a case to success in it; ``out`` gets who, the terms,
+    and the takeover in the team's clock (from its last reading before the kill: an upper bound)."""
+    old = wait(f"{what}: a coordinator leading", lambda: leader(team), 60, every=1.0)
+    (new,) = [n for n in CANDIDATES if n != old]
+    term = int(team.report([old])[old]["term"])
+    kill = killer(old)
+    at = sim_t()
+    kill()
+    say(f"{what}: SIGKILLed the active coordinator {old} (term {term}) at t={at:.1f} s")
+
+    def took_over() -> dict[str, Any] | None:
+        r = team.report([new])[new]
+        return r if r.get("leading") and int(r["term"]) > term else None
+
+    r = wait(f"{what}: {new} took over", took_over, 60, every=1.0)
+    claim_t = float(r["claims"][-1][0])
+    out.update(failover_from=old, failover_to=new, terms=[term, int(r["term"])], takeover_s=round(claim_t - at, 2))
+    say(f"{what}: {new} leads term {r['term']}, claimed {claim_t - at:.2f} s (team clock) after the kill")
+    wait(f"{what}: {new} played a case to success", lambda: successes(team.report([new])[new]), 240, every=2.0)
+    out["failover_plays"] = True
 
 
 # --- docker compose -------------------------------------------------------------------------------------
@@ -273,18 +324,17 @@ def compose_trial(base: str, out: dict[str, Any]) -> None:
         run([*dc, "up", "-d"], "compose", env=env, timeout=300)
         team = Team()
         before = wait("compose: every daemon up", lambda: team.up(DAEMONS), 120)
-        clock = team.bus.subscribe(team.keys.clock)
-
-        def sim_t() -> float:
-            ts = [json.loads(d).get("t", 0.0) for _, d in clock.drain()]
-            sim_t.last = max([sim_t.last, *ts])  # type: ignore[attr-defined]
-            return sim_t.last  # type: ignore[attr-defined]
-
-        sim_t.last = 0.0  # type: ignore[attr-defined]
+        sim_t = team.clock()
         wait("compose: two simulated minutes played", lambda: sim_t() >= 120, 120)
+
+        def daemon_pid(service: str) -> int:
+            """The daemon's pid (on the host) in the service's container: the child of its init."""
+            cid = run([*dc, "ps", "-q", service], "compose", env=env).stdout.decode().strip()
+            init = int(run(["docker", "inspect", "-f", "{{.State.Pid}}", cid], "compose").stdout.decode())
+            return int(run(["pgrep", "-P", str(init)], "compose").stdout.decode().split()[0])
+
         cid = run([*dc, "ps", "-q", "robot1"], "compose", env=env).stdout.decode().strip()
-        init = int(run(["docker", "inspect", "-f", "{{.State.Pid}}", cid], "compose").stdout.decode())
-        child = int(run(["pgrep", "-P", str(init)], "compose").stdout.decode().split()[0])
+        child = daemon_pid("robot1")
         say(f"compose: SIGKILL to robot 1's daemon (pid {child} on the host) at t={sim_t():.0f} s")
         os.kill(child, signal.SIGKILL)
         back = wait("compose: robot 1 restarted by the restart policy",
@@ -292,6 +342,11 @@ def compose_trial(base: str, out: dict[str, Any]) -> None:
         restarts = int(run(["docker", "inspect", "-f", "{{.RestartCount}}", cid], "compose").stdout.decode())
         say(f"compose: robot 1 is back, {back['robot/1'] - before['robot/1']:.1f} s after its first start "
             f"(restart count {restarts})")
+        def killer(candidate: str) -> Callable[[], None]:
+            pid = daemon_pid(f"retriever{candidate.split('/')[1]}")
+            return lambda: os.kill(pid, signal.SIGKILL)
+
+        failover(team, killer, sim_t, "compose", out)
         fieldsim = run([*dc, "ps", "-q", "fieldsim"], "compose", env=env).stdout.decode().strip()
 
         def field_done() -> bool:
@@ -299,10 +354,9 @@ def compose_trial(base: str, out: dict[str, Any]) -> None:
             return st.stdout.decode().split() == ["exited", "0"]
 
         wait("compose: fieldsim's game over, exit 0", field_done, 600, every=1.0)
-        reports = team.report(["retriever/1", "robot/1", "robot/2"])
-        records = reports["retriever/1"]["records"]
-        out["cases_started"] = len(records)
-        out["cases_succeeded"] = successes(reports["retriever/1"])
+        reports = team.report([*CANDIDATES, "robot/1", "robot/2"])
+        out["cases_started"] = started_total(reports)
+        out["cases_succeeded"] = sum(successes(reports[n]) for n in CANDIDATES)
         out["robot1_succeeded_after_restart"] = successes(reports["robot/1"])
         out["restarted_after_kill"] = restarts >= 1 and out["robot1_succeeded_after_restart"] >= 1
         out["run_s"] = round(time.monotonic() - t0, 1)
@@ -345,9 +399,9 @@ def systemd_trial(base: str, out: dict[str, Any]) -> None:
              lambda: exec_("systemctl", "is-system-running", check=False).strip() in ("running", "degraded"), 90)
         say("systemd: deploy/systemd/install.sh --router 127.0.0.1 --wheelhouse (offline)")
         exec_("/src/deploy/systemd/install.sh", "--router", "127.0.0.1", "--wheelhouse", "/src/deploy/wheelhouse")
-        units = [f"/etc/systemd/system/{u.replace('@1', '@')}.service" for u in UNITS[:4]]
+        files = dict.fromkeys(u.split("@")[0] + ("@1" if "@" in u else "") for u in UNITS)  # a template's @1 once
         verify = run(["docker", "exec", c, "systemd-analyze", "verify", "--man=no",
-                      *(u.replace("@.service", "@1.service") for u in units)], "systemd", check=False)
+                      *(f"/etc/systemd/system/{u}.service" for u in files)], "systemd", check=False)
         out["verify_problems"] = [line for line in verify.stdout.decode().splitlines() if line.strip()]
         if verify.returncode != 0 or out["verify_problems"]:
             raise Failed("systemd: systemd-analyze verify: " + "; ".join(out["verify_problems"])[:400])
@@ -358,7 +412,8 @@ def systemd_trial(base: str, out: dict[str, Any]) -> None:
             raise Failed(f"systemd: not every unit is active: {states}")
         team = Team()
         before = wait("systemd: every daemon up", lambda: team.up(DAEMONS), 90)
-        wait("systemd: a case succeeded", lambda: successes(team.report(["retriever/1"])["retriever/1"]), 180,
+        sim_t = team.clock()
+        wait("systemd: a case succeeded", lambda: sum(successes(r) for r in team.report(CANDIDATES).values()), 180,
              every=2.0)
         say("systemd: systemctl kill -s SIGKILL robotd@1")
         exec_("systemctl", "kill", "-s", "SIGKILL", "robotd@1")
@@ -369,7 +424,11 @@ def systemd_trial(base: str, out: dict[str, Any]) -> None:
         wait("systemd: robot 1 played a case to success after its restart",
              lambda: successes(team.report(["robot/1"])["robot/1"]), 240, every=2.0)
         out["restarted_after_kill"] = True
-        out["cases_succeeded"] = successes(team.report(["retriever/1"])["retriever/1"])
+        failover(team, lambda n: lambda: exec_("systemctl", "kill", "-s", "SIGKILL", f"retrieverd@{n.split('/')[1]}"),
+                 sim_t, "systemd", out)
+        wait("systemd: the killed coordinator restarted (NRestarts)",
+             lambda: show(f"retrieverd@{out['failover_from'].split('/')[1]}", "NRestarts")["NRestarts"] == "1", 30)
+        out["cases_succeeded"] = sum(successes(r) for r in team.report(CANDIDATES).values())
         say("systemd: systemctl stop")
         exec_("systemctl", "stop", *reversed(UNITS), timeout=120)
         ends = {u: show(u, "Result", "ExecMainStatus", "ActiveState") for u in UNITS}
@@ -389,6 +448,16 @@ def systemd_trial(base: str, out: dict[str, Any]) -> None:
 
 
 # --- the command ----------------------------------------------------------------------------------------
+
+
+def takeover(figures: dict[str, Any]) -> str:
+    """The failover's line of the table: who took over, how fast in the team's clock, and whether it played."""
+    if "failover_to" not in figures:
+        return "False"
+    took = f"{figures['failover_from']} -> {figures['failover_to']}, terms {figures['terms'][0]}->{figures['terms'][1]}"
+    if "takeover_s" in figures:
+        took += f", {figures['takeover_s']:g} s"
+    return f"{took}, plays {figures.get('failover_plays', False)}"
 
 
 def test() -> int:
@@ -429,19 +498,22 @@ def test() -> int:
         ("compose: image build (offline)", f"{c.get('build_s', '-')} s"),
         ("compose: cases started / succeeded", f"{c.get('cases_started', 0)} / {c.get('cases_succeeded', 0)}"),
         ("compose: robot killed, restarted, plays", c.get("restarted_after_kill", False)),
+        ("compose: coordinator killed, standby plays", takeover(c)),
         ("systemd: units started", f"{s.get('units_started', 0)} of {len(UNITS)}"),
         ("systemd: cases succeeded", s.get("cases_succeeded", 0)),
         ("systemd: robotd@1 SIGKILLed, restarted, plays", s.get("restarted_after_kill", False)),
+        ("systemd: coordinator killed, standby plays", takeover(s)),
         ("systemd: systemctl stop, exit 0", s.get("clean_stop", False)),
         ("total", f"{result['total_s']:g} s"),
     ):
         print(f"{label:<44} {value}")
     for p in problems:
         print(f"FAILED: {p}")
-    keep = ("cases_started", "cases_succeeded", "restarted_after_kill", "build_s", "run_s")
+    keep = ("cases_started", "cases_succeeded", "restarted_after_kill", "failover_plays", "takeover_s",
+            "build_s", "run_s")
     print(json.dumps({"compose": {k: c.get(k) for k in keep},
                       "systemd": {k: s.get(k) for k in ("units_started", "cases_succeeded", "restarted_after_kill",
-                                                        "clean_stop")},
+                                                        "failover_plays", "takeover_s", "clean_stop")},
                       "base_image": result.get("base_image"), "wheelhouse": result.get("wheelhouse"),
                       "total_s": result["total_s"], "passed": not problems}))
     return 1 if problems else 0

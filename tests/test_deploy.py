@@ -200,7 +200,7 @@ def etc_map(etc: Path) -> ConfigMap:
 
 def test_units_exist() -> None:
     names = {p.name for p in UNITS}
-    assert {"robotd@.service", "retrieverd.service", "fieldsim.service", "casecoord-router.service"} <= names
+    assert {"robotd@.service", "retrieverd@.service", "fieldsim.service", "casecoord-router.service"} <= names
 
 
 def test_installed_config_validates(etc: Path) -> None:
@@ -229,13 +229,16 @@ def test_unit(path: Path, etc: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     assert argv0[0].startswith(VENV_BIN), f"{path.name}: {argv0[0]} is not in {VENV_BIN}"
     template = path.name.endswith("@.service")
     team = load(etc / "team.toml", "the installed config")
-    instances = list(team.file.team.robots) if template else [None]
+    retriever = argv0[0].endswith("/retrieverd")
+    instances = (list(team.file.team.candidates) if retriever else list(team.file.team.robots)) if template else [None]
     for instance in instances:
         argv = [specifiers(a, instance) for a in argv0]
         what = f"{path.name} ({instance})" if template else path.name
         started = check_command(argv, etc_map(etc), monkeypatch, what)
         if argv0[0].endswith("/robotd"):
             assert started.rid == instance, f"{what}: runs robot {started.rid}, not the instance"
+        if retriever:
+            assert started.me == instance, f"{what}: coordinates from robot {started.me}, not the instance"
     if "--config" in argv0:  # a daemon of the team: after the router when it runs here too
         assert "casecoord-router.service" in words(unit, "Unit", "After"), f"{path.name}: not After= the router"
     if template:
@@ -361,7 +364,7 @@ def scratch(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 def test_compose_layout() -> None:
     c = compose()
-    assert {"router", "fieldsim", "retrieverd", "robot1", "robot2"} <= set(c["services"])
+    assert {"router", "fieldsim", "retriever1", "retriever2", "robot1", "robot2"} <= set(c["services"])
     for name, s in c["services"].items():
         context = (COMPOSE / s["build"]["context"]).resolve()
         assert context == ROOT, f"{name}: build context {context}, not the repository root"
@@ -393,7 +396,10 @@ def test_compose_team(scratch: Path) -> None:
     argvs = [s["command"] if isinstance(s["command"], list) else shlex.split(s["command"]) for s in services.values()]
     robots = [a[a.index("--robot") + 1] for a in argvs if a[0] == "robotd"]
     assert sorted(robots) == sorted(team.file.team.robots), f"robot containers {robots}"
-    assert [a[0] for a in argvs].count("retrieverd") == 1 and [a[0] for a in argvs].count("fieldsim") == 1
+    candidates = [a[a.index("--robot") + 1] for a in argvs if a[0] == "retrieverd"]
+    assert candidates == list(team.file.team.candidates), f"coordinator containers {candidates}"
+    assert len(candidates) > 1, "the compose team has a standby coordinator"
+    assert [a[0] for a in argvs].count("fieldsim") == 1
 
 
 @pytest.mark.parametrize("name", SERVICES)

@@ -1,5 +1,5 @@
-# A multi-robot trial in containers on one host: a Zenoh router, the simulated field, the retriever/coordinator
-# and two robots, each in its own container, all Zenoh clients of the router (team.toml next to this file). Every
+# A multi-robot trial in containers on one host: a Zenoh router, the simulated field, two coordinator
+# candidates and two robots, each in its own container, all Zenoh clients of the router (team.toml next to this file). Every
 # container uses the host's network, so the team talks over the host's loopback (and daemons on the host, or
 # `casecoord up --no-router`, can join it at tcp/127.0.0.1:7447). See README.md next to this file.
 #   docker compose -f deploy/compose/docker-compose.yml up --build                  # from the package index
@@ -44,9 +44,13 @@ services:
     command: ["fieldsim", "--config", "/app/deploy/compose/team.toml", "--lockstep",
               "--minutes", "${CASECOORD_MINUTES:-10}", "--log-format", "json"]
 
-  retrieverd:
+  retriever1:                                # coordinator candidates: one active per term (docs/failover.md)
     <<: [*casecoord, *after-router]
-    command: ["retrieverd", "--config", "/app/deploy/compose/team.toml", "--log-format", "json"]
+    command: ["retrieverd", "--config", "/app/deploy/compose/team.toml", "--robot", "1", "--log-format", "json"]
+
+  retriever2:
+    <<: [*casecoord, *after-router]
+    command: ["retrieverd", "--config", "/app/deploy/compose/team.toml", "--robot", "2", "--log-format", "json"]
 
   robot1:
     <<: [*casecoord, *after-router]

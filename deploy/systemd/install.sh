@@ -78,4 +78,4 @@ print('  team', t.name, 'robots', ', '.join(t.file.team.robots), 'router', ', '.
 echo "units /etc/systemd/system"
 install -m 0644 "$src"/deploy/systemd/*.service /etc/systemd/system/
 systemctl daemon-reload
-echo "done: enable what runs on this host, e.g. systemctl enable --now casecoord-router robotd@1 robotd@2 retrieverd"
+echo "done: enable what runs on this host, e.g. systemctl enable --now casecoord-router robotd@1 retrieverd@1 robotd@2 retrieverd@2"
