@@ -6,6 +6,7 @@ import argparse
 import json
 import os
 import sys
+import time
 from collections import Counter
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -582,6 +583,29 @@ def cmd_view(args: argparse.Namespace) -> int:
     return view(args)
 
 
+def cmd_dst(args: argparse.Namespace) -> int:
+    from lab.dst import describe, run_seed, run_seeds
+
+    lib, config = _load(args), _field_config(args)
+    if args.seed is not None:
+        r = run_seed(args.seed, lib, config, args.seconds)
+        print(describe(r))
+        print(f"{r.sim_s:.1f} s simulated, {r.ended} of {r.executions} executions ended, takeovers "
+              + (", ".join(f"{x:.2f} s" for x in r.takeovers) or "none")
+              + f": {'no invariant broken' if r.ok else f'{len(r.violations)} violations'}")
+        return 0 if r.ok else 1
+    t0 = time.perf_counter()
+    results = run_seeds(lib, config, first=args.first, count=args.seeds, budget_s=args.budget, seconds=args.seconds,
+                        workers=args.workers)
+    bad = [r for r in results if not r.ok]
+    for r in bad[:5]:
+        print(describe(r))
+    print(f"{len(results)} seeds ({results[0].seed}-{results[-1].seed}) in {time.perf_counter() - t0:.1f} s: "
+          f"{sum(r.executions for r in results)} executions, {sum(r.terms for r in results)} terms, "
+          f"{len(bad)} broken" + (f"; replay one with `casecoord dst --seed {bad[0].seed}`" if bad else ""))
+    return 1 if bad else 0
+
+
 def cmd_analyze(args: argparse.Namespace) -> int:
     from lab.logs import analyze, read_log
 
@@ -833,6 +857,21 @@ def build_parser() -> argparse.ArgumentParser:
                    help="messages queued for each Foxglove client at most; a client that reads slower loses the "
                         "oldest (default 256)")
     p.set_defaults(func=cmd_view)
+
+    p = sub.add_parser("dst", parents=[library],
+                       help="deterministic simulation of the failover: seeded faults, the invariants checked "
+                            "after every frame (docs/failover.md)")
+    p.add_argument("--seed", type=A.SEED, help="replay this one seed, with its faults")
+    p.add_argument("--seeds", type=A.integer("seeds", 1, 10**7), default=200,
+                   help="seeds to run from --first (default 200; with --budget, at least these)")
+    p.add_argument("--first", type=A.SEED, default=0, help="the first seed (default 0)")
+    p.add_argument("--budget", type=A.seconds(0.0, 86400.0, lo_open=True), metavar="SECONDS",
+                   help="run seeds for this long (wall time), at least --seeds of them")
+    p.add_argument("--seconds", type=A.seconds(1.0, 600.0), default=8.0,
+                   help="simulated seconds of faults per seed, before the quiet tail (default 8; the tests use "
+                        "8, the replay hint of a failing test says which)")
+    p.add_argument("--workers", type=A.integer("processes", 1, 64), default=1, help="processes (default 1)")
+    p.set_defaults(func=cmd_dst)
 
     p = sub.add_parser("analyze", help="recompute experiment 1's table from a trials log (.mcap or .jsonl)")
     p.add_argument("file", type=A.input_file())

@@ -14,7 +14,7 @@ from lab.invariants import Checker
 from retrieverd.core import STANDBY
 
 CONFIG = FieldConfig()
-DST_BUDGET_S = float(os.environ.get("CASECOORD_DST_SECONDS", "75"))  # wall time for the seed sweep
+DST_BUDGET_S = float(os.environ.get("CASECOORD_DST_SECONDS", "90"))  # wall time for the seed sweep
 
 
 def team(shipped, candidates=("1", "2"), robots=3, seed=1, protocol="reliable", checker=None):
@@ -141,9 +141,9 @@ def test_a_seed_replays_exactly(shipped):
 
 
 def test_seeded_faults_never_break_the_invariants(shipped):
-    """As many seeds as fit in CASECOORD_DST_SECONDS of wall time on two processes (75 s by default, at least
-    200 seeds; bench/failover.py runs more). A failing seed is printed with its faults, and replays exactly."""
-    results = run_seeds(shipped, CONFIG, first=1000, count=200, budget_s=DST_BUDGET_S, workers=2)
+    """As many seeds as fit in CASECOORD_DST_SECONDS of wall time on two processes (90 s by default, at least
+    1000 seeds; bench/failover.py runs more). A failing seed is printed with its faults, and replays exactly."""
+    results = run_seeds(shipped, CONFIG, first=1000, count=1000, budget_s=DST_BUDGET_S, workers=2)
     bad = [r for r in results if not r.ok]
     if bad:
         pytest.fail(f"invariants broken; replay with `casecoord dst --seed {bad[0].seed}`:\n{describe(bad[0])}")
@@ -154,3 +154,14 @@ def test_seeded_faults_never_break_the_invariants(shipped):
     assert sum(len(r.takeovers) for r in results) > 0
     print(f"{len(results)} seeds, {sum(r.executions for r in results)} executions, "
           f"{sum(r.terms for r in results)} terms")
+
+
+def test_casecoord_dst_replays_a_seed_as_the_sweep_ran_it(shipped, capsys):
+    from lab.cli import main
+
+    assert main(["dst", "--seed", "11", "--seconds", "10"]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith(describe(run_seed(11, shipped, CONFIG, 10.0)) + "\n")
+    assert "no invariant broken" in out
+    assert main(["dst", "--seeds", "4", "--first", "1000"]) == 0
+    assert "4 seeds (1000-1003)" in capsys.readouterr().out
