@@ -1,0 +1,185 @@
+"""The RoboCup SPL GameController's packets: ``RoboCupGameControlData`` (header ``RGme``, struct version 18,
+118 bytes, UDP port 3838) and the robots' ``RoboCupGameControlReturnData`` (``RGrt``, version 4, 32 bytes, UDP
+port 3939 at the sender's address). Little-endian, no padding, laid out as the C structs of
+``RoboCupGameControlData.h`` in RoboCup-SPL/GameController3 (docs/gamecontroller.md has the table).
+
+Sans-IO: :func:`decode` takes bytes and returns a :class:`GameControlData` or raises :class:`PacketError` with
+the reason (wrong size, header, version, an unknown state); it never raises anything else, whatever the bytes.
+"""
+
+from __future__ import annotations
+
+import math
+import struct
+from dataclasses import dataclass, field
+
+DATA_PORT = 3838
+RETURN_PORT = 3939
+HEADER = b"RGme"
+VERSION = 18
+RETURN_HEADER = b"RGrt"
+RETURN_VERSION = 4
+MAX_NUM_PLAYERS = 20
+KICKING_TEAM_NONE = 255
+
+STATES = ("INITIAL", "READY", "SET", "PLAYING", "FINISHED", "STANDBY")
+SET_PLAYS = ("NONE", "GOAL_KICK", "PUSHING_FREE_KICK", "CORNER_KICK", "KICK_IN", "PENALTY_KICK")
+GAME_PHASES = ("NORMAL", "PENALTYSHOOT", "OVERTIME", "TIMEOUT")
+COMPETITION_PHASES = ("ROUNDROBIN", "PLAYOFF")
+PENALTIES = {0: "NONE", 1: "ILLEGAL_BALL_CONTACT", 2: "PLAYER_PUSHING", 3: "ILLEGAL_MOTION_IN_SET",
+             4: "INACTIVE_PLAYER", 5: "ILLEGAL_POSITION", 6: "LEAVING_THE_FIELD", 7: "REQUEST_FOR_PICKUP",
+             8: "LOCAL_GAME_STUCK", 9: "ILLEGAL_POSITION_IN_SET", 10: "PLAYER_STANCE",
+             11: "ILLEGAL_MOTION_IN_STANDBY", 14: "SUBSTITUTE", 15: "MANUAL"}
+
+# header[4], version, packetNumber, playersPerTeam, competitionPhase, competitionType, gamePhase, state, setPlay,
+# firstHalf, kickingTeam (uint8 each), secsRemaining, secondaryTime (int16)
+_HEAD = struct.Struct("<4s10B2h")
+# teamNumber, fieldPlayerColour, goalkeeperColour, goalkeeper, score, penaltyShot (uint8), singleShots,
+# messageBudget (uint16), then players[20] of (penalty, secsTillUnpenalised) (uint8 each)
+_TEAM = struct.Struct(f"<6B2H{2 * MAX_NUM_PLAYERS}B")
+DATA_SIZE = _HEAD.size + 2 * _TEAM.size  # 118
+# header[4], version, playerNum, teamNum, fallen (uint8), pose[3], ballAge, ball[2] (float32)
+_RETURN = struct.Struct("<4s4B6f")
+RETURN_SIZE = _RETURN.size  # 32
+
+
+class PacketError(ValueError):
+    """A packet that is not one we take; the message is the reason (it is counted by it)."""
+
+
+@dataclass(frozen=True, slots=True)
+class RobotInfo:
+    penalty: int = 0
+    secs_till_unpenalised: int = 0
+
+    @property
+    def penalized(self) -> bool:
+        return self.penalty != 0
+
+    @property
+    def penalty_name(self) -> str:
+        return PENALTIES.get(self.penalty, f"UNKNOWN_{self.penalty}")
+
+
+@dataclass(frozen=True, slots=True)
+class TeamInfo:
+    team_number: int
+    field_player_colour: int = 0
+    goalkeeper_colour: int = 0
+    goalkeeper: int = 1
+    score: int = 0
+    penalty_shot: int = 0
+    single_shots: int = 0
+    message_budget: int = 0
+    players: tuple[RobotInfo, ...] = field(default_factory=lambda: (RobotInfo(),) * MAX_NUM_PLAYERS)
+
+    def player(self, number: int) -> RobotInfo:
+        """Player ``number`` (1 to 20); an unknown number is a player without penalty."""
+        return self.players[number - 1] if 1 <= number <= len(self.players) else RobotInfo()
+
+
+@dataclass(frozen=True, slots=True)
+class GameControlData:
+    teams: tuple[TeamInfo, TeamInfo]
+    packet_number: int = 0
+    players_per_team: int = 5
+    competition_phase: int = 0
+    competition_type: int = 0
+    game_phase: int = 0
+    state: int = 0
+    set_play: int = 0
+    first_half: int = 1
+    kicking_team: int = KICKING_TEAM_NONE
+    secs_remaining: int = 600
+    secondary_time: int = 0
+
+    @property
+    def state_name(self) -> str:
+        return STATES[self.state]
+
+    @property
+    def set_play_name(self) -> str:
+        return SET_PLAYS[self.set_play]
+
+    @property
+    def game_phase_name(self) -> str:
+        return GAME_PHASES[self.game_phase]
+
+    def team(self, number: int) -> TeamInfo | None:
+        """The team with that team number, if it plays in this game."""
+        return next((t for t in self.teams if t.team_number == number), None)
+
+    def opponent(self, number: int) -> TeamInfo | None:
+        """The other team of a game that team ``number`` plays."""
+        if self.team(number) is None:
+            return None
+        return next((t for t in self.teams if t.team_number != number), self.teams[1])
+
+    def encode(self) -> bytes:
+        head = _HEAD.pack(HEADER, VERSION, self.packet_number & 0xFF, self.players_per_team,
+                          self.competition_phase, self.competition_type, self.game_phase, self.state, self.set_play,
+                          self.first_half, self.kicking_team, self.secs_remaining, self.secondary_time)
+        return head + b"".join(_team_bytes(t) for t in self.teams)
+
+
+def _team_bytes(t: TeamInfo) -> bytes:
+    players = list(t.players)[:MAX_NUM_PLAYERS] + [RobotInfo()] * (MAX_NUM_PLAYERS - len(t.players))
+    flat = [v for p in players for v in (p.penalty, p.secs_till_unpenalised)]
+    return _TEAM.pack(t.team_number, t.field_player_colour, t.goalkeeper_colour, t.goalkeeper, t.score,
+                      t.penalty_shot, t.single_shots, t.message_budget, *flat)
+
+
+def decode(data: bytes) -> GameControlData:
+    """A GameController packet; :class:`PacketError` with the reason when it is not one of version 18."""
+    if len(data) < 5 or data[:4] != HEADER:
+        raise PacketError("header" if len(data) >= 4 else "size")
+    if data[4] != VERSION:
+        raise PacketError("version")
+    if len(data) != DATA_SIZE:
+        raise PacketError("size")
+    (_, _, number, per_team, comp_phase, comp_type, game_phase, state, set_play, first_half, kicking,
+     secs, secondary) = _HEAD.unpack_from(data, 0)
+    if state >= len(STATES):
+        raise PacketError("state")
+    if set_play >= len(SET_PLAYS):
+        raise PacketError("set play")
+    if game_phase >= len(GAME_PHASES):
+        raise PacketError("game phase")
+    teams = []
+    for k in range(2):
+        v = _TEAM.unpack_from(data, _HEAD.size + k * _TEAM.size)
+        players = tuple(RobotInfo(v[8 + 2 * i], v[9 + 2 * i]) for i in range(MAX_NUM_PLAYERS))
+        teams.append(TeamInfo(*v[:8], players=players))
+    return GameControlData((teams[0], teams[1]), number, per_team, comp_phase, comp_type, game_phase, state,
+                           set_play, first_half, kicking, secs, secondary)
+
+
+@dataclass(frozen=True, slots=True)
+class ReturnData:
+    """A robot's answer: who it is, whether it is fallen, its pose (mm, mm, rad; the field's centre, +x towards
+    the goal it attacks) and the ball (seconds since seen, -1 never; relative to the robot, mm)."""
+
+    player_num: int
+    team_num: int
+    fallen: bool = False
+    pose: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    ball_age: float = -1.0
+    ball: tuple[float, float] = (0.0, 0.0)
+
+    def encode(self) -> bytes:
+        return _RETURN.pack(RETURN_HEADER, RETURN_VERSION, self.player_num, self.team_num, int(self.fallen),
+                            *self.pose, self.ball_age, *self.ball)
+
+
+def decode_return(data: bytes) -> ReturnData:
+    """A robot's return packet; :class:`PacketError` with the reason when it is not one of version 4."""
+    if len(data) < 5 or data[:4] != RETURN_HEADER:
+        raise PacketError("header" if len(data) >= 4 else "size")
+    if data[4] != RETURN_VERSION:
+        raise PacketError("version")
+    if len(data) != RETURN_SIZE:
+        raise PacketError("size")
+    _, _, player, team, fallen, x, y, theta, age, bx, by = _RETURN.unpack(data)
+    if not all(math.isfinite(v) for v in (x, y, theta, age, bx, by)):
+        raise PacketError("not finite")
+    return ReturnData(player, team, fallen == 1, (x, y, theta), age, (bx, by))

@@ -1,0 +1,140 @@
+"""The GameController's packets, built byte by byte from the layout of RoboCupGameControlData.h (struct version
+18, return version 4), never with casecoord's own encoder: offsets as the C structs lay them out, little-endian,
+no padding."""
+
+from __future__ import annotations
+
+import random
+import struct
+from collections import Counter
+
+import pytest
+
+from casecoord import gamecontroller as gc
+
+# RoboCupGameControlData: offsets of its fields
+HEADER, VERSION, PACKET_NUMBER, PLAYERS_PER_TEAM, COMPETITION_PHASE, COMPETITION_TYPE = 0, 4, 5, 6, 7, 8
+GAME_PHASE, STATE, SET_PLAY, FIRST_HALF, KICKING_TEAM, SECS_REMAINING, SECONDARY_TIME = 9, 10, 11, 12, 13, 14, 16
+TEAMS, TEAM_SIZE = 18, 50
+# TeamInfo: offsets within it
+TEAM_NUMBER, FIELD_COLOUR, GOALKEEPER_COLOUR, GOALKEEPER, SCORE, PENALTY_SHOT = 0, 1, 2, 3, 4, 5
+SINGLE_SHOTS, MESSAGE_BUDGET, PLAYERS = 6, 8, 10
+
+
+def packet(state: int = 3, set_play: int = 0, number: int = 7, kicking: int = 1, secs: int = 431,
+           secondary: int = -3, ours: int = 1, theirs: int = 42, budget: int = 1187,
+           penalties: dict[int, tuple[int, int]] | None = None, score: tuple[int, int] = (2, 1)) -> bytearray:
+    """A version-18 packet of 118 bytes, field by field."""
+    b = bytearray(118)
+    b[HEADER:HEADER + 4] = b"RGme"
+    b[VERSION] = 18
+    b[PACKET_NUMBER] = number
+    b[PLAYERS_PER_TEAM] = 7
+    b[COMPETITION_PHASE] = 1
+    b[COMPETITION_TYPE] = 0
+    b[GAME_PHASE] = 0
+    b[STATE] = state
+    b[SET_PLAY] = set_play
+    b[FIRST_HALF] = 1
+    b[KICKING_TEAM] = kicking
+    b[SECS_REMAINING:SECS_REMAINING + 2] = secs.to_bytes(2, "little", signed=True)
+    b[SECONDARY_TIME:SECONDARY_TIME + 2] = secondary.to_bytes(2, "little", signed=True)
+    for k, (team, goals) in enumerate(((ours, score[0]), (theirs, score[1]))):
+        o = TEAMS + k * TEAM_SIZE
+        b[o + TEAM_NUMBER] = team
+        b[o + FIELD_COLOUR] = 0 if k == 0 else 1
+        b[o + GOALKEEPER_COLOUR] = 4
+        b[o + GOALKEEPER] = 1
+        b[o + SCORE] = goals
+        b[o + PENALTY_SHOT] = 0
+        b[o + SINGLE_SHOTS:o + SINGLE_SHOTS + 2] = (0).to_bytes(2, "little")
+        b[o + MESSAGE_BUDGET:o + MESSAGE_BUDGET + 2] = budget.to_bytes(2, "little")
+        if k == 0:
+            for player, (penalty, secs_left) in (penalties or {}).items():
+                b[o + PLAYERS + 2 * (player - 1)] = penalty
+                b[o + PLAYERS + 2 * (player - 1) + 1] = secs_left
+    return b
+
+
+def test_sizes_are_the_c_structs():
+    assert gc.DATA_SIZE == 118 and gc.RETURN_SIZE == 32
+    assert (gc.DATA_PORT, gc.RETURN_PORT, gc.VERSION, gc.RETURN_VERSION) == (3838, 3939, 18, 4)
+
+
+def test_a_packet_built_from_the_layout_decodes_field_by_field():
+    p = gc.decode(bytes(packet(penalties={2: (5, 27)})))
+    assert (p.packet_number, p.players_per_team, p.competition_phase, p.state_name, p.set_play_name) == \
+        (7, 7, 1, "PLAYING", "NONE")
+    assert (p.first_half, p.kicking_team, p.secs_remaining, p.secondary_time) == (1, 1, 431, -3)
+    ours = p.team(1)
+    assert ours is not None and (ours.score, ours.message_budget, ours.goalkeeper) == (2, 1187, 1)
+    assert ours.player(2) == gc.RobotInfo(5, 27) and ours.player(2).penalty_name == "ILLEGAL_POSITION"
+    assert not ours.player(1).penalized and ours.player(2).penalized
+    assert p.opponent(1) is not None and p.opponent(1).team_number == 42 and p.opponent(1).score == 1
+    assert p.team(9) is None and p.opponent(9) is None
+    assert gc.decode(p.encode()) == p and p.encode() == bytes(packet(penalties={2: (5, 27)}))
+
+
+@pytest.mark.parametrize("state,name", list(enumerate(gc.STATES)))
+def test_every_game_state(state, name):
+    assert gc.decode(bytes(packet(state=state))).state_name == name
+
+
+@pytest.mark.parametrize("set_play,name", list(enumerate(gc.SET_PLAYS)))
+def test_every_set_play(set_play, name):
+    assert gc.decode(bytes(packet(set_play=set_play))).set_play_name == name
+
+
+@pytest.mark.parametrize("mangle,reason", [
+    (lambda b: b[:117], "size"),
+    (lambda b: b + b"\0", "size"),
+    (lambda b: b"RGmf" + b[4:], "header"),
+    (lambda b: b[:4] + bytes([15]) + b[5:], "version"),
+    (lambda b: b[:10] + bytes([6]) + b[11:], "state"),
+    (lambda b: b[:11] + bytes([9]) + b[12:], "set play"),
+    (lambda b: b[:9] + bytes([4]) + b[10:], "game phase"),
+    (lambda b: b"", "size"),
+    (lambda b: b"RG", "size"),
+])
+def test_bad_packets_say_why(mangle, reason):
+    with pytest.raises(gc.PacketError, match=rf"^{reason}$"):
+        gc.decode(bytes(mangle(bytes(packet()))))
+
+
+def test_any_bytes_decode_or_say_why():
+    """Whatever the bytes, a packet or a PacketError: nothing else is raised."""
+    rng = random.Random(5)
+    good = bytes(packet())
+    reasons: Counter[str] = Counter()
+    for _ in range(5000):
+        kind = rng.randrange(3)
+        if kind == 0:
+            data = rng.randbytes(rng.randrange(0, 200))
+        elif kind == 1:
+            b = bytearray(good)
+            for _ in range(rng.randint(1, 6)):
+                b[rng.randrange(len(b))] = rng.randrange(256)
+            data = bytes(b)
+        else:
+            data = good[:rng.randrange(len(good) + 1)]
+        try:
+            gc.decode(data)
+            reasons["decoded"] += 1
+        except gc.PacketError as exc:
+            reasons[str(exc)] += 1
+    assert {"decoded", "size", "header", "version"} <= set(reasons), reasons
+
+
+def test_a_return_packet_has_the_layout_of_the_c_struct():
+    r = gc.ReturnData(player_num=2, team_num=1, fallen=True, pose=(-1500.0, 250.5, 1.25), ball_age=0.5,
+                      ball=(320.0, -40.0))
+    b = r.encode()
+    assert len(b) == 32 and b[:4] == b"RGrt" and (b[4], b[5], b[6], b[7]) == (4, 2, 1, 1)
+    assert struct.unpack_from("<3f", b, 8) == (-1500.0, 250.5, 1.25)
+    assert struct.unpack_from("<f", b, 20) == (0.5,)
+    assert struct.unpack_from("<2f", b, 24) == (320.0, -40.0)
+    assert gc.decode_return(b) == r
+    with pytest.raises(gc.PacketError, match=r"^version$"):
+        gc.decode_return(b[:4] + bytes([3]) + b[5:])
+    with pytest.raises(gc.PacketError, match=r"^not finite$"):
+        gc.decode_return(b[:8] + struct.pack("<f", float("nan")) + b[12:])
