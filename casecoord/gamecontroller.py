@@ -1,7 +1,8 @@
 """The RoboCup SPL GameController's packets: ``RoboCupGameControlData`` (header ``RGme``, struct version 18,
 118 bytes, UDP port 3838) and the robots' ``RoboCupGameControlReturnData`` (``RGrt``, version 4, 32 bytes, UDP
 port 3939 at the sender's address). Little-endian, no padding, laid out as the C structs of
-``RoboCupGameControlData.h`` in RoboCup-SPL/GameController3 (docs/gamecontroller.md has the table).
+``RoboCupGameControlData.h`` in RoboCup-SPL/GameController3 (the fields, in order, are in the comment above
+each struct below).
 
 Sans-IO: :func:`decode` takes bytes and returns a :class:`GameControlData` or raises :class:`PacketError` with
 the reason (wrong size, header, version, an unknown state); it never raises anything else, whatever the bytes.
@@ -131,8 +132,10 @@ def _team_bytes(t: TeamInfo) -> bytes:
 
 def decode(data: bytes) -> GameControlData:
     """A GameController packet; :class:`PacketError` with the reason when it is not one of version 18."""
-    if len(data) < 5 or data[:4] != HEADER:
-        raise PacketError("header" if len(data) >= 4 else "size")
+    if len(data) >= 4 and data[:4] != HEADER:
+        raise PacketError("header")
+    if len(data) < 5:
+        raise PacketError("size")
     if data[4] != VERSION:
         raise PacketError("version")
     if len(data) != DATA_SIZE:
@@ -173,8 +176,10 @@ class ReturnData:
 
 def decode_return(data: bytes) -> ReturnData:
     """A robot's return packet; :class:`PacketError` with the reason when it is not one of version 4."""
-    if len(data) < 5 or data[:4] != RETURN_HEADER:
-        raise PacketError("header" if len(data) >= 4 else "size")
+    if len(data) >= 4 and data[:4] != RETURN_HEADER:
+        raise PacketError("header")
+    if len(data) < 5:
+        raise PacketError("size")
     if data[4] != RETURN_VERSION:
         raise PacketError("version")
     if len(data) != RETURN_SIZE:
@@ -183,3 +188,85 @@ def decode_return(data: bytes) -> ReturnData:
     if not all(math.isfinite(v) for v in (x, y, theta, age, bx, by)):
         raise PacketError("not finite")
     return ReturnData(player, team, fallen == 1, (x, y, theta), age, (bx, by))
+
+
+# --- the team's view of the game ------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, slots=True)
+class GameState:
+    """What the team takes from the newest packet for it: the game's state and set play, the clock, who kicks,
+    the score, our message budget and our players' penalties (by robot id: the player numbers are the ids)."""
+
+    state: str
+    set_play: str
+    game_phase: str
+    first_half: bool
+    secs_remaining: int
+    secondary_time: int
+    kicking: str  # "own", "opponent" or "none"
+    score: tuple[int, int]  # (ours, theirs)
+    message_budget: int
+    penalties: dict[str, tuple[str, int]]  # robot id -> (penalty, secs till unpenalised), penalised ones only
+    packet_number: int
+    source: str  # host:port of the GameController that sent it
+
+    def penalized(self, robot: str) -> bool:
+        return robot in self.penalties
+
+    def to_dict(self) -> dict:
+        return {"state": self.state, "set_play": self.set_play, "game_phase": self.game_phase,
+                "first_half": self.first_half, "secs_remaining": self.secs_remaining,
+                "secondary_time": self.secondary_time, "kicking": self.kicking, "score": list(self.score),
+                "message_budget": self.message_budget,
+                "penalties": {r: [p, s] for r, (p, s) in self.penalties.items()},
+                "packet_number": self.packet_number, "source": self.source}
+
+
+def game_state(packet: GameControlData, team_number: int, robots: tuple[str, ...], source: str) -> GameState:
+    """The team's view of a packet that names team ``team_number`` (:meth:`GameControlData.team` is not None)."""
+    ours, theirs = packet.team(team_number), packet.opponent(team_number)
+    assert ours is not None and theirs is not None
+    kicking = ("none" if packet.kicking_team == KICKING_TEAM_NONE else
+               "own" if packet.kicking_team == team_number else "opponent")
+    penalties = {}
+    for rid in robots:
+        if rid.isdigit() and 1 <= int(rid) <= MAX_NUM_PLAYERS:
+            info = ours.player(int(rid))
+            if info.penalized:
+                penalties[rid] = (info.penalty_name, info.secs_till_unpenalised)
+    return GameState(packet.state_name, packet.set_play_name, packet.game_phase_name, bool(packet.first_half),
+                     packet.secs_remaining, packet.secondary_time, kicking, (ours.score, theirs.score),
+                     ours.message_budget, penalties, packet.packet_number, source)
+
+
+@dataclass
+class Listener:
+    """Sans-IO: the packets a socket received, in; the team's :class:`GameState`, out. Packets for other teams
+    and bad ones are counted by reason (``header``, ``version``, ``size``, ``state``, ``set play``, ``game
+    phase``, ``not our team``) and ignored; nothing raises."""
+
+    team_number: int
+    robots: tuple[str, ...]
+    packets: int = 0  # accepted
+    rejected: dict[str, int] = field(default_factory=dict)
+    state: GameState | None = None
+    last_t: float | None = None  # when the newest accepted packet came
+
+    def receive(self, t: float, data: bytes, source: str) -> GameState | None:
+        """A datagram from ``source`` (host:port); the new state when it is a packet for our team."""
+        try:
+            packet = decode(data)
+        except PacketError as exc:
+            self._reject(str(exc))
+            return None
+        if packet.team(self.team_number) is None:
+            self._reject("not our team")
+            return None
+        self.packets += 1
+        self.last_t = t
+        self.state = game_state(packet, self.team_number, self.robots, source)
+        return self.state
+
+    def _reject(self, why: str) -> None:
+        self.rejected[why] = self.rejected.get(why, 0) + 1

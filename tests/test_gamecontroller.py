@@ -138,3 +138,22 @@ def test_a_return_packet_has_the_layout_of_the_c_struct():
         gc.decode_return(b[:4] + bytes([3]) + b[5:])
     with pytest.raises(gc.PacketError, match=r"^not finite$"):
         gc.decode_return(b[:8] + struct.pack("<f", float("nan")) + b[12:])
+
+
+def test_the_listener_takes_our_team_s_packets_and_counts_the_rest():
+    listen = gc.Listener(team_number=1, robots=("1", "2", "3"))
+    s = listen.receive(5.0, bytes(packet(penalties={3: (4, 25)}, kicking=42)), "10.0.0.5:3838")
+    assert s is not None and (s.state, s.set_play, s.kicking, s.score, s.message_budget) == \
+        ("PLAYING", "NONE", "opponent", (2, 1), 1187)
+    assert s.penalties == {"3": ("INACTIVE_PLAYER", 25)} and s.penalized("3") and not s.penalized("1")
+    assert s.source == "10.0.0.5:3838" and listen.last_t == 5.0 and listen.packets == 1
+    # our team second in the packet: the score is still (ours, theirs)
+    s = listen.receive(5.5, bytes(packet(ours=42, theirs=1, score=(4, 0), kicking=1)), "10.0.0.5:3838")
+    assert s is not None and s.score == (0, 4) and s.kicking == "own"
+    assert listen.receive(6.0, bytes(packet(ours=7, theirs=8)), "10.0.0.9:3838") is None
+    assert listen.receive(6.0, bytes(packet(kicking=255, state=5)), "h:1").kicking == "none"
+    for bad in (b"RGme", b"xxxx" + bytes(114), bytes(packet())[:100]):
+        assert listen.receive(7.0, bad, "h:1") is None
+    assert listen.rejected == {"not our team": 1, "size": 2, "header": 1}
+    assert listen.state is not None and listen.state.state == "STANDBY"
+    assert listen.state.to_dict()["penalties"] == {}
