@@ -342,6 +342,7 @@ def compose_trial(base: str, out: dict[str, Any]) -> None:
         restarts = int(run(["docker", "inspect", "-f", "{{.RestartCount}}", cid], "compose").stdout.decode())
         say(f"compose: robot 1 is back, {back['robot/1'] - before['robot/1']:.1f} s after its first start "
             f"(restart count {restarts})")
+
         def killer(candidate: str) -> Callable[[], None]:
             pid = daemon_pid(f"retriever{candidate.split('/')[1]}")
             return lambda: os.kill(pid, signal.SIGKILL)
