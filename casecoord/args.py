@@ -191,6 +191,15 @@ HOST = Word("a host name (letters, digits, '-' and '.') or an IP address", r"[^\
 IDENTITY = Word("a certificate name (robot-ID, retriever, fieldsim, router or lab)", r"[A-Za-z0-9_-]{1,40}")
 
 
+def _host_port(text: str) -> bool:
+    m = _HOST_PORT.fullmatch(text)
+    return m is not None and 0 < int(m["port"]) <= 65535 and _host(m["host"].strip("[]"))
+
+
+HOST_PORT = Word("HOST:PORT (a host name or an IPv4 address, and a port 1 to 65535), such as 127.0.0.1:3838",
+                 r".{1,262}", _host_port)
+
+
 
 @dataclass(frozen=True)
 class Endpoint(Word):

@@ -606,6 +606,12 @@ def cmd_dst(args: argparse.Namespace) -> int:
     return 1 if bad else 0
 
 
+def cmd_gc(args: argparse.Namespace) -> int:
+    from lab.gamecontroller import main as gc_main
+
+    return gc_main(args)
+
+
 def cmd_analyze(args: argparse.Namespace) -> int:
     from lab.logs import analyze, read_log
 
@@ -872,6 +878,19 @@ def build_parser() -> argparse.ArgumentParser:
                         "8, the replay hint of a failing test says which)")
     p.add_argument("--workers", type=A.integer("processes", 1, 64), default=1, help="processes (default 1)")
     p.set_defaults(func=cmd_dst)
+
+    p = sub.add_parser("gc", help="a scripted SPL GameController: its packets to an address, following a timeline "
+                                  "file, and the robots' return packets")
+    p.add_argument("timeline", type=A.input_file(), help="the timeline (TOML: teams, then events in time order)")
+    p.add_argument("--to", type=A.HOST_PORT, default="127.0.0.1:3838",
+                   help="where the packets go, HOST:PORT (default 127.0.0.1:3838; 255.255.255.255:3838 broadcasts)")
+    p.add_argument("--returns", type=A.integer("a UDP port", 0, 65535), default=3939,
+                   help="the UDP port the robots' return packets come to (default 3939; 0: do not listen)")
+    p.add_argument("--bind", type=A.HOST, default="0.0.0.0", help="the address to listen on (default 0.0.0.0)")
+    p.add_argument("--speed", type=A.SPEED, default=1.0, help="timeline seconds per wall second (default 1)")
+    p.add_argument("--verbose", action="store_true", help="print every return packet, not only the first of each")
+    p.add_argument("--json", action="store_true", help="print the figures as one JSON object, last")
+    p.set_defaults(func=cmd_gc)
 
     p = sub.add_parser("analyze", help="recompute experiment 1's table from a trials log (.mcap or .jsonl)")
     p.add_argument("file", type=A.input_file())

@@ -157,3 +157,121 @@ def test_the_listener_takes_our_team_s_packets_and_counts_the_rest():
     assert listen.rejected == {"not our team": 1, "size": 2, "header": 1}
     assert listen.state is not None and listen.state.state == "STANDBY"
     assert listen.state.to_dict()["penalties"] == {}
+
+
+# --- casecoord gc: the scripted GameController ------------------------------------------------------------
+
+TIMELINE = """
+home = 1
+away = 42
+half_seconds = 600
+rate = 20
+
+[[events]]
+t = 0
+state = "READY"
+kicking = "home"
+
+[[events]]
+t = 1
+state = "PLAYING"
+
+[[events]]
+t = 2
+penalize = [{ team = "home", player = 2, penalty = "PLAYER_PUSHING", secs = 10 }]
+set_play = "KICK_IN"
+kicking = "away"
+
+[[events]]
+t = 4
+unpenalize = [{ team = "home", player = 2 }]
+goal = "away"
+state = "FINISHED"
+"""
+
+
+def test_the_scripted_game_follows_its_timeline(tmp_path):
+    from lab.gamecontroller import ScriptedGameController, load_timeline
+
+    path = tmp_path / "t.toml"
+    path.write_text(TIMELINE)
+    script = ScriptedGameController(load_timeline(path))
+    p = script.packet(0.5)
+    assert (p.state_name, p.secondary_time, p.secs_remaining, p.kicking_team) == ("READY", 44, 600, 1)
+    p = script.packet(3.0)  # PLAYING since 1 s: the clock ran 2 s; the kick-in's 30 s started at 2
+    assert (p.state_name, p.set_play_name, p.secs_remaining, p.secondary_time, p.kicking_team) == \
+        ("PLAYING", "KICK_IN", 598, 29, 42)
+    assert p.team(1).player(2) == gc.RobotInfo(2, 9) and not p.team(1).player(1).penalized
+    p = script.packet(5.0)
+    assert (p.state_name, p.set_play_name, p.team(42).score, p.team(1).player(2).penalized) == \
+        ("FINISHED", "NONE", 1, False)
+    assert [script.packet(6.0).packet_number for _ in range(3)] == [3, 4, 5]
+
+
+@pytest.mark.parametrize("text,problem", [
+    ("home = 1\naway = 1\n[[events]]\nt = 0\n", "home and away are both team 1"),
+    ("[[events]]\nt = 5\n[[events]]\nt = 1\n", "events[1]: t 1 is before events[0]'s 5"),
+    ("[[events]]\nt = 0\nstate = \"PLAYIN\"\n", "events.0.state"),
+    ("[[events]]\nt = 0\npenalize = [{ team = \"home\", player = 21 }]\n", "events.0.penalize.0.player"),
+    ("home = 1\n", "events"),
+    ("[[events]\n", "not valid TOML"),
+])
+def test_a_bad_timeline_names_its_file_and_field(tmp_path, capsys, text, problem):
+    from lab.cli import main
+
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    assert main(["gc", str(path), "--returns", "0"]) == 1
+    err = capsys.readouterr().err
+    assert str(path) in err and problem in err, err
+
+
+def test_gc_sends_the_layout_over_udp_and_counts_return_packets(tmp_path):
+    """The packets on the wire, read at the header's offsets; return packets, built at theirs, counted."""
+    import asyncio
+    import socket
+
+    from lab.gamecontroller import load_timeline, run
+
+    path = tmp_path / "t.toml"
+    path.write_text(TIMELINE)
+    robot = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    robot.bind(("127.0.0.1", 0))
+    robot.setblocking(False)
+    returns = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    returns.bind(("127.0.0.1", 0))
+    return_port = returns.getsockname()[1]
+    returns.close()
+    states: list[int] = []
+
+    async def robot_side() -> None:
+        loop = asyncio.get_running_loop()
+        answer = bytearray(32)
+        answer[0:4], answer[4], answer[5], answer[6], answer[7] = b"RGrt", 4, 3, 1, 0
+        struct.pack_into("<6f", answer, 8, 100.0, -200.0, 0.5, 1.5, 300.0, 0.0)
+        end = loop.time() + 8
+        while loop.time() < end:
+            try:
+                data, _ = await asyncio.wait_for(loop.sock_recvfrom(robot, 2048), 0.5)
+            except TimeoutError:
+                continue
+            assert len(data) == 118 and data[:4] == b"RGme" and data[4] == 18
+            states.append(data[10])
+            robot.sendto(bytes(answer), ("127.0.0.1", return_port))
+            robot.sendto(b"RGrt\x03" + bytes(27), ("127.0.0.1", return_port))  # an old version: counted
+            if data[10] == 4:
+                return
+
+    async def both() -> dict:
+        task = asyncio.create_task(robot_side())
+        out = await run(load_timeline(path), robot.getsockname(), ("127.0.0.1", return_port), speed=2.0,
+                        linger=0.5, say=lambda s: None)
+        await task
+        return out
+
+    out = asyncio.run(both())
+    robot.close()
+    assert states[0] == 1 and 3 in states and states[-1] == 4  # READY, PLAYING, FINISHED in order
+    assert states == sorted(states)
+    assert out["returns"]["1/3"] >= 5 and out["bad_returns"]["version"] >= 5
+    assert out["last"]["1/3"]["pose"] == [100.0, -200.0, 0.5] and out["score"] == {"home": 0, "away": 1}

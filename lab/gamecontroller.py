@@ -1,0 +1,313 @@
+"""``casecoord gc``: a scripted GameController for tests and demos. It sends the SPL GameController's packets
+(casecoord.gamecontroller: ``RGme`` version 18) to an address, following a timeline file, and prints the return
+packets (``RGrt`` version 4) the robots send back.
+
+A timeline (TOML) names the two teams and lists what happens when, in seconds from the start::
+
+    home = 1                 # team numbers
+    away = 2
+    half_seconds = 600       # the half's clock, counted down while PLAYING
+
+    [[events]]
+    t = 0
+    state = "INITIAL"
+
+    [[events]]
+    t = 2
+    state = "READY"
+    kicking = "home"
+
+    [[events]]
+    t = 20
+    penalize = [{team = "home", player = 2, penalty = "ILLEGAL_POSITION", secs = 30}]
+
+:class:`ScriptedGameController` is sans-IO (a time in, a packet out); :func:`run` puts it on UDP.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import socket
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from casecoord import gamecontroller as gc
+from casecoord.config import ConfigError, read_toml
+
+State = Literal["INITIAL", "READY", "SET", "PLAYING", "FINISHED", "STANDBY"]
+SetPlay = Literal["NONE", "GOAL_KICK", "PUSHING_FREE_KICK", "CORNER_KICK", "KICK_IN", "PENALTY_KICK"]
+Side = Literal["home", "away"]
+PenaltyName = Literal[tuple(n for n in gc.PENALTIES.values() if n != "NONE")]  # type: ignore[valid-type]
+READY_SECONDS = 45  # the secondary time of READY (the SPL rules' 45 s to walk to the kick-off positions)
+SET_PLAY_SECONDS = 30  # the secondary time of a set play
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+
+class Penalize(_Strict):
+    team: Side
+    player: int = Field(ge=1, le=gc.MAX_NUM_PLAYERS)
+    penalty: PenaltyName = "REQUEST_FOR_PICKUP"
+    secs: int = Field(45, ge=0, le=255)  # till unpenalised (counted down; the player stays penalised at 0)
+
+
+class Unpenalize(_Strict):
+    team: Side
+    player: int = Field(ge=1, le=gc.MAX_NUM_PLAYERS)
+
+
+class Event(_Strict):
+    t: float = Field(ge=0)
+    state: State | None = None
+    set_play: SetPlay | None = None
+    kicking: Literal["home", "away", "none"] | None = None
+    goal: Side | None = None
+    first_half: bool | None = None
+    penalize: list[Penalize] = []
+    unpenalize: list[Unpenalize] = []
+
+
+class Timeline(_Strict):
+    home: int = Field(1, ge=0, le=254)
+    away: int = Field(2, ge=0, le=254)
+    players_per_team: int = Field(5, ge=1, le=gc.MAX_NUM_PLAYERS)
+    half_seconds: int = Field(600, ge=1, le=32767)
+    rate: float = Field(2.0, gt=0, le=100)  # packets per second
+    message_budget: int = Field(1200, ge=0, le=65535)
+    events: list[Event] = Field(min_length=1)
+
+    @model_validator(mode="after")
+    def _ordered(self) -> Timeline:
+        if self.home == self.away:
+            raise ValueError(f"home and away are both team {self.home}")
+        ts = [e.t for e in self.events]
+        for k in range(1, len(ts)):
+            if ts[k] < ts[k - 1]:
+                raise ValueError(f"events[{k}]: t {ts[k]:g} is before events[{k - 1}]'s {ts[k - 1]:g}: list them "
+                                 "in time order")
+        return self
+
+    @property
+    def end(self) -> float:
+        return self.events[-1].t
+
+
+def load_timeline(path: Path) -> Timeline:
+    """A timeline file; every way it can be wrong is a :class:`ConfigError` naming the file and the field."""
+    raw = read_toml(Path(path))
+    try:
+        return Timeline.model_validate(raw)
+    except ValidationError as exc:
+        problems = []
+        for err in exc.errors():
+            where = ".".join(str(p) for p in err["loc"])
+            problems.append(f"{path}: {where}: {err['msg'].removeprefix('Value error, ')}" if where else
+                            f"{path}: {err['msg'].removeprefix('Value error, ')}")
+        raise ConfigError("\n".join(problems)) from None
+
+
+@dataclass
+class ScriptedGameController:
+    """The game as the timeline says, at any time ``t`` (never going back): :meth:`packet` is what a
+    GameController would send at ``t``."""
+
+    timeline: Timeline
+    state: str = "INITIAL"
+    set_play: str = "NONE"
+    kicking: str = "none"
+    first_half: bool = True
+    score: dict[str, int] = field(default_factory=lambda: {"home": 0, "away": 0})
+    penalties: dict[tuple[str, int], tuple[str, float]] = field(default_factory=dict)  # -> (penalty, until)
+    secs_remaining: float = 0.0
+    number: int = 0
+    _next: int = 0
+    _t: float = 0.0
+    _since: float = 0.0  # when the state or the set play last changed
+
+    def __post_init__(self) -> None:
+        self.secs_remaining = float(self.timeline.half_seconds)
+
+    def advance(self, t: float) -> list[Event]:
+        """Apply the events up to ``t``; the events applied."""
+        done = []
+        events = self.timeline.events
+        while self._next < len(events) and events[self._next].t <= t:
+            e = events[self._next]
+            self._next += 1
+            self._clock(e.t)
+            done.append(e)
+            if e.state is not None and e.state != self.state:
+                self.state, self._since = e.state, e.t
+                if e.state != "PLAYING":
+                    self.set_play = "NONE"
+            if e.set_play is not None and e.set_play != self.set_play:
+                self.set_play, self._since = e.set_play, e.t
+            if e.kicking is not None:
+                self.kicking = e.kicking
+            if e.goal is not None:
+                self.score[e.goal] += 1
+            if e.first_half is not None:
+                self.first_half = e.first_half
+            for p in e.penalize:
+                self.penalties[(p.team, p.player)] = (p.penalty, e.t + p.secs)
+            for u in e.unpenalize:
+                self.penalties.pop((u.team, u.player), None)
+        self._clock(t)
+        return done
+
+    def _clock(self, t: float) -> None:
+        """The half's clock up to ``t``: it runs while the game is played (set plays included)."""
+        if t > self._t:
+            if self.state == "PLAYING":
+                self.secs_remaining = max(0.0, self.secs_remaining - (t - self._t))
+            self._t = t
+
+    def packet(self, t: float) -> gc.GameControlData:
+        self.advance(t)
+        tl = self.timeline
+        secondary = 0
+        if self.state == "READY":
+            secondary = max(0, round(READY_SECONDS - (t - self._since)))
+        elif self.set_play != "NONE":
+            secondary = max(0, round(SET_PLAY_SECONDS - (t - self._since)))
+        kicking = {"home": tl.home, "away": tl.away}.get(self.kicking, gc.KICKING_TEAM_NONE)
+
+        def team(side: str, number: int) -> gc.TeamInfo:
+            players = []
+            for k in range(1, gc.MAX_NUM_PLAYERS + 1):
+                pen = self.penalties.get((side, k))
+                if pen is None:
+                    players.append(gc.RobotInfo())
+                else:
+                    code = next(c for c, n in gc.PENALTIES.items() if n == pen[0])
+                    players.append(gc.RobotInfo(code, max(0, min(255, round(pen[1] - t)))))
+            return gc.TeamInfo(number, 0 if side == "home" else 1, 4, 1, self.score[side], 0, 0,
+                               tl.message_budget, tuple(players))
+
+        p = gc.GameControlData((team("home", tl.home), team("away", tl.away)), self.number & 0xFF,
+                               tl.players_per_team, 0, 0, 0, gc.STATES.index(self.state),
+                               gc.SET_PLAYS.index(self.set_play), int(self.first_half), kicking,
+                               round(self.secs_remaining), secondary)
+        self.number += 1
+        return p
+
+
+def describe(e: Event, tl: Timeline) -> str:
+    """One line for an event, as the GameController's operator would say it."""
+    teams = {"home": f"home (team {tl.home})", "away": f"away (team {tl.away})", "none": "nobody"}
+    words = []
+    if e.state is not None:
+        words.append(e.state)
+    if e.set_play is not None:
+        words.append(f"set play {e.set_play}")
+    if e.kicking is not None:
+        words.append(f"kicking {teams[e.kicking]}")
+    if e.goal is not None:
+        words.append(f"goal for {teams[e.goal]}")
+    words += [f"penalise {p.team} {p.player} ({p.penalty}, {p.secs} s)" for p in e.penalize]
+    words += [f"unpenalise {u.team} {u.player}" for u in e.unpenalize]
+    return ", ".join(words) or "(nothing)"
+
+
+class _Returns(asyncio.DatagramProtocol):
+    def __init__(self, on: Callable[[bytes, tuple[str, int]], None]) -> None:
+        self.on = on
+
+    def datagram_received(self, data: bytes, addr: tuple[str, int]) -> None:
+        self.on(data, addr)
+
+
+async def run(timeline: Timeline, to: tuple[str, int], returns: tuple[str, int] | None, speed: float = 1.0,
+              linger: float = 1.0, say: Callable[[str], None] = print, verbose: bool = False) -> dict[str, Any]:
+    """Send the timeline's packets to ``to`` (broadcast allowed) at its rate, ``speed`` times as fast as written;
+    listen for return packets on ``returns``; the figures at the end."""
+    loop = asyncio.get_running_loop()
+    script = ScriptedGameController(timeline)
+    got: dict[str, int] = {}
+    bad: dict[str, int] = {}
+    last: dict[str, gc.ReturnData] = {}
+    t0 = time.monotonic()
+
+    def on_return(data: bytes, addr: tuple[str, int]) -> None:
+        try:
+            r = gc.decode_return(data)
+        except gc.PacketError as exc:
+            bad[str(exc)] = bad.get(str(exc), 0) + 1
+            return
+        who = f"{r.team_num}/{r.player_num}"
+        if who not in got or verbose:
+            x, y, th = r.pose
+            say(f"t={(time.monotonic() - t0) * speed:7.1f} s  return from team {r.team_num} player {r.player_num} "
+                f"at {addr[0]}: pose ({x:.0f}, {y:.0f}, {th:.2f}), ball {r.ball_age:.1f} s old, "
+                f"{'fallen' if r.fallen else 'up'}")
+        got[who] = got.get(who, 0) + 1
+        last[who] = r
+
+    sender = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sender.setsockopt(socket.SOL_SOCKET, socket.SO_BROADCAST, 1)
+    sender.setblocking(False)
+    listener = None
+    if returns is not None:
+        try:
+            listener, _ = await loop.create_datagram_endpoint(lambda: _Returns(on_return), local_addr=returns,
+                                                              reuse_port=True)
+        except OSError as exc:
+            sender.close()
+            raise OSError(f"--bind {returns[0]} --returns {returns[1]}: cannot listen there "
+                          f"({exc.strerror or exc})") from None
+    sent = 0
+    try:
+        period = 1.0 / timeline.rate
+        while True:
+            t = (time.monotonic() - t0) * speed
+            for e in script.advance(t):
+                say(f"t={e.t:7.1f} s  {describe(e, timeline)}")
+            try:
+                sender.sendto(script.packet(t).encode(), to)
+            except OSError as exc:
+                raise OSError(f"--to {to[0]}:{to[1]}: cannot send there ({exc.strerror or exc})") from None
+            sent += 1
+            if t >= timeline.end + linger * speed:
+                break
+            await asyncio.sleep(period / speed)
+    finally:
+        sender.close()
+        if listener is not None:
+            listener.close()
+    return {"packets_sent": sent, "returns": dict(sorted(got.items())), "bad_returns": bad,
+            "last": {k: {"pose": list(r.pose), "ball_age": r.ball_age, "ball": list(r.ball), "fallen": r.fallen}
+                     for k, r in sorted(last.items())},
+            "score": dict(script.score), "state": script.state}
+
+
+def main(args: Any) -> int:
+    """``casecoord gc`` (lab.cli parses the options)."""
+    timeline = load_timeline(args.timeline)
+    host, _, port = args.to.rpartition(":")
+    returns = None if args.returns == 0 else (args.bind, args.returns)
+    print(f"casecoord gc: {len(timeline.events)} events over {timeline.end:g} s to {host}:{port} at "
+          f"{timeline.rate:g} packets/s" + (f", return packets on {args.bind}:{args.returns}" if returns else ""),
+          flush=True)
+    try:
+        out = asyncio.run(run(timeline, (host, int(port)), returns, args.speed, say=lambda s: print(s, flush=True),
+                              verbose=args.verbose))
+    except BrokenPipeError:
+        raise
+    except OSError as exc:
+        print(f"casecoord gc: {exc}", file=sys.stderr)
+        return 3
+    print(f"sent {out['packets_sent']} packets; return packets: "
+          + (", ".join(f"team {k.split('/')[0]} player {k.split('/')[1]}: {n}" for k, n in out["returns"].items())
+             or "none") + (f"; bad ones: {out['bad_returns']}" if out["bad_returns"] else ""))
+    if args.json:
+        print(json.dumps(out))
+    return 0
