@@ -106,13 +106,13 @@ def main() -> int:
     print(f"experiment 1, the coordinator killed mid-trial: {trials} trials each", file=sys.stderr)
     exp1 = {str(c): trials_with_kill(library, config, trials, a.seed, c) for c in (1, 2, 3)}
 
-    print(f"\n{'fault':<10}{'n':>4}{'takeover p50':>14}{'p99':>8}{'max':>8}{'next case p50':>15}{'p99':>8}"
+    print(f"\n{'fault':<12}{'n':>4}{'takeover p50':>14}{'p99':>8}{'max':>8}{'next case p50':>15}{'p99':>8}"
           f"{'cases lost':>12}")
     for label, figs in (("lockstep", lock), ("real time", rt)):
         print(f"{label} (team clock: {'simulated' if label == 'lockstep' else 'wall'} s)")
         for kind, f in figs["faults"].items():
             if f["n"]:
-                print(f"  {kind:<8}{f['n']:>4}{fmt(f['takeover_p50_s']):>14}{fmt(f['takeover_p99_s']):>8}"
+                print(f"  {kind:<10}{f['n']:>4}{fmt(f['takeover_p50_s']):>14}{fmt(f['takeover_p99_s']):>8}"
                       f"{fmt(f['takeover_max_s']):>8}{fmt(f['next_case_p50_s']):>15}{fmt(f['next_case_p99_s']):>8}"
                       f"{f['cases_lost']:>12}")
         print(f"  false takeovers {figs['false_takeovers']}, conflicts {figs['conflicts']}, terms {figs['terms']}, "

@@ -7,8 +7,8 @@
   looked up at fault time (:func:`active_coordinator`).
 * Samples, once per simulated hour (fieldsim's clock, ``casecoord/<team>/clock``), for every daemon process, from
   /proc: resident memory (VmRSS), threads, open file descriptors and, of these, sockets: the Zenoh links and
-  listeners it holds (the daemons open no other socket). Beside them, the peers this process's Zenoh session
-  sees (``session.info.peers_zid()``: one per daemon when none is missing or left over).
+  listeners it holds (the daemons open no other socket). Beside them, the daemons' liveliness tokens the lab's
+  router holds (one per daemon when none is missing or left over).
 * Per daemon: the memory growth after the first hour, as the least-squares slope over the hourly samples from
   hour 1 on and as their max - min; fds, threads, sockets at hour 1 and at the end. Target: slope <= 1 MB per
   simulated hour, and fds, threads, sockets no higher at the end than at hour 1. A restarted daemon's series
@@ -121,7 +121,9 @@ def soak(hours: int, seed: int, per_hour: int, logs: Path | None = None,
         endpoint = unix_endpoint(Path(tmp))
         robots = ("1", "2")
         coordinators = robots[:candidates] if candidates > 1 else ()
-        path = write_team(base / "team", endpoint, peer=True, messaging=messaging, coord=coord, seed=seed,
+        # clients of a router in this process, as the deploy files run a team: in Zenoh's peer mesh a restarted
+        # peer could wedge the session of another (docs/benchmarks.md, "A day of play")
+        path = write_team(base / "team", endpoint, peer=False, messaging=messaging, coord=coord, seed=seed,
                           minutes=hours * 60, robots=robots, coordinators=coordinators)
         team = load_team(path)
         cands = team.file.team.candidates
@@ -132,7 +134,7 @@ def soak(hours: int, seed: int, per_hour: int, logs: Path | None = None,
         killed: Counter = Counter()  # the leading candidate each coordinator restart hit (a failover to the other)
 
         async def run() -> dict:
-            async with Router((endpoint,), team.name, mode="peer", key=team.key) as router:
+            async with Router((endpoint,), team.name, mode="router", key=team.key) as router:
                 clock = router.bus.subscribe(Keys(team.name).clock)
                 t0 = time.perf_counter()
                 procs.start(daemon_commands(path, robots, coordinators=coordinators))
@@ -150,7 +152,7 @@ def soak(hours: int, seed: int, per_hour: int, logs: Path | None = None,
 
                 def sample() -> None:
                     samples.append(procs.usage())
-                    peers.append(len(list(router.bus.session.info.peers_zid())))
+                    peers.append(len(router.alive))
                     rss = " ".join(f"{n} {u['rss_mb']:.1f}" for n, u in sorted(samples[-1].items()))
                     say(f"  hour {len(samples) - 1:>2} (t={t:8.0f} s, wall {time.perf_counter() - t0:6.0f} s): "
                         f"RSS MB {rss}; faults {sum(faults.values())}")
@@ -228,7 +230,7 @@ def table(r: dict) -> str:
         lines.append(f"{name:<12} {d['restarts']:>8} {rss[0] if rss else 0:>8.1f} {rss[-1] if rss else 0:>8.1f} "
                      f"{d['slope_mb_per_h']:>5.2f} MB/h {d['rss_range_mb']:>5.1f} MB {span(d['fds']):>9} "
                      f"{span(d['threads']):>9} {span(d['sessions']):>9}  {'PASS' if d['ok'] else 'FAIL'}")
-    lines.append(f"peers of the lab's Zenoh session, hourly: {' '.join(map(str, r['lab_peers']))}")
+    lines.append(f"daemons' tokens at the lab's router, hourly: {' '.join(map(str, r['lab_peers']))}")
     if len(r["candidates"]) > 1:
         lines.append(f"coordinator candidates {', '.join(r['candidates'])}: restarts of the leading one, by robot: "
                      + (", ".join(f"{k} {v}" for k, v in sorted(r["leaders_killed"].items())) or "none")
