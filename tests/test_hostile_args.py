@@ -107,9 +107,11 @@ def slots(action: argparse.Action) -> list[tuple[object, list[str]]]:
 # valid values for what a command requires, and for the other slots of a multi-value option, so that the hostile
 # value is what gets judged
 VALID = {"ball": ["0", "0"], "robot": ["1", "0", "0", "0"], "id": ["att-centre-shot-follow-up"],
-         "config": [str(CONFIG / "team.toml")], "opponent": ["0", "0"], "burst": ["0.1", "0.1", "0.1"]}
+         "config": [str(CONFIG / "team.toml")], "opponent": ["0", "0"], "burst": ["0.1", "0.1", "0.1"],
+         "timeline": [str(CONFIG / "gamecontroller" / "kickoff.toml")]}
 # what keeps a command that wrongly accepted a value short
-SHORT = {("game",): ["--minutes", "0.02", "--mode", "cbr"], ("sim",): ["--minutes", "0.02"], ("trials",): ["--n", "1"]}
+SHORT = {("game",): ["--minutes", "0.02", "--mode", "cbr"], ("sim",): ["--minutes", "0.02"], ("trials",): ["--n", "1"],
+         ("dst",): ["--seeds", "1", "--seconds", "1"]}
 
 
 def commands(parser: argparse.ArgumentParser, path: tuple[str, ...] = ()) -> Iterator[tuple[tuple[str, ...],
