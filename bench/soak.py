@@ -11,7 +11,9 @@
   router holds (one per daemon when none is missing or left over).
 * Per daemon: the memory growth after the first hour, as the least-squares slope over the hourly samples from
   hour 1 on and as their max - min; fds, threads, sockets at hour 1 and at the end. Target: slope <= 1 MB per
-  simulated hour, and fds, threads, sockets no higher at the end than at hour 1. A restarted daemon's series
+  simulated hour, and fds, threads, sockets not growing: the median of the later half of the samples from hour
+  1 on no higher than the median of the earlier half (a sample caught amid a restart's short-lived threads is
+  not growth). A restarted daemon's series
   spans its incarnations (the table counts its restarts): its growth says how a fresh daemon that joins a game
   under way settles; robotd.1 and fieldsim live the whole day.
 
@@ -27,6 +29,7 @@ import contextlib
 import json
 import random
 import signal
+import statistics
 import sys
 import tempfile
 import time
@@ -96,7 +99,10 @@ def judge(samples: list[dict[str, dict[str, float]]], restarts: Counter) -> dict
                                                                                    "sockets")}
         rss = [v for v in series["rss_mb"][1:] if v is not None]
         later = {k: [v for v in vs[1:] if v is not None] for k, vs in series.items()}
-        growth = {k: (vs[-1] - vs[0]) if len(vs) >= 2 else 0 for k, vs in later.items() if k != "rss_mb"}
+        # a count grows when its later samples sit higher than its earlier ones (medians of the two halves, from
+        # hour 1 on): one sample caught during a restart's short-lived threads is not growth, a steady rise is
+        growth = {k: (statistics.median(vs[(len(vs) + 1) // 2:]) - statistics.median(vs[:len(vs) // 2]))
+                  if len(vs) >= 2 else 0 for k, vs in later.items() if k != "rss_mb"}
         s = slope(rss)
         out[name] = {"rss_mb": series["rss_mb"], "slope_mb_per_h": round(s, 3),
                      "rss_range_mb": round(max(rss) - min(rss), 2) if rss else 0.0,

@@ -73,6 +73,8 @@ def test_growth_is_judged_after_the_first_hour():
     fds = [hour(60.0), hour(75.0, 30), hour(75.0, 31), hour(75.0, 32)]
     judged = soak.judge(fds, Counter({"d": 2}))["d"]
     assert not judged["ok"] and judged["restarts"] == 2 and judged["fds"] == [30, 30, 31, 32]
+    spike = [hour(60.0)] + [hour(75.0)] * 20 + [hour(75.0, 31)]  # one sample amid a restart's short-lived fds
+    assert soak.judge(spike, Counter())["d"]["ok"]
 
 
 def test_soak_refuses_bad_hours():
