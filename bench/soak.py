@@ -18,7 +18,7 @@
   under way settles; robotd.1 and fieldsim live the whole day.
 
 Prints a table and, with ``--json``, one JSON object of the figures as the last line. Not part of ``make bench``
-(a day takes about half an hour); ``--quick`` is two simulated hours.
+(a day takes about 50 minutes here); ``--quick`` is two simulated hours.
 """
 
 from __future__ import annotations
