@@ -3,8 +3,10 @@
 
 * Faults, at seeded random simulated times (``--faults-per-hour``, default 3, the kind drawn for each): a
   ``robot_restart`` SIGKILLs a robotd that is not on the retriever robot and starts it again with the same
-  command; a ``coordinator_restart`` SIGKILLs the active coordinator and starts it again. The coordinator is
-  looked up at fault time (:func:`active_coordinator`).
+  command; a ``coordinator_restart`` SIGKILLs the active coordinator and starts it again. With two coordinator
+  candidates (``--candidates``, the default) the one that leads is asked at fault time (:func:`active_coordinator`),
+  so the other takes over: each coordinator restart is a failover. The daemons are clients of a router in this
+  process, as the deploy files run a team.
 * Samples, once per simulated hour (fieldsim's clock, ``casecoord/<team>/clock``), for every daemon process, from
   /proc: resident memory (VmRSS), threads, open file descriptors and, of these, sockets: the Zenoh links and
   listeners it holds (the daemons open no other socket). Beside them, the daemons' liveliness tokens the lab's
@@ -13,9 +15,8 @@
   hour 1 on and as their max - min; fds, threads, sockets at hour 1 and at the end. Target: slope <= 1 MB per
   simulated hour, and fds, threads, sockets not growing: the median of the later half of the samples from hour
   1 on no higher than the median of the earlier half (a sample caught amid a restart's short-lived threads is
-  not growth). A restarted daemon's series
-  spans its incarnations (the table counts its restarts): its growth says how a fresh daemon that joins a game
-  under way settles; robotd.1 and fieldsim live the whole day.
+  not growth). A restarted daemon's series spans its incarnations (the table counts its restarts): its growth
+  says how a fresh daemon that joins a game under way settles; robotd.1 and fieldsim live the whole day.
 
 Prints a table and, with ``--json``, one JSON object of the figures as the last line. Not part of ``make bench``
 (a day takes about 50 minutes here); ``--quick`` is two simulated hours.
@@ -153,6 +154,7 @@ def soak(hours: int, seed: int, per_hour: int, logs: Path | None = None,
                         got = await router.collect(retrievers, 10.0, procs)
                         return next((c for c in cands if got[f"retriever/{c}"].get("leading")), None)
                     return None
+
                 await router.wait_alive(everyone, 60, procs)
                 t, due = 0.0, list(schedule)
 
