@@ -251,7 +251,8 @@ def read_toml(path: Path) -> dict[str, Any]:
         raise ConfigError(f"{path}: not valid TOML: {exc}") from None
 
 
-def _load(path: Path, model: type[_Strict]) -> _Strict:
+def load_model(path: Path, model: type[BaseModel]) -> BaseModel:
+    """A TOML file validated as ``model``; every problem a :class:`ConfigError` line naming the file and field."""
     raw = read_toml(path)
     try:
         return model.model_validate(raw)
@@ -265,7 +266,7 @@ def load_field_config(path: Path | None = None) -> FieldConfig:
         path = config_dir() / "field.toml"
         if not path.exists():
             return FieldConfig()
-    return _load(Path(path), FieldConfig)  # type: ignore[return-value]
+    return load_model(Path(path), FieldConfig)  # type: ignore[return-value]
 
 
 def load_retrieval_config(path: Path | None = None) -> RetrievalConfig:
@@ -274,4 +275,4 @@ def load_retrieval_config(path: Path | None = None) -> RetrievalConfig:
         path = config_dir() / "retrieval.toml"
         if not path.exists():
             return RetrievalConfig()
-    return _load(Path(path), _RetrievalFile).retrieval  # type: ignore[attr-defined]
+    return load_model(Path(path), _RetrievalFile).retrieval  # type: ignore[attr-defined]

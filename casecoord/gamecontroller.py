@@ -31,6 +31,7 @@ PENALTIES = {0: "NONE", 1: "ILLEGAL_BALL_CONTACT", 2: "PLAYER_PUSHING", 3: "ILLE
              4: "INACTIVE_PLAYER", 5: "ILLEGAL_POSITION", 6: "LEAVING_THE_FIELD", 7: "REQUEST_FOR_PICKUP",
              8: "LOCAL_GAME_STUCK", 9: "ILLEGAL_POSITION_IN_SET", 10: "PLAYER_STANCE",
              11: "ILLEGAL_MOTION_IN_STANDBY", 14: "SUBSTITUTE", 15: "MANUAL"}
+PENALTY_CODES = {name: code for code, name in PENALTIES.items()}
 
 # header[4], version, packetNumber, playersPerTeam, competitionPhase, competitionType, gamePhase, state, setPlay,
 # firstHalf, kickingTeam (uint8 each), secsRemaining, secondaryTime (int16)
@@ -130,16 +131,22 @@ def _team_bytes(t: TeamInfo) -> bytes:
                       t.penalty_shot, t.single_shots, t.message_budget, *flat)
 
 
-def decode(data: bytes) -> GameControlData:
-    """A GameController packet; :class:`PacketError` with the reason when it is not one of version 18."""
-    if len(data) >= 4 and data[:4] != HEADER:
+def _check_frame(data: bytes, header: bytes, version: int, size: int) -> None:
+    """The header, the version and the size of a packet, in that order: :class:`PacketError` names the first
+    that is wrong."""
+    if len(data) >= 4 and data[:4] != header:
         raise PacketError("header")
     if len(data) < 5:
         raise PacketError("size")
-    if data[4] != VERSION:
+    if data[4] != version:
         raise PacketError("version")
-    if len(data) != DATA_SIZE:
+    if len(data) != size:
         raise PacketError("size")
+
+
+def decode(data: bytes) -> GameControlData:
+    """A GameController packet; :class:`PacketError` with the reason when it is not one of version 18."""
+    _check_frame(data, HEADER, VERSION, DATA_SIZE)
     (_, _, number, per_team, comp_phase, comp_type, game_phase, state, set_play, first_half, kicking,
      secs, secondary) = _HEAD.unpack_from(data, 0)
     if state >= len(STATES):
@@ -176,14 +183,7 @@ class ReturnData:
 
 def decode_return(data: bytes) -> ReturnData:
     """A robot's return packet; :class:`PacketError` with the reason when it is not one of version 4."""
-    if len(data) >= 4 and data[:4] != RETURN_HEADER:
-        raise PacketError("header")
-    if len(data) < 5:
-        raise PacketError("size")
-    if data[4] != RETURN_VERSION:
-        raise PacketError("version")
-    if len(data) != RETURN_SIZE:
-        raise PacketError("size")
+    _check_frame(data, RETURN_HEADER, RETURN_VERSION, RETURN_SIZE)
     _, _, player, team, fallen, x, y, theta, age, bx, by = _RETURN.unpack(data)
     if not all(math.isfinite(v) for v in (x, y, theta, age, bx, by)):
         raise PacketError("not finite")

@@ -36,10 +36,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from casecoord import gamecontroller as gc
-from casecoord.config import ConfigError, read_toml
+from casecoord.config import load_model
 
 State = Literal["INITIAL", "READY", "SET", "PLAYING", "FINISHED", "STANDBY"]
 SetPlay = Literal["NONE", "GOAL_KICK", "PUSHING_FREE_KICK", "CORNER_KICK", "KICK_IN", "PENALTY_KICK"]
@@ -103,16 +103,7 @@ class Timeline(_Strict):
 
 def load_timeline(path: Path) -> Timeline:
     """A timeline file; every way it can be wrong is a :class:`ConfigError` naming the file and the field."""
-    raw = read_toml(Path(path))
-    try:
-        return Timeline.model_validate(raw)
-    except ValidationError as exc:
-        problems = []
-        for err in exc.errors():
-            where = ".".join(str(p) for p in err["loc"])
-            problems.append(f"{path}: {where}: {err['msg'].removeprefix('Value error, ')}" if where else
-                            f"{path}: {err['msg'].removeprefix('Value error, ')}")
-        raise ConfigError("\n".join(problems)) from None
+    return load_model(Path(path), Timeline)  # type: ignore[return-value]
 
 
 @dataclass
@@ -188,8 +179,7 @@ class ScriptedGameController:
                 if pen is None:
                     players.append(gc.RobotInfo())
                 else:
-                    code = next(c for c, n in gc.PENALTIES.items() if n == pen[0])
-                    players.append(gc.RobotInfo(code, max(0, min(255, round(pen[1] - t)))))
+                    players.append(gc.RobotInfo(gc.PENALTY_CODES[pen[0]], max(0, min(255, round(pen[1] - t)))))
             return gc.TeamInfo(number, 0 if side == "home" else 1, 4, 1, self.score[side], 0, 0,
                                tl.message_budget, tuple(players))
 

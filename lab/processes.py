@@ -170,6 +170,11 @@ def cpu_plan(names: Iterable[str], cpus: Iterable[int]) -> dict[str, set[int]]:
     return plan
 
 
+def _proc_status(pid: int) -> dict[str, str]:
+    """``/proc/<pid>/status`` as field -> value (``VmRSS`` -> ``"75716 kB"``); OSError once the process is gone."""
+    return dict(line.split(":", 1) for line in Path(f"/proc/{pid}/status").read_text().splitlines() if ":" in line)
+
+
 @dataclass
 class Processes:
     """Children daemons, each with its log file; stopped with SIGTERM, then SIGKILL after ``grace``. ``pin``: the
@@ -223,9 +228,9 @@ class Processes:
         out = {}
         for name, p in self.procs.items():
             with contextlib.suppress(OSError):
-                for line in Path(f"/proc/{p.pid}/status").read_text().splitlines():
-                    if line.startswith("VmHWM:"):
-                        out[name] = round(int(line.split()[1]) / 1024, 1)
+                status = _proc_status(p.pid)
+                if "VmHWM" in status:
+                    out[name] = round(int(status["VmHWM"].split()[0]) / 1024, 1)
         return out
 
     def usage(self) -> dict[str, dict[str, float]]:
@@ -236,8 +241,7 @@ class Processes:
             if p.poll() is not None:
                 continue
             with contextlib.suppress(OSError):
-                status = dict(line.split(":", 1) for line in Path(f"/proc/{p.pid}/status").read_text().splitlines()
-                              if ":" in line)
+                status = _proc_status(p.pid)
                 fds = []
                 for fd in os.listdir(f"/proc/{p.pid}/fd"):
                     with contextlib.suppress(OSError):  # closed meanwhile
