@@ -22,6 +22,7 @@ from tests.test_daemons import a_team, next_message, short_dir
 
 KEYS = Keys("blue")
 CANDIDATES = ("1", "2")
+REPORTERS = {"robot/1", "robot/2", "robot/3", "retriever/1", "retriever/2"}
 pytestmark = pytest.mark.timeout(240)
 
 
@@ -110,7 +111,7 @@ def test_a_partition_elects_on_the_far_side_and_one_term_wins_on_heal(tmp_path: 
                 reports: dict = {}
                 while time.monotonic() - back < 10:
                     reports = await collect(run)
-                    if len(reports) < 5:
+                    if not set(reports) >= REPORTERS:  # fieldsim answers too; a cut robot may answer late
                         continue
                     terms = {reports[f"robot/{r}"]["term"] for r in ("1", "2", "3")}
                     leaders = [c for c in CANDIDATES if reports[f"retriever/{c}"]["leading"]]
@@ -123,6 +124,7 @@ def test_a_partition_elects_on_the_far_side_and_one_term_wins_on_heal(tmp_path: 
             pytest.skip(str(exc))
 
     figures, got, settled = asyncio.run(scenario())
+    assert set(got) >= REPORTERS, f"no report from {sorted(REPORTERS - set(got))} within 10 s of the heal"
     part = figures["faults"]["partition"]
     assert part["n"] == 1 and part["takeovers"] == 1 and part["takeover_max_s"] <= 1.0, figures
     assert figures["conflicts"] == 0 and figures["false_takeovers"] == 0, figures
@@ -138,14 +140,14 @@ async def collect(run) -> dict:
     from casecoord.auth import ControlAuth
 
     inbox = run.bus.subscribe(KEYS.report("*", "*"))
-    want = {"robot/1", "robot/2", "robot/3", "retriever/1", "retriever/2"}
+    want = REPORTERS
     got: dict = {}
     end = time.monotonic() + 10
     request = f"t{time.monotonic_ns()}"
     op = json.dumps({"op": "report", "id": request}).encode()
     data = ControlAuth(run.key).sign(KEYS.control, op, time.time()) if run.key else op
     sent = 0.0
-    while set(got) < want and time.monotonic() < end:
+    while not want <= set(got) and time.monotonic() < end:
         if time.monotonic() - sent > 1.0:
             run.bus.put(KEYS.control, data)
             sent = time.monotonic()
