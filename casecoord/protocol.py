@@ -36,7 +36,12 @@ MAX_TIME_MS = round(MAX_TIME * 1000)  # a team state's time: the perceptions' (w
 # robot state machine states (robotd) and coordinator states (retrieverd), as sent in team states
 ROBOT_STATES = ("WAIT_INFO", "ADAPT", "WAIT_AT_POS", "EXECUTE", "WAIT_END")
 COORDINATOR_STATES = ("INIT", "SEARCH", "RETRIEVE", "SEND_INFO", "WAIT_SYNC", "EXECUTE", "STANDBY")
-ABORT_REASONS = ("timeout", "network", "lost_case", "refused")
+# a robot that does not play (the GameController's state is not PLAYING, or it is penalised) says its game state
+# (robotd.game) in its team states instead of Figure 2b's; STANDBY here is the GameController's
+GAME_STATES = ("INITIAL", "READY", "SET", "FINISHED", "STANDBY", "PENALIZED")
+# penalized: the GameController penalised a robot of the case; game_stopped: the game left PLAYING (a goal, a
+# half's end, a timeout)
+ABORT_REASONS = ("timeout", "network", "lost_case", "refused", "penalized", "game_stopped")
 # a Status of an aborted execution names the reason (one of ABORT_REASONS); "aborted" is a reason not said
 PHASES = ("assigned", "executing", "ended", "aborted", *ABORT_REASONS)
 ENDED_PHASES = frozenset(PHASES[2:])
@@ -181,14 +186,27 @@ def _mm(v: float) -> int:
     return round(v)
 
 
+GAME_STATE_CODE = 30  # the first game state's code (robot states from 0, coordinator states from 10)
+
+
 def _state_code(state: str) -> int:
+    """A state's code; STANDBY is the coordinator's (a robot's game state of that name decodes the same)."""
     if state in ROBOT_STATES:
         return ROBOT_STATES.index(state)
-    return 10 + COORDINATOR_STATES.index(state)
+    if state in COORDINATOR_STATES:
+        return 10 + COORDINATOR_STATES.index(state)
+    return GAME_STATE_CODE + GAME_STATES.index(state)
 
 
 def _state_name(code: int) -> str:
+    if code >= GAME_STATE_CODE:
+        return GAME_STATES[code - GAME_STATE_CODE]
     return ROBOT_STATES[code] if code < 10 else COORDINATOR_STATES[code - 10]
+
+
+def _known_state(code: int) -> bool:
+    return code < len(ROBOT_STATES) or 10 <= code < 10 + len(COORDINATOR_STATES) or \
+        GAME_STATE_CODE <= code < GAME_STATE_CODE + len(GAME_STATES)
 
 
 def _body(m: Message) -> list[Any]:
@@ -301,8 +319,8 @@ def decode(data: bytes) -> Message | Rejected:
                     if not isinstance(ball, list) or len(ball) != 2:
                         raise ValueError("ball must be [x, y] or nil")
                     ball = _ball(*ball)
-                code = _int(state, 0, 10 + len(COORDINATOR_STATES) - 1, "state")
-                if len(ROBOT_STATES) <= code < 10:
+                code = _int(state, 0, GAME_STATE_CODE + len(GAME_STATES) - 1, "state")
+                if not _known_state(code):
                     raise ValueError("unknown state")
                 return TeamState(sender, seq, _int(t, 0, MAX_TIME_MS, "time") / 1000,
                                  float(_int(x, -10000, 10000, "x")), float(_int(y, -10000, 10000, "y")),

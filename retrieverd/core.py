@@ -29,6 +29,7 @@ from casecoord.budget import Budget
 from casecoord.cases.library import Library
 from casecoord.config import CoordinationConfig, FieldConfig
 from casecoord.execution import Transition, check_transition, keep_newest, plan_case, walk_time, within_scope
+from casecoord.gamecontroller import GameState
 from casecoord.messaging import Messenger, Outgoing
 from casecoord.percepts import Perception
 from casecoord.protocol import ENDED_PHASES, Abort, Assign, Done, Go, Lead, Message, Ready, Status, TeamState
@@ -118,6 +119,8 @@ class Coordinator:
         self.last_lead_wall: float | None = None
         self.claim_why = ""
         self.retriever = Retriever(self.library)
+        self.game: GameState | None = None  # the GameController's state (None: none, the game is always on)
+        self._retrievers: dict[str | None, Retriever | None] = {}  # by set play (None: open play), made on demand
         self.mates: dict[str, TeamState] = {}
         self.exec_id = 0
         self.record: Record | None = None
@@ -296,8 +299,55 @@ class Coordinator:
         if self.record is not None and not self.record.outcome:
             return False
         self.library, self.retriever = library, Retriever(library)
+        self._retrievers = {}
         self.digest = bytes.fromhex(library.digest[:16])
         return True
+
+    # --- the GameController (docs/gamecontroller.md) ----------------------------------------------------------
+
+    def game_update(self, t: float, game: GameState | None) -> list[Outgoing]:
+        """A new state from the GameController. Cases are retrieved only while the game is PLAYING and the other
+        team takes no set play; during our set play, only the cases tagged for it. An execution in progress ends
+        when the game leaves PLAYING or a set play begins (``game_stopped``), or when one of its robots is
+        penalised (``penalized``). Returns the messages to send."""
+        self._out = []
+        old, self.game = self.game, game
+        rec = self.record
+        if self.leading and rec is not None and not rec.outcome and self.state in (WAIT_SYNC, EXECUTE) and \
+                game is not None:
+            penalised = [r for r in rec.robots if game.penalized(r)]
+            began = game.set_play != "NONE" and (old is None or old.set_play == "NONE")
+            if game.state != "PLAYING":
+                self._fail(t, "game_stopped", f"the game is {game.state}")
+            elif penalised:
+                self._fail(t, "penalized", f"robot {penalised[0]} was penalised ({game.penalties[penalised[0]][0]})")
+            elif began:
+                self._fail(t, "game_stopped", f"a set play began: {game.set_play.lower()} for the "
+                                              f"{'other team' if game.kicking == 'opponent' else 'team'}")
+        if self.budget is not None:
+            self.budget.spend(t, self._out)
+        return self._out
+
+    def set_play(self) -> str | None:
+        """Our team's set play being taken (a case's ``set_play`` name), else None."""
+        g = self.game
+        return g.set_play.lower() if g is not None and g.set_play != "NONE" and g.kicking == "own" else None
+
+    def _may_play(self) -> bool:
+        g = self.game
+        return g is None or (g.state == "PLAYING" and (g.set_play == "NONE" or g.kicking == "own"))
+
+    def _retriever_for(self, set_play: str | None) -> Retriever | None:
+        """The retriever over the cases for ``set_play`` (None: the open-play cases); None when there are none."""
+        if set_play not in self._retrievers:
+            entries = tuple(e for e in self.library.entries if e.case.set_play == set_play)
+            if len(entries) == len(self.library.entries):
+                self._retrievers[set_play] = self.retriever
+            else:
+                lib = self.library
+                self._retrievers[set_play] = Retriever(Library(entries, lib.files, lib.config, lib.retrieval)) \
+                    if entries else None
+        return self._retrievers[set_play]
 
     def robot_lost(self, t: float, robot: str) -> list[Outgoing]:
         """A teammate is gone (its daemon's liveliness token vanished): forget its team state, and abort at once
@@ -336,7 +386,7 @@ class Coordinator:
             ball = self._ball(t, p)
             if ball is None:
                 self._goto(t, SEARCH, "ball lost")
-            elif t >= self.next_retrieve:
+            elif t >= self.next_retrieve and self._may_play():
                 self.next_retrieve = t + self.coord.retrieve_period
                 self._retrieve(t, p, ball)
         elif self.state == WAIT_SYNC:
@@ -369,10 +419,12 @@ class Coordinator:
         return self.max_executions is not None and self.started >= self.max_executions
 
     def _available(self, t: float, p: Perception) -> list[Robot]:
-        robots = [Robot(self.me, p.x, p.y, math.degrees(p.theta))]
+        """Its own robot and the teammates free to play a case (fresh team states in WAIT_INFO), none penalised."""
+        g = self.game
+        robots = [Robot(self.me, p.x, p.y, math.degrees(p.theta))] if g is None or not g.penalized(self.me) else []
         for rid, s in self.mates.items():
             if rid != self.me and t - s.t <= self.coord.teammate_timeout and s.state == "WAIT_INFO" and \
-                    s.term <= self.term:
+                    s.term <= self.term and (g is None or not g.penalized(rid)):
                 robots.append(Robot(rid, s.x, s.y, math.degrees(s.theta)))
         return robots
 
@@ -384,8 +436,11 @@ class Coordinator:
         if self.budget is not None and not self.budget.can_afford(t, self.budget.config.case_cost):
             return
         robots = self._available(t, p)
+        retriever = self._retriever_for(self.set_play())
+        if not robots or retriever is None:
+            return
         query = Query(ball, tuple(sorted(robots, key=lambda r: r.id)), tuple(p.opponents))
-        best = self.retriever.retrieve(query, top=1)
+        best = retriever.retrieve(query, top=1)
         if not best:
             return
         c = best[0]

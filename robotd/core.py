@@ -38,6 +38,7 @@ from casecoord.execution import (
     walk_time,
     within_scope,
 )
+from casecoord.gamecontroller import GameState
 from casecoord.messaging import Messenger, Outgoing
 from casecoord.percepts import Command, Perception
 from casecoord.protocol import (
@@ -54,6 +55,7 @@ from casecoord.protocol import (
     TeamState,
 )
 from robotd import skills
+from robotd.game import GameMachine
 from robotd.implicit import Implicit
 
 WAIT_INFO, ADAPT, WAIT_AT_POS, EXECUTE, WAIT_END = "WAIT_INFO", "ADAPT", "WAIT_AT_POS", "EXECUTE", "WAIT_END"
@@ -129,8 +131,11 @@ class RobotBrain:
     on_event: Callable[[tuple[Any, ...]], None] | None = None  # terms, starts and ends, for lab.invariants
     keep: int | None = None  # the newest outcomes and transitions kept (None: all); ended counts all
     ended: int = 0  # executions this robot ended (outcomes ever recorded)
+    # its kick-off poses (own kick-off, the other team's): x, y mm, theta rad; the GameController's READY
+    kickoff: tuple[tuple[float, float, float], tuple[float, float, float]] = ((-600.0, 0.0, 0.0), (-900.0, 0.0, 0.0))
 
     def __post_init__(self) -> None:
+        self.game = GameMachine(self.me, *self.kickoff)  # the outer machine (robotd.game): PLAYING without a GC
         self.term = 0  # the highest term heard from a coordinator
         self.leader: str | None = None  # the robot whose coordinator leads it
         self.terms: deque[tuple[float, int, str | None]] = deque(maxlen=256)  # (when, term, leader) adopted
@@ -154,16 +159,19 @@ class RobotBrain:
         self.body.update(p)
         self._out = []
         self._take(t, inbox)
-        self._check(t)
-        act = self._act(t)
-        if self.state == EXECUTE:
-            self._advance(t)
+        if self.game.playing:
+            self._check(t)
+            act = self._act(t)
+            if self.state == EXECUTE:
+                self._advance(t)
+        else:
+            act = self.game.act(self.body)
         if t >= self.next_team_state:
             self.next_team_state = t + self.messenger.config.team_state_period
             ex = self.execution
             # the heading wrapped to [-pi, pi]: a perception layer may count turns, a team state carries one
             fields = dict(t=t, x=p.x, y=p.y, theta=math.remainder(p.theta, math.tau), ball=p.ball,
-                          ball_age=p.ball_age, state=self.state,
+                          ball_age=p.ball_age, state=self.label,
                           exec_id=ex.exec_id if ex else 0)
             if self.budget is None or self.budget.team_state_due(t, TeamState(self.me, 0, **fields)):
                 self._send(t, TeamState, None, **fields)
@@ -193,6 +201,26 @@ class RobotBrain:
                 self._reached(t)
             else:
                 ex.adapt_frames = 1  # not ready on arrival: it waits for the next frame at least
+        if self.budget is not None:
+            self.budget.spend(t, self._out)
+        return self._out
+
+    @property
+    def label(self) -> str:
+        """The state it says in its team states: Figure 2b's while the game is PLAYING, else the game's."""
+        return self.state if self.game.playing else self.game.state
+
+    def game_update(self, t: float, game: GameState | None) -> list[Outgoing]:
+        """A new state from the GameController (``t``: the latest perception's time). Leaving PLAYING, being
+        penalised or the other team's set play ends the execution it plays (``penalized``, ``game_stopped``).
+        Returns the messages to send."""
+        self._out = []
+        reason = self.game.update(t, game)
+        if reason is not None and self.execution is not None:
+            why = (f"penalised by the GameController ({game.penalties[self.me][0]})" if reason == "penalized" else
+                   f"the other team's {game.set_play.lower()}" if self.game.playing else
+                   f"the game is {self.game.state}")
+            self._abort(t, reason, why)
         if self.budget is not None:
             self.budget.spend(t, self._out)
         return self._out
@@ -314,6 +342,9 @@ class RobotBrain:
         if m.digest != self.digest:
             self._refuse(t, m, "digest")
             return
+        if not self.game.playing or self.game.their_set_play:
+            self._refuse(t, m, "not_playing")
+            return
         try:
             entry = self.library.get(m.case_id)
         except KeyError:
@@ -425,6 +456,8 @@ class RobotBrain:
                 if b.ball is None or b.ball_age > 2.0:
                     return skills.Act(0.0, 0.0, 1.0)
                 return b.face(*b.ball, 0.2, limit=1.0)
+            if self.game.their_set_play and self.body.ball is not None:
+                return self.game.keep_clear(self.body)
             mates = {rid: (s.x, s.y, s.theta) for rid, s in self.mates.items()
                      if t - s.t <= self.coord.teammate_timeout and s.state == WAIT_INFO}
             return self.implicit.act(self.body, mates)

@@ -118,7 +118,7 @@ MESSAGES = [
     ("  roles:", "  mirror: maybe\n  roles:", "[0].mirror", "expected true or false, got the text 'maybe'"),
     ("  roles:", "  tags: shot\n  roles:", "[0].tags", "expected a list, got the text 'shot', e.g. tags: [pass, shot]"),
     ("  roles:", "  colour: red\n  roles:", "[0].colour", "unknown field 'colour'; the fields here are: id, "
-     "description, roles, problem, scope, solution, tags, mirror"),
+     "description, roles, problem, scope, solution, tags, mirror, set_play"),
     ("{to: tm2}", "{to: tm2}\n      - dribble: {to: {x: 100, y: 200}}", "[0].solution.tm1[2].dribble.to",
      "write the point as [x, y]: to: [100, 200]"),
     ("{to: tm2}", "{to: tm2}\n      - dribble: {to: [1, 2, 3]}", "[0].solution.tm1[2].dribble.to",

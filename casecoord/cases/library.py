@@ -98,8 +98,10 @@ class Library:
 
 
 def library_digest(cases: Iterable[Case]) -> str:
-    """SHA-256 over the canonical JSON of the cases, sorted by id (file names and order do not matter)."""
-    canon = [c.model_dump(mode="json", by_alias=True) for c in sorted(cases, key=lambda c: c.id)]
+    """SHA-256 over the canonical JSON of the cases, sorted by id (file names and order do not matter). A case
+    without a set play hashes as before the field existed."""
+    canon = [c.model_dump(mode="json", by_alias=True, exclude={"set_play"} if c.set_play is None else None)
+             for c in sorted(cases, key=lambda c: c.id)]
     blob = json.dumps(canon, sort_keys=True, separators=(",", ":"), ensure_ascii=False, allow_nan=False)
     return hashlib.sha256(blob.encode()).hexdigest()
 

@@ -271,6 +271,11 @@ class Scope(_Model):
 ActionList = Annotated[list[Action], Field(min_length=1)]
 
 
+# the GameController's set plays (casecoord.gamecontroller.SET_PLAYS), as a case names them
+SET_PLAY_NAMES = ("goal_kick", "pushing_free_kick", "corner_kick", "kick_in", "penalty_kick")
+SetPlay = Literal["goal_kick", "pushing_free_kick", "corner_kick", "kick_in", "penalty_kick"]
+
+
 class Case(_Model):
     id: CaseId = Field(description="a unique name: letters, digits, '_', '.', '-'; at most 40 characters")
     description: Annotated[str, StringConstraints(min_length=1, strip_whitespace=True)] = Field(
@@ -284,6 +289,9 @@ class Case(_Model):
         default_factory=list, description="words to find the case by"
     )
     mirror: bool = Field(True, description="also generate the y-mirrored twin (id suffix '~m') at load")
+    set_play: SetPlay | None = Field(
+        None, description="a set play of our team that the case is for (retrieved only then, and then only such "
+                          "cases); none: open play")
 
 
 CaseFile = TypeAdapter(list[Case] | Case)
