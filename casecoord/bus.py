@@ -184,6 +184,9 @@ class Keys:
     def coord(self, sender: str, receiver: str) -> str:  # coordination messages; receiver "all" = broadcast
         return f"{self.root}/coord/{sender}/{receiver}"
 
+    def game(self, robot: str) -> str:  # the GameController's state as a robot heard it (JSON, signed with a key)
+        return f"{self.root}/game/{robot}"
+
     def alive(self, role: str, ident: str) -> str:  # liveliness tokens; role robot | retriever | fieldsim
         return f"{self.root}/alive/{role}/{ident}"
 

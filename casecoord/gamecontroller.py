@@ -10,9 +10,13 @@ the reason (wrong size, header, version, an unknown state); it never raises anyt
 
 from __future__ import annotations
 
+import json
 import math
 import struct
 from dataclasses import dataclass, field
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 DATA_PORT = 3838
 RETURN_PORT = 3939
@@ -270,3 +274,119 @@ class Listener:
 
     def _reject(self, why: str) -> None:
         self.rejected[why] = self.rejected.get(why, 0) + 1
+
+
+# --- the game's state on the team's keys (``casecoord/<team>/game/<robot>``, JSON) ---------------------------
+
+
+class _Shared(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+    state: Literal["INITIAL", "READY", "SET", "PLAYING", "FINISHED", "STANDBY"]
+    set_play: Literal["NONE", "GOAL_KICK", "PUSHING_FREE_KICK", "CORNER_KICK", "KICK_IN", "PENALTY_KICK"]
+    game_phase: Literal["NORMAL", "PENALTYSHOOT", "OVERTIME", "TIMEOUT"]
+    first_half: bool
+    secs_remaining: int = Field(ge=-32768, le=32767)
+    secondary_time: int = Field(ge=-32768, le=32767)
+    kicking: Literal["own", "opponent", "none"]
+    score: tuple[int, int]
+    message_budget: int = Field(ge=0, le=65535)
+    penalties: dict[str, tuple[str, int]]
+    packet_number: int = Field(ge=0, le=255)
+    source: str = Field(max_length=300)
+
+
+class _Published(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    robot: str = Field(min_length=1, max_length=6)
+    game: _Shared
+    packets: int = Field(ge=0)
+    rejected: dict[str, int] = {}
+
+
+def encode_shared(robot: str, state: GameState, packets: int, rejected: dict[str, int]) -> bytes:
+    """What a robot publishes of the GameController's state it heard (JSON)."""
+    return json.dumps({"robot": robot, "game": state.to_dict(), "packets": packets, "rejected": rejected},
+                      separators=(",", ":")).encode()
+
+
+def decode_shared(data: bytes) -> tuple[str, GameState, int]:
+    """A teammate's published game state: (robot, state, packets it accepted); ``ValueError`` says which field
+    is wrong."""
+    try:
+        m = _Published.model_validate_json(data)
+    except ValidationError as exc:
+        e = exc.errors()[0]
+        raise ValueError(f"{'.'.join(str(p) for p in e['loc']) or 'message'}: {e['msg']}") from None
+    g = m.game
+    return m.robot, GameState(g.state, g.set_play, g.game_phase, g.first_half, g.secs_remaining, g.secondary_time,
+                              g.kicking, g.score, g.message_budget, {r: (p, s) for r, (p, s) in g.penalties.items()},
+                              g.packet_number, g.source), m.packets
+
+
+def significant(state: GameState | None) -> tuple:
+    """What the robots act on (not the clocks): a change of it is a new game state for the machines."""
+    if state is None:
+        return ()
+    return (state.state, state.set_play, state.kicking, state.game_phase, state.first_half,
+            tuple(sorted(state.penalties)))
+
+
+@dataclass
+class GameView:
+    """Sans-IO: which game state a robot (or the coordinator) follows. Its own listener's while it hears the
+    GameController (within ``stale_after`` seconds), else the teammate's heard most recently (a robot whose WLAN
+    misses the broadcast follows its team). :meth:`offer` returns True when what it follows changed."""
+
+    me: str
+    stale_after: float = 2.0
+    current: GameState | None = None
+    heard_at: float | None = None  # when a state (its own or a teammate's) was last offered
+    _latest: dict[str, tuple[float, GameState]] = field(default_factory=dict)
+
+    def offer(self, now: float, sender: str, state: GameState) -> bool:
+        self._latest[sender] = (now, state)
+        self.heard_at = now
+        own = self._latest.get(self.me)
+        if own is not None and now - own[0] <= self.stale_after:
+            chosen = own[1]
+        else:
+            chosen = max(self._latest.values(), key=lambda v: v[0])[1]
+        changed = significant(chosen) != significant(self.current)
+        self.current = chosen
+        return changed
+
+
+@dataclass
+class SharedStates:
+    """The game states the robots publish on ``game/<id>``: each checked (its signature with a team key, its
+    fields, that the robot it names owns the key) and offered to ``view``. :meth:`heard` returns True when the
+    state the view follows changed; a bad one is counted in ``rejected`` by reason and in ``last_error``."""
+
+    view: GameView
+    auth: Any = None  # a casecoord.auth.ControlAuth with a team key
+    states: int = 0
+    rejected: dict[str, int] = field(default_factory=dict)
+    last_error: str = ""
+
+    def heard(self, key: str, data: bytes, now: float, wall: float) -> bool:
+        if self.auth is not None:
+            opened = self.auth.open(key, data, wall)
+            if isinstance(opened, str):
+                return self._refuse(opened)
+            data = opened
+        try:
+            robot, state, _ = decode_shared(data)
+        except ValueError as exc:
+            return self._refuse(str(exc))
+        if key.rsplit("/", 1)[-1] != robot:
+            return self._refuse(f"robot {robot!r} published on another robot's key")
+        self.states += 1
+        return self.view.offer(now, robot, state)
+
+    def _refuse(self, why: str) -> bool:
+        reason = why.split(":")[0][:60]
+        self.rejected[reason] = self.rejected.get(reason, 0) + 1
+        self.last_error = why[:160]
+        return False

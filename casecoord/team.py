@@ -7,6 +7,7 @@ daemon can refuse to start with the full report.
 
 from __future__ import annotations
 
+import math
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -14,7 +15,7 @@ from typing import Any, Literal
 
 from pydantic import Field, ValidationError, model_validator
 
-from casecoord.args import ROBOT, TEAM
+from casecoord.args import HOST_PORT, ROBOT, TEAM
 from casecoord.auth import KEY_ENV, AuthKeyError, load_key
 from casecoord.budget import SPL, Budget, budget_settings
 from casecoord.bus import BusConfig
@@ -129,6 +130,35 @@ class AuthSection(_Strict):
     key_file: str | None = None
 
 
+class GameControllerSection(_Strict):
+    """The SPL GameController (docs/gamecontroller.md): every robotd listens for its packets and publishes the
+    game's state on the team's keys; the player numbers are the robot ids."""
+
+    enabled: bool = False
+    listen: str = "0.0.0.0:3838"  # host:port; on a real field 0.0.0.0:3838 (the GameController broadcasts)
+    team_number: int = Field(1, ge=1, le=254)
+    return_port: int = Field(3939, ge=0, le=65535)  # return packets to the sender's address; 0: none
+    return_period: float = Field(0.5, gt=0, le=10.0)  # s between a robot's return packets (about 2 Hz)
+    stale_after: float = Field(2.0, gt=0)  # s without a packet of its own before a robot takes a teammate's
+
+    @model_validator(mode="after")
+    def _listen(self) -> GameControllerSection:
+        if not HOST_PORT.admits(self.listen):
+            raise ValueError(f"listen {self.listen!r} is not {HOST_PORT.what}")
+        return self
+
+
+Pose = tuple[float, float, float]  # x, y (mm), theta (degrees): where a robot stands; we attack +x
+
+
+class KickoffSection(_Strict):
+    """Where each robot walks in READY, for our kick-off (``own``) and the other team's (``opponent``); robots
+    not named get a default spot in our half (:func:`default_kickoff`)."""
+
+    own: dict[str, Pose] = Field(default_factory=dict)
+    opponent: dict[str, Pose] = Field(default_factory=dict)
+
+
 class TeamFile(_Strict):
     team: TeamSection = TeamSection()
     bus: BusConfig = BusConfig()
@@ -137,6 +167,28 @@ class TeamFile(_Strict):
     paths: PathsSection = PathsSection()
     channel: ChannelConfig = ChannelConfig(latency=0.0, jitter=0.0)  # fault injection on send; default: none
     auth: AuthSection = AuthSection()
+    gamecontroller: GameControllerSection = GameControllerSection()
+    kickoff: KickoffSection = KickoffSection()
+
+    @model_validator(mode="after")
+    def _kickoff_robots(self) -> TeamFile:
+        for side in ("own", "opponent"):
+            strangers = sorted(set(getattr(self.kickoff, side)) - set(self.team.robots))
+            if strangers:
+                raise ValueError(f"kickoff.{side}: {strangers} are not robots of the team {list(self.team.robots)}")
+        return self
+
+
+# default kick-off spots by a robot's place in [team] robots, on the 5400 x 3600 field (scaled to others)
+_OWN = ((-300, 0, 0), (-1200, 800, 0), (-1200, -800, 0), (-2000, 0, 0), (-1800, 1300, 0), (-1800, -1300, 0),
+        (-2500, 0, 0))
+_OPPONENT = ((-700, 0, 0), (-1300, 900, 0), (-1300, -900, 0), (-2000, 0, 0), (-1900, 1300, 0), (-1900, -1300, 0),
+             (-2500, 0, 0))
+
+
+def default_kickoff(index: int, own: bool, length: float = 5400.0, width: float = 3600.0) -> Pose:
+    x, y, th = (_OWN if own else _OPPONENT)[index % len(_OWN)]
+    return (x * length / 5400.0, y * width / 3600.0, float(th))
 
 
 class TeamError(Exception):
@@ -156,6 +208,14 @@ class Team:
     @property
     def name(self) -> str:
         return self.file.team.name
+
+    def kickoff(self, robot: str) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+        """The robot's kick-off poses (own, the other team's) in mm and radians."""
+        f = self.field.field
+        i = self.file.team.robots.index(robot)
+        own = self.file.kickoff.own.get(robot) or default_kickoff(i, True, f.length, f.width)
+        opp = self.file.kickoff.opponent.get(robot) or default_kickoff(i, False, f.length, f.width)
+        return tuple((x, y, math.radians(th)) for x, y, th in (own, opp))  # type: ignore[return-value]
 
     def budget(self, local: str | None, coordinator: bool = False) -> Budget | None:
         """A sender's share of the team's message budget (None without one)."""

@@ -78,13 +78,15 @@ def write_team(directory: Path, endpoint: str, *, mode: str = "cbr", messaging: 
                speed: float = 1.0, minutes: float | None = None, cases: tuple[str, ...] = (str(ROOT / "cases"),),
                name: str = "blue", peer: bool = False, retrieval: RetrievalConfig | None = None,
                sign: bool = True, budget: str = "off", tls: Path | None = None, low_latency: bool = True,
-               connect_timeout: float | None = None, coordinators: tuple[str, ...] = ()) -> Path:
+               connect_timeout: float | None = None, coordinators: tuple[str, ...] = (),
+               gamecontroller: dict[str, Any] | None = None) -> Path:
     """A team config for daemons that connect to ``endpoint``, with its field and retrieval configs next to it
     (the retrieval config: the lab library's, so that both engines retrieve alike). ``peer``: the
     daemons are Zenoh peers that find each other through ``endpoint`` and then talk directly (one hop less than
     through a router); else clients of the router at ``endpoint``. ``sign``: a fresh random team key in
     ``team.key`` (mode 0600) next to the config, and every message signed with it. ``connect_timeout``: ``[bus]
-    connect_timeout`` (None: the default). ``coordinators``: ``[team] coordinators``, the failover's candidates."""
+    connect_timeout`` (None: the default). ``coordinators``: ``[team] coordinators``, the failover's candidates.
+    ``gamecontroller``: the ``[gamecontroller]`` table."""
     directory.mkdir(parents=True, exist_ok=True)
     (directory / "field.toml").write_text(toml_text((config or FieldConfig()).model_dump()))
     (directory / "retrieval.toml").write_text(toml_text({"retrieval": (retrieval or RetrievalConfig()).model_dump()}))
@@ -105,6 +107,8 @@ def write_team(directory: Path, endpoint: str, *, mode: str = "cbr", messaging: 
     }
     if connect_timeout is not None:
         tables["bus"]["connect_timeout"] = connect_timeout
+    if gamecontroller is not None:
+        tables["gamecontroller"] = gamecontroller
     if sign:
         key_file = directory / "team.key"
         key_file.touch(mode=0o600)

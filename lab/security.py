@@ -72,7 +72,7 @@ def acl(team: str, robots: list[str], retriever: str) -> dict[str, Any]:
     """The router's access control: each daemon puts only under its own keys (see the module docstring)."""
     root = f"casecoord/{team}"
     own: dict[str, list[str]] = {
-        **{f"robot-{r}": [f"{root}/command/{r}", f"{root}/team/{r}", f"{root}/coord/{r}/*",
+        **{f"robot-{r}": [f"{root}/command/{r}", f"{root}/team/{r}", f"{root}/coord/{r}/*", f"{root}/game/{r}",
                           f"{root}/alive/robot/{r}", f"{root}/info/robot/{r}", f"{root}/report/robot/{r}"]
            for r in robots},
         # every coordinator candidate (docs/failover.md) runs as the retriever, on its own robot

@@ -94,6 +94,7 @@ class Coordinator:
     tokens_known: bool = True
     keep: int | None = None  # the newest records and transitions kept (None: all); started and totals count all
     started: int = 0  # executions started
+    gamecontroller: bool = False  # a GameController rules the game: no case before its first state
     totals: dict[str, int] = field(default_factory=dict)  # executions ended, by outcome
 
     def __post_init__(self) -> None:
@@ -335,7 +336,9 @@ class Coordinator:
 
     def _may_play(self) -> bool:
         g = self.game
-        return g is None or (g.state == "PLAYING" and (g.set_play == "NONE" or g.kicking == "own"))
+        if g is None:
+            return not self.gamecontroller
+        return g.state == "PLAYING" and (g.set_play == "NONE" or g.kicking == "own")
 
     def _retriever_for(self, set_play: str | None) -> Retriever | None:
         """The retriever over the cases for ``set_play`` (None: the open-play cases); None when there are none."""

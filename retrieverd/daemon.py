@@ -31,6 +31,7 @@ from casecoord.daemon import (
     wake_on,
 )
 from casecoord.eventlog import EventLog
+from casecoord.gamecontroller import GameView, SharedStates
 from casecoord.messaging import Messenger
 from casecoord.percepts import ContractError, decode_perception
 from casecoord.presence import Presence
@@ -74,17 +75,24 @@ class RetrieverDaemon:
         self.in_trial = False  # the coordinator is a trial's (experiment 1), not a game's
         self.transport: Transport | None = None
         self.inboxes: list = []
+        # the GameController's state as the robots publish it (its own robot's first)
+        self.games = SharedStates(GameView(self.me, tf.gamecontroller.stale_after), self.node.control_auth)
 
     def _coordinator(self, trial: bool = False) -> Coordinator:
         """A fresh coordinator: for play, or for one trial of experiment 1 (the trial library, one execution)."""
         t, tf = self.team, self.team.file
         self._claims_logged = 0
-        return Coordinator(self.me, list(tf.team.robots), trial_library(t.library) if trial else t.library, t.field,
-                           t.coord, Messenger(COORDINATOR, self.endpoints, t.messaging),
-                           active=tf.play.mode == "cbr", max_executions=1 if trial else None,
-                           budget=t.budget(self.me, coordinator=True), candidates=tf.team.candidates,
-                           on_event=self.events.write if self.events else None,
-                           tokens_known=self.tokens_known, keep=RECORDS_KEPT)
+        c = Coordinator(self.me, list(tf.team.robots), trial_library(t.library) if trial else t.library, t.field,
+                        t.coord, Messenger(COORDINATOR, self.endpoints, t.messaging),
+                        active=tf.play.mode == "cbr", max_executions=1 if trial else None,
+                        budget=t.budget(self.me, coordinator=True), candidates=tf.team.candidates,
+                        on_event=self.events.write if self.events else None,
+                        tokens_known=self.tokens_known, keep=RECORDS_KEPT,
+                        gamecontroller=tf.gamecontroller.enabled)
+        games = getattr(self, "games", None)
+        if games is not None and games.view.current is not None:
+            c.game_update(0.0, games.view.current)
+        return c
 
     def make_transport(self, bus: Any) -> Transport:
         """The coordinator's messages over ``bus`` (the Zenoh bus, or a stand-in for the fuzzer)."""
@@ -100,7 +108,10 @@ class RetrieverDaemon:
                 "records_total": c.started, "totals": dict(c.totals),
                 "traffic": self.transport.report() if self.transport else {}, "alive": sorted(self.alive),
                 "ignored": dict(c.ignored), "rejected_perceptions": self.rejected_perceptions,
-                "step_failures": self.step_failures, **self.node.health(self.inboxes, self.reload)}
+                "step_failures": self.step_failures,
+                "game": self.games.view.current.to_dict() if self.games.view.current else None,
+                "game_states_rejected": dict(self.games.rejected),
+                **self.node.health(self.inboxes, self.reload)}
 
     def _control(self, samples: list[tuple[str, bytes]]) -> bool:
         """Control messages; True when a trial reset the coordinator (what was received before is the last's)."""
@@ -219,6 +230,19 @@ class RetrieverDaemon:
     def _perception(self, key: str, data: bytes) -> None:  # Zenoh's thread, under the bus's lock
         self._handle(data)
 
+    def _game(self, key: str, data: bytes) -> None:  # a robot's game state: Zenoh's thread, under the bus's lock
+        games = self.games
+        if games.heard(key, data, time.monotonic(), time.time()):
+            state = games.view.current
+            out = self.coordinator.game_update(self.t, state)
+            if self.transport is not None:
+                self.transport.send(self.t, out)
+            self.log.info("game state", state=state.state, set_play=state.set_play, kicking=state.kicking,
+                          penalised=",".join(sorted(state.penalties)) or "-")
+        elif games.last_error:
+            self.throttle.warn("game state rejected", why=games.last_error, key=key)
+            games.last_error = ""
+
     def _handler_error(self, key: str, exc: BaseException) -> None:
         """A fault of ours must not take the coordinator down: counted and logged, and it goes on."""
         self.step_failures += 1
@@ -234,6 +258,7 @@ class RetrieverDaemon:
                 self.inboxes = [bus.subscribe(k, passive=True) for k in tr.subscriptions()]  # read at each step
             bus.on_handler_error = self._handler_error
             bus.handle(keys.perception(self.me), self._perception)
+            bus.handle(keys.game("*"), self._game)
             control = bus.subscribe(keys.control)
             robots = bus.watch(keys.alive("robot", "*"))
             node.announce(keys.sync(f"retriever/{self.me}"), *tr.publications())

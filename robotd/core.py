@@ -133,9 +133,11 @@ class RobotBrain:
     ended: int = 0  # executions this robot ended (outcomes ever recorded)
     # its kick-off poses (own kick-off, the other team's): x, y mm, theta rad; the GameController's READY
     kickoff: tuple[tuple[float, float, float], tuple[float, float, float]] = ((-600.0, 0.0, 0.0), (-900.0, 0.0, 0.0))
+    gamecontroller: bool = False  # a GameController rules the game: INITIAL until it says otherwise
 
     def __post_init__(self) -> None:
-        self.game = GameMachine(self.me, *self.kickoff)  # the outer machine (robotd.game): PLAYING without a GC
+        # the outer machine (robotd.game): always PLAYING without a GameController
+        self.game = GameMachine(self.me, *self.kickoff, state="INITIAL" if self.gamecontroller else "PLAYING")
         self.term = 0  # the highest term heard from a coordinator
         self.leader: str | None = None  # the robot whose coordinator leads it
         self.terms: deque[tuple[float, int, str | None]] = deque(maxlen=256)  # (when, term, leader) adopted

@@ -30,6 +30,7 @@ from casecoord.daemon import (
     wake_on,
 )
 from casecoord.eventlog import EventLog
+from casecoord.gamecontroller import GameState, ReturnData
 from casecoord.messaging import Messenger
 from casecoord.percepts import ContractError, decode_perception, encode_command
 from casecoord.presence import Presence
@@ -37,6 +38,7 @@ from casecoord.team import COORDINATOR, Team
 from casecoord.transport import Transport
 from casecoord.trials import trial_library
 from robotd.core import RobotBrain
+from robotd.gclink import GameLink
 
 OUTCOMES_KEPT = 1000  # the newest executions' outcomes (and transitions) kept and reported; outcomes_total counts all
 
@@ -67,6 +69,7 @@ class RobotDaemon:
         self.presence = Presence()
         self.reload = Reload(team, log)  # SIGHUP
         self.in_trial = False  # the brain is a trial's (experiment 1), not a game's
+        self.gc: GameLink | None = None  # the GameController's packets ([gamecontroller] enabled)
 
     def _brain(self, trial: bool = False) -> RobotBrain:
         """A fresh brain: for play (implicit behaviours, the whole library), or for one trial of experiment 1
@@ -75,10 +78,15 @@ class RobotDaemon:
         library = trial_library(t.library) if trial else t.library
         candidates = t.file.team.candidates
         local = COORDINATOR if self.rid in candidates else None
-        return RobotBrain(self.rid, library, t.field, t.coord, Messenger(self.rid, self.endpoints, t.messaging),
-                          COORDINATOR, behaviours=not trial, budget=t.budget(local),
-                          candidates=candidates if len(candidates) > 1 else (),
-                          on_event=self.events.write if self.events else None, keep=OUTCOMES_KEPT)
+        brain = RobotBrain(self.rid, library, t.field, t.coord, Messenger(self.rid, self.endpoints, t.messaging),
+                           COORDINATOR, behaviours=not trial, budget=t.budget(local),
+                           candidates=candidates if len(candidates) > 1 else (),
+                           on_event=self.events.write if self.events else None, keep=OUTCOMES_KEPT,
+                           kickoff=t.kickoff(self.rid), gamecontroller=t.file.gamecontroller.enabled)
+        gc = getattr(self, "gc", None)
+        if gc is not None and gc.view.current is not None:  # a fresh brain in the game's state
+            brain.game_update(0.0, gc.view.current)
+        return brain
 
     def _log_outcomes(self) -> None:
         """One line per execution this robot ended (a refused assignment says why: digest, unknown case)."""
@@ -94,7 +102,9 @@ class RobotDaemon:
                 if n > self._refused.get(why, 0):
                     self.log.warning("assignment refused", why=why, count=n, our_digest=self.team.library.digest[:16],
                                      explain={"digest": "the coordinator's case library differs from ours",
-                                              "unknown_case": "the case is not in our library"}.get(why, why))
+                                              "unknown_case": "the case is not in our library",
+                                              "not_playing": "the GameController's state is not PLAYING for us"
+                                              }.get(why, why))
             self._refused = dict(rejected)
 
     def make_transport(self, bus: Any) -> Transport:
@@ -115,6 +125,10 @@ class RobotDaemon:
                 "ignored": dict(b.ignored), "term": b.term, "leader": b.leader,
                 "older_terms": dict(b.refused_terms),
                 "rejected_perceptions": self.rejected_perceptions, "step_failures": self.step_failures,
+                "game_state": b.game.state, "penalized": b.game.state == "PENALIZED",
+                "execution": b.execution.case_id if b.execution else None,
+                "game_unexpected": dict(b.game.unexpected),
+                "gamecontroller": self.gc.report() if self.gc else None,
                 **self.node.health([], self.reload),
                 "ready_frames": list(b.ready_frames)}
 
@@ -197,6 +211,42 @@ class RobotDaemon:
         if self.reload.pending is not None:
             self._take_reload()
 
+    def _adopt_game(self, state: GameState) -> None:
+        """The game state the robot follows changed (under the bus's lock)."""
+        b = self.brain
+        before = b.game.state
+        out = b.game_update(self.last_t, state)
+        if self.transport is not None:
+            self.transport.send(self.last_t, out)
+        if b.game.state != before:
+            self.log.info("game state", state=b.game.state, was=before, set_play=state.set_play,
+                          kicking=state.kicking, secs_remaining=state.secs_remaining, source=state.source)
+        self._log_outcomes()
+
+    def _return_packet(self) -> ReturnData | None:
+        """This robot's return packet: its player number (the robot id), pose and ball (under the bus's lock)."""
+        if not self.rid.isdigit() or self.gc is None:
+            return None
+        body = self.brain.body
+        seen = body.ball is not None and body.ball_age < 1e4
+        rel = body.rel(*body.ball) if seen else (0.0, 0.0)
+        return ReturnData(int(self.rid), self.team.file.gamecontroller.team_number, False,
+                          (body.x, body.y, body.theta), body.ball_age if seen else -1.0, rel)
+
+    async def _open_gamecontroller(self) -> None:
+        section = self.team.file.gamecontroller
+        node = self.node
+        self.gc = GameLink(section, self.team.file.team.robots, self.rid, self.keys.game(self.rid), node.bus.put,
+                           self._adopt_game, node.bus.lock, node.control_auth, self.throttle.warn)
+        try:
+            await self.gc.open()
+        except OSError as exc:
+            self.log.error("cannot listen for the GameController", listen=section.listen, error=exc.strerror or
+                           str(exc), fix="[gamecontroller] listen (or casecoord up --gamecontroller) names an "
+                           "address of this host")
+            raise SystemExit(3) from None
+        self.log.info("listening for the GameController", listen=section.listen, team_number=section.team_number)
+
     def _sample(self, key: str, data: bytes) -> None:
         """A perception or a message (Zenoh's thread, under the bus's lock)."""
         self._handle([(key, data)])
@@ -216,16 +266,21 @@ class RobotDaemon:
     async def main(self, stop: asyncio.Event) -> None:
         node, keys, bus = self.node, self.keys, self.node.bus
         await node.join(stop)
-        beat = watcher = stopper = None
+        beat = watcher = stopper = returns = None
         try:
             with bus.lock:
                 self.transport = tr = self.make_transport(bus)
             bus.on_handler_error = self._handler_error
             for k in (keys.perception(self.rid), *tr.subscriptions()):  # perceptions and messages, as they come
                 bus.handle(k, self._sample)
+            if self.team.file.gamecontroller.enabled:
+                await self._open_gamecontroller()
+                bus.handle(keys.game("*"), self.gc.peer)
+                returns = asyncio.create_task(self.gc.send_returns(self._return_packet))
             control = bus.subscribe(keys.control)
             coordinator = bus.watch(keys.alive("retriever", "*"))
-            node.announce(keys.command(self.rid), *tr.publications())
+            node.announce(keys.command(self.rid), *tr.publications(),
+                          *([keys.game(self.rid)] if self.gc else []))
             beat = asyncio.create_task(node.heartbeat())
             watcher = asyncio.create_task(node.follow(coordinator, self._coordinator_presence, self.throttle))
             stopper = wake_on(stop, control)
@@ -235,9 +290,11 @@ class RobotDaemon:
                     with bus.lock:
                         self._control(samples)
         finally:
-            for task in (beat, watcher, stopper):
+            for task in (beat, watcher, stopper, returns):
                 if task is not None:
                     task.cancel()
+            if self.gc is not None:
+                self.gc.close()
             await node.leave()
             if self.events is not None:
                 self.events.close()
