@@ -7,6 +7,7 @@ daemon can refuse to start with the full report.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import re
 from dataclasses import dataclass
@@ -208,6 +209,14 @@ class Team:
     @property
     def name(self) -> str:
         return self.file.team.name
+
+    def with_gamecontroller(self, listen: str | None) -> Team:
+        """This team with the GameController on, listening on ``listen`` (``casecoord up --gamecontroller``);
+        unchanged for None."""
+        if listen is None:
+            return self
+        gc = self.file.gamecontroller.model_copy(update={"enabled": True, "listen": listen})
+        return dataclasses.replace(self, file=self.file.model_copy(update={"gamecontroller": gc}))
 
     def kickoff(self, robot: str) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
         """The robot's kick-off poses (own, the other team's) in mm and radians."""

@@ -577,6 +577,12 @@ def cmd_up(args: argparse.Namespace) -> int:
     return up(args)
 
 
+def cmd_status(args: argparse.Namespace) -> int:
+    from lab.status import status
+
+    return status(args)
+
+
 def cmd_view(args: argparse.Namespace) -> int:
     from lab.view import view
 
@@ -852,7 +858,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-fieldsim", action="store_true", help="a real field: no simulator")
     p.add_argument("--logs", default="out/logs", type=A.output_dir(),
                    help="the daemons' log files (default out/logs)")
+    p.add_argument("--gamecontroller", metavar="HOST:PORT", type=A.HOST_PORT,
+                   help="the robots follow the SPL GameController's packets on HOST:PORT (e.g. 0.0.0.0:3838; with "
+                        "`casecoord gc` on this host, 127.0.0.1:3838)")
     p.set_defaults(func=cmd_up)
+
+    p = sub.add_parser("status", help="what a running team does: the GameController's state, each robot's state, "
+                                      "penalty and case")
+    p.add_argument("--config", default="config/team.toml", type=A.input_file(),
+                   help="the team config (default config/team.toml)")
+    p.add_argument("--wait", default=3.0, type=A.seconds(0.5, 60.0),
+                   help="seconds to wait for the robots' answers (default 3)")
+    p.add_argument("--json", action="store_true", help="also print the status as one JSON object, last")
+    p.set_defaults(func=cmd_status)
 
     p = sub.add_parser("view", help="the team's game live in Foxglove (a Foxglove WebSocket server)")
     p.add_argument("--config", default="config/team.toml", type=A.input_file(),

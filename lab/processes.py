@@ -121,12 +121,14 @@ def write_team(directory: Path, endpoint: str, *, mode: str = "cbr", messaging: 
 
 def daemon_commands(config: Path, robots: tuple[str, ...], fieldsim: bool = True,
                     fieldsim_args: tuple[str, ...] = (), trials: bool = False, coordinators: tuple[str, ...] = (),
-                    events: Path | None = None) -> dict[str, list[str]]:
+                    events: Path | None = None, gamecontroller: str | None = None) -> dict[str, list[str]]:
     """The command line of every daemon of a team, by name (``trials``: experiment 1, all with ``--trials``).
     With several ``coordinators`` (the failover's candidates), one retrieverd per candidate, ``retrieverd.<id>``.
-    ``events``: a folder where robotd and retrieverd record their events (casecoord.eventlog)."""
+    ``events``: a folder where robotd and retrieverd record their events (casecoord.eventlog). ``gamecontroller``:
+    HOST:PORT, the robots listen there for the GameController's packets."""
     py = sys.executable
     extra = ["--trials"] if trials else []
+    gc = ["--gamecontroller", gamecontroller] if gamecontroller else []
     out: dict[str, list[str]] = {}
 
     def record(name: str) -> list[str]:
@@ -137,12 +139,12 @@ def daemon_commands(config: Path, robots: tuple[str, ...], fieldsim: bool = True
     if len(coordinators) > 1:
         for c in coordinators:
             out[f"retrieverd.{c}"] = [py, "-m", "retrieverd.daemon", "--config", str(config), "--robot", c,
-                                      *record(f"retrieverd.{c}"), *extra]
+                                      *record(f"retrieverd.{c}"), *extra, *gc]
     else:
-        out["retrieverd"] = [py, "-m", "retrieverd.daemon", "--config", str(config), *record("retrieverd"), *extra]
+        out["retrieverd"] = [py, "-m", "retrieverd.daemon", "--config", str(config), *record("retrieverd"), *extra, *gc]
     for rid in robots:
         out[f"robotd.{rid}"] = [py, "-m", "robotd.daemon", "--config", str(config), "--robot", rid,
-                                *record(f"robotd.{rid}"), *extra]
+                                *record(f"robotd.{rid}"), *extra, *gc]
     return out
 
 
@@ -758,7 +760,8 @@ def up(args: Any) -> int:
     if args.minutes is not None:
         fs_args += ["--minutes", str(args.minutes)]
     commands = daemon_commands(Path(args.config).resolve(), tf.team.robots, fieldsim=not args.no_fieldsim,
-                               fieldsim_args=tuple(fs_args))
+                               fieldsim_args=tuple(fs_args),
+                               gamecontroller=args.gamecontroller)
     procs = Processes(Path(args.logs), pin=tf.sim.pin and lockstep and not args.no_fieldsim)
     procs.finite.add("fieldsim")  # it ends by itself, with exit 0, when its game is over
     tty = sys.stdout.isatty()

@@ -16,7 +16,7 @@ import sys
 import time
 from typing import Any
 
-from casecoord.args import ROBOT, output_file
+from casecoord.args import HOST_PORT, ROBOT, output_file
 from casecoord.bus import Inbox
 from casecoord.daemon import (
     Log,
@@ -47,6 +47,8 @@ class RetrieverDaemon:
     def __init__(self, team: Team, log: Log, trials: bool = False, robot: str | None = None,
                  events: str | None = None) -> None:
         self.team, self.log = team, log
+        gc = team.file.gamecontroller
+        self.gc_listen = gc.listen if gc.enabled else None  # kept over reloads (--gamecontroller overrides the file)
         self.trials = trials  # experiment 1: the lab may reset the coordinator for each trial
         self.rejected_perceptions = 0
         self.step_failures = 0
@@ -223,7 +225,7 @@ class RetrieverDaemon:
         new = self.reload.pending
         if new is not None and self.coordinator.replace_library(trial_library(new.library) if self.in_trial else
                                                                 new.library):
-            self.team = self.node.team = self.reload.done()
+            self.team = self.node.team = self.reload.done().with_gamecontroller(self.gc_listen)
         if self.coordinator.state != before:
             self.log.debug("transition", t=round(p.t, 3), old=before, new=self.coordinator.state)
 
@@ -295,6 +297,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "[team] retriever)")
     parser.add_argument("--events", metavar="FILE.mcap", type=output_file(".mcap"),
                         help="record its claims of terms, for the failover's invariant checker")
+    parser.add_argument("--gamecontroller", metavar="HOST:PORT", type=HOST_PORT,
+                        help="follow the GameController's packets on HOST:PORT ([gamecontroller] on, with this listen)")
     return parser
 
 
@@ -302,7 +306,7 @@ def main(argv: list[str] | None = None) -> int:
     quit_on_signals()
     args = build_parser().parse_args(argv)
     log = Log("retrieverd" if args.robot is None else f"retrieverd.{args.robot}", args.log_format, args.log_level)
-    team = load_or_exit(args.config, log)
+    team = load_or_exit(args.config, log).with_gamecontroller(args.gamecontroller)
     daemon = RetrieverDaemon(team, log, args.trials, args.robot, args.events)
     return run(daemon.main, daemon.reload.request)
 

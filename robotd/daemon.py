@@ -16,7 +16,7 @@ import sys
 import time
 from typing import Any
 
-from casecoord.args import output_file
+from casecoord.args import HOST_PORT, output_file
 from casecoord.daemon import (
     Log,
     Node,
@@ -50,6 +50,8 @@ class RobotDaemon:
                       config=str(team.path))
             raise SystemExit(2)
         self.team, self.rid, self.log = team, rid, log
+        gc = team.file.gamecontroller
+        self.gc_listen = gc.listen if gc.enabled else None  # kept over reloads (--gamecontroller overrides the file)
         self.trials = trials  # experiment 1: the lab may reset the brain for each trial
         self.node = Node(team, "robot", rid, log)
         self.keys = self.node.keys
@@ -261,7 +263,7 @@ class RobotDaemon:
         new = self.reload.pending
         if new is not None and self.brain.replace_library(trial_library(new.library) if self.in_trial else
                                                           new.library):
-            self.team = self.node.team = self.reload.done()
+            self.team = self.node.team = self.reload.done().with_gamecontroller(self.gc_listen)
 
     async def main(self, stop: asyncio.Event) -> None:
         node, keys, bus = self.node, self.keys, self.node.bus
@@ -307,6 +309,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--trials", action="store_true", help="experiment 1: accept the lab's trial resets")
     parser.add_argument("--events", metavar="FILE.mcap", type=output_file(".mcap"),
                         help="record its terms and executions, for the failover's invariant checker")
+    parser.add_argument("--gamecontroller", metavar="HOST:PORT", type=HOST_PORT,
+                        help="follow the GameController's packets on HOST:PORT ([gamecontroller] on, with this listen)")
     return parser
 
 
@@ -314,7 +318,7 @@ def main(argv: list[str] | None = None) -> int:
     quit_on_signals()
     args = build_parser().parse_args(argv)
     log = Log(f"robotd.{args.robot}", args.log_format, args.log_level)
-    team = load_or_exit(args.config, log)
+    team = load_or_exit(args.config, log).with_gamecontroller(args.gamecontroller)
     daemon = RobotDaemon(team, args.robot, log, args.trials, args.events)
     return run(daemon.main, daemon.reload.request)
 
