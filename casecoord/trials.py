@@ -10,11 +10,12 @@ TRIAL_LIMIT = 90.0  # simulated seconds before a trial that never ends is stoppe
 
 
 def trial_cases(library: Library) -> list[CaseEntry]:
-    """The 2-robot, no-opponent cases whose actions can all complete by design: rebound plays (a robot that
-    goes for the ball after its teammate's shot) depend on where the shot ends and are left out."""
+    """The 2-robot, no-opponent, open-play cases whose actions can all complete by design: rebound plays (a robot
+    that goes for the ball after its teammate's shot) depend on where the shot ends and are left out, and so are
+    set plays (retrieved only during the GameController's set play)."""
     out = []
     for e in library.entries:
-        if len(e.case.roles) != 2 or e.case.problem.opponents:
+        if len(e.case.roles) != 2 or e.case.problem.opponents or e.case.set_play is not None:
             continue
         shot_by: set[str] = set()
         rebound = False

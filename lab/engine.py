@@ -24,6 +24,7 @@ from casecoord.budget import Budget, BudgetConfig
 from casecoord.cases.library import Library
 from casecoord.channel import Channel, ChannelConfig
 from casecoord.config import CoordinationConfig, FieldConfig
+from casecoord.gamecontroller import GameState
 from casecoord.messaging import MessagingConfig, Messenger, Outgoing
 from casecoord.percepts import Command
 from casecoord.protocol import Message, encode
@@ -340,6 +341,17 @@ class Engine:
         if events:
             self.events += events
         return events
+
+    def game_update(self, state: GameState | None) -> None:
+        """A GameController state for the whole team (every robot and coordinator hears it at once)."""
+        t = self.sim.t
+        down = self.crashed | self.hung
+        for rid, brain in self.brains.items():
+            if rid not in down:
+                self._route(rid, brain.game_update(t, state))
+        for host, node in self.cnodes.items():
+            if node not in down:
+                self._route(node, self.coords[host].game_update(t, state))
 
     def run(self, seconds: float, until: Callable[[Engine], bool] | None = None,
             each: Callable[[], None] | None = None) -> None:

@@ -1,0 +1,147 @@
+"""The game's states around Figure 2b (robotd.game), sans-IO and in the in-process engine: the outer machine
+follows the GameController, a penalised robot leaves its case (``penalized``) and is never assigned, nobody plays
+outside PLAYING, and during our set play only the cases tagged for it are retrieved."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+
+from casecoord.config import FieldConfig
+from casecoord.gamecontroller import GameState, GameView
+from fieldsim.sim import paper_lineup
+from lab.engine import Engine
+from robotd import game as g
+from robotd.skills import Body
+
+
+def state(name: str = "PLAYING", set_play: str = "NONE", kicking: str = "own",
+          penalties: dict[str, tuple[str, int]] | None = None) -> GameState:
+    return GameState(name, set_play, "NORMAL", True, 600, 0, kicking, (0, 0), 1200, penalties or {}, 1, "gc:3838")
+
+
+def test_a_game_walks_the_machine_s_table():
+    m = g.GameMachine("2", (-300.0, 0.0, 0.0), (-700.0, 0.0, 0.0), state=g.INITIAL)
+    for name in ("READY", "SET", "PLAYING", "READY", "SET", "PLAYING", "FINISHED", "INITIAL"):
+        m.update(0.0, state(name))
+    assert [(tr.old, tr.new) for tr in m.transitions] == [
+        ("INITIAL", "READY"), ("READY", "SET"), ("SET", "PLAYING"), ("PLAYING", "READY"), ("READY", "SET"),
+        ("SET", "PLAYING"), ("PLAYING", "FINISHED"), ("FINISHED", "INITIAL")]
+    assert all((tr.old, tr.new) in g.TRANSITIONS for tr in m.transitions) and not m.unexpected
+
+
+def test_an_operator_s_correction_is_followed_and_counted():
+    m = g.GameMachine("1", (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), state=g.SET)
+    m.update(0.0, state("FINISHED"))  # not an edge of the rules
+    assert m.state == g.FINISHED and m.unexpected == {"SET -> FINISHED": 1}
+
+
+@pytest.mark.parametrize("new, reason", [(state("READY"), "game_stopped"), (state("FINISHED"), "game_stopped"),
+                                         (state(penalties={"1": ("PLAYER_PUSHING", 45)}), "penalized"),
+                                         (state(set_play="KICK_IN", kicking="opponent"), "game_stopped"),
+                                         (state(set_play="KICK_IN", kicking="own"), None),
+                                         (state(penalties={"2": ("PLAYER_PUSHING", 45)}), None)])
+def test_what_ends_a_case_in_progress(new, reason):
+    m = g.GameMachine("1", (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+    m.update(0.0, state())
+    assert m.update(1.0, new) == reason
+
+
+def test_ready_walks_to_the_kick_off_spot_of_the_kicking_team_and_the_others_stand():
+    config = FieldConfig()
+    body = Body(config)
+    m = g.GameMachine("1", (-300.0, 0.0, 0.0), (-900.0, 500.0, 0.0), state=g.INITIAL)
+    assert m.act(body).forward == 0 and m.act(body).turn == 0  # INITIAL: stand
+    m.update(0.0, state("READY", kicking="opponent"))
+    assert m.kickoff_pose() == (-900.0, 500.0, 0.0)
+    act = m.act(body)
+    assert abs(act.forward) + abs(act.left) > 0  # it walks
+    m.update(0.0, state("SET"))
+    assert m.act(body).forward == 0
+
+
+def test_the_view_follows_its_own_listener_then_a_teammate_s():
+    v = GameView("1", stale_after=2.0)
+    assert v.offer(0.0, "1", state("READY"))
+    assert not v.offer(0.5, "2", state("SET")) and v.current.state == "READY"  # its own is fresh
+    assert v.offer(3.0, "2", state("SET")) and v.current.state == "SET"  # its own is 3 s old
+
+
+def engine(**kw) -> Engine:
+    from casecoord.cases import load_library
+
+    from .conftest import CASES
+
+    return Engine(FieldConfig(), load_library([CASES]), paper_lineup(2, 0), seed=3, **kw)
+
+
+def test_nobody_plays_before_playing_and_the_team_plays_once_it_is():
+    eng = engine()
+    eng.game_update(state("INITIAL"))
+    eng.run(20.0)
+    assert not eng.coordinator.records
+    assert {b.label for b in eng.brains.values()} == {"INITIAL"}
+    eng.game_update(state("PLAYING"))
+    eng.run(40.0)
+    assert eng.coordinator.records
+
+
+def test_a_penalised_robot_leaves_its_case_and_is_never_assigned_until_unpenalised():
+    eng = engine()
+    eng.game_update(state())
+    eng.run(120.0, until=lambda e: any(b.execution and b.state == "EXECUTE" for rid, b in e.brains.items()
+                                       if rid == "2"))
+    ex = eng.brains["2"].execution
+    assert ex is not None
+    eng.game_update(state(penalties={"2": ("PLAYER_PUSHING", 45)}))
+    out = [o for o in eng.brains["2"].outcomes if o.exec_id == ex.exec_id]
+    assert out and out[0].outcome == "penalized" and "PLAYER_PUSHING" in out[0].detail
+    eng.run(2.0)
+    rec = next(r for r in eng.coordinator.records if r.exec_id == ex.exec_id)
+    assert rec.outcome == "penalized"
+    before = len(eng.coordinator.records)
+    eng.run(60.0)
+    assert all("2" not in r.robots for r in eng.coordinator.records[before:])
+    assert eng.brains["2"].label == "PENALIZED"
+    eng.game_update(state())
+    before = len(eng.coordinator.records)
+    eng.run(120.0, until=lambda e: any("2" in r.robots for r in e.coordinator.records[before:]))
+    assert any("2" in r.robots for r in eng.coordinator.records[before:])
+
+
+def test_our_set_play_retrieves_only_its_cases_and_open_play_never_them():
+    eng = engine()
+    eng.game_update(state())
+    eng.run(90.0)
+    open_play = eng.coordinator.records
+    assert open_play and all(eng.library.get(r.case_id).case.set_play is None for r in open_play)
+    # a corner kick for us: the ball at the corner, the robots near it
+    eng = engine()
+    w = eng.sim.world
+    w.place_ball(2650.0, 1750.0)
+    (w.x[0], w.y[0]), (w.x[1], w.y[1]) = (2200.0, 1500.0), (1400.0, 500.0)
+    eng.game_update(state(set_play="CORNER_KICK", kicking="own"))
+    eng.run(30.0, until=lambda e: bool(e.coordinator.records))
+    recs = eng.coordinator.records
+    assert recs and all(eng.library.get(r.case_id).case.set_play == "corner_kick" for r in recs), \
+        [r.case_id for r in recs]
+
+
+def test_the_other_team_s_set_play_keeps_the_robots_clear_of_the_ball():
+    eng = engine()
+    eng.sim.world.place_ball(0.0, 0.0)
+    eng.game_update(state(set_play="PUSHING_FREE_KICK", kicking="opponent"))
+    eng.run(25.0)
+    w = eng.sim.world
+    assert not eng.coordinator.records
+    for i in range(len(w.ids)):
+        d = ((w.x[i] - w.bx) ** 2 + (w.y[i] - w.by) ** 2) ** 0.5
+        assert d >= g.SET_PLAY_DISTANCE - 150.0, (w.ids[i], d)
+
+
+def test_a_fresh_state_with_equal_play_is_not_a_change():
+    a = state()
+    b = dataclasses.replace(a, secs_remaining=10, packet_number=99)
+    v = GameView("1")
+    assert v.offer(0.0, "1", a) and not v.offer(0.1, "1", b)
