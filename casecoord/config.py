@@ -143,6 +143,10 @@ class RefereeConfig(_Strict):
     pass_grace: float = Field(1.0, ge=0)  # a pass may be taken up to this long after the ball stopped
     kicker_grace: float = Field(0.3, ge=0)  # contacts of the kicker right after its kick are not touches
     reset_on_penalty_area: bool = True  # the paper's experiment 2: a kick to goal counts as scoring and resets
+    # after a ball out: "centre" (the paper's experiment 2: back to the centre) or "spl" (the SPL rules: a kick-in,
+    # goal kick or corner kick for the team that did not touch it last, the ball placed on its spot; a kick-off
+    # at the centre after a goal; the GameController's set plays, lab.gamecontroller.RefereeGameController)
+    restarts: Literal["centre", "spl"] = "centre"
 
 
 class SimConfig(_Strict):

@@ -11,6 +11,11 @@ Operational definitions (ours, so that both teams of the paper's experiment 2 ar
 
 As in the paper's experiment 2, a kick to goal counts as the team scoring and, like a ball out, puts the ball
 back at the centre with the robots where they are (``reset_on_penalty_area``). Real goals are detected too.
+
+With ``[referee] restarts = "spl"`` the referee restarts as the SPL rules do: after a goal, a kick-off at the
+centre for the team that conceded (event ``kick_off``); after a ball out, a set play for the team that did not
+touch it last (event ``set_play``), the ball placed on its spot: a kick-in on the touchline where it crossed, a
+corner kick at the corner on that side, a goal kick at the corner of the defending team's penalty area.
 """
 
 from __future__ import annotations
@@ -40,6 +45,7 @@ class Referee:
         self._pending: tuple[str, float, str, bool] | None = None  # kicker, time, type, kicked from inside area
         self._stopped_at: float | None = None
         self._team_of_last = OWN
+        self.last_touch: str | None = None  # the team that touched the ball last (touch, grab or kick)
 
     def observe(self, events: list[Event]) -> list[Event]:
         """Take one frame's world events; returns the referee's own events of this frame (all go to ``log``)."""
@@ -51,9 +57,12 @@ class Referee:
                 self.log.extend(out)
             return out
         reset = False
+        goal = False
         for e in events:
             self.log.append(e)
             kind = e.kind
+            if kind in ("touch", "grab", "kick"):
+                self.last_touch = TEAM_NAMES[self._team_of[e.robots[0]]]
             if kind in ("touch", "grab"):
                 self._touched(out, e.robots[0])
             elif kind == "kick":
@@ -83,7 +92,7 @@ class Referee:
                 out.append(Event(e.t, "goal_scored", (), {"team": TEAM_NAMES[scorer]}))
                 if self._pending and self._team_of[self._pending[0]] == scorer:
                     self._classify(out, "to_goal", (), "into the goal")
-                reset = True
+                reset = goal = True
             elif kind == "out":
                 if self._pending:
                     attacked_end = "end_opponent" if self._team_of[self._pending[0]] == OWN else "end_own"
@@ -92,11 +101,41 @@ class Referee:
                     else:
                         self._classify(out, "free", (), f"out over {e.data['line']}")
                 self.totals[f"out_{e.data['line']}"] += 1
-                reset = reset or self.reset_on_out
+                if self.config.restarts == "spl":
+                    if not goal:
+                        self._set_play(out, e.data["line"], e.data["at"])
+                else:
+                    reset = reset or self.reset_on_out
         if reset:
             self._reset(out)
+            if self.config.restarts == "spl" and goal:
+                conceded = next(ev.data["team"] for ev in out if ev.kind == "goal_scored")
+                out.append(Event(self.world.t, "kick_off", (), {"team": "opponent" if conceded == "own" else "own"}))
         self.log.extend(out)
         return out
+
+    def _set_play(self, out: list[Event], line: str, at: list[float]) -> None:
+        """The SPL restart after the ball crossed ``line`` at ``at``: the set play, its team, the ball on its spot."""
+        w = self.world
+        kicking = "opponent" if self.last_touch == "own" else "own"
+        inset = 2 * w.config.field.ball_radius
+        x, y = at
+        if line.startswith("side"):
+            kind, spot = "KICK_IN", (max(-w.hl + inset, min(w.hl - inset, x)), (w.hw - inset) * (1 if y > 0 else -1))
+        else:
+            end = 1 if line == "end_opponent" else -1  # +1: the end we attack
+            defending = "opponent" if end > 0 else "own"
+            side = 1 if y > 0 else -1
+            if kicking == defending:
+                kind, spot = "GOAL_KICK", (end * w.pen_x, side * w.pen_hw)
+            else:
+                kind, spot = "CORNER_KICK", (end * (w.hl - inset), side * (w.hw - inset))
+        self._pending = None
+        self._stopped_at = None
+        w.place_ball(*spot)
+        self.totals[f"set_play_{kind.lower()}"] += 1
+        out.append(Event(w.t, "set_play", (), {"set_play": kind, "team": kicking,
+                                                 "ball": [round(spot[0], 1), round(spot[1], 1)]}))
 
     def _attacked(self, area: str) -> bool:
         team = self._team_of[self._pending[0]] if self._pending else OWN

@@ -460,6 +460,11 @@ def cmd_game(args: argparse.Namespace) -> int:
     from lab.progress import GameProgress, wanted
 
     _distinct_outputs(args, "json", "log", "replay", "plot")
+    if args.gamecontroller and args.engine == "zenoh":
+        print("casecoord game: --gamecontroller runs in the in-process engine; over the daemons, run `casecoord up "
+              "--gamecontroller 127.0.0.1:3838` with `casecoord gc TIMELINE` (docs/gamecontroller.md)",
+              file=sys.stderr)
+        return 2
     lib, config, channel = _setting(args)
     modes = ["cbr", "implicit"] if args.mode == "both" else [args.mode]
     log_rows: list[dict[str, Any]] = []
@@ -484,7 +489,7 @@ def cmd_game(args: argparse.Namespace) -> int:
                 hook = (lambda m, mode=mode: log_rows.append({**m, "mode": mode})) if args.log else None
                 result, _ = play(lib, config, mode, args.minutes, args.seed, messaging, channel, coord, log=hook,
                                  budget=SPL if args.budget == "spl" else None, progress=bar.update,
-                                 scene=scene)
+                                 scene=scene, gamecontroller=args.gamecontroller)
             bar.finish(result)
             results.append(result)
         finally:
@@ -492,7 +497,7 @@ def cmd_game(args: argparse.Namespace) -> int:
     print_game(results)
     print()
     setting = {"engine": args.engine, "protocol": args.protocol, "deadlines": coord.deadlines,
-               "budget": args.budget, "paper_preset": args.paper,
+               "budget": args.budget, "paper_preset": args.paper, "gamecontroller": args.gamecontroller,
                "library": {"digest": lib.digest, "cases": len(lib), "files": [str(f) for f in lib.files]}}
     title = f"game: {args.minutes:g} minutes, seed {args.seed} ({args.engine} engine)"
     data = _scene_data(title, config, scenes) if scenes else None
@@ -818,6 +823,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--progress", action="store_true", help="show the progress bar even when not on a terminal")
     p.add_argument("--replay", metavar="FILE.html", type=A.output_file(".html", ".htm"),
                    help="write a self-contained HTML replay of the game (with --mode both, both teams)")
+    p.add_argument("--gamecontroller", action="store_true",
+                   help="play by the SPL rules under a GameController the referee drives: kick-offs (READY, SET, "
+                        "PLAYING) after real goals, kick-ins, goal kicks and corner kicks after outs "
+                        "(docs/gamecontroller.md; in-process engine)")
     p.set_defaults(func=cmd_game)
 
     p = sub.add_parser("router", help="a Zenoh router for robots on several hosts")

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import gc
 import heapq
+import math
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -28,7 +29,7 @@ from casecoord.gamecontroller import GameState
 from casecoord.messaging import MessagingConfig, Messenger, Outgoing
 from casecoord.percepts import Command
 from casecoord.protocol import Message, encode
-from casecoord.team import COORDINATOR
+from casecoord.team import COORDINATOR, default_kickoff
 from fieldsim.sim import Simulation
 from fieldsim.world import OWN, Event, RobotSpec
 from retrieverd.core import Coordinator
@@ -88,6 +89,7 @@ class Engine:
     on_event: Callable[[tuple[Any, ...]], None] | None = None  # claims, terms, starts, ends (lab.invariants)
     perturb: Callable[[float, str, str, list[float]], list[float]] | None = None  # (t, src, dst, arrivals)
     token_lease: float = 2.0  # s until a hung or cut-off node's liveliness token vanishes (Zenoh's lease)
+    gamecontroller: bool = False  # a GameController rules the game (game_update): INITIAL until its first state
 
     def __post_init__(self) -> None:
         self.sim = Simulation(self.config, self.robots, seed=self.seed)
@@ -116,21 +118,26 @@ class Engine:
         self._claims_seen: dict[str, int] = {}
         self._terms_seen: dict[str, int] = {}
         self._claims: list[tuple[float, str, int]] = []
+        self.last_events: list[Event] = []  # the latest frame's
 
     def _budget(self, local: str | None, coordinator: bool = False) -> Budget | None:
         return Budget(self.budget, len(self.team), local, coordinator) if self.budget is not None else None
 
     def _brain(self, rid: str) -> RobotBrain:
         local = COORDINATOR if rid in self.candidates else None
+        i, f = self.team.index(rid), self.config.field
+        kickoff = tuple((x, y, math.radians(th)) for x, y, th in
+                        (default_kickoff(i, own, f.length, f.width) for own in (True, False)))
         return RobotBrain(rid, self.library, self.config, self.coord, Messenger(rid, self.wire, self.messaging),
                           COORDINATOR, behaviours=self.behaviours, budget=self._budget(local),
-                          candidates=self.candidates if self.multi else (), on_event=self.on_event)
+                          candidates=self.candidates if self.multi else (), on_event=self.on_event,
+                          kickoff=kickoff, gamecontroller=self.gamecontroller)
 
     def _coordinator(self, host: str) -> Coordinator:
         return Coordinator(host, self.team, self.library, self.config, self.coord,
                            Messenger(COORDINATOR, self.wire, self.messaging), active=self.cbr,
                            max_executions=self.max_executions, budget=self._budget(host, coordinator=True),
-                           candidates=self.candidates, on_event=self.on_event)
+                           candidates=self.candidates, on_event=self.on_event, gamecontroller=self.gamecontroller)
 
     @property
     def t(self) -> float:
@@ -338,6 +345,7 @@ class Engine:
             if out:
                 self._route(node, out)
         events = sim.step()
+        self.last_events = events
         if events:
             self.events += events
         return events

@@ -67,18 +67,22 @@ def play(
     messaging: MessagingConfig | None = None, channel: ChannelConfig | None = None,
     coord: CoordinationConfig | None = None, log: Callable[[dict[str, Any]], None] | None = None,
     budget: BudgetConfig | None = None, progress: Callable[[float, int, int], None] | None = None,
-    scene: SceneRecorder | None = None,
+    scene: SceneRecorder | None = None, gamecontroller: bool = False,
 ) -> tuple[ModeResult, Engine]:
     """One game in one mode (``budget``: under a message budget, with the protocol's settings for one;
     ``progress(sim seconds, cases started, kicks)``: called every simulated second). ``log`` takes every message
     as it goes, then every state machine transition, case execution, robot outcome and field event (kicks,
     classified kicks, outs, kicks to goal and the ball put back at the centre). ``scene``: records the game for
-    watching (lab.scene)."""
+    watching (lab.scene). ``gamecontroller``: the referee restarts as the SPL rules do and drives a GameController
+    (lab.gamecontroller.RefereeGameController) whose states the team follows: kick-offs after goals, set plays
+    after outs."""
     messaging, coord = messaging or MessagingConfig(), coord or CoordinationConfig()
+    if gamecontroller:
+        config = spl_rules(config)
     if budget is not None:
         messaging, coord = budget_settings(messaging, coord, budget)
     eng = Engine(config, library, paper_lineup(2, 0), coord, messaging, channel or ChannelConfig(), seed=seed,
-                 cbr=mode == "cbr", behaviours=True, on_message=log, budget=budget)
+                 cbr=mode == "cbr", behaviours=True, on_message=log, budget=budget, gamecontroller=gamecontroller)
     frames = round(minutes * 60 / config.sim.dt)
     chunk = max(1, round(1.0 / config.sim.dt))
     step = eng.step
@@ -88,6 +92,14 @@ def play(
         def step() -> None:
             eng.step()
             feed.step()
+    referee = None
+    if gamecontroller:
+        referee = RefereeFeed(eng, round(minutes * 60))
+        inner = step
+
+        def step() -> None:
+            inner()
+            referee.step(eng.last_events)
     own = eng.sim.referee.counts["own"]
     with long_run():
         t0 = time.perf_counter()
@@ -101,8 +113,9 @@ def play(
     outcomes = Counter(r.outcome or "running" for r in records)
     cases = {"started": len(records), "succeeded": outcomes["success"],
              "aborted": {k: outcomes[k] for k in ("timeout", "network", "lost_case")}}
-    if outcomes["refused"]:
-        cases["aborted"]["refused"] = outcomes["refused"]
+    for reason in ("refused", "penalized", "game_stopped"):  # shown when they happen
+        if outcomes[reason]:
+            cases["aborted"][reason] = outcomes[reason]
     executions, robot_outcomes = engine_rows(eng)
     if log is not None:
         field_rows = [{**e.as_dict(), "event": "field"} for e in eng.events if e.kind != "stop"]
@@ -112,6 +125,8 @@ def play(
     size = sum(eng.traffic.bytes.values())
     robots = len(eng.team)
     per = {"messages": round(sent / robots / minutes, 1), "bytes": round(size / robots / minutes, 1)}
+    if referee is not None:
+        cases["by_game_state"] = referee.figures()
     result = ModeResult(mode, minutes, {k: own[k] for k in CLASSES}, cases,
                         {"sent": sent, "bytes": size, "dropped": eng.traffic.dropped,
                          "packets": eng.traffic.packets, "budget": budget.messages * minutes / budget.minutes
@@ -120,6 +135,55 @@ def play(
     if scene is not None:
         scene.summary = mode_summary(result)
     return result, eng
+
+
+def spl_rules(config: FieldConfig) -> FieldConfig:
+    """The field's referee as in an SPL game: set plays after outs, kick-offs after real goals only."""
+    ref = config.referee.model_copy(update={"restarts": "spl", "reset_on_penalty_area": False})
+    return config.model_copy(update={"referee": ref})
+
+
+class RefereeFeed:
+    """The in-process team under a GameController that the field's referee drives: each frame's field events go
+    to a :class:`lab.gamecontroller.RefereeGameController`, and every change of its state to the whole team."""
+
+    def __init__(self, eng: Engine, half_seconds: int) -> None:
+        from casecoord.gamecontroller import game_state, significant
+        from fieldsim.world import OWN
+        from lab.gamecontroller import RefereeGameController
+
+        self.eng = eng
+        self._state, self._significant = game_state, significant
+        self.ctrl = RefereeGameController({r.id: "own" if r.team == OWN else "opponent" for r in eng.robots},
+                                          half_seconds=half_seconds, players=max(1, len(eng.team)),
+                                          start=eng.t)
+        self.robots = tuple(eng.team)
+        self.current: Any = None
+        self.next = eng.t
+        self.changes = 0
+
+    def step(self, events: list[Any]) -> None:
+        t = self.eng.t
+        if not events and t < self.next:
+            return
+        self.next = t + 0.25
+        self.ctrl.observe(t, events)
+        state = self._state(self.ctrl.packet(t), self.ctrl.timeline.home, self.robots, "referee")
+        if self._significant(state) != self._significant(self.current):
+            self.current = state
+            self.changes += 1
+            self.eng.game_update(state)
+
+    def figures(self) -> dict[str, Any]:
+        """What the GameController saw: the score, kick-offs, set plays, and the cases of our set plays."""
+        s = self.ctrl.script
+        recs = self.eng.coordinator.records
+        lib = self.eng.library
+        ours = [r for r in recs if lib.get(r.case_id).case.set_play is not None]
+        return {"score": {"own": s.score["home"], "opponent": s.score["away"]}, "kick_offs": self.ctrl.kickoffs,
+                "set_plays": dict(self.ctrl.set_plays), "state_changes": self.changes,
+                "set_play_cases": {"started": len(ours), "succeeded": sum(r.outcome == "success" for r in ours)},
+                "game_stopped": sum(r.outcome == "game_stopped" for r in recs)}
 
 
 MODE_LABELS = {"cbr": "case-based + implicit (cbr)", "implicit": "implicit only"}
@@ -163,6 +227,12 @@ def print_game(results: list[ModeResult]) -> None:
             print("  plays that failed most (all of them: --json's cases_by_id, or casecoord cases stats LOG):")
             for line in failing:
                 print(f"    {line}")
+        g = c.get("by_game_state")
+        if g is not None:
+            sp = ", ".join(f"{k.lower().replace('_', ' ')} {v}" for k, v in sorted(g["set_plays"].items())) or "none"
+            print(f"  GameController: goals {g['score']['own']}:{g['score']['opponent']}, {g['kick_offs']} kick-offs, "
+                  f"set plays: {sp}; set-play cases {g['set_play_cases']['started']} started, "
+                  f"{g['set_play_cases']['succeeded']} succeeded; {g['game_stopped']} cases stopped by the game")
         print(f"  messages per robot per minute: {r.per_robot_minute['messages']:.0f} "
               f"({r.per_robot_minute['bytes']:.0f} bytes)")
         if "packets" in r.messages:

@@ -123,14 +123,21 @@ class ScriptedGameController:
     _next: int = 0
     _t: float = 0.0
     _since: float = 0.0  # when the state or the set play last changed
+    _pushed: list[Event] | None = None  # the timeline's events and those pushed since
 
     def __post_init__(self) -> None:
         self.secs_remaining = float(self.timeline.half_seconds)
 
+    def push(self, event: Event) -> None:
+        """One more event, after the timeline's (a referee that drives the controller: RefereeGameController)."""
+        if self._pushed is None:
+            self._pushed = list(self.timeline.events)
+        self._pushed.append(event)
+
     def advance(self, t: float) -> list[Event]:
         """Apply the events up to ``t``; the events applied."""
         done = []
-        events = self.timeline.events
+        events = self.timeline.events if self._pushed is None else self._pushed
         while self._next < len(events) and events[self._next].t <= t:
             e = events[self._next]
             self._next += 1
@@ -206,6 +213,65 @@ def describe(e: Event, tl: Timeline) -> str:
     words += [f"penalise {p.team} {p.player} ({p.penalty}, {p.secs} s)" for p in e.penalize]
     words += [f"unpenalise {u.team} {u.player}" for u in e.unpenalize]
     return ", ".join(words) or "(nothing)"
+
+
+KICKOFF_READY = 15.0  # s of READY before SET after a goal or at the start (the robots walk to their spots)
+KICKOFF_SET = 3.0  # s of SET before PLAYING
+
+
+class RefereeGameController:
+    """A GameController that fieldsim's referee drives (``[referee] restarts = "spl"``): READY, SET and PLAYING for
+    the kick-off at the start and after every goal (for the team that conceded), a kick-in, goal kick or corner
+    kick after every ball out (for the team that did not touch it last; the set play ends when that team plays
+    the ball or after 30 s), FINISHED when the half's clock runs out. Sans-IO: :meth:`observe` takes each frame's
+    field events at time ``t``; :meth:`packet` is what it sends then. Our team is home."""
+
+    def __init__(self, team_of: dict[str, str], home: int = 1, away: int = 2, half_seconds: int = 600,
+                 players: int = 5, ready: float = KICKOFF_READY, set_: float = KICKOFF_SET, start: float = 0.0) -> None:
+        self.team_of = team_of  # robot id -> "own" | "opponent"
+        self.timeline = Timeline(home=home, away=away, half_seconds=max(1, min(32767, half_seconds)),
+                                 players_per_team=players, events=[Event(t=start, state="INITIAL")])
+        self.script = ScriptedGameController(self.timeline)
+        self.ready, self.set_ = ready, set_
+        self.last = start
+        self.set_plays: dict[str, int] = {}
+        self.kickoffs = 0
+        self._kick_off(start + 1.0, "home")
+
+    def _kick_off(self, t: float, side: str) -> None:
+        self.kickoffs += 1
+        self.script.push(Event(t=t, state="READY", kicking=side))
+        self.script.push(Event(t=t + self.ready, state="SET"))
+        self.script.push(Event(t=t + self.ready + self.set_, state="PLAYING"))
+
+    def observe(self, t: float, events: list[Any]) -> None:
+        """A frame's field events (fieldsim.world.Event) at ``t``."""
+        s = self.script
+        s.advance(t)
+        for e in events:
+            kind = e.kind
+            if kind == "goal_scored":
+                self.script.push(Event(t=t, goal="home" if e.data["team"] == "own" else "away"))
+            elif kind == "kick_off" and s.state != "FINISHED":
+                self._kick_off(t, "home" if e.data["team"] == "own" else "away")
+            elif kind == "set_play" and s.state == "PLAYING":
+                side = "home" if e.data["team"] == "own" else "away"
+                self.set_plays[e.data["set_play"]] = self.set_plays.get(e.data["set_play"], 0) + 1
+                s.push(Event(t=t, set_play=e.data["set_play"], kicking=side))
+        s.advance(t)
+        if s.set_play != "NONE":
+            taker = {"home": "own", "away": "opponent"}.get(s.kicking)
+            played = any(e.kind in ("kick", "grab") and e.robots and self.team_of.get(e.robots[0]) == taker
+                         for e in events)
+            if played or t - s._since >= SET_PLAY_SECONDS:
+                s.push(Event(t=t, set_play="NONE"))
+        if s.state == "PLAYING" and s.secs_remaining <= 0:
+            s.push(Event(t=t, state="FINISHED", kicking="none"))
+        s.advance(t)
+        self.last = t
+
+    def packet(self, t: float) -> gc.GameControlData:
+        return self.script.packet(t)
 
 
 class _Returns(asyncio.DatagramProtocol):

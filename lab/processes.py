@@ -478,8 +478,9 @@ def play_zenoh(config: FieldConfig, mode: str, minutes: float, seed: int, messag
     outcomes = Counter(ret["totals"])
     cases: dict[str, Any] = {"started": ret["records_total"], "succeeded": outcomes["success"],
                              "aborted": {k: outcomes[k] for k in ("timeout", "network", "lost_case")}}
-    if outcomes["refused"]:
-        cases["aborted"]["refused"] = outcomes["refused"]
+    for reason in ("refused", "penalized", "game_stopped"):  # shown when they happen
+        if outcomes[reason]:
+            cases["aborted"][reason] = outcomes[reason]
     executions = execution_rows(records, library)
     robot_outcomes = outcome_rows({r: reports[f"robot/{r}"].get("outcomes", []) for r in robots
                                    if f"robot/{r}" in reports})
