@@ -78,6 +78,13 @@ class Budget:
         share = c.coordinator_share if self.coordinator else (1 - c.coordinator_share) / self.robots
         self.rate = c.messages * c.margin * share / (c.minutes * 60.0)  # tokens per second
 
+    def follow(self, remaining: int, secs_left: float) -> None:
+        """The GameController's count of the team's messages left (its ``message_budget``) over ``secs_left``
+        seconds of the game: the rate spreads this sender's share of them over that time."""
+        c = self.config
+        share = c.coordinator_share if self.coordinator else (1 - c.coordinator_share) / self.robots
+        self.rate = max(0, remaining) * c.margin * share / max(secs_left, 60.0)
+
     def _refill(self, t: float) -> None:
         if t > self._t:
             self.tokens = min(self.config.burst, self.tokens + (t - self._t) * self.rate)

@@ -218,6 +218,10 @@ class GameState:
     def penalized(self, robot: str) -> bool:
         return robot in self.penalties
 
+    def secs_left(self, half_seconds: float = 600.0) -> float:
+        """Seconds of the game left: this half's, and a whole second half while in the first."""
+        return max(0, self.secs_remaining) + (half_seconds if self.first_half else 0.0)
+
     def to_dict(self) -> dict:
         return {"state": self.state, "set_play": self.set_play, "game_phase": self.game_phase,
                 "first_half": self.first_half, "secs_remaining": self.secs_remaining,

@@ -1,6 +1,6 @@
 """Which ball positions a library covers (`casecoord cases coverage`): for each team size, the share of a grid
-of ball positions over the field that lies inside the ball scope of some case of that size without opponents
-(mirrored twins included), and the uncovered positions merged into gaps.
+of ball positions over the field that lies inside the ball scope of some open-play case of that size without
+opponents (mirrored twins included; set plays are not open play), and the uncovered positions merged into gaps.
 
 A ball position is covered by a case when retrieval's ball filter lets the case through: ``q < 1`` with
 ``q = ((x - xc) / tau_x)^2 + ((y - yc) / tau_y)^2``. The grid runs over the whole field, lines included, at
@@ -185,7 +185,8 @@ def coverage(library: Library, step: float = DEFAULT_STEP) -> Coverage:
     xs, ys = grid(geometry, step)
     sizes = {}
     for n in sorted({len(e.case.roles) for e in library.entries}):
-        entries = [e for e in library.entries if len(e.case.roles) == n and not e.case.problem.opponents]
+        entries = [e for e in library.entries if len(e.case.roles) == n and not e.case.problem.opponents
+                   and e.case.set_play is None]
         mask = covered_by(entries, xs, ys)
         sizes[n] = SizeCoverage(n, len(entries), mask, gaps(mask, xs, ys, geometry))
     return Coverage(step, xs, ys, sizes, library.digest, len(library))
@@ -235,7 +236,7 @@ def draw_coverage(cov: Coverage, library: Library, path: str | Path, dpi: int = 
         ax.imshow(np.where(s.covered[:, :, None], COVERED_RGBA, GAP_RGBA), origin="lower", extent=extent,
                   interpolation="nearest", zorder=1)
         for e in library.entries:
-            if len(e.case.roles) == size and not e.case.problem.opponents:
+            if len(e.case.roles) == size and not e.case.problem.opponents and e.case.set_play is None:
                 b, t = e.case.problem.ball, e.case.scope.ball
                 draw_ellipse(ax, b.x, b.y, t.tau_x, t.tau_y, "#fff59d")
         for j, g in enumerate(s.gaps, 1):

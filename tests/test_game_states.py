@@ -145,3 +145,17 @@ def test_a_fresh_state_with_equal_play_is_not_a_change():
     b = dataclasses.replace(a, secs_remaining=10, packet_number=99)
     v = GameView("1")
     assert v.offer(0.0, "1", a) and not v.offer(0.1, "1", b)
+
+
+def test_the_gamecontroller_s_message_count_sets_the_budget_s_rate():
+    from casecoord.budget import SPL, Budget
+
+    b = Budget(SPL, 2)
+    full = b.rate
+    b.follow(600, 1200.0)  # half the messages left for the whole game: half the rate
+    assert b.rate == pytest.approx(full / 2)
+    b.follow(0, 300.0)
+    assert b.rate == 0.0
+    eng = engine(budget=SPL)
+    eng.game_update(dataclasses.replace(state(), message_budget=300, secs_remaining=600, first_half=False))
+    assert eng.brains["1"].budget.rate == pytest.approx(Budget(SPL, 2).rate * 300 / 1200 * 2)
