@@ -908,7 +908,13 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("gc", help="a scripted SPL GameController: its packets to an address, following a timeline "
                                   "file, and the robots' return packets")
-    p.add_argument("timeline", type=A.input_file(), help="the timeline (TOML: teams, then events in time order)")
+    p.add_argument("timeline", nargs="?", type=A.input_file(),
+                   help="the timeline (TOML: teams, then events in time order)")
+    p.add_argument("--referee", action="store_true",
+                   help="instead of a timeline, follow fieldsim's referee over the team's keys: kick-offs after "
+                        "goals, set plays after outs (docs/gamecontroller.md)")
+    p.add_argument("--config", default="config/team.toml", type=A.input_file(),
+                   help="with --referee: the team config (default config/team.toml)")
     p.add_argument("--to", type=A.HOST_PORT, default="127.0.0.1:3838",
                    help="where the packets go, HOST:PORT (default 127.0.0.1:3838; 255.255.255.255:3838 broadcasts)")
     p.add_argument("--returns", type=A.integer("a UDP port", 0, 65535), default=3939,

@@ -345,8 +345,54 @@ async def run(timeline: Timeline, to: tuple[str, int], returns: tuple[str, int] 
             "score": dict(script.score), "state": script.state}
 
 
+def main_referee(args: Any) -> int:
+    """``casecoord gc --referee``: exit 0 when stopped or the field's game ended, 2 for a config that cannot work,
+    3 without a network to join or an address to send to."""
+    import signal
+
+    from lab.processes import team_or_say
+
+    team = team_or_say(args.config, "casecoord gc")
+    if team is None:
+        return 2
+    if team.field.referee.restarts != "spl":
+        print("casecoord gc: the field's referee puts the ball back at the centre after outs ([referee] restarts = "
+              "\"centre\"): there will be kick-offs but no set plays; set restarts = \"spl\" in the field config for "
+              "them", file=sys.stderr)
+    host, _, port = args.to.rpartition(":")
+    print(f"casecoord gc: fieldsim's referee of team {team.name} drives the packets to {host}:{port}", flush=True)
+
+    async def go() -> dict[str, Any]:
+        stop = asyncio.Event()
+        loop = asyncio.get_running_loop()
+        for sig in (signal.SIGTERM, signal.SIGINT):
+            loop.add_signal_handler(sig, stop.set)
+        return await run_referee(team, (host, int(port)), lambda s: print(s, flush=True), stop)
+
+    try:
+        out = asyncio.run(go())
+    except OSError as exc:
+        print(f"casecoord gc: {exc}", file=sys.stderr)
+        return 3
+    if "exit" in out:
+        return out["exit"]
+    print(f"sent {out['packets_sent']} packets; score {out['score'].get('home', 0)}:{out['score'].get('away', 0)}, "
+          f"{out['kick_offs']} kick-offs, set plays {out['set_plays'] or 'none'}")
+    if args.json:
+        print(json.dumps(out))
+    return 0
+
+
 def main(args: Any) -> int:
     """``casecoord gc`` (lab.cli parses the options)."""
+    if args.referee:
+        if args.timeline is not None:
+            print("casecoord gc: give a TIMELINE or --referee, not both", file=sys.stderr)
+            return 2
+        return main_referee(args)
+    if args.timeline is None:
+        print("casecoord gc: give a TIMELINE file, or --referee to follow fieldsim's referee", file=sys.stderr)
+        return 2
     timeline = load_timeline(args.timeline)
     host, _, port = args.to.rpartition(":")
     returns = None if args.returns == 0 else (args.bind, args.returns)
@@ -367,3 +413,82 @@ def main(args: Any) -> int:
     if args.json:
         print(json.dumps(out))
     return 0
+
+
+class _FieldEvent:
+    """A field event as fieldsim puts it on ``field`` (its ``as_dict``), with the attributes the controller reads."""
+
+    __slots__ = ("data", "kind", "robots")
+
+    def __init__(self, d: dict[str, Any]) -> None:
+        self.kind = d.get("kind", "")
+        self.robots = tuple(str(r) for r in d.get("robots", ()))
+        self.data = d
+
+
+async def run_referee(team: Any, to: tuple[str, int], say: Callable[[str], None] = print,
+                      stop: asyncio.Event | None = None, half_seconds: int = 600) -> dict[str, Any]:
+    """``casecoord gc --referee``: a GameController that fieldsim's referee drives over the team's keys. It reads
+    fieldsim's true states and events (``field``: goals, kick-offs, set plays, kicks; in the field's clock), runs
+    a :class:`RefereeGameController` on them, and sends its packets to ``to``: at once on every change, and twice
+    a second of wall time. Ends when ``stop`` is set or the field's game is over."""
+    from casecoord.bus import Bus, Keys
+    from lab.processes import join
+
+    keys = Keys(team.name)
+    bus = Bus(team.file.bus, identity="lab")
+    failed = await join(bus, stop, "casecoord gc")
+    if failed is not None:
+        return {"exit": failed}
+    inbox = bus.subscribe(keys.field)
+    sender = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sender.setsockopt(socket.SOL_SOCKET, socket.SO_BROADCAST, 1)
+    sender.setblocking(False)
+    ctrl: RefereeGameController | None = None
+    sent, last_wall, shown = 0, 0.0, ""
+    last_t = -1.0
+    stop = stop or asyncio.Event()
+    try:
+        while not stop.is_set():
+            changed = False
+            for _, data in await inbox.get(timeout=0.25):
+                try:
+                    f = json.loads(data)
+                    t = float(f["t"])
+                except (ValueError, TypeError, KeyError):
+                    continue
+                if ctrl is None or t < last_t - 1.0:  # the first state, or a new game (the field's clock went back)
+                    team_of = {str(r[0]): str(r[4]) for r in f.get("robots", []) if len(r) >= 5}
+                    ctrl = RefereeGameController(team_of, home=team.file.gamecontroller.team_number,
+                                                 away=(team.file.gamecontroller.team_number % 254) + 1,
+                                                 half_seconds=half_seconds, players=len(team.file.team.robots),
+                                                 start=t)
+                    say(f"t={t:7.1f} s  following fieldsim's referee (robots {', '.join(sorted(team_of))})")
+                last_t = t
+                before = (ctrl.script.state, ctrl.script.set_play, ctrl.script.kicking, dict(ctrl.script.score))
+                ctrl.observe(t, [_FieldEvent(e) for e in f.get("events", []) if isinstance(e, dict)])
+                now = (ctrl.script.state, ctrl.script.set_play, ctrl.script.kicking, dict(ctrl.script.score))
+                if now != before:
+                    changed = True
+                    state, set_play, kicking, score = now
+                    line = (f"{state}" + (f", {set_play.lower().replace('_', ' ')}" if set_play != "NONE" else "")
+                            + (f", kicking {kicking}" if kicking != "none" else "")
+                            + f", score {score['home']}:{score['away']}")
+                    if line != shown:
+                        say(f"t={t:7.1f} s  {line}")
+                        shown = line
+                if f.get("final"):
+                    stop.set()
+            if ctrl is not None and (changed or time.monotonic() - last_wall >= 0.5):
+                try:
+                    sender.sendto(ctrl.packet(last_t).encode(), to)
+                except OSError as exc:
+                    raise OSError(f"--to {to[0]}:{to[1]}: cannot send there ({exc.strerror or exc})") from None
+                sent += 1
+                last_wall = time.monotonic()
+    finally:
+        sender.close()
+        await bus.close()
+    s = ctrl.script if ctrl is not None else None
+    return {"packets_sent": sent, "score": dict(s.score) if s else {}, "state": s.state if s else None,
+            "set_plays": dict(ctrl.set_plays) if ctrl else {}, "kick_offs": ctrl.kickoffs if ctrl else 0}
