@@ -159,3 +159,97 @@ def test_the_gamecontroller_s_message_count_sets_the_budget_s_rate():
     eng = engine(budget=SPL)
     eng.game_update(dataclasses.replace(state(), message_budget=300, secs_remaining=600, first_half=False))
     assert eng.brains["1"].budget.rate == pytest.approx(Budget(SPL, 2).rate * 300 / 1200 * 2)
+
+
+# --- the SPL restarts and the GameController the referee drives --------------------------------------------
+
+
+def spl_field():
+    from fieldsim.sim import Simulation
+    from fieldsim.world import OPPONENT, OWN, RobotSpec
+    from lab.game import spl_rules
+
+    return Simulation(spl_rules(FieldConfig()), [RobotSpec("1", OWN, 0, 0), RobotSpec("g", OPPONENT, 2500, 0)])
+
+
+@pytest.mark.parametrize("toucher, line, at, kind, team, spot", [
+    ("1", "side_left", [1000.0, 1850.0], "KICK_IN", "opponent", (1000.0, 1716.0)),
+    ("g", "side_right", [-3000.0, -1850.0], "KICK_IN", "own", (-2616.0, -1716.0)),
+    ("1", "end_opponent", [2750.0, 900.0], "GOAL_KICK", "opponent", (2050.0, 650.0)),
+    ("g", "end_opponent", [2750.0, -900.0], "CORNER_KICK", "own", (2616.0, -1716.0)),
+    ("1", "end_own", [-2750.0, 900.0], "CORNER_KICK", "opponent", (-2616.0, 1716.0)),
+    ("g", "end_own", [-2750.0, -900.0], "GOAL_KICK", "own", (-2050.0, -650.0)),
+])
+def test_after_an_out_the_team_that_did_not_touch_it_last_takes_its_set_play_on_its_spot(toucher, line, at, kind,
+                                                                                          team, spot):
+    from fieldsim.world import Event
+
+    sim = spl_field()
+    ref = sim.referee
+    ref.observe([Event(1.0, "touch", (toucher,))])
+    out = ref.observe([Event(2.0, "out", (), {"line": line, "at": at})])
+    sp = [e for e in out if e.kind == "set_play"]
+    assert len(sp) == 1 and sp[0].data["set_play"] == kind and sp[0].data["team"] == team
+    assert (sim.world.bx, sim.world.by) == pytest.approx(spot)
+
+
+def test_a_goal_gives_the_other_team_the_kick_off():
+    from fieldsim.world import Event
+
+    sim = spl_field()
+    out = sim.referee.observe([Event(5.0, "goal", (), {"goal": "opponent"}),
+                               Event(5.0, "out", (), {"line": "end_opponent", "at": [2750.0, 0.0]})])
+    kinds = [e.kind for e in out]
+    assert "goal_scored" in kinds and "set_play" not in kinds
+    assert [e.data["team"] for e in out if e.kind == "kick_off"] == ["opponent"]
+    assert (sim.world.bx, sim.world.by) == (0.0, 0.0)
+
+
+def test_the_referee_s_gamecontroller_runs_kick_offs_set_plays_and_the_clock():
+    from fieldsim.world import Event
+    from lab.gamecontroller import RefereeGameController
+
+    ctrl = RefereeGameController({"1": "own", "g": "opponent"}, half_seconds=60)
+    states = []
+
+    def at(t: float, *events: Event) -> tuple[str, str, str]:
+        ctrl.observe(t, list(events))
+        p = ctrl.packet(t)
+        states.append((t, p.state_name, p.set_play_name))
+        return p.state_name, p.set_play_name, {1: "own", 2: "away", 255: "none"}[p.kicking_team]
+
+    assert at(0.5)[0] == "INITIAL"
+    assert at(2.0) == ("READY", "NONE", "own")
+    assert at(17.0)[0] == "SET" and at(20.0)[0] == "PLAYING"
+    assert at(25.0, Event(25.0, "set_play", (), {"set_play": "KICK_IN", "team": "opponent"})) == \
+        ("PLAYING", "KICK_IN", "away")
+    assert at(30.0, Event(30.0, "grab", ("1",)))[1] == "KICK_IN"  # our touch does not end their set play
+    assert at(56.0)[1] == "NONE"  # 30 s went by
+    assert at(57.0, Event(57.0, "set_play", (), {"set_play": "CORNER_KICK", "team": "own"}))[1] == "CORNER_KICK"
+    assert at(58.0, Event(58.0, "kick", ("1",)))[1] == "NONE"  # we took it
+    assert at(59.0, Event(59.0, "goal_scored", (), {"team": "own"}),
+              Event(59.0, "kick_off", (), {"team": "opponent"})) == ("READY", "NONE", "away")
+    assert ctrl.packet(59.0).teams[0].score == 1
+    assert at(80.0)[0] == "PLAYING" and at(90.0)[0] == "PLAYING"  # 39 s played before the goal, 13 s since
+    assert at(100.0)[0] == "FINISHED"  # 60 s of PLAYING on the half's clock
+
+
+def test_a_game_by_the_spl_rules_follows_the_referee_s_gamecontroller(shipped):
+    from lab.game import play
+
+    result, eng = play(shipped, FieldConfig(), "cbr", 6, seed=2, gamecontroller=True)
+    figures = result.cases["by_game_state"]
+    goals = figures["score"]["own"] + figures["score"]["opponent"]
+    assert goals >= 1 and figures["kick_offs"] == goals + 1  # the first kick-off, then one per goal
+    assert eng.sim.referee.totals["goals"] == goals and eng.sim.referee.totals["scores"] == 0  # real goals only
+    for brain in eng.brains.values():
+        edges = {(tr.old, tr.new) for tr in brain.game.transitions}
+        assert {("INITIAL", "READY"), ("READY", "SET"), ("SET", "PLAYING"), ("PLAYING", "READY")} <= edges
+        assert edges <= set(g.TRANSITIONS) and not brain.game.unexpected
+    # every execution started while the game was PLAYING
+    trs = eng.brains["1"].game.transitions
+    playing = [(a.t, b.t if b is not None else 1e9) for a, b in zip(trs, [*trs[1:], None], strict=True)
+               if a.new == "PLAYING"]
+    assert eng.coordinator.records
+    for r in eng.coordinator.records:
+        assert any(lo <= r.started <= hi for lo, hi in playing), (r.case_id, r.started)
