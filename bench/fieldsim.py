@@ -31,7 +31,7 @@ def run(robots: int, opponents: int, minutes: float, seed: int) -> dict[str, Any
     world.place_ball(0.0, 0.0)
     referee = Referee(world)
     team = ScriptedTeam(world)
-    opps = opponents_for(world)
+    opps, eyes = opponents_for(world, seed)
     frames = round(minutes * 60 / config.sim.dt)
     step = world.step
     observe = referee.observe
@@ -43,6 +43,8 @@ def run(robots: int, opponents: int, minutes: float, seed: int) -> dict[str, Any
         t0 = clock()
         for _ in range(frames):
             team.act()
+            if eyes is not None:
+                eyes.update()
             for o in opps:
                 o.act()
             s0 = clock()

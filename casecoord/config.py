@@ -149,6 +149,16 @@ class RefereeConfig(_Strict):
     restarts: Literal["centre", "spl"] = "centre"
 
 
+class OpponentsConfig(_Strict):
+    """The scripted opponents (fieldsim.scripted): they act on the true state, but see the ball as it was
+    ``reaction`` seconds ago, off by a slowly drifting error of ``ball_noise`` mm, and walk at ``speed`` of an
+    AIBO's top speed: beatable, not trivial."""
+
+    reaction: float = Field(0.3, ge=0, le=2.0)  # s
+    ball_noise: float = Field(80.0, ge=0)  # mm, the standard deviation of their error on the ball
+    speed: float = Field(0.8, gt=0, le=1.0)  # share of [robot] max_forward
+
+
 class SimConfig(_Strict):
     dt: float = Field(1 / 30, gt=0, le=0.1)
     substeps: int = Field(1, ge=1, le=20)
@@ -165,6 +175,7 @@ class FieldConfig(_Strict):
     localisation: LocalisationConfig = LocalisationConfig()
     perception: PerceptionConfig = PerceptionConfig()
     referee: RefereeConfig = RefereeConfig()
+    opponents: OpponentsConfig = OpponentsConfig()
     sim: SimConfig = SimConfig()
 
     @model_validator(mode="after")

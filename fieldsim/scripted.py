@@ -1,24 +1,70 @@
 """Scripted players that act on the true world state: simple own-team robots (walk to the ball, kick) and
-the opponents of the 2-vs-2 setting (a goalie and a defender). Used by benchmarks, tests and demonstrations;
-the real team runs robotd on noisy beliefs."""
+the opponents of the 2-vs-2 setting (a goalie and defenders). Used by benchmarks, tests, the scenarios and
+games against opponents; the real team runs robotd on noisy beliefs.
+
+The opponents see the ball through :class:`Eyes` (``[opponents]`` of the field config): as it was ``reaction``
+seconds ago, off by a slowly drifting error, so that they react late and not exactly; they walk at ``speed`` of an
+AIBO's top speed. Taking hold of the ball needs the true ball in reach, as for everyone.
+"""
 
 from __future__ import annotations
 
 import math
+import random
+from collections import deque
 
 from casecoord.motion import round_behind, walk_to, wrap
 from fieldsim.world import OPPONENT, OWN, World
 
 
+class Eyes:
+    """The ball as the opponents see it: the true ball ``reaction`` seconds ago (position and velocity, moved on
+    by that velocity for the delay is not known to them) plus an error that drifts (AR(1), ``ball_noise`` mm sd).
+    Call :meth:`update` once a frame, before they act. Seeded by the world's seed."""
+
+    def __init__(self, world: World, seed: int = 0) -> None:
+        c = world.config.opponents
+        self.world, self.config = world, c
+        self.rng = random.Random(f"{seed}:opponents")
+        self.lag = max(0, round(c.reaction / world.config.sim.dt))
+        self.history: deque[tuple[float, float, float, float]] = deque(maxlen=self.lag + 1)
+        self.ox = self.oy = 0.0
+        self.bx = self.by = self.bvx = self.bvy = 0.0
+
+    def update(self) -> None:
+        w, c = self.world, self.config
+        self.history.append((w.bx, w.by, w.bvx, w.bvy))
+        self.bx, self.by, self.bvx, self.bvy = self.history[0]
+        keep = 0.97
+        step = c.ball_noise * math.sqrt(1 - keep * keep)
+        self.ox = keep * self.ox + self.rng.gauss(0.0, step)
+        self.oy = keep * self.oy + self.rng.gauss(0.0, step)
+        self.bx += self.ox
+        self.by += self.oy
+
+    def speed(self) -> float:
+        return math.hypot(self.bvx, self.bvy)
+
+
 class _Player:
-    def __init__(self, world: World, index: int) -> None:
+    def __init__(self, world: World, index: int, eyes: Eyes | None = None) -> None:
         self.world = world
         self.i = index
         self.hold_started = -1.0
+        self.eyes = eyes  # None: the true ball (the own-team scripted players)
+        self.top = world.config.robot.max_forward * (world.config.opponents.speed if eyes else 1.0)
+
+    def ball(self) -> tuple[float, float, float, float]:
+        """The ball as this player sees it: x, y, vx, vy."""
+        if self.eyes is None:
+            w = self.world
+            return w.bx, w.by, w.bvx, w.bvy
+        e = self.eyes
+        return e.bx, e.by, e.bvx, e.bvy
 
     def _go(self, tx: float, ty: float, tth: float | None, speed: float = 250.0) -> None:
         w, i = self.world, self.i
-        w.walk(i, *walk_to(w.x[i], w.y[i], w.th[i], tx, ty, tth, speed=speed))
+        w.walk(i, *walk_to(w.x[i], w.y[i], w.th[i], tx, ty, tth, speed=min(speed, self.top)))
 
     def _fetch(self, aim_x: float, aim_y: float) -> None:
         """Walk round behind the ball, facing ``aim``, and take hold of it."""
@@ -94,12 +140,16 @@ class Goalie(_Player):
         if w.holder == i:
             self._aim_and_kick(-w.hl, 0.0, 0.0)
             return
-        near = math.hypot(w.bx - w.x[i], w.by - w.y[i]) < 700 and w.bx > w.pen_x - 150
-        if near and w.holder < 0 and w.ball_speed() < 900:
-            self._fetch(-w.hl, w.by)
+        bx, by, bvx, bvy = self.ball()
+        near = math.hypot(bx - w.x[i], by - w.y[i]) < 700 and bx > w.pen_x - 150
+        if near and w.holder < 0 and math.hypot(bvx, bvy) < 900:
+            self._fetch(-w.hl, by)
             return
-        ty = max(-w.goal_hw + 60, min(w.goal_hw - 60, 0.6 * w.by))
-        self._go(line_x, ty, math.pi, speed=200.0)
+        ty = by
+        if bvx > 200:  # a ball coming at the goal: where it crosses the goal line
+            ty = by + bvy * (line_x - bx) / bvx
+        ty = max(-w.goal_hw + 60, min(w.goal_hw - 60, 0.6 * ty if bvx <= 200 else ty))
+        self._go(line_x, ty, math.pi, speed=250.0)
 
 
 class Defender(_Player):
@@ -111,30 +161,36 @@ class Defender(_Player):
         if w.holder == i:
             self._aim_and_kick(-w.hl, 0.0, 0.0)
             return
-        speed = w.ball_speed()
+        bx, by, bvx, bvy = self.ball()
+        speed = math.hypot(bvx, bvy)
         if w.holder < 0 and speed > 300:
-            # where the ball will stop, and the nearest point of its path
+            # a pass or a shot on its way: the nearest point of its path before it stops
             stop = speed * speed / (2 * w.config.ball.deceleration)
-            ux, uy = w.bvx / speed, w.bvy / speed
-            along = max(0.0, min(stop, (w.x[i] - w.bx) * ux + (w.y[i] - w.by) * uy))
-            px, py = w.bx + ux * along, w.by + uy * along
+            ux, uy = bvx / speed, bvy / speed
+            along = max(0.0, min(stop, (w.x[i] - bx) * ux + (w.y[i] - by) * uy))
+            px, py = bx + ux * along, by + uy * along
             if math.hypot(px - w.x[i], py - w.y[i]) < 800:
                 self._go(px, py, math.atan2(-uy, -ux))
                 return
         own = [j for j, t in enumerate(w.team) if t == OWN]
-        d_me = math.hypot(w.bx - w.x[i], w.by - w.y[i])
-        d_own = min((math.hypot(w.bx - w.x[j], w.by - w.y[j]) for j in own), default=math.inf)
+        d_me = math.hypot(bx - w.x[i], by - w.y[i])
+        d_own = min((math.hypot(bx - w.x[j], by - w.y[j]) for j in own), default=math.inf)
         if w.holder < 0 and d_me < d_own:
             self._fetch(-w.hl, 0.0)
             return
+        # mark the ball (its holder): between it and the goal, a few hundred mm off
         gx, gy = w.hl, 0.0
-        d = math.hypot(gx - w.bx, gy - w.by) or 1.0
+        d = math.hypot(gx - bx, gy - by) or 1.0
         mark = min(450.0, d - 200)
-        tx, ty = w.bx + (gx - w.bx) / d * mark, w.by + (gy - w.by) / d * mark
-        self._go(tx, ty, math.atan2(w.by - ty, w.bx - tx))
+        tx, ty = bx + (gx - bx) / d * mark, by + (gy - by) / d * mark
+        self._go(tx, ty, math.atan2(by - ty, bx - tx))
 
 
-def opponents_for(world: World) -> list[_Player]:
-    """The scripted opponents of a world: its first opponent robot is the goalie, the others defenders."""
+def opponents_for(world: World, seed: int = 0) -> tuple[list[_Player], Eyes | None]:
+    """The scripted opponents of a world (its first opponent robot is the goalie, the others defenders) and the
+    eyes they share (None without opponents)."""
     idx = [i for i, t in enumerate(world.team) if t == OPPONENT]
-    return [Goalie(world, i) if k == 0 else Defender(world, i) for k, i in enumerate(idx)]
+    if not idx:
+        return [], None
+    eyes = Eyes(world, seed)
+    return [Goalie(world, i, eyes) if k == 0 else Defender(world, i, eyes) for k, i in enumerate(idx)], eyes

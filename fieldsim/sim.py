@@ -36,7 +36,7 @@ class Simulation:
         self.world.place_ball(0.0, 0.0)
         self.referee = Referee(self.world, reset_on_out=reset_on_out, keep=keep_events)
         self.senses = Senses(self.world, seed)
-        self.opponents = opponents_for(self.world) if scripted_opponents else []
+        self.opponents, self.eyes = opponents_for(self.world, seed) if scripted_opponents else ([], None)
         self._index = {rid: i for i, rid in enumerate(self.world.ids)}
 
     @property
@@ -72,6 +72,8 @@ class Simulation:
 
     def step(self) -> list[Event]:
         """Scripted opponents act, the world advances a frame, the referee rules; all of the frame's events."""
+        if self.opponents and self.eyes is not None:
+            self.eyes.update()
         for o in self.opponents:
             o.act()
         events = self.world.step()

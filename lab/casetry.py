@@ -25,7 +25,7 @@ from casecoord.messaging import MessagingConfig
 from casecoord.retrieval.common import adapt_point
 from casecoord.trials import TRIAL_LIMIT
 from fieldsim.replay import Recorder, concatenate
-from fieldsim.scripted import Defender, Goalie
+from fieldsim.scripted import Defender, Eyes, Goalie
 from fieldsim.world import OPPONENT, RobotSpec
 from lab.casestats import ABORTS, engine_rows, reason
 from lab.engine import Engine, long_run
@@ -131,15 +131,16 @@ def _script_opponents(eng: Engine, mode: str) -> None:
     moves."""
     w, geo = eng.sim.world, eng.config.field
     players = []
+    eyes = Eyes(w, eng.seed)
     if mode == "scripted":
         for i, team in enumerate(w.team):
             if team != OPPONENT:
                 continue
             in_box = (w.x[i] > geo.half_length - geo.penalty_area_depth - 200
                       and abs(w.y[i]) < geo.penalty_area_width / 2)
-            players.append(Goalie(w, i) if in_box and not any(isinstance(p, Goalie) for p in players)
-                           else Defender(w, i))
-    eng.sim.opponents = players
+            players.append(Goalie(w, i, eyes) if in_box and not any(isinstance(p, Goalie) for p in players)
+                           else Defender(w, i, eyes))
+    eng.sim.opponents, eng.sim.eyes = players, eyes
 
 
 def _done(eng: Engine) -> bool:

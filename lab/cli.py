@@ -536,6 +536,39 @@ def _write_replay(path: Path, title: str, config: Any, scenes: list[Any]) -> Non
     print(f"replay: {written} ({size_text(written.stat().st_size)}; open it in a browser)")
 
 
+def cmd_scenarios(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from lab.progress import wanted
+    from lab.scenarios import SCENARIOS, plot, run_scenarios, table
+
+    _distinct_outputs(args, "json", "plot")
+    lib, config = _load(args), _field_config(args)
+    modes = ["cbr", "implicit"] if args.mode == "both" else [args.mode]
+    bar = tqdm(total=args.n * len(SCENARIOS) * len(modes), desc="scenarios", unit="trial", file=sys.stderr,
+               disable=not wanted(args.progress), mininterval=0.25)
+
+    def progress(mode: str, scenario: str, i: int, n: int) -> None:
+        bar.set_postfix_str(f"{mode} {scenario}", refresh=False)
+        bar.update(1)
+
+    try:
+        result = run_scenarios(lib, config, modes, args.n, args.seed, progress=progress)
+    finally:
+        bar.close()
+    print(table(result))
+    print(f"\n{args.n} trials per scenario and mode, seed {args.seed}, in {result['wall_s']:.1f} s; "
+          "goal: in the goal, blocked: the goalie got the ball, lost: a defender did, out: over a line, timeout: "
+          f"{result['limit_s']:g} s")
+    result["library"] = {"digest": lib.digest, "cases": len(lib)}
+    if args.json:
+        print(f"results: {_written('--json', args.json, lambda: _json_file(args.json, result))}")
+    if args.plot:
+        path = _written("--plot", args.plot, lambda: plot(result, args.plot))
+        print(f"plot: {path}")
+    return 0
+
+
 def cmd_router(args: argparse.Namespace) -> int:
     from lab.processes import router
 
@@ -828,6 +861,19 @@ def build_parser() -> argparse.ArgumentParser:
                         "PLAYING) after real goals, kick-ins, goal kicks and corner kicks after outs "
                         "(docs/gamecontroller.md; in-process engine)")
     p.set_defaults(func=cmd_game)
+
+    p = sub.add_parser("scenarios", parents=[library],
+                       help="2 vs 2: two attackers against a defender and a goalie from four starts, case-based "
+                            "against implicit")
+    p.add_argument("--n", type=A.integer("trials", 1, 100_000), default=25,
+                   help="trials per scenario and mode (default 25)")
+    p.add_argument("--mode", choices=["cbr", "implicit", "both"], default="both")
+    p.add_argument("--seed", type=A.SEED, default=1)
+    p.add_argument("--json", metavar="FILE", type=A.output_file(), help="write the results as JSON")
+    p.add_argument("--plot", metavar="FILE.png", type=A.output_file(*IMAGE),
+                   help="draw the outcomes per mode and the goals per scenario (.png, .svg or .pdf)")
+    p.add_argument("--progress", action="store_true", help="show the progress bar even when not on a terminal")
+    p.set_defaults(func=cmd_scenarios)
 
     p = sub.add_parser("router", help="a Zenoh router for robots on several hosts")
     p.add_argument("--listen", action="append", metavar="ENDPOINT", type=A.LISTEN,

@@ -162,9 +162,11 @@ def game_log(seed, minutes=2.0, opponents=False):
         specs += [RobotSpec("g", OPPONENT, 2500, 0, math.pi), RobotSpec("d", OPPONENT, 1200, 0, math.pi)]
     w = World(CFG, specs, seed=seed)
     w.place_ball(0.0, 0.0)
-    ref, team, opps = Referee(w), ScriptedTeam(w), opponents_for(w)
+    (opps, eyes), ref, team = opponents_for(w, seed), Referee(w), ScriptedTeam(w)
     for _ in range(int(minutes * 60 / CFG.sim.dt)):
         team.act()
+        if eyes is not None:
+            eyes.update()
         for o in opps:
             o.act()
         ref.observe(w.step())
