@@ -204,6 +204,14 @@ class CoordinationConfig(_Strict):
     sync_wait: float = Field(20.0, gt=0)  # s a robot at its position waits for the go (the coordinator decides first)
     end_wait: float = Field(8.0, gt=0)  # s a robot that finished waits for the end of the execution
     coordinator_margin: float = Field(2.0, ge=0)  # the coordinator's deadlines are the robots' plus this
+    # the coordinator retrieves no case while an opponent within contest_radius of the ball is no farther from it
+    # than our nearest robot plus contest_margin (mm; 0: always retrieve, as the paper's laboratory had none)
+    contest_radius: float = Field(900.0, ge=0)
+    contest_margin: float = Field(200.0)
+    # a case starts only when its robots reach their positions before the nearest opponent could reach the ball,
+    # walking at opponent_speed (mm/s; 0: no race), plus race_margin seconds
+    opponent_speed: float = Field(200.0, ge=0)
+    race_margin: float = Field(1.0, ge=0)
     position_tolerance: float = Field(150.0, gt=0)  # mm: at the initial position
     heading_tolerance: float = Field(0.4, gt=0)  # rad
     scope_margin: float = Field(2.5, ge=1)  # the case is lost when the ball is this many scope radii away ...

@@ -460,6 +460,10 @@ def cmd_game(args: argparse.Namespace) -> int:
     from lab.progress import GameProgress, wanted
 
     _distinct_outputs(args, "json", "log", "replay", "plot")
+    if args.opponents and args.engine == "zenoh":
+        print("casecoord game: --opponents runs in the in-process engine (fieldsim's daemon plays the team's own "
+              "lineup)", file=sys.stderr)
+        return 2
     if args.gamecontroller and args.engine == "zenoh":
         print("casecoord game: --gamecontroller runs in the in-process engine; over the daemons, run `casecoord up "
               "--gamecontroller 127.0.0.1:3838` with `casecoord gc TIMELINE` (docs/gamecontroller.md)",
@@ -489,7 +493,7 @@ def cmd_game(args: argparse.Namespace) -> int:
                 hook = (lambda m, mode=mode: log_rows.append({**m, "mode": mode})) if args.log else None
                 result, _ = play(lib, config, mode, args.minutes, args.seed, messaging, channel, coord, log=hook,
                                  budget=SPL if args.budget == "spl" else None, progress=bar.update,
-                                 scene=scene, gamecontroller=args.gamecontroller)
+                                 scene=scene, gamecontroller=args.gamecontroller, opponents=args.opponents)
             bar.finish(result)
             results.append(result)
         finally:
@@ -498,6 +502,7 @@ def cmd_game(args: argparse.Namespace) -> int:
     print()
     setting = {"engine": args.engine, "protocol": args.protocol, "deadlines": coord.deadlines,
                "budget": args.budget, "paper_preset": args.paper, "gamecontroller": args.gamecontroller,
+               "opponents": args.opponents,
                "library": {"digest": lib.digest, "cases": len(lib), "files": [str(f) for f in lib.files]}}
     title = f"game: {args.minutes:g} minutes, seed {args.seed} ({args.engine} engine)"
     data = _scene_data(title, config, scenes) if scenes else None
@@ -860,6 +865,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="play by the SPL rules under a GameController the referee drives: kick-offs (READY, SET, "
                         "PLAYING) after real goals, kick-ins, goal kicks and corner kicks after outs "
                         "(docs/gamecontroller.md; in-process engine)")
+    p.add_argument("--opponents", type=A.integer("opponents", 0, 4), default=0,
+                   help="scripted opponents that defend: a goalie, then defenders (0 to 4, default 0; real goals "
+                        "for and against are counted; in-process engine)")
     p.set_defaults(func=cmd_game)
 
     p = sub.add_parser("scenarios", parents=[library],

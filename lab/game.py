@@ -67,7 +67,7 @@ def play(
     messaging: MessagingConfig | None = None, channel: ChannelConfig | None = None,
     coord: CoordinationConfig | None = None, log: Callable[[dict[str, Any]], None] | None = None,
     budget: BudgetConfig | None = None, progress: Callable[[float, int, int], None] | None = None,
-    scene: SceneRecorder | None = None, gamecontroller: bool = False,
+    scene: SceneRecorder | None = None, gamecontroller: bool = False, opponents: int = 0,
 ) -> tuple[ModeResult, Engine]:
     """One game in one mode (``budget``: under a message budget, with the protocol's settings for one;
     ``progress(sim seconds, cases started, kicks)``: called every simulated second). ``log`` takes every message
@@ -75,13 +75,17 @@ def play(
     classified kicks, outs, kicks to goal and the ball put back at the centre). ``scene``: records the game for
     watching (lab.scene). ``gamecontroller``: the referee restarts as the SPL rules do and drives a GameController
     (lab.gamecontroller.RefereeGameController) whose states the team follows: kick-offs after goals, set plays
-    after outs."""
+    after outs. ``opponents``: that many scripted opponents (fieldsim.scripted: a goalie, then defenders); the
+    referee then counts real goals (a kick into the penalty area does not reset the ball)."""
     messaging, coord = messaging or MessagingConfig(), coord or CoordinationConfig()
     if gamecontroller:
         config = spl_rules(config)
+    elif opponents:
+        config = config.model_copy(update={"referee": config.referee.model_copy(
+            update={"reset_on_penalty_area": False})})
     if budget is not None:
         messaging, coord = budget_settings(messaging, coord, budget)
-    eng = Engine(config, library, paper_lineup(2, 0), coord, messaging, channel or ChannelConfig(), seed=seed,
+    eng = Engine(config, library, paper_lineup(2, opponents), coord, messaging, channel or ChannelConfig(), seed=seed,
                  cbr=mode == "cbr", behaviours=True, on_message=log, budget=budget, gamecontroller=gamecontroller)
     frames = round(minutes * 60 / config.sim.dt)
     chunk = max(1, round(1.0 / config.sim.dt))
@@ -127,11 +131,13 @@ def play(
     per = {"messages": round(sent / robots / minutes, 1), "bytes": round(size / robots / minutes, 1)}
     if referee is not None:
         cases["by_game_state"] = referee.figures()
+    goals = {"for": own["goals"], "against": eng.sim.referee.counts["opponent"]["goals"], "opponents": opponents}
     result = ModeResult(mode, minutes, {k: own[k] for k in CLASSES}, cases,
                         {"sent": sent, "bytes": size, "dropped": eng.traffic.dropped,
                          "packets": eng.traffic.packets, "budget": budget.messages * minutes / budget.minutes
                          if budget is not None else None}, wall, per,
                         cases_by_id=cases_by_id(executions, robot_outcomes))
+    result.engine = {**result.engine, "goals": goals}
     if scene is not None:
         scene.summary = mode_summary(result)
     return result, eng
@@ -216,6 +222,10 @@ def print_game(results: list[ModeResult]) -> None:
         print(f"  {'total':<13} {total:>6}")
         per_hour = r.kicks_to_goal * 60 / r.minutes
         print(f"  kicks to goal (the paper's goals): {r.kicks_to_goal}, {per_hour:.1f} per hour")
+        goals = r.engine.get("goals")
+        if goals and goals.get("opponents"):
+            print(f"  real goals against {goals['opponents']} opponents: {goals['for']} for, {goals['against']} "
+                  "against")
         c = r.cases
         ab = ", ".join(f"{k} {v}" for k, v in c["aborted"].items())
         if r.mode == "implicit":

@@ -38,6 +38,7 @@ from casecoord.retrieval import Query, Retriever, Robot
 INIT, SEARCH, RETRIEVE, SEND_INFO = "INIT", "SEARCH", "RETRIEVE", "SEND_INFO"
 WAIT_SYNC, EXECUTE, STANDBY = "WAIT_SYNC", "EXECUTE", "STANDBY"
 STATES = (STANDBY, INIT, SEARCH, RETRIEVE, SEND_INFO, WAIT_SYNC, EXECUTE)
+RACE_CANDIDATES = 8  # with opponents near, the best cases tried in turn for one its robots can set up in time
 STEADY = 5  # Leads in a row (each within 3 heartbeats of the last) before their silence is trusted
 # The whole machine in one place, (from, to) -> when: the paper's Figure 2a, and the failover's STANDBY. The
 # Coordinator refuses any other change of state, and the docs' figure is drawn from this table (lab.diagrams).
@@ -440,15 +441,22 @@ class Coordinator:
             return
         if self.budget is not None and not self.budget.can_afford(t, self.budget.config.case_cost):
             return
+        if self._contested(p, ball):
+            return
         robots = self._available(t, p)
         retriever = self._retriever_for(self.set_play())
         if not robots or retriever is None:
             return
         query = Query(ball, tuple(sorted(robots, key=lambda r: r.id)), tuple(p.opponents))
-        best = retriever.retrieve(query, top=1)
-        if not best:
+        poses = {r.id: r for r in robots}
+        race = self._opponent_time(p, ball)
+        c = None
+        for cand in retriever.retrieve(query, top=1 if race is None else RACE_CANDIDATES):
+            if race is None or self._adapt_time(self.library.get(cand.case_id), cand.assignment, ball, poses) <= race:
+                c = cand
+                break
+        if c is None:
             return
-        c = best[0]
         entry = self.library.get(c.case_id)
         self._goto(t, SEND_INFO, f"retrieved {c.case_id} (cost {c.cost:.0f} mm)")
         if self.budget is not None:
@@ -464,12 +472,7 @@ class Coordinator:
         self._send(t, Assign, None, exec_id=self.exec_id, case=base, mirror=entry.mirrored, digest=self.digest,
                    robots=robots_for, ball=ball)
         plans = plan_case(entry, ball, self.config, self.coord)
-        poses = {r.id: r for r in robots}
-        adapt = 0.0
-        for role, rid in c.assignment:
-            x, y, _ = plans[role].start
-            pose = poses[rid]
-            adapt = max(adapt, walk_time(math.hypot(x - pose.x, y - pose.y), math.pi, self.config, self.coord))
+        adapt = self._adapt_time(entry, c.assignment, ball, poses, plans)
         self.execute_eta = max(pl.eta(self.coord.action_margin) for pl in plans.values())
         self.actions = max(len(pl.actions) for pl in plans.values())
         self.deadline = t + adapt + self.coord.adapt_margin + self.coord.coordinator_margin
@@ -478,6 +481,43 @@ class Coordinator:
         self.case_ball_odo = (self._ball_model.mean() or self._ball_model.last) if fresh else None
         self._status(t, "assigned")
         self._goto(t, WAIT_SYNC, "assignment sent")
+
+    def _adapt_time(self, entry: Any, assignment: Any, ball: tuple[float, float], poses: dict[str, Robot],
+                    plans: dict | None = None) -> float:
+        """The longest of the case's walks to its initial positions (the robots' deadline estimate)."""
+        plans = plans or plan_case(entry, ball, self.config, self.coord)
+        adapt = 0.0
+        for role, rid in assignment:
+            x, y, _ = plans[role].start
+            pose = poses[rid]
+            adapt = max(adapt, walk_time(math.hypot(x - pose.x, y - pose.y), math.pi, self.config, self.coord))
+        return adapt
+
+    def _opponent_time(self, p: Perception, ball: tuple[float, float]) -> float | None:
+        """How long the nearest opponent it sees needs to reach the ball (walking at ``opponent_speed``), plus
+        ``race_margin``; None without opponents or without the race (``opponent_speed`` 0). A case is started only
+        when its robots can be at their positions by then: else the walk would hand the ball over."""
+        c = self.coord
+        if not p.opponents or not c.opponent_speed:
+            return None
+        d = min(math.hypot(ox - ball[0], oy - ball[1]) for ox, oy in p.opponents)
+        return d / c.opponent_speed + c.race_margin
+
+    def _contested(self, p: Perception, ball: tuple[float, float]) -> bool:
+        """An opponent it sees is as close to the ball as our nearest robot, within ``contest_radius``: the
+        ball is not ours to plan with (a case's walk to its positions would hand it over); the implicit behaviours
+        fight for it."""
+        r = self.coord.contest_radius
+        if not r or not p.opponents:
+            return False
+        bx, by = ball
+        theirs = min(math.hypot(ox - bx, oy - by) for ox, oy in p.opponents)
+        if theirs > r:
+            return False
+        ours = [math.hypot(p.x - bx, p.y - by)]
+        ours += [math.hypot(s.x - bx, s.y - by) for rid, s in self.mates.items()
+                 if rid != self.me and p.t - s.t <= self.coord.teammate_timeout]
+        return theirs <= min(ours) + self.coord.contest_margin
 
     def _outside_scope(self, p: Perception) -> bool:
         """Its own robot sees the ball well away from where it was at the retrieval (judged in the odometry
