@@ -26,7 +26,6 @@ from casecoord.auth import ControlAuth, Signer, Verifier, epoch_at
 from casecoord.daemon import Log, control_op
 from casecoord.percepts import Command, Perception, decode_command, decode_perception, encode_command, encode_perception
 from casecoord.protocol import (
-    ABORT_REASONS,
     MAX_BYTES,
     Abort,
     Assign,
@@ -151,7 +150,7 @@ class Fuzzer:
             Status(sender, seq, ex, r.choice(["assigned", "executing", "ended", "lost_case"]), case, False, digest,
                    robots, ball, term),
             Go(sender, seq, ex, term), Ready(sender, seq, ex, term), Done(sender, seq, ex, r.random() < 0.5, term),
-            Abort(sender, seq, ex, r.choice(ABORT_REASONS), sender, term),
+            Abort(sender, seq, ex, r.choice(["timeout", "network", "lost_case", "refused"]), sender, term),
             TeamState(sender, seq, self.t, ball[0], ball[1], 0.0, ball, 0.1, "WAIT_INFO", ex, term),
             Lead(sender, seq, r.choice([sender, "1", "9"]), term),
         ])

@@ -398,6 +398,8 @@ class Coordinator:
         elif self.state == WAIT_SYNC:
             if t > self.deadline and not self._working(t, "ADAPT", 1):
                 self._fail(t, self._diagnose("ADAPT", "WAIT_AT_POS"), "the robots were not ready in time")
+            elif self.case_ball_odo is not None and self._contested(p, self._ball(t, p) or self.case_ball):
+                self._fail(t, "lost_case", "an opponent reached the ball before the robots were ready")
             else:
                 if not self._outside_scope(p):
                     self.outside_since = None

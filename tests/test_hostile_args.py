@@ -111,7 +111,7 @@ VALID = {"ball": ["0", "0"], "robot": ["1", "0", "0", "0"], "id": ["att-centre-s
          "timeline": [str(CONFIG / "gamecontroller" / "kickoff.toml")]}
 # what keeps a command that wrongly accepted a value short
 SHORT = {("game",): ["--minutes", "0.02", "--mode", "cbr"], ("sim",): ["--minutes", "0.02"], ("trials",): ["--n", "1"],
-         ("dst",): ["--seeds", "1", "--seconds", "1"]}
+         ("dst",): ["--seeds", "1", "--seconds", "1"], ("scenarios",): ["--n", "1", "--mode", "cbr"]}
 
 
 def commands(parser: argparse.ArgumentParser, path: tuple[str, ...] = ()) -> Iterator[tuple[tuple[str, ...],
