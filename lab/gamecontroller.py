@@ -22,6 +22,9 @@ A timeline (TOML) names the two teams and lists what happens when, in seconds fr
     penalize = [{team = "home", player = 2, penalty = "ILLEGAL_POSITION", secs = 30}]
 
 :class:`ScriptedGameController` is sans-IO (a time in, a packet out); :func:`run` puts it on UDP.
+:class:`RefereeGameController` is the one the field's referee drives (kick-offs after goals, set plays after
+outs): in process for ``casecoord game --gamecontroller``, and over the team's keys for ``casecoord gc
+--referee`` (:func:`run_referee`).
 """
 
 from __future__ import annotations

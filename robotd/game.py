@@ -107,16 +107,15 @@ class GameMachine:
         return self.kickoff_opponent if g is not None and g.kicking == "opponent" else self.kickoff_own
 
     def act(self, body: skills.Body) -> skills.Act:
-        """The body's command outside PLAYING: stand (INITIAL, SET, STANDBY, PENALIZED, FINISHED), walk to the
-        kick-off position (READY), or keep clear of the ball (the other team's set play)."""
+        """The body's command outside PLAYING: walk to the kick-off position (READY), else stand (INITIAL, SET,
+        STANDBY, PENALIZED, FINISHED). In PLAYING, Figure 2b decides (and :meth:`keep_clear` during the other
+        team's set play)."""
         if self.state == READY:
             x, y, th = self.kickoff_pose()
             if self._walk is None or (self._walk.x, self._walk.y) != (x, y):
                 self._walk = skills.GoTo(x, y, th, 120.0, 0.3)
             act = self._walk.step(body)
             return skills.IDLE if self._walk.status == "done" else act
-        if self.state == PLAYING and body.ball is not None:
-            return self.keep_clear(body)
         return skills.IDLE
 
     @staticmethod
