@@ -158,6 +158,8 @@ def run_try(
     if opponents not in OPPONENT_MODES:
         raise ValueError(f"opponents must be one of {', '.join(OPPONENT_MODES)}, got {opponents!r}")
     lib = one_case_library(library, entry)
+    if opponents == "still":  # statues contest no ball and win no race (docs/experiments.md): the play itself
+        coord = (coord or CoordinationConfig()).model_copy(update={"contest_radius": 0.0, "opponent_speed": 0.0})
     runs: list[Run] = []
     recorders: list[Recorder] = []
     labels: list[str] = []
@@ -193,7 +195,8 @@ def _judge(eng: Engine, k: int, ball: tuple[float, float]) -> Run:
     if not executions:
         why = f"the coordinator did not retrieve it within {RETRIEVE_LIMIT:g} s"
         if eng.library.entries[0].case.problem.opponents:
-            why += " (an opponent outside its scope, or in a pass or shot lane)"
+            why += (" (an opponent outside its scope, in a pass or shot lane, contesting the ball, or nearer it than "
+                    "the robots can set up in time)")
         return Run(k, "not_retrieved", why, eng.t, ball)
     ex = executions[0]
     if not ex["outcome"]:

@@ -137,7 +137,8 @@ def play(
                          "packets": eng.traffic.packets, "budget": budget.messages * minutes / budget.minutes
                          if budget is not None else None}, wall, per,
                         cases_by_id=cases_by_id(executions, robot_outcomes))
-    result.engine = {**result.engine, "goals": goals}
+    if opponents:  # experiment 2 has no real goals to count: its "goals" are kicks to goal
+        result.engine = {**result.engine, "goals": goals}
     if scene is not None:
         scene.summary = mode_summary(result)
     return result, eng
