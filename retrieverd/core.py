@@ -455,7 +455,7 @@ class Coordinator:
         c = None
         for cand in retriever.retrieve(query, top=1 if race is None else RACE_CANDIDATES):
             e = self.library.get(cand.case_id)
-            if race is None or self._adapt_time(e, cand.assignment, ball, poses, turns=True) <= race:
+            if race is None or self._adapt_time(e, cand.assignment, ball, poses) <= race:
                 c = cand
                 break
         if c is None:
@@ -486,16 +486,15 @@ class Coordinator:
         self._goto(t, WAIT_SYNC, "assignment sent")
 
     def _adapt_time(self, entry: Any, assignment: Any, ball: tuple[float, float], poses: dict[str, Robot],
-                    plans: dict | None = None, turns: bool = False) -> float:
-        """The longest of the case's walks to its initial positions: with a half turn each (the deadlines'
-        estimate), or with ``turns`` the turn each robot needs (the race against an opponent)."""
+                    plans: dict | None = None) -> float:
+        """The longest of the case's walks to its initial positions, each with a half turn (the deadlines'
+        estimate; in the race against an opponent the real turns started more cases and lost more balls)."""
         plans = plans or plan_case(entry, ball, self.config, self.coord)
         adapt = 0.0
         for role, rid in assignment:
-            x, y, th = plans[role].start
+            x, y, _ = plans[role].start
             pose = poses[rid]
-            turn = abs(math.remainder(th - math.radians(pose.theta), math.tau)) if turns else math.pi
-            adapt = max(adapt, walk_time(math.hypot(x - pose.x, y - pose.y), turn, self.config, self.coord))
+            adapt = max(adapt, walk_time(math.hypot(x - pose.x, y - pose.y), math.pi, self.config, self.coord))
         return adapt
 
     def _opponent_time(self, p: Perception, ball: tuple[float, float]) -> float | None:
