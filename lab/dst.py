@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 import multiprocessing
 import random
+import signal
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -179,8 +180,12 @@ _WORKER: tuple[Library, FieldConfig, float] | None = None
 
 
 def _init(library: Library, config: FieldConfig, seconds: float) -> None:
+    """A worker: the seeds' inputs, and the default signal dispositions (a handler the parent process installed,
+    say a daemon's clean exit on SIGTERM, would let pool.terminate() wait for a worker that does not end)."""
     global _WORKER
     _WORKER = (library, config, seconds)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
 
 
 def _one(seed: int) -> SeedResult:
