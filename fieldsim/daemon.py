@@ -44,6 +44,7 @@ from casecoord.daemon import (
     run,
     wake_on,
 )
+from casecoord.gamecontroller import GameView, SharedStates
 from casecoord.percepts import Command, ContractError, decode_command, encode_perception
 from casecoord.team import Team
 from casecoord.trials import TRIAL_LIMIT
@@ -344,10 +345,25 @@ class FieldDaemon:
             self._apply(cmds, time.monotonic())
             self.wall = time.perf_counter() - self._t0
 
+    def _game(self, key: str, data: bytes) -> None:
+        """A robot's GameController state (Zenoh's thread, under the bus's lock): penalised robots leave the
+        field and come back when unpenalised (Simulation.follow_penalties)."""
+        games = self.games
+        if games.heard(key, data, time.monotonic(), time.time()):
+            moved = self.sim.follow_penalties(set(games.view.current.penalties))
+            if moved:
+                self.log.info("penalties", benched=",".join(sorted(self.sim.benched)) or "-",
+                              moved=",".join(moved))
+        elif games.last_error:
+            self.throttle.warn("game state rejected", why=games.last_error, key=key)
+            games.last_error = ""
+
     async def main(self, stop: asyncio.Event) -> None:
         node, keys, bus = self.node, self.keys, self.node.bus
         await node.join(stop)
         bus.on_handler_error = self._handler_error
+        self.games = SharedStates(GameView("", self.team.file.gamecontroller.stale_after), node.control_auth)
+        bus.handle(keys.game("*"), self._game)
         bus.handle(keys.command("*"), self._answer)
         bus.handle(keys.sync("**"), self._answer)
         events = self._events = bus.subscribe(keys.control)  # control ops and tokens, told apart by their keys

@@ -38,10 +38,32 @@ class Simulation:
         self.senses = Senses(self.world, seed)
         self.opponents, self.eyes = opponents_for(self.world, seed) if scripted_opponents else ([], None)
         self._index = {rid: i for i, rid in enumerate(self.world.ids)}
+        self.benched: set[str] = set()  # robots the GameController's penalties took off the field
 
     @property
     def t(self) -> float:
         return self.world.t
+
+    def follow_penalties(self, penalised: set[str]) -> list[str]:
+        """The GameController's penalties, as the SPL's assistant referees carry them out: a robot newly penalised
+        is taken off the field (it lets go of the ball) and stands beside the touchline in our half; one
+        unpenalised comes back onto the touchline there, facing the field. Returns the robots moved."""
+        w = self.world
+        moved = []
+        for rid in sorted(set(self.benched) ^ (penalised & set(self._index))):
+            i = self._index[rid]
+            side = 1.0 if w.y[i] >= 0 else -1.0
+            x = -w.hl / 2
+            if rid in penalised:
+                if w.holder == i:
+                    w.place_ball(w.bx, w.by)
+                w.place_robot(i, x, side * (w.hw + 200.0), -side * math.pi / 2)
+                self.benched.add(rid)
+            else:
+                w.place_robot(i, x, side * (w.hw - 100.0), -side * math.pi / 2)
+                self.benched.discard(rid)
+            moved.append(rid)
+        return moved
 
     def index(self, robot: str) -> int:
         try:

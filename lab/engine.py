@@ -353,6 +353,7 @@ class Engine:
     def game_update(self, state: GameState | None) -> None:
         """A GameController state for the whole team (every robot and coordinator hears it at once)."""
         t = self.sim.t
+        self.sim.follow_penalties(set(state.penalties) if state is not None else set())
         down = self.crashed | self.hung
         for rid, brain in self.brains.items():
             if rid not in down:

@@ -95,6 +95,8 @@ def test_a_penalised_robot_leaves_its_case_and_is_never_assigned_until_unpenalis
     ex = eng.brains["2"].execution
     assert ex is not None
     eng.game_update(state(penalties={"2": ("PLAYER_PUSHING", 45)}))
+    w, i = eng.sim.world, eng.sim.world.ids.index("2")
+    assert abs(w.y[i]) > w.hw and w.holder != i  # taken off the field, beside the touchline
     out = [o for o in eng.brains["2"].outcomes if o.exec_id == ex.exec_id]
     assert out and out[0].outcome == "penalized" and "PLAYER_PUSHING" in out[0].detail
     eng.run(2.0)
@@ -105,6 +107,7 @@ def test_a_penalised_robot_leaves_its_case_and_is_never_assigned_until_unpenalis
     assert all("2" not in r.robots for r in eng.coordinator.records[before:])
     assert eng.brains["2"].label == "PENALIZED"
     eng.game_update(state())
+    assert abs(w.y[i]) < w.hw and w.x[i] < 0  # back onto the touchline in our half
     before = len(eng.coordinator.records)
     eng.run(120.0, until=lambda e: any("2" in r.robots for r in e.coordinator.records[before:]))
     assert any("2" in r.robots for r in eng.coordinator.records[before:])

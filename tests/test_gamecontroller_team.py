@@ -7,6 +7,7 @@ unpenalised; the robots' return packets decode with the header's layout; fuzzed 
 from __future__ import annotations
 
 import asyncio
+import json
 import random
 import socket
 import struct
@@ -118,6 +119,7 @@ def test_the_team_follows_the_gamecontroller_and_a_penalised_robot_leaves_and_re
         out: dict = {}
         async with Router((endpoint,), "blue", key=key) as router:
             coord = router.bus.subscribe(KEYS.coord("c", "*"))
+            field = router.bus.subscribe(KEYS.field)
             procs.start(daemon_commands(path, ROBOTS, fieldsim_args=("--realtime", "--speed", "1")))
             sender = asyncio.create_task(referee.run())
             try:
@@ -141,7 +143,9 @@ def test_the_team_follows_the_gamecontroller_and_a_penalised_robot_leaves_and_re
                 out["penalised"] = await until(router, lambda r: r["robot/2"]["penalized"]
                                                and r["robot/2"]["execution"] is None, 20)
                 coord.drain()
+                field.drain()
                 await asyncio.sleep(6.0)  # the team plays on without it
+                out["field_while_penalised"] = [json.loads(d) for _, d in field.drain()]
                 out["assigned_while_penalised"] = [m for k, d in coord.drain()
                                                    if isinstance(m := decode_signed(key, k, d), Assign)]
                 await referee.fuzz(400, seed=3)
@@ -181,6 +185,9 @@ def test_the_team_follows_the_gamecontroller_and_a_penalised_robot_leaves_and_re
     ended = [o for o in r2["outcomes"] if o[0] == got["first"].exec_id]
     assert ended and ended[0][2] in ("penalized", "success"), r2["outcomes"]
     assert not any("2" in m.robots for m in got["assigned_while_penalised"])
+    # fieldsim took it off the field: beside the touchline, every true state of those 6 s
+    ys = [r[2] for f in got["field_while_penalised"] for r in f["robots"] if r[0] == "2"]
+    assert ys and all(abs(y) > 1800 for y in ys), ys[:5]
     # fuzzed packets were counted and ignored: nothing changed, nobody crashed
     fuzzed = got["fuzzed"]
     rejected = sum(sum(fuzzed[f"robot/{r}"]["gamecontroller"]["rejected"].values()) for r in ROBOTS)
