@@ -13,6 +13,7 @@ from __future__ import annotations
 import json
 import math
 import struct
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
@@ -366,31 +367,33 @@ class GameView:
 class SharedStates:
     """The game states the robots publish on ``game/<id>``: each checked (its signature with a team key, its
     fields, that the robot it names owns the key) and offered to ``view``. :meth:`heard` returns True when the
-    state the view follows changed; a bad one is counted in ``rejected`` by reason and in ``last_error``."""
+    state the view follows changed; a bad one is counted in ``rejected`` by reason and given to ``on_reject(why,
+    key)``."""
 
     view: GameView
     auth: Any = None  # a casecoord.auth.ControlAuth with a team key
+    on_reject: Callable[[str, str], None] | None = None
     states: int = 0
     rejected: dict[str, int] = field(default_factory=dict)
-    last_error: str = ""
 
     def heard(self, key: str, data: bytes, now: float, wall: float) -> bool:
         if self.auth is not None:
             opened = self.auth.open(key, data, wall)
             if isinstance(opened, str):
-                return self._refuse(opened)
+                return self._refuse(opened, key)
             data = opened
         try:
             robot, state, _ = decode_shared(data)
         except ValueError as exc:
-            return self._refuse(str(exc))
+            return self._refuse(str(exc), key)
         if key.rsplit("/", 1)[-1] != robot:
-            return self._refuse(f"robot {robot!r} published on another robot's key")
+            return self._refuse(f"robot {robot!r} published on another robot's key", key)
         self.states += 1
         return self.view.offer(now, robot, state)
 
-    def _refuse(self, why: str) -> bool:
+    def _refuse(self, why: str, key: str) -> bool:
         reason = why.split(":")[0][:60]
         self.rejected[reason] = self.rejected.get(reason, 0) + 1
-        self.last_error = why[:160]
+        if self.on_reject is not None:
+            self.on_reject(why[:160], key)
         return False

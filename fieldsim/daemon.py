@@ -354,15 +354,13 @@ class FieldDaemon:
             if moved:
                 self.log.info("penalties", benched=",".join(sorted(self.sim.benched)) or "-",
                               moved=",".join(moved))
-        elif games.last_error:
-            self.throttle.warn("game state rejected", why=games.last_error, key=key)
-            games.last_error = ""
 
     async def main(self, stop: asyncio.Event) -> None:
         node, keys, bus = self.node, self.keys, self.node.bus
         await node.join(stop)
         bus.on_handler_error = self._handler_error
-        self.games = SharedStates(GameView("", self.team.file.gamecontroller.stale_after), node.control_auth)
+        self.games = SharedStates(GameView("", self.team.file.gamecontroller.stale_after), node.control_auth,
+                                  lambda why, key: self.throttle.warn("game state rejected", why=why, key=key))
         bus.handle(keys.game("*"), self._game)
         bus.handle(keys.command("*"), self._answer)
         bus.handle(keys.sync("**"), self._answer)

@@ -78,7 +78,8 @@ class RetrieverDaemon:
         self.transport: Transport | None = None
         self.inboxes: list = []
         # the GameController's state as the robots publish it (its own robot's first)
-        self.games = SharedStates(GameView(self.me, tf.gamecontroller.stale_after), self.node.control_auth)
+        self.games = SharedStates(GameView(self.me, tf.gamecontroller.stale_after), self.node.control_auth,
+                                  lambda why, key: self.throttle.warn("game state rejected", why=why, key=key))
 
     def _coordinator(self, trial: bool = False) -> Coordinator:
         """A fresh coordinator: for play, or for one trial of experiment 1 (the trial library, one execution)."""
@@ -241,9 +242,6 @@ class RetrieverDaemon:
                 self.transport.send(self.t, out)
             self.log.info("game state", state=state.state, set_play=state.set_play, kicking=state.kicking,
                           penalised=",".join(sorted(state.penalties)) or "-")
-        elif games.last_error:
-            self.throttle.warn("game state rejected", why=games.last_error, key=key)
-            games.last_error = ""
 
     def _handler_error(self, key: str, exc: BaseException) -> None:
         """A fault of ours must not take the coordinator down: counted and logged, and it goes on."""

@@ -74,7 +74,8 @@ class GameLink:
         self.source: str | None = None  # the GameController's host (its newest packet's)
         self.last_published = -1e9
         self.published: tuple = ()
-        self.shared = SharedStates(self.view, auth)
+        self.shared = SharedStates(self.view, auth, lambda why, key: self.warn(
+            "teammate's game state rejected", why=why, key=key))
         self.returns_sent = 0
         self.socket_errors = 0
 
@@ -120,9 +121,6 @@ class GameLink:
             return
         if self.shared.heard(key, data, time.monotonic(), time.time()):
             self.adopt(self.view.current)
-        elif self.shared.last_error:
-            self.warn("teammate's game state rejected", why=self.shared.last_error, key=key)
-            self.shared.last_error = ""
 
     # --- out --------------------------------------------------------------------------------------------
 
