@@ -365,7 +365,8 @@ class Reload:
         if team.library.digest == self.team.library.digest:
             self.log.info("reload: the case library is unchanged", digest=team.library.digest[:16])
             return
-        self.pending = team
+        # the GameController link opened at the start stays as it runs (as the file, or `--gamecontroller`, set it)
+        self.pending = team.with_gamecontroller_of(self.team)
         self.log.info("reload: a new case library, taken between executions", digest=team.library.digest[:16],
                       cases=len(team.library.entries))
 

@@ -215,8 +215,14 @@ class Team:
         unchanged for None."""
         if listen is None:
             return self
-        gc = self.file.gamecontroller.model_copy(update={"enabled": True, "listen": listen})
-        return dataclasses.replace(self, file=self.file.model_copy(update={"gamecontroller": gc}))
+        return self._gamecontroller(self.file.gamecontroller.model_copy(update={"enabled": True, "listen": listen}))
+
+    def with_gamecontroller_of(self, other: Team) -> Team:
+        """This team with ``other``'s ``[gamecontroller]`` (a reload keeps the link that runs)."""
+        return self._gamecontroller(other.file.gamecontroller)
+
+    def _gamecontroller(self, section: GameControllerSection) -> Team:
+        return dataclasses.replace(self, file=self.file.model_copy(update={"gamecontroller": section}))
 
     def kickoff(self, robot: str) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
         """The robot's kick-off poses (own, the other team's) in mm and radians."""

@@ -47,8 +47,6 @@ class RetrieverDaemon:
     def __init__(self, team: Team, log: Log, trials: bool = False, robot: str | None = None,
                  events: str | None = None) -> None:
         self.team, self.log = team, log
-        gc = team.file.gamecontroller
-        self.gc_listen = gc.listen if gc.enabled else None  # kept over reloads (--gamecontroller overrides the file)
         self.trials = trials  # experiment 1: the lab may reset the coordinator for each trial
         self.rejected_perceptions = 0
         self.step_failures = 0
@@ -64,6 +62,9 @@ class RetrieverDaemon:
         self.node = Node(team, "retriever", self.me, log)
         self.keys = self.node.keys
         self.endpoints = [*tf.team.robots, COORDINATOR]
+        # the GameController's state as the robots publish it (its own robot's first)
+        self.games = SharedStates(GameView(self.me, tf.gamecontroller.stale_after), self.node.control_auth,
+                                  lambda why, key: self.throttle.warn("game state rejected", why=why, key=key))
         self.coordinator = self._coordinator()
         self.trial: str | None = None  # the current trial's id, until its end was announced
         self.throttle = Throttle(log)
@@ -77,9 +78,6 @@ class RetrieverDaemon:
         self.in_trial = False  # the coordinator is a trial's (experiment 1), not a game's
         self.transport: Transport | None = None
         self.inboxes: list = []
-        # the GameController's state as the robots publish it (its own robot's first)
-        self.games = SharedStates(GameView(self.me, tf.gamecontroller.stale_after), self.node.control_auth,
-                                  lambda why, key: self.throttle.warn("game state rejected", why=why, key=key))
 
     def _coordinator(self, trial: bool = False) -> Coordinator:
         """A fresh coordinator: for play, or for one trial of experiment 1 (the trial library, one execution)."""
@@ -92,9 +90,8 @@ class RetrieverDaemon:
                         on_event=self.events.write if self.events else None,
                         tokens_known=self.tokens_known, keep=RECORDS_KEPT,
                         gamecontroller=tf.gamecontroller.enabled)
-        games = getattr(self, "games", None)
-        if games is not None and games.view.current is not None:
-            c.game_update(0.0, games.view.current)
+        if self.games.view.current is not None:  # a fresh coordinator in the game's state
+            c.game_update(0.0, self.games.view.current)
         return c
 
     def make_transport(self, bus: Any) -> Transport:
@@ -226,7 +223,7 @@ class RetrieverDaemon:
         new = self.reload.pending
         if new is not None and self.coordinator.replace_library(trial_library(new.library) if self.in_trial else
                                                                 new.library):
-            self.team = self.node.team = self.reload.done().with_gamecontroller(self.gc_listen)
+            self.team = self.node.team = self.reload.done()
         if self.coordinator.state != before:
             self.log.debug("transition", t=round(p.t, 3), old=before, new=self.coordinator.state)
 

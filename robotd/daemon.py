@@ -50,14 +50,13 @@ class RobotDaemon:
                       config=str(team.path))
             raise SystemExit(2)
         self.team, self.rid, self.log = team, rid, log
-        gc = team.file.gamecontroller
-        self.gc_listen = gc.listen if gc.enabled else None  # kept over reloads (--gamecontroller overrides the file)
         self.trials = trials  # experiment 1: the lab may reset the brain for each trial
         self.node = Node(team, "robot", rid, log)
         self.keys = self.node.keys
         self.endpoints = [*team.file.team.robots, COORDINATOR]
         self.events = EventLog(events) if events else None
         self._restarted = False  # said at its first perception, in the team's clock
+        self.gc: GameLink | None = None  # the GameController's packets ([gamecontroller] enabled)
         self.brain = self._brain()
         self.throttle = Throttle(log)
         self.frames = 0
@@ -71,7 +70,6 @@ class RobotDaemon:
         self.presence = Presence()
         self.reload = Reload(team, log)  # SIGHUP
         self.in_trial = False  # the brain is a trial's (experiment 1), not a game's
-        self.gc: GameLink | None = None  # the GameController's packets ([gamecontroller] enabled)
 
     def _brain(self, trial: bool = False) -> RobotBrain:
         """A fresh brain: for play (implicit behaviours, the whole library), or for one trial of experiment 1
@@ -85,9 +83,8 @@ class RobotDaemon:
                            candidates=candidates if len(candidates) > 1 else (),
                            on_event=self.events.write if self.events else None, keep=OUTCOMES_KEPT,
                            kickoff=t.kickoff(self.rid), gamecontroller=t.file.gamecontroller.enabled)
-        gc = getattr(self, "gc", None)
-        if gc is not None and gc.view.current is not None:  # a fresh brain in the game's state
-            brain.game_update(0.0, gc.view.current)
+        if self.gc is not None and self.gc.view.current is not None:  # a fresh brain in the game's state
+            brain.game_update(0.0, self.gc.view.current)
         return brain
 
     def _log_outcomes(self) -> None:
@@ -263,7 +260,7 @@ class RobotDaemon:
         new = self.reload.pending
         if new is not None and self.brain.replace_library(trial_library(new.library) if self.in_trial else
                                                           new.library):
-            self.team = self.node.team = self.reload.done().with_gamecontroller(self.gc_listen)
+            self.team = self.node.team = self.reload.done()
 
     async def main(self, stop: asyncio.Event) -> None:
         node, keys, bus = self.node, self.keys, self.node.bus
