@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 from pydantic import BaseModel, ConfigDict, Field
 
 from casecoord.config import CoordinationConfig
+from casecoord.gamecontroller import GameState
 from casecoord.messaging import MessagingConfig, Outgoing
 from casecoord.protocol import TeamState
 
@@ -75,15 +76,24 @@ class Budget:
     def __post_init__(self) -> None:
         self.tokens = self.config.burst
         c = self.config
-        share = c.coordinator_share if self.coordinator else (1 - c.coordinator_share) / self.robots
-        self.rate = c.messages * c.margin * share / (c.minutes * 60.0)  # tokens per second
+        self.rate = c.messages * c.margin * self.share / (c.minutes * 60.0)  # tokens per second
+
+    @property
+    def share(self) -> float:
+        """This sender's share of the team's messages."""
+        c = self.config
+        return c.coordinator_share if self.coordinator else (1 - c.coordinator_share) / self.robots
 
     def follow(self, remaining: int, secs_left: float) -> None:
-        """The GameController's count of the team's messages left (its ``message_budget``) over ``secs_left``
-        seconds of the game: the rate spreads this sender's share of them over that time."""
-        c = self.config
-        share = c.coordinator_share if self.coordinator else (1 - c.coordinator_share) / self.robots
-        self.rate = max(0, remaining) * c.margin * share / max(secs_left, 60.0)
+        """``remaining`` messages of the team over ``secs_left`` seconds of the game (at least a minute): the
+        rate spreads this sender's share of them over that time."""
+        self.rate = max(0, remaining) * self.config.margin * self.share / max(secs_left, 60.0)
+
+    def follow_game(self, game: GameState | None) -> None:
+        """The GameController's count of the team's messages left (its ``message_budget``), when it gives one,
+        over the game's time left (this half's, and a whole second half while in the first)."""
+        if game is not None and game.message_budget > 0:
+            self.follow(game.message_budget, game.secs_left(self.config.minutes * 30.0))
 
     def _refill(self, t: float) -> None:
         if t > self._t:

@@ -314,8 +314,8 @@ class Coordinator:
         penalised (``penalized``). Returns the messages to send."""
         self._out = []
         old, self.game = self.game, game
-        if self.budget is not None and game is not None and game.message_budget > 0:
-            self.budget.follow(game.message_budget, game.secs_left(self.budget.config.minutes * 30.0))
+        if self.budget is not None:
+            self.budget.follow_game(game)
         rec = self.record
         if self.leading and rec is not None and not rec.outcome and self.state in (WAIT_SYNC, EXECUTE) and \
                 game is not None:

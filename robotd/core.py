@@ -217,8 +217,8 @@ class RobotBrain:
         penalised or the other team's set play ends the execution it plays (``penalized``, ``game_stopped``).
         Returns the messages to send."""
         self._out = []
-        if self.budget is not None and game is not None and game.message_budget > 0:
-            self.budget.follow(game.message_budget, game.secs_left(self.budget.config.minutes * 30.0))
+        if self.budget is not None:
+            self.budget.follow_game(game)
         reason = self.game.update(t, game)
         if reason is not None and self.execution is not None:
             why = (f"penalised by the GameController ({game.penalties[self.me][0]})" if reason == "penalized" else
