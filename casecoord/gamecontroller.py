@@ -284,12 +284,17 @@ class Listener:
 # --- the game's state on the team's keys (``casecoord/<team>/game/<robot>``, JSON) ---------------------------
 
 
+State = Literal[STATES]  # type: ignore[valid-type]
+SetPlay = Literal[SET_PLAYS]  # type: ignore[valid-type]
+GamePhase = Literal[GAME_PHASES]  # type: ignore[valid-type]
+
+
 class _Shared(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
-    state: Literal["INITIAL", "READY", "SET", "PLAYING", "FINISHED", "STANDBY"]
-    set_play: Literal["NONE", "GOAL_KICK", "PUSHING_FREE_KICK", "CORNER_KICK", "KICK_IN", "PENALTY_KICK"]
-    game_phase: Literal["NORMAL", "PENALTYSHOOT", "OVERTIME", "TIMEOUT"]
+    state: State
+    set_play: SetPlay
+    game_phase: GamePhase
     first_half: bool
     secs_remaining: int = Field(ge=-32768, le=32767)
     secondary_time: int = Field(ge=-32768, le=32767)

@@ -42,9 +42,6 @@ class Eyes:
         self.bx += self.ox
         self.by += self.oy
 
-    def speed(self) -> float:
-        return math.hypot(self.bvx, self.bvy)
-
 
 class _Player:
     def __init__(self, world: World, index: int, eyes: Eyes | None = None) -> None:

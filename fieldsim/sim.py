@@ -94,7 +94,7 @@ class Simulation:
 
     def step(self) -> list[Event]:
         """Scripted opponents act, the world advances a frame, the referee rules; all of the frame's events."""
-        if self.opponents and self.eyes is not None:
+        if self.eyes is not None:
             self.eyes.update()
         for o in self.opponents:
             o.act()

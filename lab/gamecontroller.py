@@ -44,8 +44,8 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 from casecoord import gamecontroller as gc
 from casecoord.config import load_model
 
-State = Literal["INITIAL", "READY", "SET", "PLAYING", "FINISHED", "STANDBY"]
-SetPlay = Literal["NONE", "GOAL_KICK", "PUSHING_FREE_KICK", "CORNER_KICK", "KICK_IN", "PENALTY_KICK"]
+State = gc.State
+SetPlay = gc.SetPlay
 Side = Literal["home", "away"]
 PenaltyName = Literal[tuple(n for n in gc.PENALTIES.values() if n != "NONE")]  # type: ignore[valid-type]
 READY_SECONDS = 45  # the secondary time of READY (the SPL rules' 45 s to walk to the kick-off positions)
@@ -236,7 +236,6 @@ class RefereeGameController:
                                  players_per_team=players, events=[Event(t=start, state="INITIAL")])
         self.script = ScriptedGameController(self.timeline)
         self.ready, self.set_ = ready, set_
-        self.last = start
         self.set_plays: dict[str, int] = {}
         self.kickoffs = 0
         self._kick_off(start + 1.0, "home")
@@ -254,7 +253,7 @@ class RefereeGameController:
         for e in events:
             kind = e.kind
             if kind == "goal_scored":
-                self.script.push(Event(t=t, goal="home" if e.data["team"] == "own" else "away"))
+                s.push(Event(t=t, goal="home" if e.data["team"] == "own" else "away"))
             elif kind == "kick_off" and s.state != "FINISHED":
                 self._kick_off(t, "home" if e.data["team"] == "own" else "away")
             elif kind == "set_play" and s.state == "PLAYING":
@@ -271,7 +270,6 @@ class RefereeGameController:
         if s.state == "PLAYING" and s.secs_remaining <= 0:
             s.push(Event(t=t, state="FINISHED", kicking="none"))
         s.advance(t)
-        self.last = t
 
     def packet(self, t: float) -> gc.GameControlData:
         return self.script.packet(t)

@@ -23,6 +23,8 @@ from pydantic import (
 )
 from pydantic_core import PydanticCustomError
 
+from casecoord.gamecontroller import SET_PLAYS
+
 Role = Annotated[str, StringConstraints(pattern=r"^tm[1-4]$")]
 # at most 40 characters, so that a 4-robot assignment fits in one 128-byte team message (casecoord.protocol)
 CaseId = Annotated[str, StringConstraints(pattern=r"^[A-Za-z0-9][A-Za-z0-9_.\-]*$", max_length=40)]
@@ -271,9 +273,8 @@ class Scope(_Model):
 ActionList = Annotated[list[Action], Field(min_length=1)]
 
 
-# the GameController's set plays (casecoord.gamecontroller.SET_PLAYS), as a case names them
-SET_PLAY_NAMES = ("goal_kick", "pushing_free_kick", "corner_kick", "kick_in", "penalty_kick")
-SetPlay = Literal["goal_kick", "pushing_free_kick", "corner_kick", "kick_in", "penalty_kick"]
+# the GameController's set plays (casecoord.gamecontroller.SET_PLAYS, NONE aside), as a case names them
+SetPlay = Literal[tuple(name.lower() for name in SET_PLAYS[1:])]  # type: ignore[valid-type]
 
 
 class Case(_Model):
