@@ -26,6 +26,7 @@ from casecoord.config import (
     ConfigError,
     CoordinationConfig,
     FieldConfig,
+    FieldGeometry,
     RetrievalConfig,
     _Strict,
     load_field_config,
@@ -192,6 +193,15 @@ def default_kickoff(index: int, own: bool, length: float = 5400.0, width: float 
     return (x * length / 5400.0, y * width / 3600.0, float(th))
 
 
+def kickoff_poses(index: int, field: FieldGeometry, own: Pose | None = None, opponent: Pose | None = None
+                  ) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+    """A robot's kick-off poses (ours, the other team's) in mm and radians: those given, else the defaults for
+    its place ``index`` in the team."""
+    own = own or default_kickoff(index, True, field.length, field.width)
+    opponent = opponent or default_kickoff(index, False, field.length, field.width)
+    return (own[0], own[1], math.radians(own[2])), (opponent[0], opponent[1], math.radians(opponent[2]))
+
+
 class TeamError(Exception):
     """A team configuration that cannot be used; the message lists every problem with its file."""
 
@@ -225,12 +235,10 @@ class Team:
         return dataclasses.replace(self, file=self.file.model_copy(update={"gamecontroller": section}))
 
     def kickoff(self, robot: str) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
-        """The robot's kick-off poses (own, the other team's) in mm and radians."""
-        f = self.field.field
-        i = self.file.team.robots.index(robot)
-        own = self.file.kickoff.own.get(robot) or default_kickoff(i, True, f.length, f.width)
-        opp = self.file.kickoff.opponent.get(robot) or default_kickoff(i, False, f.length, f.width)
-        return tuple((x, y, math.radians(th)) for x, y, th in (own, opp))  # type: ignore[return-value]
+        """The robot's kick-off poses (own, the other team's) in mm and radians: ``[kickoff]``'s, or defaults."""
+        k = self.file.kickoff
+        return kickoff_poses(self.file.team.robots.index(robot), self.field.field, k.own.get(robot),
+                             k.opponent.get(robot))
 
     def budget(self, local: str | None, coordinator: bool = False) -> Budget | None:
         """A sender's share of the team's message budget (None without one)."""

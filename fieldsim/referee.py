@@ -57,7 +57,7 @@ class Referee:
                 self.log.extend(out)
             return out
         reset = False
-        goal = False
+        scored_by: str | None = None  # the team that scored a goal this frame
         for e in events:
             self.log.append(e)
             kind = e.kind
@@ -92,7 +92,7 @@ class Referee:
                 out.append(Event(e.t, "goal_scored", (), {"team": TEAM_NAMES[scorer]}))
                 if self._pending and self._team_of[self._pending[0]] == scorer:
                     self._classify(out, "to_goal", (), "into the goal")
-                reset = goal = True
+                reset, scored_by = True, TEAM_NAMES[scorer]
             elif kind == "out":
                 if self._pending:
                     attacked_end = "end_opponent" if self._team_of[self._pending[0]] == OWN else "end_own"
@@ -102,15 +102,14 @@ class Referee:
                         self._classify(out, "free", (), f"out over {e.data['line']}")
                 self.totals[f"out_{e.data['line']}"] += 1
                 if self.config.restarts == "spl":
-                    if not goal:
+                    if scored_by is None:
                         self._set_play(out, e.data["line"], e.data["at"])
                 else:
                     reset = reset or self.reset_on_out
         if reset:
             self._reset(out)
-            if self.config.restarts == "spl" and goal:
-                conceded = next(ev.data["team"] for ev in out if ev.kind == "goal_scored")
-                out.append(Event(self.world.t, "kick_off", (), {"team": "opponent" if conceded == "own" else "own"}))
+            if self.config.restarts == "spl" and scored_by is not None:  # the team that conceded kicks off
+                out.append(Event(self.world.t, "kick_off", (), {"team": "opponent" if scored_by == "own" else "own"}))
         self.log.extend(out)
         return out
 

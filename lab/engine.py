@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import gc
 import heapq
-import math
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -29,7 +28,7 @@ from casecoord.gamecontroller import GameState
 from casecoord.messaging import MessagingConfig, Messenger, Outgoing
 from casecoord.percepts import Command
 from casecoord.protocol import Message, encode
-from casecoord.team import COORDINATOR, default_kickoff
+from casecoord.team import COORDINATOR, kickoff_poses
 from fieldsim.sim import Simulation
 from fieldsim.world import OWN, Event, RobotSpec
 from retrieverd.core import Coordinator
@@ -125,13 +124,11 @@ class Engine:
 
     def _brain(self, rid: str) -> RobotBrain:
         local = COORDINATOR if rid in self.candidates else None
-        i, f = self.team.index(rid), self.config.field
-        kickoff = tuple((x, y, math.radians(th)) for x, y, th in
-                        (default_kickoff(i, own, f.length, f.width) for own in (True, False)))
         return RobotBrain(rid, self.library, self.config, self.coord, Messenger(rid, self.wire, self.messaging),
                           COORDINATOR, behaviours=self.behaviours, budget=self._budget(local),
                           candidates=self.candidates if self.multi else (), on_event=self.on_event,
-                          kickoff=kickoff, gamecontroller=self.gamecontroller)
+                          kickoff=kickoff_poses(self.team.index(rid), self.config.field),
+                          gamecontroller=self.gamecontroller)
 
     def _coordinator(self, host: str) -> Coordinator:
         return Coordinator(host, self.team, self.library, self.config, self.coord,

@@ -114,12 +114,7 @@ def play(
                 progress(eng.t, len(eng.coordinator.records), sum(own[k] for k in CLASSES))
         wall = time.perf_counter() - t0
     records = eng.coordinator.records
-    outcomes = Counter(r.outcome or "running" for r in records)
-    cases = {"started": len(records), "succeeded": outcomes["success"],
-             "aborted": {k: outcomes[k] for k in ("timeout", "network", "lost_case")}}
-    for reason in ("refused", "penalized", "game_stopped"):  # shown when they happen
-        if outcomes[reason]:
-            cases["aborted"][reason] = outcomes[reason]
+    cases = case_counts(len(records), Counter(r.outcome or "running" for r in records))
     executions, robot_outcomes = engine_rows(eng)
     if log is not None:
         field_rows = [{**e.as_dict(), "event": "field"} for e in eng.events if e.kind != "stop"]
@@ -131,17 +126,25 @@ def play(
     per = {"messages": round(sent / robots / minutes, 1), "bytes": round(size / robots / minutes, 1)}
     if referee is not None:
         cases["by_game_state"] = referee.figures()
-    goals = {"for": own["goals"], "against": eng.sim.referee.counts["opponent"]["goals"], "opponents": opponents}
     result = ModeResult(mode, minutes, {k: own[k] for k in CLASSES}, cases,
                         {"sent": sent, "bytes": size, "dropped": eng.traffic.dropped,
                          "packets": eng.traffic.packets, "budget": budget.messages * minutes / budget.minutes
                          if budget is not None else None}, wall, per,
                         cases_by_id=cases_by_id(executions, robot_outcomes))
     if opponents:  # experiment 2 has no real goals to count: its "goals" are kicks to goal
-        result.engine = {**result.engine, "goals": goals}
+        result.engine = {**result.engine, "goals": {"for": own["goals"], "opponents": opponents,
+                                                    "against": eng.sim.referee.counts["opponent"]["goals"]}}
     if scene is not None:
         scene.summary = mode_summary(result)
     return result, eng
+
+
+def case_counts(started: int, outcomes: Counter[str]) -> dict[str, Any]:
+    """The executions of a game by outcome: started, succeeded, and aborted by the paper's reasons (and the
+    others, refused, penalized, game_stopped, when they happen)."""
+    aborted = {k: outcomes[k] for k in ("timeout", "network", "lost_case")}
+    aborted.update({k: outcomes[k] for k in ("refused", "penalized", "game_stopped") if outcomes[k]})
+    return {"started": started, "succeeded": outcomes["success"], "aborted": aborted}
 
 
 def spl_rules(config: FieldConfig) -> FieldConfig:

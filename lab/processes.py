@@ -420,7 +420,7 @@ def play_zenoh(config: FieldConfig, mode: str, minutes: float, seed: int, messag
     low_latency``. ``progress(sim seconds, cases started, kicks)``: called twice a second (wall) from fieldsim's
     clock and the coordinator's announcements. ``scene``: a :class:`lab.scene.SceneRecorder` that records the game
     from what the daemons put on Zenoh (fieldsim's true states, team states, coordination messages)."""
-    from lab.game import ModeResult, mode_summary
+    from lab.game import ModeResult, case_counts, mode_summary
 
     with tempfile.TemporaryDirectory(prefix="casecoord-") as tmp:
         base = Path(workdir or tmp)
@@ -475,12 +475,7 @@ def play_zenoh(config: FieldConfig, mode: str, minutes: float, seed: int, messag
     ret = reports[f"retriever/{team.file.team.retriever}"]
     records = ret["records"]  # the newest RECORDS_KEPT; the counts are from the totals, which count them all
     library = load_library(cases, config, retrieval)  # the daemons' library, for the roles of the records
-    outcomes = Counter(ret["totals"])
-    cases: dict[str, Any] = {"started": ret["records_total"], "succeeded": outcomes["success"],
-                             "aborted": {k: outcomes[k] for k in ("timeout", "network", "lost_case")}}
-    for reason in ("refused", "penalized", "game_stopped"):  # shown when they happen
-        if outcomes[reason]:
-            cases["aborted"][reason] = outcomes[reason]
+    cases = case_counts(ret["records_total"], Counter(ret["totals"]))
     executions = execution_rows(records, library)
     robot_outcomes = outcome_rows({r: reports[f"robot/{r}"].get("outcomes", []) for r in robots
                                    if f"robot/{r}" in reports})
