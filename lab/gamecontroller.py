@@ -222,6 +222,9 @@ KICKOFF_READY = 15.0  # s of READY before SET after a goal or at the start (the 
 KICKOFF_SET = 3.0  # s of SET before PLAYING
 
 
+_SIDE = {"own": "home", "opponent": "away"}  # the field's teams as the controller names them (our team is home)
+
+
 class RefereeGameController:
     """A GameController that fieldsim's referee drives (``[referee] restarts = "spl"``): READY, SET and PLAYING for
     the kick-off at the start and after every goal (for the team that conceded), a kick-in, goal kick or corner
@@ -253,16 +256,15 @@ class RefereeGameController:
         for e in events:
             kind = e.kind
             if kind == "goal_scored":
-                s.push(Event(t=t, goal="home" if e.data["team"] == "own" else "away"))
+                s.push(Event(t=t, goal=_SIDE[e.data["team"]]))
             elif kind == "kick_off" and s.state != "FINISHED":
-                self._kick_off(t, "home" if e.data["team"] == "own" else "away")
+                self._kick_off(t, _SIDE[e.data["team"]])
             elif kind == "set_play" and s.state == "PLAYING":
-                side = "home" if e.data["team"] == "own" else "away"
                 self.set_plays[e.data["set_play"]] = self.set_plays.get(e.data["set_play"], 0) + 1
-                s.push(Event(t=t, set_play=e.data["set_play"], kicking=side))
+                s.push(Event(t=t, set_play=e.data["set_play"], kicking=_SIDE[e.data["team"]]))
         s.advance(t)
         if s.set_play != "NONE":
-            taker = {"home": "own", "away": "opponent"}.get(s.kicking)
+            taker = next((team for team, side in _SIDE.items() if side == s.kicking), None)
             played = any(e.kind in ("kick", "grab") and e.robots and self.team_of.get(e.robots[0]) == taker
                          for e in events)
             if played or t - s._since >= SET_PLAY_SECONDS:

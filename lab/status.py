@@ -77,8 +77,8 @@ async def gather(team: Any, wait: float, who: str) -> tuple[int | None, dict[str
     try:
         inbox = bus.subscribe(keys.report("*", "*"))
         games = bus.subscribe(keys.game("*"))
-        shared = SharedStates(GameView("", 1e9), ControlAuth(team.key) if team.key else None)
         auth = ControlAuth(team.key) if team.key else None
+        shared = SharedStates(GameView("", 1e9), auth)
         request = f"status-{time.time_ns()}"
         want = {f"robot/{r}" for r in team.file.team.robots}
         got: dict[str, dict] = {}
