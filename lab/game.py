@@ -22,6 +22,7 @@ from casecoord.config import CoordinationConfig, FieldConfig
 from casecoord.messaging import MessagingConfig
 from fieldsim.referee import CLASS_NAMES, CLASSES
 from fieldsim.sim import paper_lineup
+from fieldsim.world import OPPONENT, OWN
 from lab.casestats import cases_by_id, engine_rows, transition_rows, worst
 from lab.engine import Engine, long_run
 from lab.scene import EngineFeed, SceneRecorder
@@ -133,10 +134,31 @@ def play(
                         cases_by_id=cases_by_id(executions, robot_outcomes))
     if opponents:  # experiment 2 has no real goals to count: its "goals" are kicks to goal
         result.engine = {**result.engine, "goals": {"for": own["goals"], "opponents": opponents,
-                                                    "against": eng.sim.referee.counts["opponent"]["goals"]}}
+                                                    "against": eng.sim.referee.counts["opponent"]["goals"],
+                                                    **turnovers(eng)}}
     if scene is not None:
         scene.summary = mode_summary(result)
     return result, eng
+
+
+def turnovers(eng: Engine) -> dict[str, int]:
+    """How often the opponents won the ball from us, as the scenarios judge a trial's end: ``lost``, a defender
+    took hold of it or kicked it; ``blocked``, the goalie did (its first opponent robot is the goalie,
+    fieldsim.scripted.opponents_for). A ball that merely bounces off an opponent is not won."""
+    w = eng.sim.world
+    team = dict(zip(w.ids, w.team, strict=True))
+    goalie = next((rid for rid in w.ids if team[rid] == OPPONENT), None)
+    out = {"lost": 0, "blocked": 0}
+    last = None
+    for e in eng.events:
+        if e.kind in ("touch", "grab", "kick") and e.robots:
+            who = team[e.robots[0]]
+            if who == OPPONENT and last == OWN and e.kind != "touch":
+                out["blocked" if e.robots[0] == goalie else "lost"] += 1
+            last = who
+        elif e.kind in ("out", "goal"):
+            last = None
+    return out
 
 
 def case_counts(started: int, outcomes: Counter[str]) -> dict[str, Any]:
@@ -229,7 +251,8 @@ def print_game(results: list[ModeResult]) -> None:
         goals = r.engine.get("goals")
         if goals and goals.get("opponents"):
             print(f"  real goals against {goals['opponents']} opponents: {goals['for']} for, {goals['against']} "
-                  "against")
+                  f"against; the ball won by their defenders {goals['lost']} times, by their goalie "
+                  f"{goals['blocked']}")
         c = r.cases
         ab = ", ".join(f"{k} {v}" for k, v in c["aborted"].items())
         if r.mode == "implicit":

@@ -104,3 +104,6 @@ def test_a_game_against_opponents_counts_real_goals_both_ways(shipped):
     assert eng.sim.referee.totals["scores"] == 0  # a kick into the penalty area no longer resets
     grabs = {e.robots[0] for e in eng.events if e.kind == "grab"}
     assert grabs & {"g", "d1"}, "the opponents never took the ball"
+    won = {rid: sum(e.kind in ("grab", "kick") and e.robots[0] == rid for e in eng.events) for rid in ("g", "d1")}
+    assert goals["lost"] + goals["blocked"] >= 1
+    assert goals["blocked"] <= won["g"] and goals["lost"] <= won["d1"]  # only when it was ours before
