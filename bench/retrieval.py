@@ -37,6 +37,9 @@ except ImportError:  # pragma: no cover - depends on the environment
     cbrkit = None
 
 
+TEAM_SIZES = (2, 3, 4, 5, 7)
+
+
 def queries(n: int, robots: int, seed: int) -> list[Query]:
     rng = random.Random(seed)
     out = []
@@ -204,6 +207,9 @@ def main(argv: list[str] | None = None) -> int:
     rows = []
     shipped = load_library([ROOT / "cases"])
     rows.append(bench_library("shipped", shipped, 2, n, n, n // 4, args.seed, args.repeat))
+    for robots in TEAM_SIZES[1:]:  # the team-size curve: more robots than the cases have roles
+        rows.append(bench_library("shipped", shipped, robots, n, max(10, n // robots), 0, args.seed, args.repeat))
+        print(f"  measured the shipped library x {robots} robots", file=sys.stderr)
     for robots in (2, 4):
         for size in sizes:
             lib = synthetic_library(size, roles=robots, seed=size + robots)
@@ -212,6 +218,10 @@ def main(argv: list[str] | None = None) -> int:
             rows.append(bench_library(f"synthetic {robots}-robot", lib, robots, n, ref_q, cbr_q, args.seed,
                                       args.repeat))
             print(f"  measured {size} cases x {robots} robots", file=sys.stderr)
+    ten_k_size = 1000 if args.quick else 10_000
+    mixed = synthetic_library(ten_k_size, roles=(1, 2, 3, 4), seed=ten_k_size + 7)
+    rows.append(bench_library("synthetic 1-4 roles", mixed, 7, n, max(5, n // 40), 0, args.seed, args.repeat))
+    print(f"  measured {ten_k_size} cases of 1-4 roles x 7 robots", file=sys.stderr)
 
     print_table(rows)
     if cbrkit is None:
@@ -223,6 +233,14 @@ def main(argv: list[str] | None = None) -> int:
                      and (cases is None or r["cases"] == cases)), None)
 
     targets: dict[str, Any] = {"shipped_median_le_50us": rows[0]["vector"]["median_us"] <= 50}
+    seven = find("shipped", robots=7)
+    targets["shipped_7robots_median_le_200us"] = seven is not None and seven["vector"]["median_us"] <= 200
+    seven_10k = find("synthetic 1-4 roles", 10_000, robots=7)
+    if seven_10k:
+        targets["synthetic_10k_7robots_median_le_5ms"] = seven_10k["vector"]["median_us"] <= 5000
+    curve = {str(r["robots"]): round(r["vector"]["median_us"], 1) for r in rows if r["library"] == "shipped"}
+    print("\nteam size -> median per query, shipped library: " + ", ".join(
+        f"{k} robots {fmt_us(v)}" for k, v in curve.items()))
     ten_k = find("synthetic", 10_000)
     if ten_k:
         targets["synthetic_10k_2robots_median_le_2ms"] = ten_k["vector"]["median_us"] <= 2000
@@ -233,7 +251,7 @@ def main(argv: list[str] | None = None) -> int:
     targets["answers_agree"] = top1
     print("\ntargets: " + ", ".join(f"{k} {'PASS' if v else 'FAIL'}" for k, v in targets.items()))
     if args.json:
-        print(json.dumps({"rows": rows, "targets": targets, "cbrkit": cbrkit is not None}))
+        print(json.dumps({"rows": rows, "targets": targets, "team_size_us": curve, "cbrkit": cbrkit is not None}))
     return 0
 
 

@@ -27,9 +27,9 @@ near = st.floats(-1500, 1500, allow_nan=False)
 @st.composite
 def queries(draw):
     bx, by = draw(coord_x), draw(coord_y)
-    n = draw(st.integers(1, 4))
+    n = draw(st.integers(1, 7))  # up to an SPL team: more robots than any case has roles
     robots = [(f"r{i}", bx + draw(near), by + draw(near), draw(st.floats(-180, 180))) for i in range(n)]
-    k = draw(st.integers(0, 3))
+    k = draw(st.integers(0, 5))
     opponents = [(bx + draw(near), by + draw(near)) for _ in range(k)]
     return Query.make((bx, by), robots, opponents)
 
@@ -66,13 +66,14 @@ def test_random_problems_do_find_candidates(shipped):
     rng = random.Random(3)
     lib = library("synthetic", shipped)
     retriever = Retriever(lib)
-    found = with_opp = many = 0
+    found = with_opp = many = large = 0
     for _ in range(300):
         bx, by = rng.uniform(-2500, 2500), rng.uniform(-1600, 1600)
-        robots = [(str(i), bx + rng.gauss(0, 800), by + rng.gauss(0, 800), 0) for i in range(rng.randint(1, 4))]
+        robots = [(str(i), bx + rng.gauss(0, 800), by + rng.gauss(0, 800), 0) for i in range(rng.randint(1, 7))]
         opps = [(bx + rng.gauss(0, 800), by + rng.gauss(0, 800)) for _ in range(rng.randint(0, 3))]
         ranked = retriever.retrieve(Query.make((bx, by), robots, opps))
         found += bool(ranked)
         with_opp += any(c.opponent_match for c in ranked)
         many += len(ranked) > 4  # enough for the partial ordering of top <= 2
-    assert found > 100 and with_opp > 5 and many > 40
+        large += len(robots) > 4 and any(c.n_roles < len(robots) for c in ranked)  # robots left out of the case
+    assert found > 100 and with_opp > 5 and many > 40 and large > 20

@@ -32,6 +32,8 @@ from casecoord.cases.model import Dribble, GoTo
 from casecoord.config import FieldGeometry
 
 XY = tuple[float, float]
+MAX_ROBOTS = 7  # a query's robots: an SPL team
+MAX_ROLES = 4  # a case's roles (casecoord.cases.model)
 
 
 @dataclass(frozen=True, slots=True)
@@ -60,8 +62,8 @@ class Query:
         rs = tuple(r if isinstance(r, Robot) else Robot(str(r[0]), *map(float, r[1:])) for r in robots)
         if len({r.id for r in rs}) != len(rs):
             raise ValueError("robot ids must be unique")
-        if not 1 <= len(rs) <= 4:
-            raise ValueError(f"between 1 and 4 robots are needed, got {len(rs)}")
+        if not 1 <= len(rs) <= MAX_ROBOTS:
+            raise ValueError(f"between 1 and {MAX_ROBOTS} robots are needed, got {len(rs)}")
         return cls(
             (float(ball[0]), float(ball[1])), rs, tuple((float(o[0]), float(o[1])) for o in opponents)
         )
@@ -87,16 +89,21 @@ class Candidate(NamedTuple):
 
 
 @cache
+@cache
 def permutations(n_items: int, k: int) -> np.ndarray:
-    """All ordered selections of k of n items, in ``itertools.permutations`` order, as a (P, k) int array."""
+    """All ordered selections of k of n items, in ``itertools.permutations`` order, as a read-only (P, k) int
+    array (made once per size)."""
     perms = list(itertools.permutations(range(n_items), k))
-    return np.array(perms, dtype=np.intp).reshape(len(perms), k)
+    out = np.array(perms, dtype=np.intp).reshape(len(perms), k)
+    out.flags.writeable = False
+    return out
 
 
 @cache
 def permutation_lists(n_items: int) -> list[list[int]]:
-    """The full permutations of n items as Python lists (for building results)."""
-    return permutations(n_items, n_items).tolist()
+    """The assignments of n robots to a case's role slots as Python lists (for building results): every
+    ordered selection of ``min(n, MAX_ROLES)`` of them."""
+    return permutations(n_items, min(n_items, MAX_ROLES)).tolist()
 
 
 def clamp(x: float, y: float, geometry: FieldGeometry) -> XY:

@@ -12,12 +12,21 @@ and its mirrored twin whose roles are symmetric, say) get bit-equal costs and fa
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cache
 
 import numpy as np
 
 from casecoord.cases.library import Library
 from casecoord.config import RetrievalConfig
-from casecoord.retrieval.common import Candidate, Query, permutation_lists, permutations, similarity
+from casecoord.retrieval.common import (
+    MAX_ROBOTS,
+    MAX_ROLES,
+    Candidate,
+    Query,
+    permutation_lists,
+    permutations,
+    similarity,
+)
 
 _DENSE = 256  # groups up to this size are evaluated whole: cheaper than gathering their candidates
 
@@ -61,9 +70,11 @@ def _ascending(cols: list[np.ndarray]) -> list[np.ndarray]:
 class _Layout:
     """Every case with at most R roles, for queries with R robots.
 
-    A case with n < R roles gets R - n padding roles at distance 0 from every robot, so one set of full
-    permutations of the R robots serves all cases: the first minimal full permutation starts with the first
-    minimal selection of n robots, and adding 0.0 leaves the cost bit-identical.
+    Each case has S = min(R, 4) role slots: a case with n < S roles gets S - n padding roles at distance 0
+    from every robot, so one set of ordered selections of S of the R robots serves all cases: the first minimal
+    selection of S (in ``itertools.permutations`` order) starts with the first minimal selection of n robots,
+    and adding 0.0 leaves the cost bit-identical. With more robots than roles, the robots outside the best
+    selection keep their implicit behaviours.
     """
 
     case: np.ndarray  # library entry of each row
@@ -132,6 +143,33 @@ class Ranking:
         return out
 
 
+def _assign(dist: np.ndarray, perms: np.ndarray, slots: int, total: bool) -> tuple[np.ndarray, np.ndarray]:
+    """The first least-cost selection (index into ``perms``) and its cost for every case: ``dist`` is (slots,
+    robots, cases), the cost of a selection its summed distances in ascending order, as the reference sums them
+    (equal terms give bit-equal sums), or the largest."""
+    if total:
+        cols = _ascending([dist[j, perms[:, j]] for j in range(slots)])  # slots x (P, m)
+        acc = cols[0]
+        for j in range(1, slots):
+            acc = acc + cols[j]
+    else:
+        acc = dist[0, perms[:, 0]]  # (P, m)
+        for j in range(1, slots):
+            acc = np.maximum(acc, dist[j, perms[:, j]])
+    return acc.argmin(axis=0), acc.min(axis=0)
+
+
+@cache
+def _extension(robots: int, n: int) -> np.ndarray:
+    """For each selection of n of the robots, the index of the first selection of min(robots, MAX_ROLES) that
+    starts with it (what a result's assignment is built from)."""
+    wide = permutations(robots, min(robots, MAX_ROLES)).tolist()
+    first: dict[tuple[int, ...], int] = {}
+    for i, p in enumerate(wide):
+        first.setdefault(tuple(p[:n]), i)
+    return np.array([first[tuple(p)] for p in permutations(robots, n).tolist()], dtype=np.intp)
+
+
 def _pick(a: np.ndarray, rows: np.ndarray | slice) -> np.ndarray:
     """Cases ``rows`` (last axis) of a group array: a view for a slice, a gather otherwise."""
     return a[..., rows] if isinstance(rows, slice) else np.take(a, rows, axis=-1)
@@ -183,12 +221,13 @@ class Retriever:
             return np.ascontiguousarray(a)
 
         self._layouts: dict[int, _Layout] = {}
-        for robots in range(1, 5):
+        for robots in range(1, MAX_ROBOTS + 1):
+            slots = min(robots, MAX_ROLES)
             rows = np.flatnonzero(n <= robots)
             rows = rows[np.lexsort((rows, ball[0, rows], k[rows]))]  # by opponent count, then ball x
             row_of = np.full(size, -1, dtype=np.intp)
             row_of[rows] = np.arange(rows.size)
-            slot = (np.arange(robots)[:, None] < n[rows][None, :]).astype(float)[:, None, :]
+            slot = (np.arange(slots)[:, None] < n[rows][None, :]).astype(float)[:, None, :]
             groups = []
             for kk in np.unique(k[rows]).tolist():
                 at = np.flatnonzero(k[rows] == kk)
@@ -197,7 +236,7 @@ class Retriever:
                 lsel = np.flatnonzero((row_of[lane_case] >= g0) & (row_of[lane_case] < g1))
                 groups.append(_Group(
                     kk, g0, g1, np.arange(g1 - g0), float(ball[2, sel].max()),
-                    c(rel[:, :robots][:, :, sel]), c(slot[:, :, g0:g1]),
+                    c(rel[:, :slots][:, :, sel]), c(slot[:, :, g0:g1]),
                     c(opp[:2, :kk][:, :, sel]), c(opp[2:, :kk][:, :, sel]),
                     row_of[lane_case[lsel]] - g0, c(lane_xy[:2, lsel]), c(lane_xy[2:, lsel]), lane_fixed[lsel],
                 ))
@@ -218,7 +257,8 @@ class Retriever:
         n_opp = len(query.opponents)
         if n_opp:
             opps = np.array(query.opponents).T[:, None, :, None]  # (2, 1, P, 1)
-        perms = permutations(n_robots, n_robots)
+        slots = min(n_robots, MAX_ROLES)
+        perms = permutations(n_robots, slots)
 
         parts: list[tuple] = []
         for g in lay.groups:
@@ -234,8 +274,8 @@ class Retriever:
             u = (bx - lay.ball_x[window]) / lay.tau_x[window]
             v = (by - lay.ball_y[window]) / lay.tau_y[window]
             q = u * u + v * v
-            if window.stop - window.start == g.stop - g.start:
-                rows: np.ndarray | slice = slice(None)  # group-local rows evaluated
+            if window.stop - window.start == g.stop - g.start and n_robots <= MAX_ROLES:
+                rows: np.ndarray | slice = slice(None)  # group-local rows evaluated (gathered for wide teams)
                 valid = q < 1.0
             else:
                 hit = np.nonzero(q < 1.0)[0]
@@ -247,20 +287,18 @@ class Retriever:
 
             # robots to roles
             adapted = np.minimum(np.maximum(ball + _pick(g.rel, rows), lo), hi)  # (2, R roles, m)
-            diff = adapted[:, :, None, :] - robots  # (2, R roles, R robots, m)
+            diff = adapted[:, :, None, :] - robots  # (2, S roles, R robots, m)
             diff = diff * diff
             dist = np.sqrt(diff[0] + diff[1]) * _pick(g.slot, rows)
-            if total:  # summed in ascending order, as the reference: equal terms give bit-equal sums
-                cols = _ascending([dist[j, perms[:, j]] for j in range(n_robots)])  # R x (P, m)
-                acc = cols[0]
-                for j in range(1, n_robots):
-                    acc = acc + cols[j]
-            else:
-                acc = dist[0, perms[:, 0]]  # (P, m)
-                for j in range(1, n_robots):
-                    acc = np.maximum(acc, dist[j, perms[:, j]])
-            best = acc.argmin(axis=0)
-            cost = acc.min(axis=0)
+            if n_robots <= MAX_ROLES:
+                best, cost = _assign(dist, perms, slots, total)
+            else:  # more robots than any case has roles: each role count over its own selections
+                n_eval = lay.n[g.start + g.local[rows]]
+                best, cost = np.empty(n_eval.size, dtype=np.intp), np.empty(n_eval.size)
+                for nn in np.unique(n_eval).tolist():
+                    sel = np.flatnonzero(n_eval == nn)
+                    b, cost[sel] = _assign(dist[:nn][:, :, sel], permutations(n_robots, nn), nn, total)
+                    best[sel] = _extension(n_robots, nn)[b]
             keep = cost <= cfg.max_cost
             if valid is not None:
                 keep &= valid
