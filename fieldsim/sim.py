@@ -16,11 +16,16 @@ from fieldsim.scripted import opponents_for
 from fieldsim.sensing import Senses
 from fieldsim.world import OPPONENT, OWN, Event, RobotSpec, World
 
+LINEUP = ((-1900.0, -500.0), (-1900.0, 500.0), (-1750.0, -1000.0), (-1750.0, 1000.0),  # the paper's pair first
+          (-2400.0, 0.0), (-1200.0, -500.0), (-1200.0, 500.0))  # up to an SPL team of 7: one in front of our goal
+
 
 def paper_lineup(robots: int = 2, opponents: int = 0) -> list[RobotSpec]:
-    """The paper's experiment-2 start: our robots in their defence area; opponents (goalie first) at their end."""
-    ours = [RobotSpec(str(k + 1), OWN, -1900.0 + 150 * (k // 2), (-500.0, 500.0)[k % 2] * (1 + k // 2), 0.0)
-            for k in range(robots)]
+    """The paper's experiment-2 start: our robots (1 to 7) in their defence area; opponents (goalie first) at
+    their end."""
+    if not 1 <= robots <= len(LINEUP):
+        raise ValueError(f"a lineup has 1 to {len(LINEUP)} robots, got {robots}")
+    ours = [RobotSpec(str(k + 1), OWN, *LINEUP[k], 0.0) for k in range(robots)]
     theirs = [RobotSpec("g" if k == 0 else f"d{k}", OPPONENT, 2500.0 if k == 0 else 1100.0,
                         0.0 if k == 0 else 400.0 * (k - 1), math.pi) for k in range(opponents)]
     return ours + theirs

@@ -464,6 +464,10 @@ def cmd_game(args: argparse.Namespace) -> int:
         print("casecoord game: --opponents runs in the in-process engine (fieldsim's daemon plays the team's own "
               "lineup)", file=sys.stderr)
         return 2
+    if args.robots != 2 and args.engine == "zenoh":
+        print("casecoord game: --robots other than 2 runs in the in-process engine for now (the lab's lockstep "
+              "launch starts the paper's pair)", file=sys.stderr)
+        return 2
     if args.gamecontroller and args.engine == "zenoh":
         print("casecoord game: --gamecontroller runs in the in-process engine; over the daemons, run `casecoord up "
               "--gamecontroller 127.0.0.1:3838` with `casecoord gc TIMELINE` (docs/gamecontroller.md)",
@@ -476,7 +480,7 @@ def cmd_game(args: argparse.Namespace) -> int:
     messaging, coord = protocol_settings(args.protocol, args.deadlines)
     scenes = []
     for mode in modes:
-        scene = _recorder(mode, MODE_LABELS[mode], lib, config, coord, 2) if _scene_wanted(args) else None
+        scene = _recorder(mode, MODE_LABELS[mode], lib, config, coord, args.robots) if _scene_wanted(args) else None
         if scene is not None:
             scenes.append(scene)
         bar = GameProgress(f"{mode} ({args.engine})", args.minutes, wanted(args.progress))
@@ -493,7 +497,8 @@ def cmd_game(args: argparse.Namespace) -> int:
                 hook = (lambda m, mode=mode: log_rows.append({**m, "mode": mode})) if args.log else None
                 result, _ = play(lib, config, mode, args.minutes, args.seed, messaging, channel, coord, log=hook,
                                  budget=SPL if args.budget == "spl" else None, progress=bar.update,
-                                 scene=scene, gamecontroller=args.gamecontroller, opponents=args.opponents)
+                                 scene=scene, gamecontroller=args.gamecontroller, opponents=args.opponents,
+                                 robots=args.robots)
             bar.finish(result)
             results.append(result)
         finally:
@@ -502,7 +507,7 @@ def cmd_game(args: argparse.Namespace) -> int:
     print()
     setting = {"engine": args.engine, "protocol": args.protocol, "deadlines": coord.deadlines,
                "budget": args.budget, "paper_preset": args.paper, "gamecontroller": args.gamecontroller,
-               "opponents": args.opponents,
+               "opponents": args.opponents, "robots": args.robots,
                "library": {"digest": lib.digest, "cases": len(lib), "files": [str(f) for f in lib.files]}}
     title = f"game: {args.minutes:g} minutes, seed {args.seed} ({args.engine} engine)"
     data = _scene_data(title, config, scenes) if scenes else None
@@ -868,6 +873,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--opponents", type=A.integer("opponents", 0, 4), default=0,
                    help="scripted opponents that defend: a goalie, then defenders (0 to 4, default 0; real goals "
                         "for and against are counted; in-process engine)")
+    p.add_argument("--robots", type=A.integer("robots", 1, 7), default=2,
+                   help="our team's size, 1 to 7 (default 2, the paper's; other sizes: in-process engine)")
     p.set_defaults(func=cmd_game)
 
     p = sub.add_parser("scenarios", parents=[library],

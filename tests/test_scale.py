@@ -1,0 +1,31 @@
+"""Teams larger than the paper's pair (issue: SPL-size teams): the in-process game with up to 7 robots."""
+
+import pytest
+
+from casecoord.config import FieldConfig
+from fieldsim.sim import LINEUP, paper_lineup
+from fieldsim.world import OWN
+
+
+def test_the_lineup_holds_up_to_seven_robots_on_our_half():
+    geo = FieldConfig().field
+    for n in range(1, 8):
+        ours = [s for s in paper_lineup(n, 2) if s.team == OWN]
+        assert [s.id for s in ours] == [str(k) for k in range(1, n + 1)]
+        assert all(-geo.half_length < s.x < 0 and abs(s.y) < geo.half_width for s in ours)
+        assert len({(s.x, s.y) for s in ours}) == n
+    assert paper_lineup(2)[0].x == LINEUP[0][0] == -1900.0  # the paper's pair where it always stood
+    with pytest.raises(ValueError, match="1 to 7 robots"):
+        paper_lineup(8)
+
+
+def test_a_seven_robot_game_plays_cases_with_some_of_its_robots(shipped):
+    from lab.game import play
+
+    r, eng = play(shipped, FieldConfig(), "cbr", 3, seed=2, robots=7)
+    assert sorted(eng.team) == [str(k) for k in range(1, 8)]
+    recs = eng.coordinator.records
+    assert recs, "no case was started"
+    assert all(len(rec.robots) < 7 for rec in recs)  # the cases have 1-4 roles: the rest play on implicitly
+    assert len({rid for rec in recs for rid in rec.robots}) >= 3  # not always the same pair
+    assert sum(r.kicks.values()) > 0
