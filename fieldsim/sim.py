@@ -21,10 +21,10 @@ LINEUP = ((-1900.0, -500.0), (-1900.0, 500.0), (-1750.0, -1000.0), (-1750.0, 100
 
 
 def paper_lineup(robots: int = 2, opponents: int = 0) -> list[RobotSpec]:
-    """The paper's experiment-2 start: our robots (1 to 7) in their defence area; opponents (goalie first) at
+    """The paper's experiment-2 start: our robots (up to 7) in their defence area; opponents (goalie first) at
     their end."""
-    if not 1 <= robots <= len(LINEUP):
-        raise ValueError(f"a lineup has 1 to {len(LINEUP)} robots, got {robots}")
+    if not 0 <= robots <= len(LINEUP):
+        raise ValueError(f"a lineup has up to {len(LINEUP)} of our robots, got {robots}")
     ours = [RobotSpec(str(k + 1), OWN, *LINEUP[k], 0.0) for k in range(robots)]
     theirs = [RobotSpec("g" if k == 0 else f"d{k}", OPPONENT, 2500.0 if k == 0 else 1100.0,
                         0.0 if k == 0 else 400.0 * (k - 1), math.pi) for k in range(opponents)]

@@ -15,7 +15,7 @@ def test_the_lineup_holds_up_to_seven_robots_on_our_half():
         assert all(-geo.half_length < s.x < 0 and abs(s.y) < geo.half_width for s in ours)
         assert len({(s.x, s.y) for s in ours}) == n
     assert paper_lineup(2)[0].x == LINEUP[0][0] == -1900.0  # the paper's pair where it always stood
-    with pytest.raises(ValueError, match="1 to 7 robots"):
+    with pytest.raises(ValueError, match="up to 7 of our robots"):
         paper_lineup(8)
 
 
