@@ -11,7 +11,8 @@ seconds), puts under the team's own keys:
 * forged control ops (a trial set-up, a pause), unsigned.
 
 It prints (and with ``--json FILE`` writes) what it put, per key, so that a test can check that every one of
-them was refused.
+them was refused. Once it listens it declares the liveliness token ``alive/tool/intruder``, so that a lab that
+starts it before the team (``lab.processes.play_zenoh``'s ``extra``) knows when the game may begin.
 """
 
 from __future__ import annotations
@@ -68,7 +69,11 @@ async def intrude(bus: Bus, cfg: dict[str, Any], start: float, until: float, rep
     kinds: Counter[str] = Counter()
     ours: set[bytes] = set()  # what we put comes back to our own subscriber: not a real message
     try:
-        # first reach every daemon (in peer mode the links to each form one by one, and peers do not relay)
+        clock = bus.subscribe(keys.clock)
+        real = bus.subscribe(keys.coord("*", "*"))
+        bus.subscribe(keys.team_state("*"), inbox=real)
+        bus.token(keys.alive("tool", "intruder"))  # watching: a lab that started it first may start the game
+        # then reach every daemon (in peer mode the links to each form one by one, and peers do not relay)
         tokens = bus.watch(keys.alive("*", "*"))
         want = {*(f"robot/{r}" for r in robots), f"retriever/{team.get('retriever', robots[0])}", "fieldsim/field"}
         seen: set[str] = set()
@@ -76,9 +81,6 @@ async def intrude(bus: Bus, cfg: dict[str, Any], start: float, until: float, rep
         while not want <= seen and time.monotonic() < end:
             for key, change in await tokens.get(timeout=0.2):
                 (seen.add if change == b"+" else seen.discard)("/".join(key.split("/")[-2:]))
-        clock = bus.subscribe(keys.clock)
-        real = bus.subscribe(keys.coord("*", "*"))
-        bus.subscribe(keys.team_state("*"), inbox=real)
         recorded: deque[tuple[float, str, bytes]] = deque(maxlen=4096)
         t, exec_id, last = 0.0, 1, -1e9
 

@@ -415,11 +415,13 @@ def play_zenoh(config: FieldConfig, mode: str, minutes: float, seed: int, messag
                low_latency: bool = True, progress: Callable[[float, int, int], None] | None = None,
                scene: Any = None) -> Any:
     """One game in one mode over the daemons in lockstep; a :class:`lab.game.ModeResult` like the in-process
-    engine's. ``extra``: more processes to run beside the daemons (their commands, given the team config; e.g.
-    ``casecoord intrude``); they must end by themselves, before the game does. ``low_latency``: ``[sim]
-    low_latency``. ``progress(sim seconds, cases started, kicks)``: called twice a second (wall) from fieldsim's
-    clock and the coordinator's announcements. ``scene``: a :class:`lab.scene.SceneRecorder` that records the game
-    from what the daemons put on Zenoh (fieldsim's true states, team states, coordination messages)."""
+    engine's. ``extra``: more processes to run beside the daemons (their commands by name, given the team config;
+    e.g. ``casecoord intrude``): they start first, and the daemons once each has declared its liveliness token
+    ``alive/tool/<name>`` (ready to watch the game); they must end by themselves, before the game does.
+    ``low_latency``: ``[sim] low_latency``. ``progress(sim seconds, cases started, kicks)``: called twice a second
+    (wall) from fieldsim's clock and the coordinator's announcements. ``scene``: a :class:`lab.scene.SceneRecorder`
+    that records the game from what the daemons put on Zenoh (fieldsim's true states, team states, coordination
+    messages)."""
     from lab.game import ModeResult, case_counts, mode_summary
 
     with tempfile.TemporaryDirectory(prefix="casecoord-") as tmp:
@@ -442,11 +444,13 @@ def play_zenoh(config: FieldConfig, mode: str, minutes: float, seed: int, messag
             async with Router((endpoint,), team.name, mode="peer", key=team.key) as router:
                 scenes = asyncio.create_task(watch_scene(router.bus, scene_feed)) if scene_feed else None
                 await asyncio.sleep(0)  # subscribed before the first frame
-                t0 = time.perf_counter()
-                procs.start(daemon_commands(path, robots))
-                for name, cmd in (extra(path) if extra else {}).items():
+                extras = extra(path) if extra else {}
+                for name, cmd in extras.items():  # first: a lockstep game may be over in seconds
                     procs.finite.add(name)
                     procs.spawn(name, cmd)
+                await router.wait_alive({f"tool/{name}" for name in extras}, 60.0, procs)
+                t0 = time.perf_counter()
+                procs.start(daemon_commands(path, robots))
                 watch = asyncio.create_task(_report_progress(router.bus, Keys(team.name), team.key, progress)) \
                     if progress is not None else None
                 try:
