@@ -193,6 +193,13 @@ class RetrievalConfig(_Strict):
     max_cost: float = Field(2500.0, gt=0)
     lane_half_width: float = Field(120.0, ge=0)
     lane_widening: float = Field(0.12, ge=0)
+    # a shot's lane ignores opponents this close to its end (mm along it): the goalkeeper, whom the aim must beat,
+    # not avoid (0: every opponent blocks)
+    keeper_depth: float = Field(400.0, ge=0)
+
+    def keeper(self, kind: str) -> float:
+        """How much of a lane's end ignores opponents: ``keeper_depth`` for a shot, none for a pass."""
+        return self.keeper_depth if kind == "shot" else 0.0
 
 
 class CoordinationConfig(_Strict):

@@ -75,6 +75,9 @@ class Implicit:
                     if dist_goal <= SHOOT_RANGE:
                         aim_y = -geo.goal_width / 4 if body.y > 0 else geo.goal_width / 4  # the far post
                         self.kick = KickBall("shot", (hl, aim_y))
+                    elif self.fetch is not None and self.fetch.trapped:  # trapped under pressure: turn first
+                        ax, ay = self.fetch.aim
+                        self.kick = KickBall("forward", heading=math.atan2(ay - body.y, ax - body.x))
                     else:
                         self.kick = KickBall("forward")
                 act = self.kick.step(body)

@@ -235,13 +235,22 @@ class Hold(Skill):
         return body.go(self.x, self.y, self.theta, speed=120.0)
 
 
+PRESSURE = 900.0  # mm: an opponent this close to the ball puts the robot under pressure (GetBall)
+TRAP_TURN = 1.75  # rad: under pressure, a robot this far round from behind the ball traps it and turns with it
+
+
 class GetBall(Skill):
     """Walk round behind the ball, facing ``aim``, and take hold of it; with ``aim`` None, walk straight at
-    it and trap it from wherever the robot comes (turning with the ball is for the next action)."""
+    it and trap it from wherever the robot comes (turning with the ball is for the next action).
+
+    Under pressure (an opponent within ``PRESSURE`` of the ball) a robot that comes at the ball from no more
+    than ``TRAP_TURN`` off the aim traps it at once and turns with it in the next action, as a player does with
+    a defender closing in; walking round the ball would hand it over. ``trapped`` says it did."""
 
     def __init__(self, aim: XY | None, search_after: float = 1.5) -> None:
         self.aim = aim
         self.search_after = search_after
+        self.trapped = False
 
     def remaining(self, body: Body) -> float | None:
         return body.distance(*body.ball) if body.ball is not None and body.ball_age < 1.0 else None
@@ -261,7 +270,9 @@ class GetBall(Skill):
         else:
             self.out_frames = 0
         lx, ly = body.rel(bx, by)
-        if self.aim is None:  # trap: face the ball and walk onto it
+        if self.aim is not None and self._pressed(body, bx, by):
+            self.trapped = True
+        if self.aim is None or self.trapped:  # trap: face the ball and walk onto it
             if body.chest - 10 <= lx <= body.chest + body.reach - 15 and abs(ly) <= body.grab_half - 15:
                 return Act(action="grab")
             bearing = math.atan2(ly, lx)
@@ -281,6 +292,14 @@ class GetBall(Skill):
         if math.hypot(lx - off, ly) < 90 and facing < 0.4:  # lined up: creep onto the ball
             return Act(90.0, max(-60.0, min(60.0, 1.5 * ly)), max(-0.6, min(0.6, 2.0 * wrap(aim - body.theta))))
         return body.go(bx - off * math.cos(aim), by - off * math.sin(aim), aim)
+
+    def _pressed(self, body: Body, bx: float, by: float) -> bool:
+        """An opponent is close to the ball and the robot comes at it from near enough behind to turn with it."""
+        if not any(math.hypot(ox - bx, oy - by) < PRESSURE for ox, oy in body.opponents):
+            return False
+        aim = math.atan2(self.aim[1] - by, self.aim[0] - bx)
+        approach = math.atan2(by - body.y, bx - body.x)
+        return abs(wrap(approach - aim)) <= TRAP_TURN
 
 
 class KickBall(Skill):
@@ -323,7 +342,7 @@ class KickBall(Skill):
         if self.lane is not None:
             for opp in body.opponents:
                 c = lane_clearance((body.x, body.y), self.target, opp, self.lane.lane_half_width,
-                                   self.lane.lane_widening)
+                                   self.lane.lane_widening, self.lane.keeper(self.kind))
                 if c is not None and c < 0:
                     return self.fail("an opponent is in the lane")
         self.kicked = True

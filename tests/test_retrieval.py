@@ -152,8 +152,18 @@ def test_shot_lanes_end_on_the_goal_and_are_not_moved():
     lib = library_from_cases([case("shot", (1500, 0), [(1300, 0)], sol, mirror=False)])
     robots = [("a", 1300, 300, 0)]
     # ball moved up 300: the lane runs from (1500, 300) to the goal centre (2700, 0), not to (2700, 300)
-    assert both(lib, Query.make((1500, 300), robots, [(2400, 50)])) == []
+    assert both(lib, Query.make((1500, 300), robots, [(2100, 100)])) == []  # 200 mm off a lane moved up
     assert len(both(lib, Query.make((1500, 300), robots, [(2400, 420)]))) == 1
+
+
+def test_a_goalkeeper_does_not_block_a_shot_but_an_opponent_before_it_does():
+    sol = {"tm1": ["get_ball", {"shoot": {"target": "center"}}]}
+    lib = library_from_cases([case("shot", (1500, 0), [(1300, 0)], sol, mirror=False)])
+    robots = [("a", 1300, 0, 0)]
+    keeper = Query.make((1500, 0), robots, [(2520, 30)])  # on its line, 180 mm before the goal
+    assert len(both(lib, keeper)) == 1
+    assert both(lib, Query.make((1500, 0), robots, [(2200, 30)])) == []  # 500 mm out: in the way
+    assert both(lib, keeper, RetrievalConfig(keeper_depth=0.0)) == []  # every opponent blocks
 
 
 def test_mathematically_equal_costs_compare_equal_and_fall_to_the_id():
@@ -177,3 +187,19 @@ def test_mathematically_equal_costs_compare_equal_and_fall_to_the_id():
             found = both(lib, query, RetrievalConfig(cost=cost))
             assert [c.case_id for c in found] == ["trio", "trio~m"]
             assert found[0].cost == found[1].cost and found[0].q == found[1].q
+
+
+def test_the_robot_shoots_past_a_goalkeeper_and_holds_fire_at_an_opponent_in_the_way():
+    from casecoord.config import FieldConfig
+    from robotd.skills import Body, KickBall
+
+    def shot(opponent):
+        body = Body(FieldConfig())
+        body.x, body.y, body.theta, body.holding, body.hold_since = 1500.0, 0.0, 0.0, True, 0.0
+        body.opponents = (opponent,)
+        kick = KickBall("shot", (2700.0, 0.0), lane_check=RetrievalConfig())
+        act = kick.step(body)
+        return act.action, kick.status
+
+    assert shot((2520.0, 30.0)) == ("kick", "running")  # the goalkeeper: beaten, not avoided
+    assert shot((2200.0, 30.0))[1] == "failed"  # in the way, 500 mm before the goal

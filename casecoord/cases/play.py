@@ -87,11 +87,13 @@ class Play:
         return pts
 
 
-def lane_clearance(start: XY, end: XY, point: XY, half_width: float, widening: float) -> float | None:
+def lane_clearance(start: XY, end: XY, point: XY, half_width: float, widening: float,
+                   keeper: float = 0.0) -> float | None:
     """Distance by which ``point`` stays outside the corridor from ``start`` to ``end`` (negative = inside).
 
     The corridor's half-width is ``half_width + widening * d`` at distance d from the kicker; points behind
-    the kicker or beyond the end are ignored (None).
+    the kicker, beyond the end, or within ``keeper`` mm of the end (along the lane: a shot's goalkeeper) are
+    ignored (None).
     """
     ex = end[0] - start[0]
     ey = end[1] - start[1]
@@ -106,6 +108,8 @@ def lane_clearance(start: XY, end: XY, point: XY, half_width: float, widening: f
     px = ox - t * ex
     py = oy - t * ey
     along = t * math.sqrt(length2)
+    if keeper and along > math.sqrt(length2) - keeper:
+        return None
     return math.sqrt(px * px + py * py) - (half_width + widening * along)
 
 
@@ -450,7 +454,8 @@ def plan(
 
     for lane in lanes_out:
         for k, opp in enumerate(case.problem.opponents):
-            c = lane_clearance(lane.start, lane.end, (opp.x, opp.y), lanes.lane_half_width, lanes.lane_widening)
+            c = lane_clearance(lane.start, lane.end, (opp.x, opp.y), lanes.lane_half_width, lanes.lane_widening,
+                               lanes.keeper(lane.kind))
             if c is not None and c < 0:
                 problems.append(
                     (("solution", lane.role, lane.index, lane.kind),

@@ -115,7 +115,8 @@ def evaluate(entry: CaseEntry, query: Query, library: Library, config: Retrieval
             start = adapt_point(*lane.start, cb, query.ball, geometry)
             end = lane.end if lane.end_fixed else adapt_point(*lane.end, cb, query.ball, geometry)
             for i, opp in enumerate(query.opponents):
-                c = lane_clearance(start, end, opp, config.lane_half_width, config.lane_widening)
+                c = lane_clearance(start, end, opp, config.lane_half_width, config.lane_widening,
+                                   config.keeper(lane.kind))
                 if c is not None and c < 0.0:
                     return Verdict(
                         case.id, "lane",

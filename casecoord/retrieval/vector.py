@@ -51,6 +51,7 @@ class _Group:
     lane_start: np.ndarray  # (2, L) relative to the case ball
     lane_end: np.ndarray  # (2, L) relative, or absolute where ``lane_fixed``
     lane_fixed: np.ndarray  # (L,) bool: the end is a goal point, not adapted
+    lane_keeper: np.ndarray  # (L,) mm at the end where opponents do not count (RetrievalConfig.keeper)
 
 
 # compare-exchange pairs of optimal sorting networks for 3 and 4 values; one or two values need none for a sum
@@ -211,6 +212,7 @@ class Retriever:
         lanes = [(i, lane) for i, e in enumerate(entries) for lane in e.play.lanes]
         lane_case = np.array([i for i, _ in lanes], dtype=np.intp)
         lane_fixed = np.array([ln.end_fixed for _, ln in lanes], dtype=bool)
+        lane_keeper = np.array([self.config.keeper(ln.kind) for _, ln in lanes], dtype=float)
         lane_xy = np.array([
             (ln.start[0] - b.x, ln.start[1] - b.y,
              ln.end[0] - (0.0 if ln.end_fixed else b.x), ln.end[1] - (0.0 if ln.end_fixed else b.y))
@@ -239,6 +241,7 @@ class Retriever:
                     c(rel[:, :slots][:, :, sel]), c(slot[:, :, g0:g1]),
                     c(opp[:2, :kk][:, :, sel]), c(opp[2:, :kk][:, :, sel]),
                     row_of[lane_case[lsel]] - g0, c(lane_xy[:2, lsel]), c(lane_xy[2:, lsel]), lane_fixed[lsel],
+                    lane_keeper[lsel],
                 ))
             self._layouts[robots] = _Layout(
                 rows, rows.tolist(), n[rows], id_rank[rows], *(c(ball[f, rows]) for f in range(4)), groups
@@ -346,7 +349,11 @@ class Retriever:
                         clearance = np.sqrt(perp_x * perp_x + perp_y * perp_y) - (
                             cfg.lane_half_width + cfg.lane_widening * along
                         )
-                        blocked = ((t > 0.0) & (t <= 1.0) & (clearance < 0.0)).any(axis=1)
+                        inside = (t > 0.0) & (t <= 1.0) & (clearance < 0.0)
+                        keeper = g.lane_keeper[sel]
+                        if keeper.any():  # a shot's end ignores the goalkeeper (lane_clearance)
+                            inside &= ~((keeper > 0.0)[:, None] & (along > np.sqrt(length2) - keeper[:, None]))
+                        blocked = inside.any(axis=1)
                     keep[lane_slot[sel][blocked]] = False
 
             kept = np.nonzero(keep)[0]
