@@ -97,6 +97,7 @@ class Execution:
     progress_t: float = 0.0  # when it was last progress_step closer than earlier in that window
     adapt_frames: int = 0  # frames it was not yet at the initial position (0: ready when the assignment came)
     term: int = 0  # the coordinator's term that assigned it
+    secured: bool = False  # it took the ball before the go, an opponent closing in (RobotBrain._secure)
 
 
 @dataclass
@@ -465,6 +466,14 @@ class RobotBrain:
             mates = {rid: (s.x, s.y, s.theta) for rid, s in self.mates.items()
                      if t - s.t <= self.coord.teammate_timeout and s.state == WAIT_INFO}
             return self.implicit.act(self.body, mates)
+        if self.state in (ADAPT, WAIT_AT_POS) and self._secure(ex):
+            if self.body.holding:
+                if self.state == ADAPT:
+                    self._reached(t)
+                return skills.IDLE
+            if not isinstance(ex.skill, skills.GetBall):  # it lost the ball it held: take it again
+                ex.skill = skills.GetBall(ex.plan.actions[0].aim or (self.config.field.half_length, 0.0))
+            return ex.skill.step(self.body)
         if self.state == ADAPT:
             act = ex.skill.step(self.body)
             if ex.skill.status == "done":
@@ -483,6 +492,22 @@ class RobotBrain:
                 self._failed = ("lost_case", f"{self._action_name(ex.index)}: {ex.skill.reason}")
             return act
         return skills.IDLE  # WAIT_END
+
+    def _secure(self, ex: Any) -> bool:
+        """The robot whose first action takes the ball, with an opponent closing in on it while the team gets
+        into position: it takes the ball now (and turns with it at the go) rather than leave it to the opponent."""
+        acts = ex.plan.actions
+        if not acts or acts[0].kind != "get_ball":
+            return False
+        if ex.secured:
+            return True
+        b = self.body
+        if b.holding or b.ball is None or b.ball_age > 0.5 or not any(
+                math.hypot(ox - b.ball[0], oy - b.ball[1]) < skills.PRESSURE for ox, oy in b.opponents):
+            return False
+        ex.skill = skills.GetBall(acts[0].aim or (self.config.field.half_length, 0.0))
+        ex.secured = True
+        return True
 
     def _action_name(self, index: int) -> str:
         """An action of this robot's role as a coach counts them in the case file: ``action 2 (pass)``."""
