@@ -35,10 +35,12 @@ from casecoord.config import (
 )
 from casecoord.messaging import MessagingConfig
 from casecoord.protocol import MAX_ROBOT_ID
+from casecoord.retrieval.common import MAX_ROBOTS
 
 COORDINATOR = "c"  # the coordinator's message endpoint (it runs on the retriever robot)
 ROBOT_ID = re.compile(ROBOT.pattern)
 RESERVED = frozenset((COORDINATOR, "all", "team", "retriever", "field"))
+MAX_TEAM = MAX_ROBOTS  # robots in a team: an SPL team, as many as retrieval takes
 
 
 def protocol_settings(protocol: str, deadlines: str | None = None) -> tuple[MessagingConfig, CoordinationConfig]:
@@ -65,6 +67,8 @@ class TeamSection(_Strict):
     def _retriever_plays(self) -> TeamSection:
         if len(set(self.robots)) != len(self.robots) or not self.robots:
             raise ValueError(f"robots must be distinct and not empty, got {list(self.robots)}")
+        if len(self.robots) > MAX_TEAM:
+            raise ValueError(f"a team has 1 to {MAX_TEAM} robots (an SPL team), got {len(self.robots)}")
         for r in self.robots:
             if not ROBOT_ID.fullmatch(r) or r in RESERVED:
                 raise ValueError(f"robot id {r!r}: 1 to {MAX_ROBOT_ID} ASCII letters or digits (the messages' limit),"

@@ -275,7 +275,7 @@ def _query(args: argparse.Namespace, geometry: Any) -> Query:
     """The situation given on the command line; positions must be on the field (robots and opponents may stand
     on the carpet, up to CARPET mm beyond the lines)."""
     if not args.robot:
-        raise UsageError("give at least one --robot ID X Y THETA (1 to 4 robots)")
+        raise UsageError("give at least one --robot ID X Y THETA (1 to 7 robots)")
     hl, hw = geometry.half_length, geometry.half_width
     bx, by = args.ball
     if not geometry.inside(bx, by):
@@ -464,10 +464,6 @@ def cmd_game(args: argparse.Namespace) -> int:
         print("casecoord game: --opponents runs in the in-process engine (fieldsim's daemon plays the team's own "
               "lineup)", file=sys.stderr)
         return 2
-    if args.robots != 2 and args.engine == "zenoh":
-        print("casecoord game: --robots other than 2 runs in the in-process engine for now (the lab's lockstep "
-              "launch starts the paper's pair)", file=sys.stderr)
-        return 2
     if args.gamecontroller and args.engine == "zenoh":
         print("casecoord game: --gamecontroller runs in the in-process engine; over the daemons, run `casecoord up "
               "--gamecontroller 127.0.0.1:3838` with `casecoord gc TIMELINE` (docs/gamecontroller.md)",
@@ -492,7 +488,7 @@ def cmd_game(args: argparse.Namespace) -> int:
                 result = play_zenoh(config, mode, args.minutes, args.seed, messaging, channel, coord, cases,
                                     retrieval=lib.retrieval, budget=args.budget,
                                     progress=bar.update if bar.shown else None,  # no watching when unseen
-                                    scene=scene)
+                                    scene=scene, robots=tuple(str(k) for k in range(1, args.robots + 1)))
             else:
                 hook = (lambda m, mode=mode: log_rows.append({**m, "mode": mode})) if args.log else None
                 result, _ = play(lib, config, mode, args.minutes, args.seed, messaging, channel, coord, log=hook,
@@ -812,7 +808,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="the ball (mm, inside the field lines)")
     p.add_argument("--robot", action=A.Fields, slots=(A.ROBOT, A.COORDINATE, A.COORDINATE, A.DEGREES),
                    metavar=("ID", "X", "Y", "THETA"),
-                   help="an available robot (mm, THETA in degrees); repeat for each, 1 to 4")
+                   help="an available robot (mm, THETA in degrees); repeat for each, 1 to 7")
     p.add_argument("--opponent", nargs=2, type=A.COORDINATE, action="append", metavar=("X", "Y"),
                    help="an opponent (mm); repeatable")
     p.add_argument("--top", type=A.integer("candidates", 1, 10_000), default=5, metavar="K",
@@ -827,7 +823,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("sim", parents=[config],
                         help="a scripted game on the simulated field (fieldsim), with a replay")
     p.add_argument("--minutes", type=A.MINUTES, default=60.0, help="simulated minutes (default 60)")
-    p.add_argument("--robots", type=A.integer("robots", 1, 4), default=2, help="1 to 4 (default 2)")
+    p.add_argument("--robots", type=A.integer("robots", 1, 7), default=2, help="1 to 7 (default 2)")
     p.add_argument("--opponents", type=A.integer("opponents", 0, 2), default=0,
                    help="0 to 2: a scripted goalie, then a defender (default 0)")
     p.add_argument("--seed", type=A.SEED, default=0)
@@ -874,7 +870,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="scripted opponents that defend: a goalie, then defenders (0 to 4, default 0; real goals "
                         "for and against are counted; in-process engine)")
     p.add_argument("--robots", type=A.integer("robots", 1, 7), default=2,
-                   help="our team's size, 1 to 7 (default 2, the paper's; other sizes: in-process engine)")
+                   help="our team's size, 1 to 7 (default 2, the paper's)")
     p.set_defaults(func=cmd_game)
 
     p = sub.add_parser("scenarios", parents=[library],

@@ -413,10 +413,12 @@ def play_zenoh(config: FieldConfig, mode: str, minutes: float, seed: int, messag
                timeout: float | None = None, retrieval: RetrievalConfig | None = None,
                extra: Callable[[Path], dict[str, list[str]]] | None = None, budget: str = "off",
                low_latency: bool = True, progress: Callable[[float, int, int], None] | None = None,
-               scene: Any = None) -> Any:
-    """One game in one mode over the daemons in lockstep; a :class:`lab.game.ModeResult` like the in-process
-    engine's. ``extra``: more processes to run beside the daemons (their commands by name, given the team config;
-    e.g. ``casecoord intrude``): they start first, and the daemons once each has declared its liveliness token
+               scene: Any = None, robots: tuple[str, ...] = ("1", "2")) -> Any:
+    """One game in one mode over the daemons in lockstep (``robots``: the team's ids, 1 to 7); a
+    :class:`lab.game.ModeResult` like the in-process engine's.
+
+    ``extra``: more processes to run beside the daemons (their commands by name, given the team config; e.g.
+    ``casecoord intrude``): they start first, and the daemons once each has declared its liveliness token
     ``alive/tool/<name>`` (ready to watch the game); they must end by themselves, before the game does.
     ``low_latency``: ``[sim] low_latency``. ``progress(sim seconds, cases started, kicks)``: called twice a second
     (wall) from fieldsim's clock and the coordinator's announcements. ``scene``: a :class:`lab.scene.SceneRecorder`
@@ -429,7 +431,7 @@ def play_zenoh(config: FieldConfig, mode: str, minutes: float, seed: int, messag
         endpoint = unix_endpoint(Path(tmp))
         path = write_team(base / mode, endpoint, peer=True, mode=mode, messaging=messaging, coord=coord, seed=seed,
                           channel=channel, config=config, minutes=minutes, cases=cases, retrieval=retrieval,
-                          budget=budget, low_latency=low_latency)
+                          budget=budget, low_latency=low_latency, robots=robots)
         team = load_team(path)
         robots = team.file.team.robots
         procs = Processes(base / mode / "logs", pin=team.file.sim.pin)
