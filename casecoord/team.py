@@ -58,6 +58,7 @@ class TeamSection(_Strict):
     # the robots that may run it, in order (docs/failover.md); empty: the retriever alone. The first is the one
     # that starts active; with more than one, a standby takes over when the active one fails
     coordinators: tuple[str, ...] = ()
+    goalkeeper: str = ""  # the robot that keeps goal and plays no case (robotd.implicit); empty: none
 
     @property
     def candidates(self) -> tuple[str, ...]:
@@ -81,6 +82,8 @@ class TeamSection(_Strict):
                 raise ValueError(f"coordinators {strangers} are not robots of the team {list(self.robots)}")
         if self.retriever not in self.robots:
             raise ValueError(f"retriever {self.retriever!r} is not one of the robots {list(self.robots)}")
+        if self.goalkeeper and self.goalkeeper not in self.robots:
+            raise ValueError(f"goalkeeper {self.goalkeeper!r} is not one of the robots {list(self.robots)}")
         if self.coordinators and self.retriever != self.coordinators[0]:
             raise ValueError(f"retriever {self.retriever!r} must be the first of the coordinators "
                              f"{list(self.coordinators)} (or left out)")

@@ -460,6 +460,9 @@ def cmd_game(args: argparse.Namespace) -> int:
     from lab.progress import GameProgress, wanted
 
     _distinct_outputs(args, "json", "log", "replay", "plot")
+    if args.goalkeeper is not None and args.goalkeeper not in {str(k) for k in range(1, args.robots + 1)}:
+        raise UsageError(f"--goalkeeper {args.goalkeeper}: not one of the team's robots, 1 to {args.robots} "
+                         f"(--robots {args.robots})")
     if args.opponents and args.engine == "zenoh":
         print("casecoord game: --opponents runs in the in-process engine (fieldsim's daemon plays the team's own "
               "lineup)", file=sys.stderr)
@@ -488,13 +491,14 @@ def cmd_game(args: argparse.Namespace) -> int:
                 result = play_zenoh(config, mode, args.minutes, args.seed, messaging, channel, coord, cases,
                                     retrieval=lib.retrieval, budget=args.budget,
                                     progress=bar.update if bar.shown else None,  # no watching when unseen
-                                    scene=scene, robots=tuple(str(k) for k in range(1, args.robots + 1)))
+                                    scene=scene, robots=tuple(str(k) for k in range(1, args.robots + 1)),
+                                    goalkeeper=args.goalkeeper)
             else:
                 hook = (lambda m, mode=mode: log_rows.append({**m, "mode": mode})) if args.log else None
                 result, _ = play(lib, config, mode, args.minutes, args.seed, messaging, channel, coord, log=hook,
                                  budget=SPL if args.budget == "spl" else None, progress=bar.update,
                                  scene=scene, gamecontroller=args.gamecontroller, opponents=args.opponents,
-                                 robots=args.robots)
+                                 robots=args.robots, goalkeeper=args.goalkeeper)
             bar.finish(result)
             results.append(result)
         finally:
@@ -503,7 +507,7 @@ def cmd_game(args: argparse.Namespace) -> int:
     print()
     setting = {"engine": args.engine, "protocol": args.protocol, "deadlines": coord.deadlines,
                "budget": args.budget, "paper_preset": args.paper, "gamecontroller": args.gamecontroller,
-               "opponents": args.opponents, "robots": args.robots,
+               "opponents": args.opponents, "robots": args.robots, "goalkeeper": args.goalkeeper,
                "library": {"digest": lib.digest, "cases": len(lib), "files": [str(f) for f in lib.files]}}
     title = f"game: {args.minutes:g} minutes, seed {args.seed} ({args.engine} engine)"
     data = _scene_data(title, config, scenes) if scenes else None
@@ -871,6 +875,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "for and against are counted; in-process engine)")
     p.add_argument("--robots", type=A.integer("robots", 1, 7), default=2,
                    help="our team's size, 1 to 7 (default 2, the paper's)")
+    p.add_argument("--goalkeeper", type=A.ROBOT, metavar="ID",
+                   help="the robot that keeps our goal and plays no case (one of 1..N; default none)")
     p.set_defaults(func=cmd_game)
 
     p = sub.add_parser("scenarios", parents=[library],

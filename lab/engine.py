@@ -89,6 +89,7 @@ class Engine:
     perturb: Callable[[float, str, str, list[float]], list[float]] | None = None  # (t, src, dst, arrivals)
     token_lease: float = 2.0  # s until a hung or cut-off node's liveliness token vanishes (Zenoh's lease)
     gamecontroller: bool = False  # a GameController rules the game (game_update): INITIAL until its first state
+    goalkeeper: str | None = None  # the robot that keeps goal and plays no case
 
     def __post_init__(self) -> None:
         self.sim = Simulation(self.config, self.robots, seed=self.seed)
@@ -128,13 +129,14 @@ class Engine:
                           COORDINATOR, behaviours=self.behaviours, budget=self._budget(local),
                           candidates=self.candidates if self.multi else (), on_event=self.on_event,
                           kickoff=kickoff_poses(self.team.index(rid), self.config.field),
-                          gamecontroller=self.gamecontroller)
+                          gamecontroller=self.gamecontroller, goalkeeper=self.goalkeeper)
 
     def _coordinator(self, host: str) -> Coordinator:
         return Coordinator(host, self.team, self.library, self.config, self.coord,
                            Messenger(COORDINATOR, self.wire, self.messaging), active=self.cbr,
                            max_executions=self.max_executions, budget=self._budget(host, coordinator=True),
-                           candidates=self.candidates, on_event=self.on_event, gamecontroller=self.gamecontroller)
+                           candidates=self.candidates, on_event=self.on_event, gamecontroller=self.gamecontroller,
+                           goalkeeper=self.goalkeeper)
 
     @property
     def t(self) -> float:

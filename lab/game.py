@@ -69,6 +69,7 @@ def play(
     coord: CoordinationConfig | None = None, log: Callable[[dict[str, Any]], None] | None = None,
     budget: BudgetConfig | None = None, progress: Callable[[float, int, int], None] | None = None,
     scene: SceneRecorder | None = None, gamecontroller: bool = False, opponents: int = 0, robots: int = 2,
+    goalkeeper: str | None = None,
 ) -> tuple[ModeResult, Engine]:
     """One game in one mode (``budget``: under a message budget, with the protocol's settings for one;
     ``progress(sim seconds, cases started, kicks)``: called every simulated second). ``log`` takes every message
@@ -78,7 +79,8 @@ def play(
     (lab.gamecontroller.RefereeGameController) whose states the team follows: kick-offs after goals, set plays
     after outs. ``opponents``: that many scripted opponents (fieldsim.scripted: a goalie, then defenders); the
     referee then counts real goals (a kick into the penalty area does not reset the ball). ``robots``: our team's
-    size (1 to 7; the paper's game has 2)."""
+    size (1 to 7; the paper's game has 2). ``goalkeeper``: the robot that keeps goal (robotd.implicit) and plays no
+    case."""
     messaging, coord = messaging or MessagingConfig(), coord or CoordinationConfig()
     if gamecontroller:
         config = spl_rules(config)
@@ -89,7 +91,7 @@ def play(
         messaging, coord = budget_settings(messaging, coord, budget)
     eng = Engine(config, library, paper_lineup(robots, opponents), coord, messaging, channel or ChannelConfig(),
                  seed=seed, cbr=mode == "cbr", behaviours=True, on_message=log, budget=budget,
-                 gamecontroller=gamecontroller)
+                 gamecontroller=gamecontroller, goalkeeper=goalkeeper)
     frames = round(minutes * 60 / config.sim.dt)
     chunk = max(1, round(1.0 / config.sim.dt))
     step = eng.step

@@ -79,14 +79,14 @@ def write_team(directory: Path, endpoint: str, *, mode: str = "cbr", messaging: 
                name: str = "blue", peer: bool = False, retrieval: RetrievalConfig | None = None,
                sign: bool = True, budget: str = "off", tls: Path | None = None, low_latency: bool = True,
                connect_timeout: float | None = None, coordinators: tuple[str, ...] = (),
-               gamecontroller: dict[str, Any] | None = None) -> Path:
+               gamecontroller: dict[str, Any] | None = None, goalkeeper: str | None = None) -> Path:
     """A team config for daemons that connect to ``endpoint``, with its field and retrieval configs next to it
     (the retrieval config: the lab library's, so that both engines retrieve alike). ``peer``: the
     daemons are Zenoh peers that find each other through ``endpoint`` and then talk directly (one hop less than
     through a router); else clients of the router at ``endpoint``. ``sign``: a fresh random team key in
     ``team.key`` (mode 0600) next to the config, and every message signed with it. ``connect_timeout``: ``[bus]
     connect_timeout`` (None: the default). ``coordinators``: ``[team] coordinators``, the failover's candidates.
-    ``gamecontroller``: the ``[gamecontroller]`` table."""
+    ``gamecontroller``: the ``[gamecontroller]`` table. ``goalkeeper``: ``[team] goalkeeper``."""
     directory.mkdir(parents=True, exist_ok=True)
     (directory / "field.toml").write_text(toml_text((config or FieldConfig()).model_dump()))
     (directory / "retrieval.toml").write_text(toml_text({"retrieval": (retrieval or RetrievalConfig()).model_dump()}))
@@ -96,7 +96,8 @@ def write_team(directory: Path, endpoint: str, *, mode: str = "cbr", messaging: 
         sim["minutes"] = minutes
     tables: dict[str, Any] = {
         "team": {"name": name, "robots": list(robots), "retriever": (coordinators or robots)[0],
-                 **({"coordinators": list(coordinators)} if coordinators else {})},
+                 **({"coordinators": list(coordinators)} if coordinators else {}),
+                 **({"goalkeeper": goalkeeper} if goalkeeper else {})},
         "bus": ({"mode": "peer", "connect": [endpoint], "listen": ["tcp/127.0.0.1:0"], "lease_ms": 2000} if peer
                 else {"mode": "client", "connect": [endpoint], "lease_ms": 2000, "tls": str(tls) if tls else None}),
         "play": {"mode": mode, "protocol": messaging.mode, "deadlines": coord.deadlines, "seed": seed,
@@ -413,7 +414,7 @@ def play_zenoh(config: FieldConfig, mode: str, minutes: float, seed: int, messag
                timeout: float | None = None, retrieval: RetrievalConfig | None = None,
                extra: Callable[[Path], dict[str, list[str]]] | None = None, budget: str = "off",
                low_latency: bool = True, progress: Callable[[float, int, int], None] | None = None,
-               scene: Any = None, robots: tuple[str, ...] = ("1", "2")) -> Any:
+               scene: Any = None, robots: tuple[str, ...] = ("1", "2"), goalkeeper: str | None = None) -> Any:
     """One game in one mode over the daemons in lockstep (``robots``: the team's ids, 1 to 7); a
     :class:`lab.game.ModeResult` like the in-process engine's.
 
@@ -431,7 +432,7 @@ def play_zenoh(config: FieldConfig, mode: str, minutes: float, seed: int, messag
         endpoint = unix_endpoint(Path(tmp))
         path = write_team(base / mode, endpoint, peer=True, mode=mode, messaging=messaging, coord=coord, seed=seed,
                           channel=channel, config=config, minutes=minutes, cases=cases, retrieval=retrieval,
-                          budget=budget, low_latency=low_latency, robots=robots)
+                          budget=budget, low_latency=low_latency, robots=robots, goalkeeper=goalkeeper)
         team = load_team(path)
         robots = team.file.team.robots
         procs = Processes(base / mode / "logs", pin=team.file.sim.pin)

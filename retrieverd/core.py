@@ -96,6 +96,7 @@ class Coordinator:
     keep: int | None = None  # the newest records and transitions kept (None: all); started and totals count all
     started: int = 0  # executions started
     gamecontroller: bool = False  # a GameController rules the game: no case before its first state
+    goalkeeper: str | None = None  # the team's goalkeeper ([team] goalkeeper): never assigned to a case
     totals: dict[str, int] = field(default_factory=dict)  # executions ended, by outcome
 
     def __post_init__(self) -> None:
@@ -427,12 +428,15 @@ class Coordinator:
         return self.max_executions is not None and self.started >= self.max_executions
 
     def _available(self, t: float, p: Perception) -> list[Robot]:
-        """Its own robot and the teammates free to play a case (fresh team states in WAIT_INFO), none penalised."""
+        """Its own robot and the teammates free to play a case (fresh team states in WAIT_INFO), none penalised,
+        not the goalkeeper."""
         g = self.game
-        robots = [Robot(self.me, p.x, p.y, math.degrees(p.theta))] if g is None or not g.penalized(self.me) else []
+        keeper = self.goalkeeper
+        robots = [Robot(self.me, p.x, p.y, math.degrees(p.theta))] \
+            if (g is None or not g.penalized(self.me)) and self.me != keeper else []
         for rid, s in self.mates.items():
             if rid != self.me and t - s.t <= self.coord.teammate_timeout and s.state == "WAIT_INFO" and \
-                    s.term <= self.term and (g is None or not g.penalized(rid)):
+                    s.term <= self.term and (g is None or not g.penalized(rid)) and rid != keeper:
                 robots.append(Robot(rid, s.x, s.y, math.degrees(s.theta)))
         return robots
 

@@ -89,7 +89,7 @@ class RetrieverDaemon:
                         budget=t.budget(self.me, coordinator=True), candidates=tf.team.candidates,
                         on_event=self.events.write if self.events else None,
                         tokens_known=self.tokens_known, keep=RECORDS_KEPT,
-                        gamecontroller=tf.gamecontroller.enabled)
+                        gamecontroller=tf.gamecontroller.enabled, goalkeeper=tf.team.goalkeeper or None)
         if self.games.view.current is not None:  # a fresh coordinator in the game's state
             c.game_update(0.0, self.games.view.current)
         return c

@@ -135,6 +135,7 @@ class RobotBrain:
     # its kick-off poses (own kick-off, the other team's): x, y mm, theta rad; the GameController's READY
     kickoff: tuple[tuple[float, float, float], tuple[float, float, float]] = ((-600.0, 0.0, 0.0), (-900.0, 0.0, 0.0))
     gamecontroller: bool = False  # a GameController rules the game: INITIAL until it says otherwise
+    goalkeeper: str | None = None  # the team's goalkeeper ([team] goalkeeper): it keeps goal, never in a case
 
     def __post_init__(self) -> None:
         # the outer machine (robotd.game): always PLAYING without a GameController
@@ -144,7 +145,7 @@ class RobotBrain:
         self.terms: deque[tuple[float, int, str | None]] = deque(maxlen=256)  # (when, term, leader) adopted
         self.ready_frames: deque[tuple[int, int]] = deque(maxlen=32)  # (execution, frames walked before ready)
         self.body = skills.Body(self.config)
-        self.implicit = Implicit(self.me, self.config)
+        self.implicit = Implicit(self.me, self.config, self.goalkeeper)
         self.mates: dict[str, TeamState] = {}
         self.next_team_state = 0.0
         self.digest = bytes.fromhex(self.library.digest[:16])

@@ -82,7 +82,8 @@ class RobotDaemon:
                            COORDINATOR, behaviours=not trial, budget=t.budget(local),
                            candidates=candidates if len(candidates) > 1 else (),
                            on_event=self.events.write if self.events else None, keep=OUTCOMES_KEPT,
-                           kickoff=t.kickoff(self.rid), gamecontroller=t.file.gamecontroller.enabled)
+                           kickoff=t.kickoff(self.rid), gamecontroller=t.file.gamecontroller.enabled,
+                           goalkeeper=t.file.team.goalkeeper or None)
         if self.gc is not None and self.gc.view.current is not None:  # a fresh brain in the game's state
             brain.game_update(0.0, self.gc.view.current)
         return brain

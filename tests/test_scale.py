@@ -39,6 +39,9 @@ def test_a_team_has_at_most_seven_robots():
     assert len(TeamSection(robots=tuple(str(k) for k in range(1, 8))).robots) == 7
     with pytest.raises(ValidationError, match="1 to 7 robots"):
         TeamSection(robots=tuple(str(k) for k in range(1, 9)))
+    assert TeamSection(robots=("1", "2", "3"), goalkeeper="3").goalkeeper == "3"
+    with pytest.raises(ValidationError, match="goalkeeper '4' is not one of the robots"):
+        TeamSection(robots=("1", "2", "3"), goalkeeper="4")
 
 
 def test_a_seven_robot_team_plays_over_the_daemons_in_lockstep(tmp_path):
@@ -53,3 +56,18 @@ def test_a_seven_robot_team_plays_over_the_daemons_in_lockstep(tmp_path):
     assert set(z.engine["peak_rss_mb"]) == {"fieldsim", "retrieverd", *(f"robotd.{r}" for r in robots)}
     assert z.cases["started"] >= 1 and z.cases["aborted"]["network"] == 0, z.cases
     assert sum(z.kicks.values()) > 0
+
+
+def test_the_goalkeeper_keeps_goal_and_plays_no_case(shipped):
+    from lab.game import play
+
+    _, eng = play(shipped, FieldConfig(), "cbr", 3, seed=1, robots=5, opponents=2, goalkeeper="5")
+    recs = eng.coordinator.records
+    assert recs and all("5" not in rec.robots for rec in recs)  # never assigned
+    assert len({rid for rec in recs for rid in rec.robots}) >= 2
+    w = eng.sim.world
+    k = w.ids.index("5")
+    geo = FieldConfig().field
+    assert w.x[k] < -geo.half_length + geo.penalty_area_depth + 400  # at its goal after three minutes
+    assert eng.brains["5"].implicit.role == "goalie"
+    assert all(eng.brains[r].implicit.attacker != "5" for r in eng.team if r != "5")  # the others leave it out
