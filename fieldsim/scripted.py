@@ -151,7 +151,13 @@ class Goalie(_Player):
 
 class Defender(_Player):
     """Opponent defender: intercepts a rolling ball that comes its way, takes a free ball it is nearest to,
-    and otherwise marks the ball between it and its goal."""
+    and otherwise marks: the defender nearest the ball marks the ball between it and its goal; the others, in
+    their order of distance to the ball, mark our robots away from the ball in theirs (the second defender the
+    nearest such robot, ...), goal side, so that passes meet them."""
+
+    def __init__(self, world: World, index: int, eyes: Eyes | None = None) -> None:
+        super().__init__(world, index, eyes)
+        self.mates: list[int] = []  # every defender of the team, itself included (opponents_for)
 
     def act(self) -> None:
         w, i = self.world, self.i
@@ -175,11 +181,20 @@ class Defender(_Player):
         if w.holder < 0 and d_me < d_own:
             self._fetch(-w.hl, 0.0)
             return
-        # mark the ball (its holder): between it and the goal, a few hundred mm off
+        # mark the ball (its holder), or, when a defender nearer the ball does, one of our robots
+        mx, my, mark = bx, by, 450.0
+        order = sorted(self.mates or [i], key=lambda j: math.hypot(bx - w.x[j], by - w.y[j]))
+        rank = order.index(i)
+        if rank > 0:
+            free = sorted((j for j in own if math.hypot(bx - w.x[j], by - w.y[j]) > 500),
+                          key=lambda j: math.hypot(bx - w.x[j], by - w.y[j]))
+            if len(free) >= rank:
+                j = free[rank - 1]
+                mx, my, mark = w.x[j], w.y[j], 350.0
         gx, gy = w.hl, 0.0
-        d = math.hypot(gx - bx, gy - by) or 1.0
-        mark = min(450.0, d - 200)
-        tx, ty = bx + (gx - bx) / d * mark, by + (gy - by) / d * mark
+        d = math.hypot(gx - mx, gy - my) or 1.0
+        mark = min(mark, d - 200)
+        tx, ty = mx + (gx - mx) / d * mark, my + (gy - my) / d * mark
         self._go(tx, ty, math.atan2(by - ty, bx - tx))
 
 
@@ -190,4 +205,8 @@ def opponents_for(world: World, seed: int = 0) -> tuple[list[_Player], Eyes | No
     if not idx:
         return [], None
     eyes = Eyes(world, seed)
-    return [Goalie(world, i, eyes) if k == 0 else Defender(world, i, eyes) for k, i in enumerate(idx)], eyes
+    players = [Goalie(world, i, eyes) if k == 0 else Defender(world, i, eyes) for k, i in enumerate(idx)]
+    for p in players:
+        if isinstance(p, Defender):
+            p.mates = idx[1:]
+    return players, eyes

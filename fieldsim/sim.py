@@ -18,6 +18,8 @@ from fieldsim.world import OPPONENT, OWN, Event, RobotSpec, World
 
 LINEUP = ((-1900.0, -500.0), (-1900.0, 500.0), (-1750.0, -1000.0), (-1750.0, 1000.0),  # the paper's pair first
           (-2400.0, 0.0), (-1200.0, -500.0), (-1200.0, 500.0))  # up to an SPL team of 7: one in front of our goal
+OPPONENT_LINEUP = ((2500.0, 0.0), (1100.0, 0.0), (1100.0, 400.0), (1100.0, 800.0), (1100.0, 1200.0),  # goalie first
+                   (600.0, -600.0), (1700.0, -800.0))
 
 
 def paper_lineup(robots: int = 2, opponents: int = 0) -> list[RobotSpec]:
@@ -25,9 +27,10 @@ def paper_lineup(robots: int = 2, opponents: int = 0) -> list[RobotSpec]:
     their end."""
     if not 0 <= robots <= len(LINEUP):
         raise ValueError(f"a lineup has up to {len(LINEUP)} of our robots, got {robots}")
+    if not 0 <= opponents <= len(OPPONENT_LINEUP):
+        raise ValueError(f"a lineup has up to {len(OPPONENT_LINEUP)} opponents, got {opponents}")
     ours = [RobotSpec(str(k + 1), OWN, *LINEUP[k], 0.0) for k in range(robots)]
-    theirs = [RobotSpec("g" if k == 0 else f"d{k}", OPPONENT, 2500.0 if k == 0 else 1100.0,
-                        0.0 if k == 0 else 400.0 * (k - 1), math.pi) for k in range(opponents)]
+    theirs = [RobotSpec("g" if k == 0 else f"d{k}", OPPONENT, *OPPONENT_LINEUP[k], math.pi) for k in range(opponents)]
     return ours + theirs
 
 

@@ -828,8 +828,8 @@ def build_parser() -> argparse.ArgumentParser:
                         help="a scripted game on the simulated field (fieldsim), with a replay")
     p.add_argument("--minutes", type=A.MINUTES, default=60.0, help="simulated minutes (default 60)")
     p.add_argument("--robots", type=A.integer("robots", 1, 7), default=2, help="1 to 7 (default 2)")
-    p.add_argument("--opponents", type=A.integer("opponents", 0, 2), default=0,
-                   help="0 to 2: a scripted goalie, then a defender (default 0)")
+    p.add_argument("--opponents", type=A.integer("opponents", 0, 7), default=0,
+                   help="0 to 7: a scripted goalie, then defenders (default 0)")
     p.add_argument("--seed", type=A.SEED, default=0)
     p.add_argument("--no-reset", action="store_true", help="no reset after a ball out")
     p.add_argument("--json", metavar="FILE", type=A.output_file(), help="write the summary as JSON")
@@ -870,8 +870,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="play by the SPL rules under a GameController the referee drives: kick-offs (READY, SET, "
                         "PLAYING) after real goals, kick-ins, goal kicks and corner kicks after outs "
                         "(docs/gamecontroller.md; in-process engine)")
-    p.add_argument("--opponents", type=A.integer("opponents", 0, 4), default=0,
-                   help="scripted opponents that defend: a goalie, then defenders (0 to 4, default 0; real goals "
+    p.add_argument("--opponents", type=A.integer("opponents", 0, 7), default=0,
+                   help="scripted opponents that defend: a goalie, then defenders (0 to 7, default 0; real goals "
                         "for and against are counted; in-process engine)")
     p.add_argument("--robots", type=A.integer("robots", 1, 7), default=2,
                    help="our team's size, 1 to 7 (default 2, the paper's)")

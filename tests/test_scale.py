@@ -71,3 +71,39 @@ def test_the_goalkeeper_keeps_goal_and_plays_no_case(shipped):
     assert w.x[k] < -geo.half_length + geo.penalty_area_depth + 400  # at its goal after three minutes
     assert eng.brains["5"].implicit.role == "goalie"
     assert all(eng.brains[r].implicit.attacker != "5" for r in eng.team if r != "5")  # the others leave it out
+
+
+def test_seven_opponents_line_up_and_the_extra_defenders_mark_our_robots():
+    import math
+
+    from fieldsim.sim import Simulation
+    from fieldsim.world import OPPONENT
+
+    config = FieldConfig()
+    geo = config.field
+    specs = paper_lineup(3, 7)
+    theirs = [s for s in specs if s.team == OPPONENT]
+    assert len(theirs) == 7 and all(abs(s.x) < geo.half_length and abs(s.y) < geo.half_width for s in theirs)
+    with pytest.raises(ValueError, match="up to 7 opponents"):
+        paper_lineup(2, 8)
+    sim = Simulation(config, paper_lineup(3, 4), seed=3)
+    w = sim.world
+    ours = {rid: w.ids.index(rid) for rid in ("1", "2", "3")}
+    spot = (w.x[ours["1"]] + 250, w.y[ours["1"]])  # at our robot 1's feet, kept there: ours, not free for them
+    for _ in range(round(5 / config.sim.dt)):
+        w.place_ball(*spot)
+        sim.step()
+    targets = {}
+    for p in sim.opponents[1:]:  # where each defender is walking to (robots block each other's way)
+        p._go = lambda tx, ty, th, speed=250.0, rid=w.ids[p.i]: targets.__setitem__(rid, (tx, ty))
+        p.act()
+    near_ball = min(targets, key=lambda r: math.hypot(w.x[w.ids.index(r)] - w.bx, w.y[w.ids.index(r)] - w.by))
+    assert math.hypot(targets[near_ball][0] - w.bx, targets[near_ball][1] - w.by) < 600  # one marks the ball (450 mm)
+    marked = {}
+    for rid, (tx, ty) in targets.items():
+        if rid != near_ball:
+            mine = min(("2", "3"), key=lambda r: math.hypot(tx - w.x[ours[r]], ty - w.y[ours[r]]))
+            assert math.hypot(tx - w.x[ours[mine]], ty - w.y[ours[mine]]) < 400  # close, goal side
+            assert tx > w.x[ours[mine]]
+            marked[rid] = mine
+    assert sorted(marked.values()) == ["2", "3"]  # the other two mark robots 2 and 3, one each
