@@ -51,12 +51,13 @@ wheelhouse: $(STAMP)
 deploy-test: $(STAMP)
 	$(BIN)/python -m lab.deploy test
 
-# Benchmarks run in their own environment, which also holds the peer library they compare against (cbrkit).
+# Benchmarks run in their own environment, which also holds the peer library they compare against (cbrkit); the
+# dev lock brings Dask, which bench/reliability.py's sweep runs on.
 BENCH_VENV := .venv-bench
-$(BENCH_VENV)/.installed: pyproject.toml requirements.lock
+$(BENCH_VENV)/.installed: pyproject.toml requirements-dev.lock
 	$(PYTHON) -m venv $(BENCH_VENV)
 	$(BENCH_VENV)/bin/python -m pip install --quiet --upgrade pip
-	$(BENCH_VENV)/bin/python -m pip install --quiet -r requirements.lock
+	$(BENCH_VENV)/bin/python -m pip install --quiet -r requirements-dev.lock
 	$(BENCH_VENV)/bin/python -m pip install --quiet --no-deps -e .
 	$(BENCH_VENV)/bin/python -m pip install --quiet cbrkit==0.14.2
 	touch $@

@@ -28,7 +28,7 @@ from casecoord.cases import load_library  # noqa: E402
 from casecoord.channel import ChannelConfig  # noqa: E402
 from casecoord.config import FieldConfig  # noqa: E402
 from casecoord.team import protocol_settings  # noqa: E402
-from lab.trials import OUTCOMES, run_trials  # noqa: E402
+from lab.trials import OUTCOMES  # noqa: E402
 
 RATES = (0.0, 0.05, 0.10, 0.20, 0.30, 0.50)
 # A robot that hears nothing more waits end_wait (8 s) after its last action; the coordinator re-announces the
@@ -37,14 +37,10 @@ SETTLE_BOUND = 10.0
 
 
 def channel(kind: str, p: float, length: float) -> ChannelConfig:
-    if kind == "independent" or p == 0:
-        return ChannelConfig(loss=p)
-    leave = 1.0 / length
-    return ChannelConfig(burst_enter=min(1.0, p * leave / (1.0 - p)), burst_leave=leave, burst_loss=1.0)
+    return ChannelConfig.with_loss(p, 0.0 if kind == "independent" else length)
 
 
-def row(engine: str, kind: str, p: float, report, wall: float) -> dict:
-    j = report.as_json()
+def row(engine: str, kind: str, p: float, j: dict, wall: float) -> dict:
     n = j["trials"]
     share = {k: round(100 * (j["succeeded"] if k == "success" else j["failed"][k]) / n, 2) for k in OUTCOMES}
     tm = j["timing"]
@@ -55,7 +51,35 @@ def row(engine: str, kind: str, p: float, report, wall: float) -> dict:
             "dropped_per_execution": round(j["messages"].get("dropped", 0) / n, 1),
             "seconds_mean": tm.get("seconds_mean"), "seconds_p95": tm.get("seconds_p95"),
             "settle_p95": tm.get("settle_p95"), "settle_max": tm.get("settle_max"), "wall_s": round(wall, 1),
+            **({"seed": j["seed"]} if "seed" in j else {}),
             "consistent": j["agreement"] == n and j["stuck"] == 0 and settle_max <= SETTLE_BOUND}
+
+
+def inproc_rows(args: argparse.Namespace, rates: list[float], kinds: list[str], walls: dict[int, float]
+                ) -> list[dict]:
+    """The in-process rows as one casecoord sweep (lab.sweep) on ``--workers`` processes, then again on one to
+    state both wall times; the rows must be the same."""
+    from lab import sweep as S
+
+    grids = [(kind, {"loss": [p for p in rates if kind == "independent" or p > 0],
+                     "burst": [0.0 if kind == "independent" else args.burst_length], "protocol": ["reliable"]})
+             for kind in kinds]
+    got: dict[int, list[tuple[str, dict]]] = {}
+    for workers in dict.fromkeys((args.workers, 1)):
+        t0 = time.perf_counter()
+        got[workers] = [(kind, r) for kind, grid in grids if grid["loss"]
+                        for r in S.run("trials", grid, args.n, args.seed, workers=workers)["rows"]]
+        walls[workers] = time.perf_counter() - t0
+        print(f"  inproc: {len(got[workers])} rows on {workers} worker(s) in {walls[workers]:.1f} s", file=sys.stderr,
+              flush=True)
+    first, *others = got.values()
+
+    def same(rows: list[tuple[str, dict]]) -> list:
+        return [(k, {f: v for f, v in r.items() if f != "cell_s"}) for k, r in rows]
+
+    if any(same(o) != same(first) for o in others):
+        raise SystemExit("bench/reliability.py: the in-process rows differ between 1 and more workers")
+    return [row("inproc", kind, r["loss"], r, r["cell_s"]) for kind, r in first]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -66,7 +90,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--rates", default=",".join(f"{r:g}" for r in RATES), help="loss rates, comma-separated")
     parser.add_argument("--kinds", default="independent,bursty")
     parser.add_argument("--burst-length", type=float, default=4.0, help="mean frames per loss burst (default 4)")
-    parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--seed", type=int, default=1, help="the base seed (each in-process row's: casecoord sweep's)")
+    parser.add_argument("--workers", type=int, default=2,
+                        help="processes for the in-process rows (casecoord sweep; default 2); they also run on one "
+                             "worker, to state both wall times and check the rows agree")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args(argv)
     engines = [e for e in args.engines.split(",") if e]
@@ -81,20 +108,21 @@ def main(argv: list[str] | None = None) -> int:
     config = FieldConfig()
     messaging, coord = protocol_settings("reliable")
     rows = []
+    sweep_wall: dict[int, float] = {}
     for engine in engines:
+        if engine == "inproc":
+            rows += inproc_rows(args, rates, kinds, sweep_wall)
+            continue
         for kind in kinds:
             for p in rates:
                 if kind == "bursty" and p == 0:
                     continue  # the same as independent 0 %
                 ch = channel(kind, p, args.burst_length)
                 t0 = time.perf_counter()
-                if engine == "zenoh":
-                    from lab.processes import run_trials_zenoh
+                from lab.processes import run_trials_zenoh
 
-                    report = run_trials_zenoh(lib, config, args.zenoh_n, messaging, ch, args.seed, coord)
-                else:
-                    report = run_trials(lib, config, args.n, messaging, ch, args.seed, coord)
-                rows.append(row(engine, kind, p, report, time.perf_counter() - t0))
+                report = run_trials_zenoh(lib, config, args.zenoh_n, messaging, ch, args.seed, coord)
+                rows.append(row(engine, kind, p, report.as_json(), time.perf_counter() - t0))
                 print(f"  {engine} {kind} {p:.0%}: done in {rows[-1]['wall_s']} s", file=sys.stderr, flush=True)
 
     head = (f"{'engine':<7} {'loss':<12} {'n':>4} {'success':>8} {'timeout':>8} {'network':>8} {'lost':>6} "
@@ -107,6 +135,9 @@ def main(argv: list[str] | None = None) -> int:
               f"{r['success']:>7.1f}% {r['timeout']:>7.1f}% {r['network']:>7.1f}% {r['lost_case']:>5.1f}% "
               f"{r['agree']:>6} {r['stuck']:>5} {r['messages_per_execution']:>8.1f} {r['seconds_mean'] or 0:>6.1f} "
               f"{r['seconds_p95'] or 0:>6.1f} {settle:>10}")
+    if sweep_wall:
+        walls = ", ".join(f"{w} worker{'s' if w > 1 else ''} {s:.1f} s" for w, s in sorted(sweep_wall.items()))
+        print(f"\nin-process rows (casecoord sweep, the same rows whatever the workers): {walls}")
     low = [r for r in rows if r["loss"] <= 0.30 + 1e-9]
     network_ok = all(r["network"] <= 1.0 for r in low)
     consistent_ok = all(r["consistent"] for r in rows)
@@ -115,6 +146,7 @@ def main(argv: list[str] | None = None) -> int:
           f"{SETTLE_BOUND:g} s of the outcome): {'PASS' if consistent_ok else 'FAIL'}")
     if args.json:
         print(json.dumps({"rows": rows, "settle_bound_s": SETTLE_BOUND, "burst_length": args.burst_length,
+                          "inproc_wall_s_by_workers": {str(w): round(s, 1) for w, s in sweep_wall.items()},
                           "targets": {"network_le_1pct_at_le_30pct": network_ok, "consistent": consistent_ok}}))
     return 0 if network_ok and consistent_ok else 1
 

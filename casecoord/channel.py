@@ -25,6 +25,16 @@ class ChannelConfig(BaseModel):
     reorder: float = Field(0.0, ge=0, le=1)  # probability that a frame is held back ...
     reorder_delay: float = Field(0.03, ge=0)  # ... by this much more
 
+    @classmethod
+    def with_loss(cls, p: float, burst_length: float = 0.0, **fields: float) -> ChannelConfig:
+        """Mean loss ``p``: independent (``burst_length`` 0), or in bursts, a Gilbert-Elliott chain whose bad state
+        loses every frame and lasts ``burst_length`` frames on average, so ``P(good->bad) = p * leave / (1 - p)``
+        with ``leave = 1 / burst_length``."""
+        if not burst_length or p == 0:
+            return cls(loss=p, **fields)
+        leave = 1.0 / burst_length
+        return cls(burst_enter=min(1.0, p * leave / (1.0 - p)), burst_leave=leave, burst_loss=1.0, **fields)
+
     @property
     def lossless(self) -> bool:
         return self.loss == 0 and self.burst_enter == 0 and self.duplicate == 0

@@ -579,6 +579,60 @@ def cmd_scenarios(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from lab import sweep as S
+    from lab.progress import wanted
+
+    try:
+        grid = S.grid_file(args.grid) if args.grid else {}
+        for name in S.SETTINGS:
+            text = getattr(args, f"grid_{name}", None)
+            if text is not None:
+                grid[name] = S.parse_values(name, text)
+    except S.GridError as exc:
+        raise UsageError(str(exc)) from None
+    given = [*(args.library or []), *(getattr(args, "library_after", None) or [])]
+    if "library" not in grid and given:
+        if len(given) > 1:
+            raise UsageError("casecoord sweep: one library per cell; give several as --library A,B (a grid axis)")
+        grid["library"] = [str(Path(given[0]).resolve())]
+    if "library" in grid:
+        grid["library"] = [str(Path(v).resolve()) for v in grid["library"]]
+        for v in grid["library"]:
+            if not Path(v).exists():
+                raise UsageError(f"--library {v}: no such file or folder")
+    if not grid:
+        raise UsageError("casecoord sweep: give at least one setting to sweep (e.g. --loss 0,0.1,0.3) or --grid FILE")
+    if args.scheduler and args.workers != 1:
+        raise UsageError("--workers is for a local cluster; with --scheduler the cluster's workers run the cells")
+    folder = getattr(args, "config_after", None) or args.config
+    total = len(S.cells(grid))
+    print(f"sweep: experiment {args.experiment}, {total} cells x {args.n} "
+          f"{'trials' if args.experiment == 'trials' else 'games of ' + format(args.minutes, 'g') + ' minutes'}, "
+          f"seed {args.seed}, " + (f"scheduler {args.scheduler}" if args.scheduler else f"{args.workers} worker(s)"))
+    print(S.table_header(grid))
+    bar = tqdm(total=total, desc="sweep", unit="cell", file=sys.stderr, disable=not wanted(args.progress))
+
+    def on_row(row: dict[str, Any]) -> None:
+        bar.write(S.table_row(grid, row), file=sys.stdout)
+        bar.update(1)
+
+    try:
+        result = S.run(args.experiment, grid, args.n, args.seed, args.minutes, args.workers, args.scheduler,
+                       str(Path(folder).resolve()) if folder else None, on_row)
+    except OSError as exc:
+        raise CliError(f"casecoord sweep: the cluster at {args.scheduler} did not answer: {exc}") from None
+    finally:
+        bar.close()
+    print(f"\n{total} cells in {result['wall_s']:.1f} s ({result['engine']}); each cell's seed comes from "
+          f"--seed and its settings, so any number of workers gives these rows")
+    if args.json:
+        print(f"results: {_written('--json', args.json, lambda: _json_file(args.json, result))}")
+    return 0
+
+
 def cmd_router(args: argparse.Namespace) -> int:
     from lab.processes import router
 
@@ -891,6 +945,29 @@ def build_parser() -> argparse.ArgumentParser:
                    help="draw the outcomes per mode and the goals per scenario (.png, .svg or .pdf)")
     p.add_argument("--progress", action="store_true", help="show the progress bar even when not on a terminal")
     p.set_defaults(func=cmd_scenarios)
+
+    p = sub.add_parser("sweep", parents=[config],
+                       help="experiment 1 or 2 over a grid of settings, on several processes or a Dask cluster")
+    p.add_argument("--experiment", choices=["trials", "game"], default="trials",
+                   help="trials: experiment 1 (default); game: experiment 2's case-based team")
+    for name, what in (("loss", "mean loss probability"), ("burst", "mean frames per loss burst; 0: independent"),
+                       ("latency", "seconds"), ("jitter", "seconds"),
+                       ("duplicate", "probability"), ("reorder", "probability"), ("protocol", "simple, reliable"),
+                       ("deadlines", "fixed, progress"), ("library", "case files or folders"),
+                       ("paper", "false, true: the --paper preset")):
+        p.add_argument(f"--{name}", dest=f"grid_{name}", metavar="A,B,...", help=f"values to sweep ({what})")
+    p.add_argument("--grid", metavar="FILE.toml", type=A.input_file(),
+                   help="the grid as TOML lists (loss = [0, 0.1]); options given too replace its settings")
+    p.add_argument("--n", type=A.integer("trials", 1, 100_000), default=40,
+                   help="trials per cell (experiment 1; default 40) or games per cell are one")
+    p.add_argument("--minutes", type=A.MINUTES, default=10.0, help="minutes of each cell's game (--experiment game)")
+    p.add_argument("--seed", type=A.SEED, default=1, help="the base seed; each cell's comes from it and the cell")
+    p.add_argument("--workers", type=A.integer("workers", 1, 256), default=1,
+                   help="processes on this machine (a local Dask cluster when more than 1; default 1)")
+    p.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="a running Dask scheduler to send the cells to")
+    p.add_argument("--json", metavar="FILE", type=A.output_file(), help="write the rows and the wall time as JSON")
+    p.add_argument("--progress", action="store_true", help="show the progress bar even when not on a terminal")
+    p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser("router", help="a Zenoh router for robots on several hosts")
     p.add_argument("--listen", action="append", metavar="ENDPOINT", type=A.LISTEN,
