@@ -959,7 +959,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--grid", metavar="FILE.toml", type=A.input_file(),
                    help="the grid as TOML lists (loss = [0, 0.1]); options given too replace its settings")
     p.add_argument("--n", type=A.integer("trials", 1, 100_000), default=40,
-                   help="trials per cell (experiment 1; default 40) or games per cell are one")
+                   help="trials per cell (experiment 1; default 40; a game cell plays one game)")
     p.add_argument("--minutes", type=A.MINUTES, default=10.0, help="minutes of each cell's game (--experiment game)")
     p.add_argument("--seed", type=A.SEED, default=1, help="the base seed; each cell's comes from it and the cell")
     p.add_argument("--workers", type=A.integer("workers", 1, 256), default=1,
