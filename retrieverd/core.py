@@ -39,6 +39,7 @@ INIT, SEARCH, RETRIEVE, SEND_INFO = "INIT", "SEARCH", "RETRIEVE", "SEND_INFO"
 WAIT_SYNC, EXECUTE, STANDBY = "WAIT_SYNC", "EXECUTE", "STANDBY"
 STATES = (STANDBY, INIT, SEARCH, RETRIEVE, SEND_INFO, WAIT_SYNC, EXECUTE)
 RACE_CANDIDATES = 8  # with opponents near, the best cases tried in turn for one its robots can set up in time
+END_ANNOUNCE_MAX = 10.0  # s after an end that it is announced on to a robot that still says it is in the execution
 STEADY = 5  # Leads in a row (each within 3 heartbeats of the last) before their silence is trusted
 # The whole machine in one place, (from, to) -> when: the paper's Figure 2a, and the failover's STANDBY. The
 # Coordinator refuses any other change of state, and the docs' figure is drawn from this table (lab.diagrams).
@@ -613,11 +614,21 @@ class Coordinator:
         if not self.messenger.reliable or self.last_status is None or t < self.next_status or not self.leading:
             return
         s = self.last_status
-        if s.phase in ENDED_PHASES and t > self.status_until:
+        if s.phase in ENDED_PHASES and t > self.status_until and not self._lingering(t, s):
             return
         self.next_status = t + self.messenger.config.status_period
         self._send(t, Status, None, exec_id=s.exec_id, phase=s.phase, case=s.case, mirror=s.mirror,
                    digest=s.digest, robots=s.robots, ball=s.ball)
+
+    def _lingering(self, t: float, s: Status) -> bool:
+        """A robot of the ended execution still says it is in it (a fresh team state with its id, not back in
+        WAIT_INFO): every end announcement to it was lost, so the end is announced on, for up to
+        ``END_ANNOUNCE_MAX`` s after it."""
+        rec = self.record
+        if rec is None or rec.exec_id != s.exec_id or t > rec.ended + END_ANNOUNCE_MAX:
+            return False
+        return any((m := self.mates.get(r)) is not None and m.exec_id == s.exec_id and m.state != "WAIT_INFO"
+                   and t - m.t < 1.0 for r in s.robots if r != self.me)
 
     def _goto(self, t: float, state: str, why: str) -> None:
         if state != self.state:

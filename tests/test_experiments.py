@@ -94,3 +94,18 @@ def test_analyze_recomputes_the_trials_table_from_an_mcap_log(tmp_path, capsys):
     garbage.write_bytes(b"\x89MCAP0\r\n" + bytes(range(256)))
     assert main(["analyze", str(garbage)]) == 1
     assert "not a log of casecoord's" in capsys.readouterr().err
+
+
+def test_an_end_whose_announcements_were_all_lost_is_announced_again(shipped):
+    """Bursty 50 % loss, seed 942072964 (bench/reliability.py's cell): in trial 23 every end announcement to
+    robot 2 within 2 s of the end was lost, and it waited 41 s for an end it never heard, then recorded `network`.
+    The coordinator now announces the end on while a robot's team state says it is still in the execution."""
+    from casecoord.channel import ChannelConfig
+    from casecoord.team import protocol_settings
+    from lab.trials import run_trials
+
+    messaging, coord = protocol_settings("reliable")
+    report = run_trials(shipped, FieldConfig(), 24, messaging, ChannelConfig.with_loss(0.5, 4.0), 942072964, coord)
+    trial = report.results[23]
+    assert trial.outcome == "success" and trial.agreed, trial
+    assert trial.settle is not None and trial.settle <= 10.0, trial
