@@ -599,20 +599,27 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             raise UsageError("casecoord sweep: one library per cell; give several as --library A,B (a grid axis)")
         grid["library"] = [str(Path(given[0]).resolve())]
     if "library" in grid:
-        grid["library"] = [str(Path(v).resolve()) for v in grid["library"]]
+        paths = []
         for v in grid["library"]:
-            if not Path(v).exists():
+            try:
+                path = Path(v).resolve()
+                found = path.exists()
+            except (OSError, ValueError) as exc:
+                raise UsageError(f"--library {v[:60]!r}: not a usable path ({exc})") from None
+            if not found:
                 raise UsageError(f"--library {v}: no such file or folder")
+            paths.append(str(path))
+        grid["library"] = paths
     if not grid:
         raise UsageError("casecoord sweep: give at least one setting to sweep (e.g. --loss 0,0.1,0.3) or --grid FILE")
     if args.scheduler and args.workers != 1:
         raise UsageError("--workers is for a local cluster; with --scheduler the cluster's workers run the cells")
     folder = getattr(args, "config_after", None) or args.config
     total = len(S.cells(grid))
-    print(f"sweep: experiment {args.experiment}, {total} cells x {args.n} "
-          f"{'trials' if args.experiment == 'trials' else 'games of ' + format(args.minutes, 'g') + ' minutes'}, "
-          f"seed {args.seed}, " + (f"scheduler {args.scheduler}" if args.scheduler else f"{args.workers} worker(s)"))
-    print(S.table_header(grid))
+    each = f"{args.n} trials" if args.experiment == "trials" else f"a game of {args.minutes:g} minutes"
+    print(f"sweep: experiment {args.experiment}, {total} cell{'s' if total != 1 else ''} x {each}, seed {args.seed}, "
+          + (f"scheduler {args.scheduler}" if args.scheduler else f"{args.workers} worker(s)"))
+    print(S.table_header(grid, args.experiment))
     bar = tqdm(total=total, desc="sweep", unit="cell", file=sys.stderr, disable=not wanted(args.progress))
 
     def on_row(row: dict[str, Any]) -> None:
@@ -623,7 +630,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         result = S.run(args.experiment, grid, args.n, args.seed, args.minutes, args.workers, args.scheduler,
                        str(Path(folder).resolve()) if folder else None, on_row)
     except OSError as exc:
-        raise CliError(f"casecoord sweep: the cluster at {args.scheduler} did not answer: {exc}") from None
+        raise CliError(f"sweep: the Dask cluster at {args.scheduler} did not answer: {exc}") from None
     finally:
         bar.close()
     print(f"\n{total} cells in {result['wall_s']:.1f} s ({result['engine']}); each cell's seed comes from "

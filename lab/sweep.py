@@ -78,6 +78,8 @@ def grid_file(path: Path) -> dict[str, list[Any]]:
         raw = tomllib.loads(path.read_text())
     except OSError as exc:
         raise GridError(f"{path}: {exc.strerror or exc}") from None
+    except UnicodeDecodeError:
+        raise GridError(f"{path}: not a TOML grid (not UTF-8 text)") from None
     except tomllib.TOMLDecodeError as exc:
         raise GridError(f"{path}: not TOML: {exc}") from None
     raw = raw.get("grid", raw)
@@ -184,9 +186,11 @@ def _execute(experiment: str, todo: list[dict[str, Any]], n: int, seed: int, min
             cluster.close()
 
 
-def table_header(grid: dict[str, list[Any]]) -> str:
+def table_header(grid: dict[str, list[Any]], experiment: str = "trials") -> str:
+    """The table's columns: the settings, then the trials (a game's: its cases) and their outcomes."""
     names = list(grid)
-    return " ".join(f"{n:>10}" for n in names) + f" {'trials':>7} {'success':>8} {'timeout':>8} {'network':>8} " \
+    runs = "trials" if experiment == "trials" else "cases"
+    return " ".join(f"{n:>10}" for n in names) + f" {runs:>7} {'success':>8} {'timeout':>8} {'network':>8} " \
         f"{'lost':>8} {'cell s':>7}"
 
 
