@@ -473,7 +473,7 @@ class RobotBrain:
                     self._reached(t)
                 return skills.IDLE
             if not isinstance(ex.skill, skills.GetBall):  # it lost the ball it held: take it again
-                ex.skill = skills.GetBall(ex.plan.actions[0].aim or (self.config.field.half_length, 0.0))
+                ex.skill = self._get_ball(ex.plan.actions[0])
             return ex.skill.step(self.body)
         if self.state == ADAPT:
             act = ex.skill.step(self.body)
@@ -494,7 +494,11 @@ class RobotBrain:
             return act
         return skills.IDLE  # WAIT_END
 
-    def _secure(self, ex: Any) -> bool:
+    def _get_ball(self, pa: PlannedAction) -> skills.GetBall:
+        """The skill of a ``get_ball``: take the ball facing where the next action plays it (else the goal)."""
+        return skills.GetBall(pa.aim or (self.config.field.half_length, 0.0))
+
+    def _secure(self, ex: Execution) -> bool:
         """The robot whose first action takes the ball, with an opponent closing in on it while the team gets
         into position: it takes the ball now (and turns with it at the go) rather than leave it to the opponent."""
         acts = ex.plan.actions
@@ -506,7 +510,7 @@ class RobotBrain:
         if b.holding or b.ball is None or b.ball_age > 0.5 or not any(
                 math.hypot(ox - b.ball[0], oy - b.ball[1]) < skills.PRESSURE for ox, oy in b.opponents):
             return False
-        ex.skill = skills.GetBall(acts[0].aim or (self.config.field.half_length, 0.0))
+        ex.skill = self._get_ball(acts[0])
         ex.secured = True
         return True
 
@@ -574,7 +578,7 @@ class RobotBrain:
                                        watch=nxt[0].spot or (a.x, a.y))
                 return skills.GoTo(a.x, a.y, th, self.coord.position_tolerance, self.coord.heading_tolerance)
             case GetBall():
-                return skills.GetBall(pa.aim or (self.config.field.half_length, 0.0))
+                return self._get_ball(pa)
             case Pass():
                 return skills.KickBall("pass", pa.target, lane_check=self.library.retrieval)
             case Shoot():
