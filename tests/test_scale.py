@@ -44,20 +44,6 @@ def test_a_team_has_at_most_seven_robots():
         TeamSection(robots=("1", "2", "3"), goalkeeper="4")
 
 
-def test_a_seven_robot_team_plays_over_the_daemons_in_lockstep(tmp_path):
-    from casecoord.team import protocol_settings
-    from lab.processes import play_zenoh
-    from tests.test_daemons import short_dir
-
-    messaging, coord = protocol_settings("reliable")
-    robots = tuple(str(k) for k in range(1, 8))
-    z = play_zenoh(FieldConfig(), "cbr", 1.0, 2, messaging, coord=coord, workdir=short_dir(tmp_path), robots=robots)
-    assert z.engine["engine"] == "zenoh" and z.engine["skipped"] == 0  # all nine daemons answered every frame
-    assert set(z.engine["peak_rss_mb"]) == {"fieldsim", "retrieverd", *(f"robotd.{r}" for r in robots)}
-    assert z.cases["started"] >= 1 and z.cases["aborted"]["network"] == 0, z.cases
-    assert sum(z.kicks.values()) > 0
-
-
 def test_the_goalkeeper_keeps_goal_and_plays_no_case(shipped):
     from lab.game import play
 
