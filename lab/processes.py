@@ -240,6 +240,16 @@ class Processes:
                     out[name] = round(int(status["VmHWM"].split()[0]) / 1024, 1)
         return out
 
+    def cpu_s(self) -> dict[str, float]:
+        """Each running child's CPU time so far (user + system, from ``/proc/<pid>/stat``), in seconds."""
+        tick = os.sysconf("SC_CLK_TCK")
+        out = {}
+        for name, p in self.procs.items():
+            with contextlib.suppress(OSError, ValueError, IndexError):
+                fields = Path(f"/proc/{p.pid}/stat").read_text().rsplit(")", 1)[1].split()
+                out[name] = (int(fields[11]) + int(fields[12])) / tick  # utime, stime: fields 14 and 15
+        return out
+
     def usage(self) -> dict[str, dict[str, float]]:
         """Each running child's resident memory (VmRSS, MB), threads, open file descriptors and, of these, sockets
         (its Zenoh links and listeners: a daemon opens no other socket), from /proc."""
@@ -456,10 +466,11 @@ def play_zenoh(config: FieldConfig, mode: str, minutes: float, seed: int, messag
                 procs.start(daemon_commands(path, robots))
                 watch = asyncio.create_task(_report_progress(router.bus, Keys(team.name), team.key, progress)) \
                     if progress is not None else None
+                started = asyncio.create_task(_cpu_once_alive(router, procs, everyone, cpu0))
                 try:
                     final = await router.wait_final(timeout or 120 + minutes * 60, procs)
                 finally:
-                    for task in (watch, scenes):
+                    for task in (watch, scenes, started):
                         if task is not None:
                             task.cancel()
                 if scene_feed is not None:
@@ -468,9 +479,14 @@ def play_zenoh(config: FieldConfig, mode: str, minutes: float, seed: int, messag
                 want = {f"robot/{r}" for r in robots} | {f"retriever/{team.file.team.retriever}"}
                 reports = await router.collect(want, 30.0, procs)
                 rss.update(procs.peak_rss_mb())
+                cpu.update({n: round(c - cpu0.get(n, c), 3) for n, c in procs.cpu_s().items() if n in cpu0})
                 return final, reports, total
 
         rss: dict[str, float] = {}
+        cpu0: dict[str, float] = {}
+        cpu: dict[str, float] = {}
+        everyone = {f"robot/{r}" for r in robots} | {f"retriever/{c}" for c in team.file.team.candidates} | \
+            {"fieldsim/field"}
 
         try:
             final, reports, total = asyncio.run(run())
@@ -497,6 +513,7 @@ def play_zenoh(config: FieldConfig, mode: str, minutes: float, seed: int, messag
                         final["wall_s"], per,
                         engine={"engine": "zenoh", "wall_total_s": round(total, 3), "skipped": final["skipped"],
                                 "stale": final["stale"], "frames": final["frames"], "peak_rss_mb": rss,
+                                "cpu_s": cpu,
                                 "low_latency": final.get("low_latency", False),
                                 "rejected": {n: r["traffic"].get("rejected", {}) for n, r in reports.items()},
                                 "duplicates": {n: r["traffic"].get("duplicates", 0) for n, r in reports.items()},
@@ -557,6 +574,14 @@ def reconcile_scene(scene: Any, records: list[Any], outcomes: dict[str, list[Any
                 ex.update(outcome=r[4] or ex["outcome"], origin=r[5] or ex["origin"], detail=r[6] or ex["detail"],
                           ended=round(r[7] + offset, 3) if r[4] else ex["ended"])
                 break
+
+
+async def _cpu_once_alive(router: Router, procs: Processes, want: set[str], into: dict[str, float]) -> None:
+    """Each daemon's CPU time once all have declared their tokens (imports and sessions done, the game about to
+    start): the game's own CPU is what they spend after it."""
+    while not want <= router.alive:
+        await asyncio.sleep(0.005)
+    into.update(procs.cpu_s())
 
 
 async def _report_progress(bus: Bus, keys: Keys, key: bytes | None, progress: Callable[[float, int, int], None]
