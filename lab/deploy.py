@@ -13,7 +13,9 @@ own, the offline install a team makes before it travels to a venue.
 4. builds the image of ``deploy/compose/Dockerfile`` offline from the wheelhouse and runs the shipped
    ``deploy/compose/docker-compose.yml`` for a lockstep game, kills a robot's daemon in its container mid-game,
    and checks that the restart policy brings it back and that it plays cases again, then kills the active
-   coordinator and checks that the standby candidate takes over and plays cases to success;
+   coordinator and checks that the standby candidate takes over and plays cases to success; then the same file
+   with its 7-robot override ``deploy/compose/spl.yml`` (an SPL team: ten daemons) for a short game with cases
+   played to success;
 5. runs the shipped systemd units under a real systemd (a container whose PID 1 is systemd), installed by
    ``deploy/systemd/install.sh``: ``systemd-analyze verify``, start, cases played, a SIGKILLed robotd brought back
    by ``Restart=``, a SIGKILLed active coordinator replaced by the standby, and a clean ``systemctl stop``;
@@ -42,6 +44,7 @@ ROOT = Path(__file__).resolve().parent.parent
 OUT = ROOT / "out" / "deploy"
 WHEELHOUSE = ROOT / "deploy" / "wheelhouse"
 COMPOSE_FILE = ROOT / "deploy" / "compose" / "docker-compose.yml"
+SPL_FILE = ROOT / "deploy" / "compose" / "spl.yml"  # the 7-robot override
 CACHE = Path("/var/cache/casecoord-deploy")
 SUITE, MIRROR = "bookworm", "http://deb.debian.org/debian"
 PACKAGES = ("python3", "python3-venv", "systemd", "systemd-sysv", "dbus", "procps")
@@ -52,6 +55,7 @@ SYSTEMD_CONTAINER = "casecoord-deploytest-systemd"
 ROUTER = ("127.0.0.1", 7447)
 UNITS = ("casecoord-router", "fieldsim", "retrieverd@1", "retrieverd@2", "robotd@1", "robotd@2")
 COMPOSE_MINUTES = 30  # simulated minutes of the compose game (lockstep: under a minute)
+SPL_MINUTES = 5  # simulated minutes of the 7-robot compose game
 
 
 class Failed(Exception):
@@ -372,6 +376,45 @@ def compose_trial(base: str, out: dict[str, Any]) -> None:
         run([*dc, "down", "--remove-orphans"], "compose", check=False, env=env, timeout=120)
 
 
+def spl_trial(base: str, out: dict[str, Any]) -> None:
+    """The compose file with its 7-robot override (spl.yml): all ten daemons up, a lockstep game of
+    ``SPL_MINUTES`` with cases played to success, fieldsim's exit 0. Runs after :func:`compose_trial` (its image)."""
+    env = {"COMPOSE_PROJECT_NAME": PROJECT, "CASECOORD_BASE": base, "CASECOORD_WHEELHOUSE": "deploy/wheelhouse",
+           "CASECOORD_MINUTES": str(SPL_MINUTES)}
+    dc = ["docker-compose", "-f", str(COMPOSE_FILE), "-f", str(SPL_FILE)]
+    robots = [f"robot/{k}" for k in range(1, 8)]
+    out.update(daemons_up=0, cases_started=0, cases_succeeded=0)
+    team = None
+    t0 = time.monotonic()
+    try:
+        say(f"spl: up, seven robots, a {SPL_MINUTES}-minute lockstep game")
+        run([*dc, "up", "-d"], "spl", env=env, timeout=300)
+        team = Team()
+        up = wait("spl: all ten daemons up", lambda: team.up(["fieldsim/field", *CANDIDATES, *robots]), 120)
+        out["daemons_up"] = len(up)
+        start = time.monotonic()
+        fieldsim = run([*dc, "ps", "-q", "fieldsim"], "spl", env=env).stdout.decode().strip()
+
+        def field_done() -> bool:
+            st = run(["docker", "inspect", "-f", "{{.State.Status}} {{.State.ExitCode}}", fieldsim], "spl")
+            return st.stdout.decode().split() == ["exited", "0"]
+
+        wait("spl: fieldsim's game over, exit 0", field_done, 600, every=1.0)
+        out["realtime_factor"] = round(SPL_MINUTES * 60 / (time.monotonic() - start), 1)
+        reports = team.report([*CANDIDATES, *robots])
+        out["cases_started"] = started_total(reports)
+        out["cases_succeeded"] = sum(successes(reports[n]) for n in CANDIDATES)
+        out["robots_in_cases"] = sum(1 for n in robots if reports[n].get("outcomes"))
+        out["run_s"] = round(time.monotonic() - t0, 1)
+        if not out["cases_succeeded"]:
+            raise Failed("spl: no case succeeded")
+    finally:
+        if team is not None:
+            team.close()
+        run([*dc, "logs", "--no-color"], "spl-logs", check=False, env=env)
+        run([*dc, "down", "--remove-orphans"], "spl", check=False, env=env, timeout=120)
+
+
 # --- systemd --------------------------------------------------------------------------------------------
 
 
@@ -466,7 +509,7 @@ def test() -> int:
         print("make deploy-test: run it as root (it installs packages and runs docker)", file=sys.stderr)
         return 2
     shutil.rmtree(OUT, ignore_errors=True)
-    result: dict[str, Any] = {"compose": {}, "systemd": {}}
+    result: dict[str, Any] = {"compose": {}, "spl": {}, "systemd": {}}
     problems: list[str] = []
     t0 = time.monotonic()
     try:
@@ -479,7 +522,7 @@ def test() -> int:
             result["base_image"] = {"tag": base, "s": round(base_s, 1), "cached": base_cached}
             result["wheelhouse"] = {"s": round(wh_s, 1), "cached": wh_cached,
                                     "wheels": len(list(WHEELHOUSE.glob("*.whl")))}
-            for name, trial in (("compose", compose_trial), ("systemd", systemd_trial)):
+            for name, trial in (("compose", compose_trial), ("spl", spl_trial), ("systemd", systemd_trial)):
                 try:
                     trial(base, result[name])
                 except (Failed, subprocess.TimeoutExpired) as exc:
@@ -488,7 +531,7 @@ def test() -> int:
     except (Failed, subprocess.TimeoutExpired) as exc:
         problems.append(str(exc))
     result["total_s"] = round(time.monotonic() - t0, 1)
-    c, s = result["compose"], result["systemd"]
+    c, spl, s = result["compose"], result["spl"], result["systemd"]
     print(f"\n{'check':<44} {'result'}")
     for label, value in (
         ("base image (debootstrap)", f"{result.get('base_image', {}).get('tag')} "
@@ -500,6 +543,10 @@ def test() -> int:
         ("compose: cases started / succeeded", f"{c.get('cases_started', 0)} / {c.get('cases_succeeded', 0)}"),
         ("compose: robot killed, restarted, plays", c.get("restarted_after_kill", False)),
         ("compose: coordinator killed, standby plays", takeover(c)),
+        ("spl (7 robots): daemons up, x real time", f"{spl.get('daemons_up', 0)} of 10, "
+         f"{spl.get('realtime_factor', '-')}x"),
+        ("spl: cases started / succeeded, robots in one", f"{spl.get('cases_started', 0)} / "
+         f"{spl.get('cases_succeeded', 0)}, {spl.get('robots_in_cases', 0)} of 7"),
         ("systemd: units started", f"{s.get('units_started', 0)} of {len(UNITS)}"),
         ("systemd: cases succeeded", s.get("cases_succeeded", 0)),
         ("systemd: robotd@1 SIGKILLed, restarted, plays", s.get("restarted_after_kill", False)),
@@ -513,6 +560,8 @@ def test() -> int:
     keep = ("cases_started", "cases_succeeded", "restarted_after_kill", "failover_plays", "takeover_s",
             "build_s", "run_s")
     print(json.dumps({"compose": {k: c.get(k) for k in keep},
+                      "spl": {k: spl.get(k) for k in ("daemons_up", "cases_started", "cases_succeeded",
+                                                      "robots_in_cases", "realtime_factor", "run_s")},
                       "systemd": {k: s.get(k) for k in ("units_started", "cases_succeeded", "restarted_after_kill",
                                                         "failover_plays", "takeover_s", "clean_stop")},
                       "base_image": result.get("base_image"), "wheelhouse": result.get("wheelhouse"),

@@ -287,6 +287,23 @@ def compose() -> dict[str, Any]:
     return yaml.safe_load(text)
 
 
+def spl_compose() -> dict[str, Any]:
+    """docker-compose.yml with its 7-robot override spl.yml, merged as docker compose merges them: a service of
+    both takes the override's keys, its volumes merged by their target; a new service runs the same image as
+    robot1 (built by the base file)."""
+    base = compose()
+    over = yaml.safe_load((COMPOSE / "spl.yml").read_text())
+    services = {}
+    for name, s in over["services"].items():
+        merged = {**base["services"].get(name, base["services"]["robot1"]), **s}
+        if name in base["services"]:
+            volumes = {v.split(":")[1]: v for v in base["services"][name].get("volumes", [])}
+            volumes.update({v.split(":")[1]: v for v in s.get("volumes", [])})
+            merged["volumes"] = list(volumes.values())
+        services[name] = merged
+    return {**base, "services": {**base["services"], **services}}
+
+
 def dockerfile() -> list[list[str]]:
     """The Dockerfile's instructions, split into words (continuation lines joined)."""
     text = re.sub(r"\\\n", " ", (COMPOSE / "Dockerfile").read_text())
@@ -380,12 +397,17 @@ def test_compose_layout() -> None:
                for ins in dockerfile())  # the locked versions, then casecoord itself
 
 
-def test_compose_team(scratch: Path) -> None:
+@pytest.mark.parametrize("spl", [False, True], ids=["compose", "spl"])
+def test_compose_team(scratch: Path, spl: bool) -> None:
     """The compose team: clients of the router service (on the host's loopback, as every container uses the
     host's network), which listens on the endpoint they connect to, and every robot of the team (and the
-    retriever, and the field) has its container."""
-    c = compose()
+    retriever, and the field) has its container. With the override spl.yml: seven robots, every container
+    mounting team-spl.toml."""
+    c = spl_compose() if spl else compose()
     services = c["services"]
+    if spl:
+        for name, s in services.items():
+            assert s["volumes"] == ["./team-spl.toml:/app/deploy/compose/team.toml:ro"], name
     router = build_parser().parse_args(services["router"]["command"][1:])
     listening = {e.removeprefix("tcp/") for e in router.listen}
     team = load(compose_config_map(services["robot1"], scratch)("/app/deploy/compose/team.toml"), "compose team")
@@ -400,11 +422,13 @@ def test_compose_team(scratch: Path) -> None:
     assert candidates == list(team.file.team.candidates), f"coordinator containers {candidates}"
     assert len(candidates) > 1, "the compose team has a standby coordinator"
     assert [a[0] for a in argvs].count("fieldsim") == 1
+    if spl:
+        assert len(team.file.team.robots) == 7 and team.file.team.goalkeeper == "5"
 
 
-@pytest.mark.parametrize("name", SERVICES)
+@pytest.mark.parametrize("name", SERVICES + [f"spl:{n}" for n in sorted(spl_compose()["services"])])
 def test_compose_command(name: str, scratch: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    service = compose()["services"][name]
+    service = spl_compose()["services"][name[4:]] if name.startswith("spl:") else compose()["services"][name]
     cmd = service["command"]
     argv = cmd if isinstance(cmd, list) else shlex.split(cmd)
     check_command(argv, compose_config_map(service, scratch), monkeypatch, f"compose service {name}")
