@@ -41,6 +41,7 @@ COORDINATOR = "c"  # the coordinator's message endpoint (it runs on the retrieve
 ROBOT_ID = re.compile(ROBOT.pattern)
 RESERVED = frozenset((COORDINATOR, "all", "team", "retriever", "field"))
 MAX_TEAM = MAX_ROBOTS  # robots in a team: an SPL team, as many as retrieval takes
+MAX_OPPONENTS = MAX_TEAM  # opponents the simulated field plays against: a whole SPL team
 
 
 def protocol_settings(protocol: str, deadlines: str | None = None) -> tuple[MessagingConfig, CoordinationConfig]:

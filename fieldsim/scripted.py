@@ -198,14 +198,20 @@ class Defender(_Player):
         self._go(tx, ty, math.atan2(by - ty, bx - tx))
 
 
+def goalie_of(world: World) -> int | None:
+    """The index of the world's opponent goalie: its first opponent robot (None without opponents)."""
+    return next((i for i, t in enumerate(world.team) if t == OPPONENT), None)
+
+
 def opponents_for(world: World, seed: int = 0) -> tuple[list[_Player], Eyes | None]:
-    """The scripted opponents of a world (its first opponent robot is the goalie, the others defenders) and the
-    eyes they share (None without opponents)."""
+    """The scripted opponents of a world (the goalie, :func:`goalie_of`, and defenders) and the eyes they share
+    (None without opponents)."""
     idx = [i for i, t in enumerate(world.team) if t == OPPONENT]
     if not idx:
         return [], None
     eyes = Eyes(world, seed)
-    players = [Goalie(world, i, eyes) if k == 0 else Defender(world, i, eyes) for k, i in enumerate(idx)]
+    goalie = goalie_of(world)
+    players = [Goalie(world, i, eyes) if i == goalie else Defender(world, i, eyes) for i in idx]
     for p in players:
         if isinstance(p, Defender):
             p.mates = idx[1:]

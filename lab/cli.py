@@ -19,6 +19,7 @@ from casecoord.cases.model import action_to_file, describe_action
 from casecoord.cases.schema import file_schema
 from casecoord.config import ConfigError, config_dir, load_field_config, load_retrieval_config
 from casecoord.retrieval import Query, Retriever, Robot, adapted_actions, adapted_positions, evaluate
+from casecoord.team import MAX_OPPONENTS, MAX_TEAM
 
 DEFAULT_LIBRARY = "cases"
 IMAGE = (".png", ".svg", ".pdf")
@@ -275,7 +276,7 @@ def _query(args: argparse.Namespace, geometry: Any) -> Query:
     """The situation given on the command line; positions must be on the field (robots and opponents may stand
     on the carpet, up to CARPET mm beyond the lines)."""
     if not args.robot:
-        raise UsageError("give at least one --robot ID X Y THETA (1 to 7 robots)")
+        raise UsageError(f"give at least one --robot ID X Y THETA (1 to {MAX_TEAM} robots)")
     hl, hw = geometry.half_length, geometry.half_width
     bx, by = args.ball
     if not geometry.inside(bx, by):
@@ -888,8 +889,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("sim", parents=[config],
                         help="a scripted game on the simulated field (fieldsim), with a replay")
     p.add_argument("--minutes", type=A.MINUTES, default=60.0, help="simulated minutes (default 60)")
-    p.add_argument("--robots", type=A.integer("robots", 1, 7), default=2, help="1 to 7 (default 2)")
-    p.add_argument("--opponents", type=A.integer("opponents", 0, 7), default=0,
+    p.add_argument("--robots", type=A.integer("robots", 1, MAX_TEAM), default=2, help=f"1 to {MAX_TEAM} (default 2)")
+    p.add_argument("--opponents", type=A.integer("opponents", 0, MAX_OPPONENTS), default=0,
                    help="0 to 7: a scripted goalie, then defenders (default 0)")
     p.add_argument("--seed", type=A.SEED, default=0)
     p.add_argument("--no-reset", action="store_true", help="no reset after a ball out")
@@ -931,10 +932,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="play by the SPL rules under a GameController the referee drives: kick-offs (READY, SET, "
                         "PLAYING) after real goals, kick-ins, goal kicks and corner kicks after outs "
                         "(docs/gamecontroller.md; in-process engine)")
-    p.add_argument("--opponents", type=A.integer("opponents", 0, 7), default=0,
+    p.add_argument("--opponents", type=A.integer("opponents", 0, MAX_OPPONENTS), default=0,
                    help="scripted opponents that defend: a goalie, then defenders (0 to 7, default 0; real goals "
                         "for and against are counted; in-process engine)")
-    p.add_argument("--robots", type=A.integer("robots", 1, 7), default=2,
+    p.add_argument("--robots", type=A.integer("robots", 1, MAX_TEAM), default=2,
                    help="our team's size, 1 to 7 (default 2, the paper's)")
     p.add_argument("--goalkeeper", type=A.ROBOT, metavar="ID",
                    help="the robot that keeps our goal and plays no case (one of 1..N; default none)")

@@ -21,6 +21,7 @@ from casecoord.channel import ChannelConfig
 from casecoord.config import CoordinationConfig, FieldConfig
 from casecoord.messaging import MessagingConfig
 from fieldsim.referee import CLASS_NAMES, CLASSES
+from fieldsim.scripted import goalie_of
 from fieldsim.sim import paper_lineup
 from fieldsim.world import OPPONENT, OWN
 from lab.casestats import cases_by_id, engine_rows, transition_rows, worst
@@ -147,11 +148,12 @@ def play(
 
 def turnovers(eng: Engine) -> dict[str, int]:
     """How often the opponents won the ball from us, as the scenarios judge a trial's end: ``lost``, a defender
-    took hold of it or kicked it; ``blocked``, the goalie did (its first opponent robot is the goalie,
-    fieldsim.scripted.opponents_for). A ball that merely bounces off an opponent is not won."""
+    took hold of it or kicked it; ``blocked``, the goalie did (fieldsim.scripted.goalie_of). A ball that merely
+    bounces off an opponent is not won."""
     w = eng.sim.world
     team = dict(zip(w.ids, w.team, strict=True))
-    goalie = next((rid for rid in w.ids if team[rid] == OPPONENT), None)
+    g = goalie_of(w)
+    goalie = None if g is None else w.ids[g]
     out = {"lost": 0, "blocked": 0}
     last = None
     for e in eng.events:

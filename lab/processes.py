@@ -160,7 +160,10 @@ def process_name(daemon: str, coordinators: tuple[str, ...] = ()) -> str:
 def cpu_plan(names: Iterable[str], cpus: Iterable[int]) -> dict[str, set[int]]:
     """The CPUs of a one-host team's daemons (by process name, as :func:`daemon_commands` names them). With a CPU
     for each, each has its own. With fewer, fieldsim and retrieverd share the first (in lockstep one works while
-    the other waits for the frame) and the robots take the others in turn. With one CPU, nobody is pinned."""
+    the other waits for the frame) and the robots take the others in turn. With one CPU, or with more robots than
+    twice the CPUs left to them, nobody is pinned: the kernel spreads a large team over the CPUs better than a
+    fixed plan does (bench/scale.py's 7 robots on 2 CPUs: 455 frames/s unpinned, 349 pinned; 2 robots: 1,569
+    pinned, 1,457 unpinned)."""
     cpus = sorted(cpus)
     def coordinating(n: str) -> bool:
         return n in ("fieldsim", "retrieverd") or n.startswith("retrieverd.")
@@ -171,8 +174,10 @@ def cpu_plan(names: Iterable[str], cpus: Iterable[int]) -> dict[str, set[int]]:
     if len(cpus) >= len(daemons):
         return {n: {c} for n, c in zip(daemons, cpus, strict=False)}
     robots = [n for n in daemons if n.startswith("robotd.")]
-    plan = {n: {cpus[0]} for n in daemons if coordinating(n)}
     rest = cpus[1:]
+    if len(robots) > 2 * len(rest):
+        return {}
+    plan = {n: {cpus[0]} for n in daemons if coordinating(n)}
     plan.update({n: {rest[i % len(rest)]} for i, n in enumerate(robots)})
     return plan
 

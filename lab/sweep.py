@@ -15,6 +15,7 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
+import math
 import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -51,7 +52,7 @@ def _value(name: str, raw: Any, where: str) -> Any:
         except (TypeError, ValueError):
             raise GridError(f"{where}: {raw!r} is not a number") from None
         hi = None if name in ("latency", "jitter", "burst") else 1.0
-        if not (v >= 0 and (hi is None or v <= hi)) or v != v:
+        if not (math.isfinite(v) and v >= 0 and (hi is None or v <= hi)):
             raise GridError(f"{where}: {raw!r} must be between 0 and {hi if hi is not None else 'any'}")
         return v
     if name == "paper":

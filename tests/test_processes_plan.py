@@ -22,6 +22,13 @@ def test_cpu_plan() -> None:
                                                        "robotd.2": {2}, "robotd.3": {1}}
     assert cpu_plan(TEAM, range(8)) == {"fieldsim": {0}, "retrieverd": {1}, "robotd.1": {2}, "robotd.2": {3}}
     assert "intruder" not in cpu_plan([*TEAM, "intruder"], [0, 1])  # only the team's daemons
+    seven = ["fieldsim", "retrieverd", *(f"robotd.{k}" for k in range(1, 8))]
+    assert cpu_plan(seven[:5], [0, 1]) == {}  # three robots on one CPU left: the kernel balances them
+    assert cpu_plan(seven, [0, 1]) == {}
+    assert cpu_plan(seven, [0, 1, 2, 3]) == {}
+    assert cpu_plan(seven, range(5)) == {"fieldsim": {0}, "retrieverd": {0}, "robotd.1": {1}, "robotd.2": {2},
+                                         "robotd.3": {3}, "robotd.4": {4}, "robotd.5": {1}, "robotd.6": {2},
+                                         "robotd.7": {3}}
 
 
 @pytest.mark.skipif(len(os.sched_getaffinity(0)) < 2, reason="needs two CPUs to pin to")
