@@ -545,7 +545,7 @@ def test() -> int:
         ("compose: coordinator killed, standby plays", takeover(c)),
         ("spl (7 robots): daemons up, x real time", f"{spl.get('daemons_up', 0)} of 10, "
          f"{spl.get('realtime_factor', '-')}x"),
-        ("spl: cases started / succeeded, robots in one", f"{spl.get('cases_started', 0)} / "
+        ("spl: cases started / succeeded, robots used", f"{spl.get('cases_started', 0)} / "
          f"{spl.get('cases_succeeded', 0)}, {spl.get('robots_in_cases', 0)} of 7"),
         ("systemd: units started", f"{s.get('units_started', 0)} of {len(UNITS)}"),
         ("systemd: cases succeeded", s.get("cases_succeeded", 0)),
