@@ -15,6 +15,10 @@
   subscription takes remote samples only: a put made under the lock never waits for a callback of its own
   session that waits for the lock (Zenoh's callback channel is bounded, and a full one blocks the put).
 * :class:`Keys`: every key expression of a team. One writer per key.
+* A daemon's bus has a watchdog (``watchdog=True``): a declaration that has not returned after
+  :data:`WEDGED_AFTER` seconds met Zenoh's peer-mode deadlock (a declaration while the peers' links open, at a
+  team's start); the process writes why and its stacks to stderr and exits :data:`EXIT_WEDGED`, so that its
+  supervisor starts it again (docs/architecture.md).
 
 Zenoh's threads stay in this module: the daemons see asyncio, and handlers that are plain functions called
 under a lock.
@@ -24,12 +28,15 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import faulthandler
 import json
 import os
 import re
+import sys
 import threading
+import time
 from collections import deque
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
@@ -41,6 +48,10 @@ try:  # zenoh is a pinned dependency; the import is guarded only so that the err
     import zenoh
 except ImportError as exc:  # pragma: no cover
     raise ImportError("casecoord.bus needs eclipse-zenoh (pip install -e .)") from exc
+
+
+WEDGED_AFTER = 10.0  # s a Zenoh declaration may take (it takes a millisecond) before the session counts as wedged
+EXIT_WEDGED = 4  # a wedged session: the service manager (or the lab) starts the daemon again
 
 
 class BusConfigError(ValueError):
@@ -279,8 +290,13 @@ class Bus:
     """One daemon's Zenoh session, used from the event loop's thread and from its handlers (:meth:`handle`)."""
 
     def __init__(self, config: BusConfig, send_hook: SendHook | None = None, identity: str | None = None,
-                 acl: dict[str, Any] | None = None) -> None:
+                 acl: dict[str, Any] | None = None, watchdog: bool = False) -> None:
         self.config = config
+        self.watchdog = watchdog  # exit EXIT_WEDGED when a declaration hangs (a daemon's; the lab's never does)
+        self.wedged_after = WEDGED_AFTER
+        self.on_wedged: Callable[[str], None] | None = None  # the daemon's log line, before the stacks and the exit
+        self._pending: dict[int, tuple[float, str]] = {}  # declarations under way, by thread: since, what
+        self._watcher: threading.Thread | None = None
         self.send_hook = send_hook
         self.identity, self.acl = identity, acl
         self.session: Any = None
@@ -384,7 +400,7 @@ class Bus:
     def declare(self, *keys: str) -> None:
         """Declare the publishers of ``keys`` now, at the start, rather than on their first put (a declaration
         late in a run, while peers leave, is when Zenoh's routing lock is busiest)."""
-        with self._declaring:
+        with self._declaring, self._declaration(f"the publishers of {len(keys)} keys"):
             for key in keys:
                 if key not in self._publishers:
                     self._publishers[key] = self.session.declare_publisher(key, express=self.config.express)
@@ -395,7 +411,7 @@ class Bus:
             return
         pub = self._publishers.get(key)
         if pub is None:
-            with self._declaring:  # a handler's thread and the loop's may both put first on a key
+            with self._declaring, self._declaration(f"a publisher of {key}"):  # a handler's and the loop's thread
                 pub = self._publishers.get(key)
                 if pub is None:
                     pub = self._publishers[key] = self.session.declare_publisher(key, express=self.config.express)
@@ -416,7 +432,8 @@ class Bus:
         def on_sample(sample: Any) -> None:
             inbox._push((str(sample.key_expr), sample.payload.to_bytes()))
 
-        self._declared.append(self.session.declare_subscriber(key, on_sample))
+        with self._declaration(f"a subscriber of {key}"):
+            self._declared.append(self.session.declare_subscriber(key, on_sample))
         return inbox
 
     def handle(self, key: str, handler: Handler) -> None:
@@ -438,10 +455,13 @@ class Bus:
                         with contextlib.suppress(Exception):
                             self.on_handler_error(k, exc)
 
-        self._declared.append(self.session.declare_subscriber(key, on_sample, allowed_origin=zenoh.Locality.REMOTE))
+        with self._declaration(f"a handler of {key}"):
+            self._declared.append(self.session.declare_subscriber(key, on_sample,
+                                                                  allowed_origin=zenoh.Locality.REMOTE))
 
     def token(self, key: str) -> Any:
-        tok = self.session.liveliness().declare_token(key)
+        with self._declaration(f"the liveliness token {key}"):
+            tok = self.session.liveliness().declare_token(key)
         self._declared.append(tok)
         return tok
 
@@ -453,8 +473,46 @@ class Bus:
         def on_sample(sample: Any) -> None:
             inbox._push((str(sample.key_expr), b"+" if sample.kind == zenoh.SampleKind.PUT else b"-"))
 
-        self._declared.append(self.session.liveliness().declare_subscriber(key, on_sample, history=True))
+        with self._declaration(f"a liveliness watch of {key}"):
+            self._declared.append(self.session.liveliness().declare_subscriber(key, on_sample, history=True))
         return inbox
+
+    @contextlib.contextmanager
+    def _declaration(self, what: str) -> Iterator[None]:
+        """A Zenoh declaration, watched (with :attr:`watchdog`) for the deadlock that never lets it return."""
+        if not self.watchdog:
+            yield
+            return
+        me = threading.get_ident()
+        self._pending[me] = (time.monotonic(), what)
+        if self._watcher is None:
+            self._watcher = threading.Thread(target=self._watch, name="casecoord-watchdog", daemon=True)
+            self._watcher.start()
+        try:
+            yield
+        finally:
+            self._pending.pop(me, None)
+
+    def _watch(self) -> None:
+        while True:
+            time.sleep(min(0.25, self.wedged_after / 4))
+            now = time.monotonic()
+            for since, what in list(self._pending.values()):
+                if now - since > self.wedged_after:
+                    self._wedged(what, now - since)
+
+    def _wedged(self, what: str, seconds: float) -> None:
+        msg = (f"the Zenoh session is wedged: declaring {what} has not returned in {seconds:.1f} s (Zenoh's "
+               f"deadlock when a peer declares while its links open); exiting with status {EXIT_WEDGED} to be "
+               "started again")
+        with contextlib.suppress(Exception):
+            if self.on_wedged is not None:
+                self.on_wedged(msg)
+            else:
+                print(msg, file=sys.stderr, flush=True)
+        with contextlib.suppress(Exception):
+            faulthandler.dump_traceback(all_threads=True)
+        os._exit(EXIT_WEDGED)
 
     async def close(self, timeout: float = 3.0) -> bool:
         """Undeclare everything (tokens vanish for the others) and close the session, within ``timeout``.

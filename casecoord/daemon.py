@@ -194,7 +194,10 @@ class Node:
     def __init__(self, team: Team, role: str, ident: str, log: Log, bus: Bus | None = None) -> None:
         self.team, self.role, self.ident, self.log = team, role, ident, log
         self.keys = Keys(team.name)
-        self.bus = bus or Bus(team.file.bus, identity=f"robot-{ident}" if role == "robot" else role)
+        if bus is None:
+            bus = Bus(team.file.bus, identity=f"robot-{ident}" if role == "robot" else role, watchdog=True)
+            bus.on_wedged = lambda msg: log.error(msg)
+        self.bus = bus
         self.started = time.time()
         self.control_auth = ControlAuth(team.key) if team.key is not None else None  # signed control ops only
         self.control_rejected: Counter[str] = Counter()

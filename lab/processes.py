@@ -29,7 +29,7 @@ from typing import Any
 from pydantic import ValidationError
 
 from casecoord.auth import ControlAuth
-from casecoord.bus import Bus, BusConfig, BusConfigError, Interrupted, Keys, Unreachable
+from casecoord.bus import EXIT_WEDGED, Bus, BusConfig, BusConfigError, Interrupted, Keys, Unreachable
 from casecoord.cases import load_library
 from casecoord.channel import ChannelConfig
 from casecoord.config import CoordinationConfig, FieldConfig, RetrievalConfig
@@ -198,6 +198,9 @@ class Processes:
     commands: dict[str, list[str]] = field(default_factory=dict)
     finite: set[str] = field(default_factory=set)  # children that end by themselves (not daemons)
     pin: bool = False
+    # times a daemon whose Zenoh session wedged (exit EXIT_WEDGED) is started again, by :meth:`respawn_wedged`
+    respawn: int = 0
+    respawned: Counter[str] = field(default_factory=Counter)
     plan: dict[str, set[int]] = field(default_factory=dict)
     hung: set[str] = field(default_factory=set)  # still running after stop()'s grace: killed
 
@@ -272,6 +275,17 @@ class Processes:
                              "threads": int(status["Threads"]), "fds": len(fds),
                              "sockets": sum(f.startswith("socket:") for f in fds)}
         return out
+
+    def respawn_wedged(self) -> list[str]:
+        """Start again the children that exited EXIT_WEDGED (Zenoh's deadlock at a team's start: the daemon's
+        watchdog gave up), up to :attr:`respawn` times each; the names started again."""
+        again = []
+        for name, p in list(self.procs.items()):
+            if p.poll() == EXIT_WEDGED and self.respawned[name] < self.respawn:
+                self.respawned[name] += 1
+                self.restart(name)
+                again.append(name)
+        return again
 
     def failed(self) -> dict[str, int]:
         """Children that exited on their own, with their exit codes (a ``finite`` one only when it failed)."""
@@ -350,6 +364,8 @@ class Router:
         for key, change in self._alive.drain():
             who = "/".join(key.split("/")[-2:])
             (self.alive.add if change == b"+" else self.alive.discard)(who)
+        if procs is not None and procs.respawn:
+            procs.respawn_wedged()
         if procs is not None and procs.failed():
             name, code = next(iter(procs.failed().items()))
             raise RuntimeError(f"{name} exited with {code}:\n{procs.log_tail(name)}")
@@ -450,7 +466,7 @@ def play_zenoh(config: FieldConfig, mode: str, minutes: float, seed: int, messag
                           budget=budget, low_latency=low_latency, robots=robots, goalkeeper=goalkeeper)
         team = load_team(path)
         robots = team.file.team.robots
-        procs = Processes(base / mode / "logs", pin=team.file.sim.pin)
+        procs = Processes(base / mode / "logs", pin=team.file.sim.pin, respawn=2)
         procs.finite.add("fieldsim")  # it exits 0 once its final report is out
         scene_feed = None
         if scene is not None:
@@ -795,7 +811,7 @@ def up(args: Any) -> int:
     commands = daemon_commands(Path(args.config).resolve(), tf.team.robots, fieldsim=not args.no_fieldsim,
                                fieldsim_args=tuple(fs_args),
                                gamecontroller=args.gamecontroller)
-    procs = Processes(Path(args.logs), pin=tf.sim.pin and lockstep and not args.no_fieldsim)
+    procs = Processes(Path(args.logs), pin=tf.sim.pin and lockstep and not args.no_fieldsim, respawn=2)
     procs.finite.add("fieldsim")  # it ends by itself, with exit 0, when its game is over
     tty = sys.stdout.isatty()
     arrivals = Arrivals(tf.team.robots) if args.no_fieldsim else None
@@ -851,6 +867,8 @@ def up(args: Any) -> int:
                     say(f"finished: {final['t']:.1f} s simulated in {final['wall_s']:.1f} s; kicks: "
                         f"{k.get('pass', 0)} to pass, {k.get('to_goal', 0)} to goal, {k.get('free', 0)} free balls")
                     break
+                for name in procs.respawn_wedged():
+                    say(f"{who}: {name}'s Zenoh session wedged at its start (exit {EXIT_WEDGED}): started again")
                 dead = procs.failed()
                 if dead:
                     name, rc = next(iter(dead.items()))
@@ -934,7 +952,7 @@ def run_trials_zenoh(library: Any, config: FieldConfig, n: int, messaging: Messa
                           channel=channel, config=config, cases=cases, retrieval=library.retrieval)
         team = load_team(path)
         robots, me = team.file.team.robots, team.file.team.retriever
-        procs = Processes(base / "trials" / "logs", pin=team.file.sim.pin)
+        procs = Processes(base / "trials" / "logs", pin=team.file.sim.pin, respawn=2)
         everyone = {f"robot/{r}" for r in robots} | {f"retriever/{me}", "fieldsim/field"}
         results, traffic = [], Counter()
         scene_feed = None

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import asyncio
 import tempfile
+import time
 from pathlib import Path
 
 import pytest
@@ -263,3 +264,49 @@ async def test_peers_that_meet_through_gossip_all_hear_each_other() -> None:
             assert all(p.returncode == 0 for p in peers), [o[1][-2000:] for o in outs]
             heard = [set(json.loads(o[0].strip().splitlines()[-1])) for o in outs]
             assert all(len(h) == 3 for h in heard), f"who heard whom: {heard}"
+
+
+WEDGED = """
+import sys, threading, time
+from casecoord.bus import Bus, BusConfig
+
+class Session:  # a session whose declarations never return: Zenoh's deadlock
+    def declare_publisher(self, key, express=True):
+        if key == "never":
+            threading.Event().wait()
+        return object()
+
+bus = Bus(BusConfig(mode="peer"), watchdog=True)
+bus.wedged_after = 0.3
+bus.on_wedged = lambda msg: print("LOG", msg, file=sys.stderr, flush=True)
+bus.session = Session()
+bus.declare("quick")
+print("declared", flush=True)
+bus.declare(sys.argv[1])
+time.sleep(2)
+print("still here", flush=True)
+"""
+
+
+@pytest.mark.parametrize("key", ["never", "quick"])
+def test_a_declaration_that_never_returns_ends_the_daemon_with_its_stacks(key: str) -> None:
+    """The daemons' watchdog: a declaration stuck past ``wedged_after`` (Zenoh's peer-mode deadlock) logs why,
+    writes every thread's stack and exits EXIT_WEDGED, so that a supervisor starts the daemon again; quick
+    declarations never trip it."""
+    import subprocess
+    import sys
+
+    from casecoord.bus import EXIT_WEDGED
+
+    t0 = time.monotonic()
+    p = subprocess.run([sys.executable, "-c", WEDGED, key], capture_output=True, text=True, timeout=30,
+                       cwd=Path(__file__).resolve().parent.parent)
+    assert p.stdout.startswith("declared")
+    if key == "quick":
+        assert p.returncode == 0 and "still here" in p.stdout and "wedged" not in p.stderr
+        return
+    assert p.returncode == EXIT_WEDGED, p.stderr
+    assert time.monotonic() - t0 < 10
+    assert "LOG the Zenoh session is wedged: declaring the publishers of 1 keys has not returned" in p.stderr
+    assert "in declare_publisher" in p.stderr and "in declare" in p.stderr  # the stacks say where it hung
+    assert "still here" not in p.stdout

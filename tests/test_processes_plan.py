@@ -69,3 +69,30 @@ def test_a_child_that_does_not_stop_leaves_its_stacks_in_its_log(tmp_path: Path)
     why = procs.explain(codes)
     assert "robotd.1 (hung, killed)" in why and "robotd.2 (exit -15)" in why
     assert "most recent call first" in why and "in wedged" in why  # where it hung
+
+
+def test_a_daemon_whose_session_wedged_is_started_again_a_few_times(tmp_path: Path) -> None:
+    """A child that exits EXIT_WEDGED (its watchdog found Zenoh's deadlock at its start) is started again, up to
+    ``respawn`` times; any other failure, or one more wedge, is reported as it always was."""
+    from casecoord.bus import EXIT_WEDGED
+
+    marker = tmp_path / "starts"
+    once = [sys.executable, "-c", f"import pathlib, sys, time\np = pathlib.Path({str(marker)!r})\n"
+            f"n = int(p.read_text()) if p.exists() else 0\np.write_text(str(n + 1))\n"
+            f"sys.exit({EXIT_WEDGED}) if n == 0 else time.sleep(30)"]
+    always = [sys.executable, "-c", f"import sys; sys.exit({EXIT_WEDGED})"]
+    other = [sys.executable, "-c", "import sys; sys.exit(3)"]
+    procs = Processes(tmp_path / "logs", respawn=2)
+    procs.start({"robotd.1": once, "robotd.2": always, "retrieverd": other})
+    try:
+        end = time.monotonic() + 30
+        while time.monotonic() < end and not (procs.respawned["robotd.2"] == 2 and "robotd.2" in procs.failed()
+                                              and marker.exists() and marker.read_text() == "2"):
+            procs.respawn_wedged()
+            time.sleep(0.05)
+        assert marker.read_text() == "2" and procs.procs["robotd.1"].poll() is None  # wedged once, then up
+        assert procs.respawned == {"robotd.1": 1, "robotd.2": 2}
+        assert procs.failed() == {"robotd.2": EXIT_WEDGED, "retrieverd": 3}
+    finally:
+        procs.stop()
+    assert Processes(tmp_path / "logs").respawn == 0  # only where asked for (the lab's games, casecoord up)
