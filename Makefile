@@ -67,6 +67,7 @@ bench: $(BENCH_VENV)/.installed
 	$(BENCH_VENV)/bin/python bench/fieldsim.py
 	$(BENCH_VENV)/bin/python bench/game.py
 	$(BENCH_VENV)/bin/python bench/daemons.py
+	$(BENCH_VENV)/bin/python bench/scale.py
 	$(BENCH_VENV)/bin/python bench/fuzz.py
 	$(BENCH_VENV)/bin/python bench/budget.py
 	$(BENCH_VENV)/bin/python bench/reliability.py

@@ -809,7 +809,7 @@ def up(args: Any) -> int:
     if args.minutes is not None:
         fs_args += ["--minutes", str(args.minutes)]
     commands = daemon_commands(Path(args.config).resolve(), tf.team.robots, fieldsim=not args.no_fieldsim,
-                               fieldsim_args=tuple(fs_args),
+                               fieldsim_args=tuple(fs_args), coordinators=tf.team.candidates,
                                gamecontroller=args.gamecontroller)
     procs = Processes(Path(args.logs), pin=tf.sim.pin and lockstep and not args.no_fieldsim, respawn=2)
     procs.finite.add("fieldsim")  # it ends by itself, with exit 0, when its game is over

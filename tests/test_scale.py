@@ -93,3 +93,23 @@ def test_seven_opponents_line_up_and_the_extra_defenders_mark_our_robots():
             assert tx > w.x[ours[mine]]
             marked[rid] = mine
     assert sorted(marked.values()) == ["2", "3"]  # the other two mark robots 2 and 3, one each
+
+
+def test_casecoord_up_runs_the_shipped_spl_team(tmp_path):
+    """``casecoord up --config config/spl.toml``: ten daemons (seven robots, a coordinator candidate beside robots 1
+    and 2, fieldsim) through `up`'s router, a lockstep game to its end, every daemon stopped cleanly."""
+    import re
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent
+    p = subprocess.run([sys.executable, "-m", "lab.cli", "up", "--config", "config/spl.toml", "--lockstep",
+                        "--minutes", "0.5", "--logs", str(tmp_path)], cwd=root, capture_output=True, text=True,
+                       timeout=240)
+    assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-2000:]
+    assert "finished: 30.0 s simulated" in p.stdout
+    stopped = dict(re.findall(r"([a-z]+(?:\.\d)?) (-?\d+)", p.stdout.split("stopped: ", 1)[1].splitlines()[0]))
+    assert stopped == {"fieldsim": "0", "retrieverd.1": "0", "retrieverd.2": "0",
+                       **{f"robotd.{k}": "0" for k in range(1, 8)}}
+    assert "starting without every participant" not in (tmp_path / "fieldsim.log").read_text()
