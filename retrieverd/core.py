@@ -112,6 +112,7 @@ class Coordinator:
         self.down: set[str] = set()  # candidates whose liveliness token is gone
         self.up: set[str] = set()  # candidates whose liveliness token is there
         self.first_t: float | None = None  # the time of its first frame
+        self.heard_team = False  # a robot's team state came (it says the term the robots follow)
         self.last_lead = 0.0  # when the leader of self.term was last heard (or, before any, when it started)
         self.leader_gone_at: float | None = None  # when the leader's token vanished
         self.next_lead = 0.0
@@ -207,6 +208,7 @@ class Coordinator:
             if isinstance(m, Lead) and m.host != self.leader:
                 self._count("a Lead whose host does not own its term")
         if isinstance(m, TeamState):
+            self.heard_team = True
             return True
         if from_coordinator:
             if m.term < self.term:
@@ -239,6 +241,10 @@ class Coordinator:
         the live candidates ahead of it had their turn."""
         c = self.coord
         if t - self.first_t < c.lease:  # first listen: a team that runs already says its term
+            return
+        if self.leader is None and self.first_t > c.lease and not self.heard_team:
+            # it joined a game under way (a restart): before it claims a term no one holds, the robots say which
+            # they follow. In lockstep the team's clock can run a lease before the links to them are up
             return
         ahead = sum(1 for r in self.candidates[:self.rank] if r not in self.down and r != self.leader)
         if self.leader_gone_at is not None:

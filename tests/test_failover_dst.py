@@ -165,3 +165,38 @@ def test_casecoord_dst_replays_a_seed_as_the_sweep_ran_it(shipped, capsys):
     assert "no invariant broken" in out
     assert main(["dst", "--seeds", "4", "--first", "1000"]) == 0
     assert "4 seeds (1000-1003)" in capsys.readouterr().out
+
+
+def test_a_candidate_that_joins_a_game_under_way_waits_to_hear_the_team(shipped):
+    """A candidate restarted mid-game that has heard nobody yet (in lockstep the team's clock can run a lease
+    before its links are up) claims no term; once a robot's team state says term 3 (candidate 2's), it stands by for
+    that term's leader. At a game's start (its first frame at t=0) the first candidate still claims after a lease."""
+    from casecoord.config import CoordinationConfig
+    from casecoord.messaging import Messenger
+    from casecoord.percepts import Perception
+    from casecoord.protocol import TeamState
+    from casecoord.team import COORDINATOR
+    from retrieverd.core import Coordinator
+
+    def candidate() -> Coordinator:
+        c = Coordinator("1", ("1", "2", "3"), shipped, CONFIG, CoordinationConfig(),
+                        Messenger(COORDINATOR, ["1", "2", "3", COORDINATOR], MessagingConfig()),
+                        candidates=("1", "2"))
+        c.candidate_up(0.0, "2", True)
+        return c
+
+    def frames(c: Coordinator, t0: float, seconds: float, inbox=()) -> None:
+        for k in range(round(seconds * 30)):
+            t = t0 + k / 30
+            c.step(Perception("1", t, k, -1900.0, -500.0, 0.0, (0.0, 0.0), True, 0.0, False, (), (), (0, 0, 0)),
+                   list(inbox) if k == 0 else [])
+
+    late = candidate()
+    frames(late, 60.0, 2.0)
+    assert late.state == STANDBY and not late.claims
+    state = TeamState("2", 1, 62.0, -1750.0, 1000.0, 0.0, None, 9.0, "WAIT_INFO", term=3)
+    frames(late, 62.0, 2.0, [state])
+    assert late.state == STANDBY and not late.claims and late.term == 3 and late.leader == "2"
+    fresh = candidate()
+    frames(fresh, 0.0, 1.0)
+    assert [term for _, term in fresh.claims] == [2]  # candidate k of n claims the terms k (mod n)
