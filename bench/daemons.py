@@ -14,10 +14,11 @@ through this process and then talk directly over loopback TCP).
    Measured in this process, from the ``Assign`` reaching it to the last ``Ready`` reaching it (p50/p99 wall
    time). Samples where a robot still walked a frame (the assignment's ball, seen by the retriever, moves the
    adapted positions a little) or where the retriever picked another case are left out and counted.
-3. Peak RSS of every daemon (VmHWM).
+3. Peak RSS of every daemon (VmHWM), and its CPU per frame in the median game (user + system time from /proc,
+   from the moment all the daemons are up to the game's end, divided by the frames).
 
 Prints a table and, with ``--json``, one JSON object of the figures as the last line. Targets: >= 60x real time
-(the median game), p99 <= 5 ms, <= 80 MB per daemon.
+(the median game), at least 75 % of the floor's frames/s in the same run, p99 <= 5 ms, <= 80 MB per daemon.
 """
 
 from __future__ import annotations
@@ -58,7 +59,8 @@ def lockstep(minutes: float, low_latency: bool = True) -> dict:
     return {"minutes": minutes, "frames": frames, "wall_s": round(r.wall_s, 3),
             "frames_per_s": round(frames / r.wall_s, 1), "realtime_factor": round(minutes * 60 / r.wall_s, 1),
             "cases": r.cases["started"], "low_latency": r.engine["low_latency"],
-            "peak_rss_mb": r.engine["peak_rss_mb"]}
+            "peak_rss_mb": r.engine["peak_rss_mb"],
+            "cpu_us_per_frame": {n: round(c / frames * 1e6) for n, c in sorted(r.engine["cpu_s"].items())}}
 
 
 def median_run(runs: list[dict]) -> dict:
@@ -183,16 +185,21 @@ def main(argv: list[str] | None = None) -> int:
               + " ".join(f"{v:.0f}" for v in r["runs_frames_per_s"]))
     print(f"real time: assignment -> all READY over {rt['samples']} assignments ({rt['other_case']} left out): "
           f"p50 {rt['p50_ms']} ms, p99 {rt['p99_ms']} ms, max {rt['max_ms']} ms")
-    print(f"\n{'daemon':<12} {'peak RSS':>9}")
+    share = ls["frames_per_s"] / peers[0]["frames_per_s"]
+    print(f"the daemons ran at {share:.0%} of the floor (both with the low-latency request)")
+    cpu = ls.get("cpu_us_per_frame", {})
+    print(f"\n{'daemon':<12} {'peak RSS':>9} {'CPU per frame':>14}  (the median game as configured)")
     for n, v in rss.items():
-        print(f"{n:<12} {v:>7.1f} MB")
+        print(f"{n:<12} {v:>7.1f} MB {cpu.get(n, 0):>11} µs")
+    print(f"{'all':<12} {'':>9} {sum(cpu.values()):>11} µs")
     targets = {"realtime_factor_ge_60": ls["realtime_factor"] >= 60,
+               "floor_share_ge_75pct": share >= 0.75,
                "ready_p99_le_5ms": rt["p99_ms"] is not None and rt["p99_ms"] <= 5.0,
                "rss_le_80mb": bool(rss) and max(rss.values()) <= 80.0}
     print("\ntargets: " + ", ".join(f"{k} {'PASS' if v else 'FAIL'}" for k, v in targets.items()))
     if args.json:
         print(json.dumps({"lockstep": ls, "lockstep_low_latency_off": ls_off, "floor": peers, "ready": rt,
-                          "peak_rss_mb": rss, "targets": targets}))
+                          "floor_share": round(share, 3), "peak_rss_mb": rss, "targets": targets}))
     return 0
 
 
