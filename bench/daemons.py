@@ -51,10 +51,12 @@ from casecoord.trials import trial_library  # noqa: E402
 from lab.processes import Processes, Router, daemon_commands, play_zenoh, unix_endpoint, write_team  # noqa: E402
 
 
-def lockstep(minutes: float, low_latency: bool = True) -> dict:
-    """``low_latency``: ``[sim] low_latency`` (fieldsim's PM QoS request; whether it was granted is in the row)."""
+def lockstep(minutes: float, low_latency: bool = True, robots: int = 2, seed: int = 1) -> dict:
+    """``low_latency``: ``[sim] low_latency`` (fieldsim's PM QoS request; whether it was granted is in the row);
+    ``robots``: the team's size (bench/scale.py's curve)."""
     messaging, coord = protocol_settings("reliable")
-    r = play_zenoh(FieldConfig(), "cbr", minutes, 1, messaging, coord=coord, low_latency=low_latency)
+    r = play_zenoh(FieldConfig(), "cbr", minutes, seed, messaging, coord=coord, low_latency=low_latency,
+                   robots=tuple(str(k) for k in range(1, robots + 1)))
     frames = r.engine["frames"]
     return {"minutes": minutes, "frames": frames, "wall_s": round(r.wall_s, 3),
             "frames_per_s": round(frames / r.wall_s, 1), "realtime_factor": round(minutes * 60 / r.wall_s, 1),

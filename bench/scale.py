@@ -31,17 +31,16 @@ from typing import Any
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
-sys.path.insert(0, str(ROOT / "bench"))  # bench/retrieval.py's queries and timing
+sys.path.insert(0, str(ROOT / "bench"))  # bench/retrieval.py's queries and timing, bench/daemons.py's games
 
+from daemons import lockstep, median_run  # noqa: E402
 from retrieval import queries, stats, timed  # noqa: E402
 
 from casecoord.cases import load_library  # noqa: E402
 from casecoord.config import FieldConfig  # noqa: E402
 from casecoord.retrieval import Retriever  # noqa: E402
-from casecoord.team import protocol_settings  # noqa: E402
 from fieldsim.sim import LINEUP  # noqa: E402
 from lab.game import play  # noqa: E402
-from lab.processes import play_zenoh  # noqa: E402
 
 SIZES = (2, 3, 4, 5, 7)
 TARGETS = {"retrieval_7_median_us": 200.0, "inproc_7_realtime": 200.0, "daemons_7_realtime": 20.0,
@@ -76,26 +75,14 @@ def inproc_row(lib: Any, robots: int, minutes: float, seed: int, opponents: int)
             "cases": result.cases["started"], "kicks": sum(result.kicks.values())}
 
 
-def daemons_run(robots: int, minutes: float, seed: int) -> dict[str, Any]:
-    messaging, coord = protocol_settings("reliable")
-    ids = tuple(str(i + 1) for i in range(robots))
-    r = play_zenoh(FieldConfig(), "cbr", minutes, seed, messaging, coord=coord, robots=ids)
-    frames = r.engine["frames"]
-    return {"frames": frames, "wall_s": round(r.wall_s, 3), "frames_per_s": round(frames / r.wall_s, 1),
-            "realtime_factor": round(minutes * 60 / r.wall_s, 1), "cases": r.cases["started"],
-            "cpu_us_per_frame": {n: round(c / frames * 1e6) for n, c in sorted(r.engine["cpu_s"].items())},
-            "peak_rss_mb": r.engine["peak_rss_mb"]}
-
-
 def daemons_row(runs: list[dict[str, Any]]) -> dict[str, Any]:
-    """The median game by frames/s (the lower middle one of an even count), with every game's factor."""
-    ranked = sorted(runs, key=lambda r: r["frames_per_s"])
-    mid = ranked[(len(ranked) - 1) // 2]
+    """bench/daemons.py's median game, with every game's factor and the CPU per frame summed up."""
+    mid = median_run(runs)
     robots = [v for n, v in mid["cpu_us_per_frame"].items() if n.startswith("robotd.")]
     return {**mid, "runs_realtime_factor": [r["realtime_factor"] for r in runs],
             "cpu_us_per_frame_total": sum(mid["cpu_us_per_frame"].values()),
             "cpu_us_per_frame_robotd_median": statistics.median(robots) if robots else None,
-            "peak_rss_mb_max": max(max(r["peak_rss_mb"].values()) for r in runs)}
+            "peak_rss_mb_max": max(mid["peak_rss_mb"].values())}
 
 
 def print_table(sizes: tuple[int, ...], out: dict[str, Any]) -> None:
@@ -157,7 +144,7 @@ def main(argv: list[str] | None = None) -> int:
         runs: dict[int, list[dict[str, Any]]] = {n: [] for n in sizes}
         for rep in range(args.repeat):  # interleaved: the machine's drift falls on every size alike
             for n in sizes:
-                runs[n].append(daemons_run(n, args.daemon_minutes, args.seed))
+                runs[n].append(lockstep(args.daemon_minutes, robots=n, seed=args.seed))
                 print(f"  daemons, {n} robots, game {rep + 1}/{args.repeat}: {runs[n][-1]['realtime_factor']}x",
                       file=sys.stderr)
         out["daemons"] = {str(n): daemons_row(runs[n]) for n in sizes}

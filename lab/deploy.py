@@ -311,10 +311,32 @@ def failover(team: Team, killer: Callable[[str], Callable[[], None]], sim_t: Cal
 # --- docker compose -------------------------------------------------------------------------------------
 
 
+def compose_env(base: str, minutes: int) -> dict[str, str]:
+    """The compose files' variables for an offline build from the wheelhouse and a game of ``minutes``."""
+    return {"COMPOSE_PROJECT_NAME": PROJECT, "CASECOORD_BASE": base, "CASECOORD_WHEELHOUSE": "deploy/wheelhouse",
+            "CASECOORD_MINUTES": str(minutes)}
+
+
+def wait_fieldsim_done(dc: list[str], env: dict[str, str], what: str) -> None:
+    """Until the fieldsim service's container has exited 0 (its game is over)."""
+    cid = run([*dc, "ps", "-q", "fieldsim"], what, env=env).stdout.decode().strip()
+
+    def done() -> bool:
+        st = run(["docker", "inspect", "-f", "{{.State.Status}} {{.State.ExitCode}}", cid], what)
+        return st.stdout.decode().split() == ["exited", "0"]
+
+    wait(f"{what}: fieldsim's game over, exit 0", done, 600, every=1.0)
+
+
+def compose_down(dc: list[str], env: dict[str, str], what: str) -> None:
+    """Keep every container's log in ``out/deploy/<what>-logs.log``, then remove the containers."""
+    run([*dc, "logs", "--no-color"], f"{what}-logs", check=False, env=env)
+    run([*dc, "down", "--remove-orphans"], what, check=False, env=env, timeout=120)
+
+
 def compose_trial(base: str, out: dict[str, Any]) -> None:
     """The shipped compose file's trial; ``out`` gets the figures as they come (kept when a check fails)."""
-    env = {"COMPOSE_PROJECT_NAME": PROJECT, "CASECOORD_BASE": base, "CASECOORD_WHEELHOUSE": "deploy/wheelhouse",
-           "CASECOORD_MINUTES": str(COMPOSE_MINUTES)}
+    env = compose_env(base, COMPOSE_MINUTES)
     dc = ["docker-compose", "-f", str(COMPOSE_FILE)]
     out.update(cases_started=0, cases_succeeded=0, restarted_after_kill=False)
     say("compose: building the image offline from the wheelhouse")
@@ -352,13 +374,7 @@ def compose_trial(base: str, out: dict[str, Any]) -> None:
             return lambda: os.kill(pid, signal.SIGKILL)
 
         failover(team, killer, sim_t, "compose", out)
-        fieldsim = run([*dc, "ps", "-q", "fieldsim"], "compose", env=env).stdout.decode().strip()
-
-        def field_done() -> bool:
-            st = run(["docker", "inspect", "-f", "{{.State.Status}} {{.State.ExitCode}}", fieldsim], "compose")
-            return st.stdout.decode().split() == ["exited", "0"]
-
-        wait("compose: fieldsim's game over, exit 0", field_done, 600, every=1.0)
+        wait_fieldsim_done(dc, env, "compose")
         reports = team.report([*CANDIDATES, "robot/1", "robot/2"])
         out["cases_started"] = started_total(reports)
         out["cases_succeeded"] = sum(successes(reports[n]) for n in CANDIDATES)
@@ -372,15 +388,13 @@ def compose_trial(base: str, out: dict[str, Any]) -> None:
     finally:
         if team is not None:
             team.close()
-        run([*dc, "logs", "--no-color"], "compose-logs", check=False, env=env)
-        run([*dc, "down", "--remove-orphans"], "compose", check=False, env=env, timeout=120)
+        compose_down(dc, env, "compose")
 
 
 def spl_trial(base: str, out: dict[str, Any]) -> None:
     """The compose file with its 7-robot override (spl.yml): all ten daemons up, a lockstep game of
     ``SPL_MINUTES`` with cases played to success, fieldsim's exit 0. Runs after :func:`compose_trial` (its image)."""
-    env = {"COMPOSE_PROJECT_NAME": PROJECT, "CASECOORD_BASE": base, "CASECOORD_WHEELHOUSE": "deploy/wheelhouse",
-           "CASECOORD_MINUTES": str(SPL_MINUTES)}
+    env = compose_env(base, SPL_MINUTES)
     dc = ["docker-compose", "-f", str(COMPOSE_FILE), "-f", str(SPL_FILE)]
     robots = [f"robot/{k}" for k in range(1, 8)]
     out.update(daemons_up=0, cases_started=0, cases_succeeded=0)
@@ -393,13 +407,7 @@ def spl_trial(base: str, out: dict[str, Any]) -> None:
         up = wait("spl: all ten daemons up", lambda: team.up(["fieldsim/field", *CANDIDATES, *robots]), 120)
         out["daemons_up"] = len(up)
         start = time.monotonic()
-        fieldsim = run([*dc, "ps", "-q", "fieldsim"], "spl", env=env).stdout.decode().strip()
-
-        def field_done() -> bool:
-            st = run(["docker", "inspect", "-f", "{{.State.Status}} {{.State.ExitCode}}", fieldsim], "spl")
-            return st.stdout.decode().split() == ["exited", "0"]
-
-        wait("spl: fieldsim's game over, exit 0", field_done, 600, every=1.0)
+        wait_fieldsim_done(dc, env, "spl")
         out["realtime_factor"] = round(SPL_MINUTES * 60 / (time.monotonic() - start), 1)
         reports = team.report([*CANDIDATES, *robots])
         out["cases_started"] = started_total(reports)
@@ -411,8 +419,7 @@ def spl_trial(base: str, out: dict[str, Any]) -> None:
     finally:
         if team is not None:
             team.close()
-        run([*dc, "logs", "--no-color"], "spl-logs", check=False, env=env)
-        run([*dc, "down", "--remove-orphans"], "spl", check=False, env=env, timeout=120)
+        compose_down(dc, env, "spl")
 
 
 # --- systemd --------------------------------------------------------------------------------------------
