@@ -4,8 +4,9 @@ The simulator fills :class:`Perception` and executes :class:`Command`; on a real
 motion layers would do the same on the same messages. Everything a robot knows comes through here, so it acts
 on its beliefs (a noisy pose, a noisy ball), never on the truth.
 
-In process they are plain frozen dataclasses; on the wire they are msgpack with a version byte, validated on
-decoding (:func:`decode_perception`, :func:`decode_command` raise :class:`ContractError` with the reason).
+In process they are immutable named tuples (cheap to build every frame for every robot); on the wire they
+are msgpack with a version byte, validated on decoding (:func:`decode_perception`, :func:`decode_command`
+raise :class:`ContractError` with the reason).
 Units: mm, radians, seconds; positions are global field coordinates (we defend -x), except a kick's aim point,
 which is in the robot's own frame: the body kicks where the robot believes the target is.
 """
@@ -13,8 +14,7 @@ which is in the robot's own frame: the body kicks where the robot believes the t
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from typing import Annotated, Literal
+from typing import Annotated, Literal, NamedTuple
 
 import msgpack
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
@@ -24,8 +24,7 @@ ACTIONS = ("none", "grab", "kick", "release")
 KICKS = ("forward", "left", "right", "pass", "shot", "dribble")
 
 
-@dataclass(frozen=True, slots=True)
-class Perception:
+class Perception(NamedTuple):
     robot: str
     t: float  # sim (or wall) time of the frame
     frame: int
@@ -43,8 +42,7 @@ class Perception:
     odometry: tuple[float, float, float] | None = None
 
 
-@dataclass(frozen=True, slots=True)
-class Command:
+class Command(NamedTuple):
     robot: str
     frame: int  # the perception frame this answers (lockstep)
     forward: float = 0.0  # walk, robot frame: mm/s, mm/s, rad/s

@@ -144,48 +144,51 @@ class Senses:
         return ox, oy, oth
 
     def perceive(self, i: int) -> Perception:
-        """Robot i's perception of the current frame (call once per robot per frame)."""
+        """Robot i's perception of the current frame (call once per robot per frame).
+
+        Written out for speed (the in-process engine calls it for every robot every frame); a bearing is worked
+        out only for what is within range."""
         w, c, normal = self.world, self.config, self.normals[i]
-        px, py, pth = self.localisers[i].believe(w.t, w.config.sim.dt, w.x[i], w.y[i], w.th[i])
+        xs, ys = w.x, w.y
+        rx, ry, rth = xs[i], ys[i], w.th[i]
+        t = w.t
+        px, py, pth = self.localisers[i].believe(t, w.config.sim.dt, rx, ry, rth)
         cp, sp = math.cos(pth), math.sin(pth)
         holding = w.holder == i
         seen = False
-        fov = self._fov
-        here = (w.x[i], w.y[i], math.cos(w.th[i]), math.sin(w.th[i]))  # the true pose, once per frame
-        rel = _relative(here, w.bx, w.by)
-        if holding or (rel[2] <= c.max_range and abs(rel[3]) <= fov):
-            sd = c.ball_noise + c.ball_noise_per_m * rel[2] / 1000.0
-            nx, ny = normal.pair(sd)
-            lx, ly = rel[0] + nx, rel[1] + ny
+        fov, max_range = self._fov, c.max_range
+        hc, hs = math.cos(rth), math.sin(rth)  # the true pose, once per frame
+        hypot, atan2 = math.hypot, math.atan2
+        dx, dy = w.bx - rx, w.by - ry
+        lx, ly = hc * dx + hs * dy, -hs * dx + hc * dy
+        d = hypot(lx, ly)
+        if holding or (d <= max_range and abs(atan2(ly, lx)) <= fov):
+            nx, ny = normal.pair(c.ball_noise + c.ball_noise_per_m * d / 1000.0)
+            lx, ly = lx + nx, ly + ny
             self.last_ball[i] = (px + cp * lx - sp * ly, py + sp * lx + cp * ly)
-            self.last_seen[i] = w.t
+            self.last_seen[i] = t
             seen = True
         mates: list[tuple[str, float, float]] = []
         opps: list[tuple[float, float]] = []
         if c.see_robots:
-            for j in range(len(w.ids)):
+            ids, teams = w.ids, w.team
+            mine = teams[i]
+            noise, per_m = 2 * c.ball_noise, c.ball_noise_per_m
+            for j in range(len(ids)):
                 if j == i:
                     continue
-                r = _relative(here, w.x[j], w.y[j])
-                if r[2] > c.max_range or abs(r[3]) > fov:
+                dx, dy = xs[j] - rx, ys[j] - ry
+                lx, ly = hc * dx + hs * dy, -hs * dx + hc * dy
+                d = hypot(lx, ly)
+                if d > max_range or abs(atan2(ly, lx)) > fov:
                     continue
-                sd = 2 * c.ball_noise + c.ball_noise_per_m * r[2] / 1000.0
-                nx, ny = normal.pair(sd)
-                lx, ly = r[0] + nx, r[1] + ny
+                nx, ny = normal.pair(noise + per_m * d / 1000.0)
+                lx, ly = lx + nx, ly + ny
                 gx, gy = px + cp * lx - sp * ly, py + sp * lx + cp * ly
-                if w.team[j] == w.team[i]:
-                    mates.append((w.ids[j], gx, gy))
+                if teams[j] == mine:
+                    mates.append((ids[j], gx, gy))
                 else:
                     opps.append((gx, gy))
-        age = 0.0 if seen else w.t - self.last_seen[i]
-        return Perception(w.ids[i], w.t, w.frame, px, py, pth, self.last_ball[i], seen, age, holding,
+        age = 0.0 if seen else t - self.last_seen[i]
+        return Perception(w.ids[i], t, w.frame, px, py, pth, self.last_ball[i], seen, age, holding,
                           tuple(mates), tuple(opps), self._odometry(i))
-
-
-def _relative(here: tuple[float, float, float, float], x: float, y: float) -> tuple[float, float, float, float]:
-    """(x, y) in a robot's true frame, given as (x, y, cos, sin of the heading): local x, local y, distance,
-    bearing."""
-    rx, ry, c, s = here
-    dx, dy = x - rx, y - ry
-    lx, ly = c * dx + s * dy, -s * dx + c * dy
-    return lx, ly, math.hypot(lx, ly), math.atan2(ly, lx)

@@ -110,3 +110,10 @@ def test_unknown_id_suggests_close_matches(shipped):
 
     with pytest.raises(KeyError, match="did you mean mid-centre-give-and-go"):
         shipped.get("mid-centre-give-and-goo")
+
+
+def test_one_path_loads_as_a_list_of_it_does(shipped):
+    """A single path (a string or a Path) is the library under it, not a list of its characters."""
+    for one in (str(CASES), CASES):
+        lib = load_library(one)
+        assert lib.digest == shipped.digest and len(lib) == len(shipped)

@@ -323,11 +323,14 @@ def _assemble(
 
 
 def load_library(
-    paths: Iterable[str | Path],
+    paths: Iterable[str | Path] | str | Path,
     config: FieldConfig | None = None,
     retrieval: RetrievalConfig | None = None,
 ) -> Library:
-    """Load and check every case file under ``paths``; raise :class:`LibraryError` listing all problems."""
+    """Load and check every case file under ``paths`` (one path or several); raise :class:`LibraryError`
+    listing all problems."""
+    if isinstance(paths, str | Path):
+        paths = [paths]
     config = config or FieldConfig()
     retrieval = retrieval or RetrievalConfig()
     files, errors = case_files(paths)
