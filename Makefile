@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: run test lint chromium bench lock wheelhouse deploy-test clean
+.PHONY: run test lint chromium accel bench lock wheelhouse deploy-test clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -16,10 +16,16 @@ $(STAMP): pyproject.toml requirements-dev.lock | $(BIN)/python
 	$(BIN)/python -m pip install --quiet --no-deps -e .
 	touch $(STAMP)
 
+# The lab's hot modules (perception, physics, the robots' skills and state machine, the engine) compiled with
+# mypyc into build/accel: a game in process runs about twice as fast, with the same results. Compiled again when a
+# source changed; when it cannot be (no C compiler), the pure Python modules run. casecoord/accel.py says how.
+accel: $(STAMP)
+	-$(BIN)/casecoord accel build
+
 # The main job: the paper's experiment 2, an hour of play with case-based coordination and with the implicit
 # team alone, compared as in the paper's Figure 3 (game.png), played by the daemons over Zenoh (fieldsim,
 # retrieverd, two robotd) in lockstep, with a replay to watch (out/game.html). The library is checked first.
-run: $(STAMP)
+run: $(STAMP) accel
 	$(BIN)/casecoord cases validate
 	$(BIN)/casecoord game --minutes 60 --mode both --engine zenoh --plot game.png --json out/game.json \
 		--replay out/game.html
@@ -27,7 +33,7 @@ run: $(STAMP)
 lint: $(STAMP)
 	$(BIN)/ruff check .
 
-test: $(STAMP) lint chromium
+test: $(STAMP) lint chromium accel
 	$(BIN)/python -m pytest -q
 
 # The replay page's test (tests/test_replay_browser.py) drives Debian's chromium with Playwright, which never
@@ -63,6 +69,7 @@ $(BENCH_VENV)/.installed: pyproject.toml requirements-dev.lock
 	touch $@
 
 bench: $(BENCH_VENV)/.installed
+	-$(BENCH_VENV)/bin/casecoord accel build
 	$(BENCH_VENV)/bin/python bench/retrieval.py
 	$(BENCH_VENV)/bin/python bench/fieldsim.py
 	$(BENCH_VENV)/bin/python bench/game.py
@@ -87,4 +94,4 @@ lock:
 	for f in requirements.lock requirements-dev.lock; do printf '$(LOCK_HEAD)' | cat - $$f > $$f.new && mv $$f.new $$f; done
 
 clean:
-	rm -rf $(VENV) $(BENCH_VENV) $(LOCK_VENV) out deploy/wheelhouse .pytest_cache .ruff_cache .hypothesis
+	rm -rf $(VENV) $(BENCH_VENV) $(LOCK_VENV) out build deploy/wheelhouse .pytest_cache .ruff_cache .hypothesis

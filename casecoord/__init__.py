@@ -1,1 +1,5 @@
 """casecoord: explicit, case-based multi-robot coordination for robot soccer (the shared core library)."""
+
+from casecoord.accel import extend
+
+__path__ = extend(__path__, __name__)  # the compiled modules, when they match their sources (casecoord.accel)

@@ -51,6 +51,10 @@ class _Player:
         self.eyes = eyes  # None: the true ball (the own-team scripted players)
         self.top = world.config.robot.max_forward * (world.config.opponents.speed if eyes else 1.0)
 
+    def act(self) -> None:
+        """This frame's walk and action (each kind of player its own)."""
+        raise NotImplementedError
+
     def ball(self) -> tuple[float, float, float, float]:
         """The ball as this player sees it: x, y, vx, vy."""
         if self.eyes is None:
@@ -211,7 +215,7 @@ def opponents_for(world: World, seed: int = 0) -> tuple[list[_Player], Eyes | No
         return [], None
     eyes = Eyes(world, seed)
     goalie = goalie_of(world)
-    players = [Goalie(world, i, eyes) if i == goalie else Defender(world, i, eyes) for i in idx]
+    players: list[_Player] = [Goalie(world, i, eyes) if i == goalie else Defender(world, i, eyes) for i in idx]
     for p in players:
         if isinstance(p, Defender):
             p.mates = idx[1:]

@@ -728,6 +728,16 @@ def cmd_gc(args: argparse.Namespace) -> int:
     return gc_main(args)
 
 
+def cmd_accel(args: argparse.Namespace) -> int:
+    from casecoord import accel
+
+    if args.action == "build":
+        return accel.build(args.force)
+    fresh, why = accel.status()
+    print(why)
+    return 0 if fresh else 1
+
+
 def cmd_analyze(args: argparse.Namespace) -> int:
     from lab.logs import analyze, read_log
 
@@ -1072,6 +1082,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--verbose", action="store_true", help="print every return packet, not only the first of each")
     p.add_argument("--json", action="store_true", help="print the figures as one JSON object, last")
     p.set_defaults(func=cmd_gc)
+
+    p = sub.add_parser("accel", help="the lab's hot modules compiled with mypyc (build/accel): build them, or say "
+                                     "whether they are in use")
+    p.add_argument("action", choices=("build", "status"),
+                   help="build: compile them unless build/accel matches their sources (exit 1 when it cannot, and "
+                        "the pure Python modules run); status: whether they are in use and why (exit 1 when not)")
+    p.add_argument("--force", action="store_true", help="build: compile even when the build is up to date")
+    p.set_defaults(func=cmd_accel)
 
     p = sub.add_parser("analyze", help="recompute experiment 1's table from a trials log (.mcap or .jsonl)")
     p.add_argument("file", type=A.input_file())

@@ -72,9 +72,9 @@ class Engine:
     config: FieldConfig
     library: Library
     robots: Sequence[RobotSpec]
-    coord: CoordinationConfig = field(default_factory=CoordinationConfig)
-    messaging: MessagingConfig = field(default_factory=MessagingConfig)
-    channel: ChannelConfig = field(default_factory=ChannelConfig)
+    coord: CoordinationConfig = field(default_factory=CoordinationConfig)  # type: ignore[arg-type]
+    messaging: MessagingConfig = field(default_factory=MessagingConfig)  # type: ignore[arg-type]
+    channel: ChannelConfig = field(default_factory=ChannelConfig)  # type: ignore[arg-type]
     seed: int = 0
     retriever: str | None = None  # the robot that runs the coordinator (default: the first of the team)
     cbr: bool = True  # False: the implicit-only team (no retrieval)
@@ -127,7 +127,7 @@ class Engine:
         local = COORDINATOR if rid in self.candidates else None
         return RobotBrain(rid, self.library, self.config, self.coord, Messenger(rid, self.wire, self.messaging),
                           COORDINATOR, behaviours=self.behaviours, budget=self._budget(local),
-                          candidates=self.candidates if self.multi else (), on_event=self.on_event,
+                          candidates=tuple(self.candidates) if self.multi else (), on_event=self.on_event,
                           kickoff=kickoff_poses(self.team.index(rid), self.config.field),
                           gamecontroller=self.gamecontroller, goalkeeper=self.goalkeeper)
 
@@ -135,8 +135,8 @@ class Engine:
         return Coordinator(host, self.team, self.library, self.config, self.coord,
                            Messenger(COORDINATOR, self.wire, self.messaging), active=self.cbr,
                            max_executions=self.max_executions, budget=self._budget(host, coordinator=True),
-                           candidates=self.candidates, on_event=self.on_event, gamecontroller=self.gamecontroller,
-                           goalkeeper=self.goalkeeper)
+                           candidates=tuple(self.candidates), on_event=self.on_event,
+                           gamecontroller=self.gamecontroller, goalkeeper=self.goalkeeper)
 
     @property
     def t(self) -> float:

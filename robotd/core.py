@@ -177,7 +177,7 @@ class RobotBrain:
             fields = dict(t=t, x=p.x, y=p.y, theta=math.remainder(p.theta, math.tau), ball=p.ball,
                           ball_age=p.ball_age, state=self.label,
                           exec_id=ex.exec_id if ex else 0)
-            if self.budget is None or self.budget.team_state_due(t, TeamState(self.me, 0, **fields)):
+            if self.budget is None or self.budget.team_state_due(t, TeamState(self.me, 0, **fields)):  # type: ignore[arg-type]
                 self._send(t, TeamState, None, **fields)
         self._out += self.messenger.tick(t)
         if self.budget is not None:
@@ -443,7 +443,8 @@ class RobotBrain:
             # the ball is gone when it was kicked away or when it is well outside the scope for a while (both
             # judged in the odometry frame, which localisation errors do not disturb)
             b = self.body
-            moved = b.field_vector(b.ball_odo[0] - ex.ball_ref[0], b.ball_odo[1] - ex.ball_ref[1])
+            odo = b.ball_odo  # not None: checked above
+            moved = b.field_vector(odo[0] - ex.ball_ref[0], odo[1] - ex.ball_ref[1])  # type: ignore[index]
             kicked = b.ball_speed > self.coord.kicked_speed
             if not kicked and within_scope(*moved, ex.tau, self.coord.scope_margin):
                 ex.outside_since = None
@@ -522,7 +523,7 @@ class RobotBrain:
         i = max(0, min(index, len(actions) - 1))
         return f"action {i + 1} ({actions[i].kind})"
 
-    def _lead(self, t: float, pa: PlannedAction) -> tuple[float, float]:
+    def _lead(self, t: float, pa: PlannedAction) -> tuple[float, float] | None:
         """Where to pass: the planned spot, or, while the receiver is still on its way there (its team state
         says where it is), a lead pass just ahead of it on its way, so that it meets the ball in time."""
         spot = pa.target
@@ -595,7 +596,7 @@ class RobotBrain:
                 return skills.Receive(pa.spot or (b.x, b.y), pa.aim or (self.config.field.half_length, 0.0), seen,
                                       pa.origin)
             case Dribble():
-                return skills.Dribble(pa.target)
+                return skills.Dribble(pa.target)  # type: ignore[arg-type]  # a planned dribble has its target
             case Wait(seconds=s, until=u):
                 return skills.Wait(s, u == "ball_moving", t, b.ball)
         raise TypeError(a)

@@ -122,7 +122,7 @@ class GameMachine:
     def keep_clear(body: skills.Body) -> skills.Act:
         """Back away from the ball to SET_PLAY_DISTANCE (with a margin) on the line to our own goal, else stand
         facing it."""
-        bx, by = body.ball
+        bx, by = body.ball  # type: ignore[misc]  # called with the ball seen
         d = body.distance(bx, by)
         if d >= SET_PLAY_DISTANCE + 100.0:
             return body.face(bx, by, 0.3, limit=1.0)

@@ -86,8 +86,8 @@ class Implicit:
                     if dist_goal <= SHOOT_RANGE:
                         aim_y = -geo.goal_width / 4 if body.y > 0 else geo.goal_width / 4  # the far post
                         self.kick = KickBall("shot", (hl, aim_y))
-                    elif self.fetch is not None and self.fetch.trapped:  # trapped under pressure: turn first
-                        ax, ay = self.fetch.aim
+                    elif self.fetch is not None and self.fetch.trapped and self.fetch.aim is not None:
+                        ax, ay = self.fetch.aim  # trapped under pressure: turn first
                         self.kick = KickBall("forward", heading=math.atan2(ay - body.y, ax - body.x))
                     else:
                         self.kick = KickBall("forward")
@@ -97,7 +97,7 @@ class Implicit:
                 return act
             # up the field: towards the goal, or along our side when deep in our half
             aim = goal if bx > -hl / 3 else (bx + 2000.0, max(-hw + 600, min(hw - 600, by * 1.2)))
-            if self.fetch is None or math.dist(self.fetch.aim, aim) > 300:
+            if self.fetch is None or self.fetch.aim is None or math.dist(self.fetch.aim, aim) > 300:
                 self.fetch = GetBall(aim)
             return self.fetch.step(body)
         if role == "goalie":
@@ -129,7 +129,7 @@ class Implicit:
             return act
         in_area = bx < -hl + geo.penalty_area_depth + 150 and abs(by) < geo.penalty_area_width / 2 + 150
         if in_area and body.ball_speed < 700:
-            if self.fetch is None or math.dist(self.fetch.aim, clear) > 300:
+            if self.fetch is None or self.fetch.aim is None or math.dist(self.fetch.aim, clear) > 300:
                 self.fetch = GetBall(clear)
             return self.fetch.step(body)
         self.fetch = None

@@ -295,7 +295,7 @@ class GetBall(Skill):
 
     def _pressed(self, body: Body, bx: float, by: float) -> bool:
         """An opponent is close to the ball and the robot comes at it from near enough behind to turn with it."""
-        if not any(math.hypot(ox - bx, oy - by) < PRESSURE for ox, oy in body.opponents):
+        if not any(math.hypot(ox - bx, oy - by) < PRESSURE for ox, oy in body.opponents) or self.aim is None:
             return False
         aim = math.atan2(self.aim[1] - by, self.aim[0] - bx)
         approach = math.atan2(by - body.y, bx - body.x)

@@ -1,0 +1,157 @@
+"""The lab's compiled hot modules: the simulation's and the robots' cores built with mypyc, used only while they
+match their sources.
+
+A game in process spends its time in a few modules: the robots' perception and the field's physics, the robots'
+skills, implicit behaviours and state machine, and the engine's routing (:data:`MODULES`). ``casecoord accel
+build`` (``make accel``, which ``make test`` and ``make run`` call) compiles them, unchanged, with
+mypyc into ``build/accel/`` of the repository, with a manifest of their sources' SHA-256. Each package that has
+compiled modules puts them first on its ``__path__`` (:func:`extend`, in its ``__init__``) only when every listed
+source still hashes as it did when it was compiled, for this Python; otherwise (a source edited since, another
+Python, no build, ``CASECOORD_PURE=1``) the pure Python modules run. Both compute the same games bit for bit
+(tests/test_accel.py plays them both ways). An installed casecoord (a wheel, the deploy images) has no build and
+runs pure Python. Imports nothing of casecoord: it runs while the packages are being imported.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import shutil
+import sys
+import sysconfig
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+OUT = ROOT / "build" / "accel"
+MANIFEST = OUT / "manifest.json"
+GROUP = "casecoord_accel"  # the shared library of the compiled modules, build/accel/lib/casecoord_accel__mypyc
+PURE_ENV = "CASECOORD_PURE"
+# The modules compiled, each unchanged (no pydantic model in any: mypyc would make it a native class)
+MODULES = (
+    "casecoord.motion", "casecoord.ballmodel",
+    "fieldsim.sensing", "fieldsim.world", "fieldsim.sim", "fieldsim.referee", "fieldsim.scripted",
+    "robotd.skills", "robotd.implicit", "robotd.game", "robotd.core",
+    "lab.engine",
+)
+
+# mypy's checks for the build: the other modules are read for their types only, and an attribute of an Optional
+# (``self.execution`` in a state that always has one) compiles to the same attribute access Python makes
+BUILD_FLAGS = ("--ignore-missing-imports", "--follow-imports=silent", "--disable-error-code=union-attr")
+
+_state: tuple[bool, str] | None = None
+
+
+def source(module: str) -> Path:
+    return ROOT / (module.replace(".", "/") + ".py")
+
+
+def _digest(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def _ext_suffix() -> str:
+    return str(sysconfig.get_config_var("EXT_SUFFIX") or "")
+
+
+def _check() -> tuple[bool, str]:
+    if os.environ.get(PURE_ENV, "") not in ("", "0"):
+        return False, f"{PURE_ENV} is set: pure Python"
+    try:
+        manifest = json.loads(MANIFEST.read_text())
+        built = manifest["modules"]
+        suffix = manifest["ext_suffix"]
+    except FileNotFoundError:
+        return False, "not built (make accel): pure Python"
+    except (OSError, ValueError, KeyError, TypeError):
+        return False, f"{MANIFEST} is unreadable (make accel builds it again): pure Python"
+    if suffix != _ext_suffix():
+        return False, f"built for another Python ({suffix}; this one is {_ext_suffix()}): make accel"
+    for module in MODULES:
+        path = source(module)
+        try:
+            now = _digest(path)
+        except OSError:
+            return False, f"{path.relative_to(ROOT)} is missing: pure Python"
+        if built.get(module) != now:
+            return False, f"{path.relative_to(ROOT)} changed since the build (make accel): pure Python"
+        if not (OUT / "pkgs" / (module.replace(".", "/") + suffix)).is_file():
+            return False, f"the build has no {module} (make accel): pure Python"
+    return True, f"compiled ({len(MODULES)} modules, mypyc {manifest.get('mypy', '?')})"
+
+
+def status() -> tuple[bool, str]:
+    """Whether the compiled modules are in use, and why (or why not); worked out once per process."""
+    global _state
+    if _state is None:
+        _state = _check()
+    return _state
+
+
+def active() -> bool:
+    return status()[0]
+
+
+def extend(path: list[str], package: str) -> list[str]:
+    """A package's ``__path__`` with its compiled modules first, when they match their sources."""
+    if not any(m.startswith(package + ".") for m in MODULES) or not active():
+        return path
+    lib = str(OUT / "lib")
+    if lib not in sys.path:
+        sys.path.append(lib)  # a directory that holds the shared library alone (no package can be found there)
+    first = str(OUT / "pkgs" / package.replace(".", "/"))
+    return path if first in path else [first, *path]
+
+
+def build(force: bool = False) -> int:
+    """Compile :data:`MODULES` into ``build/accel`` unless the build there matches their sources; 0 when the
+    compiled modules are in use afterwards, 1 when they could not be built (the pure ones run)."""
+    global _state
+    fresh, why = _check()
+    if fresh and not force:
+        print(f"accel: up to date, {why}")
+        return 0
+    try:
+        import mypy.version
+        from mypyc.build import mypycify
+        from setuptools import Distribution
+    except ImportError as exc:
+        print(f"accel: cannot build: {exc.name} is not installed (the dev lock has mypy): pure Python",
+              file=sys.stderr)
+        return 1
+    digests = {m: _digest(source(m)) for m in MODULES}
+    OUT.parent.mkdir(parents=True, exist_ok=True)
+    stage = Path(tempfile.mkdtemp(prefix="accel-", dir=OUT.parent))
+    cwd = os.getcwd()
+    try:
+        os.chdir(ROOT)  # mypyc names each module by its path from here
+        exts = mypycify([*BUILD_FLAGS, *(str(source(m).relative_to(ROOT)) for m in MODULES)],
+                        opt_level="3", group_name=GROUP, target_dir=str(stage / "c"))
+        dist = Distribution({"name": "casecoord-accel", "ext_modules": exts})
+        cmd = dist.get_command_obj("build_ext")
+        cmd.build_lib = str(stage / "out")  # type: ignore[attr-defined]
+        cmd.build_temp = str(stage / "obj")  # type: ignore[attr-defined]
+        dist.run_command("build_ext")
+        out = stage / "out"
+        pkgs, lib = stage / "accel" / "pkgs", stage / "accel" / "lib"
+        lib.mkdir(parents=True)
+        for so in out.glob(f"{GROUP}__mypyc*"):
+            so.rename(lib / so.name)
+        out.rename(pkgs)
+        (stage / "accel" / "manifest.json").write_text(json.dumps(
+            {"ext_suffix": _ext_suffix(), "python": sys.version.split()[0], "mypy": mypy.version.__version__,
+             "modules": digests}, indent=1) + "\n")
+        if OUT.exists():
+            shutil.rmtree(OUT)
+        (stage / "accel").rename(OUT)
+    except (Exception, SystemExit) as exc:  # a compiler error, no compiler: the pure modules stay in use
+        print(f"accel: the build failed ({type(exc).__name__}: {str(exc)[:300]}): pure Python", file=sys.stderr)
+        return 1
+    finally:
+        os.chdir(cwd)
+        shutil.rmtree(stage, ignore_errors=True)
+    _state = None
+    fresh, why = status()
+    print(f"accel: built {OUT.relative_to(ROOT)}: {why}")
+    return 0 if fresh else 1
