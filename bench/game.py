@@ -17,6 +17,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+from casecoord import accel  # noqa: E402
 from casecoord.cases import load_library  # noqa: E402
 from casecoord.config import FieldConfig  # noqa: E402
 from lab.game import play  # noqa: E402
@@ -53,9 +54,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{r['mode']:<10} {r['minutes']:>8g} {r['runs']:>5} {r['wall_s']:>11.2f}s {r['realtime_factor']:>11.0f}x "
               f"{r['realtime_factor_best']:>6.0f}x {r['kicks']:>6} {r['cases']:>6}")
     ok = all(r["realtime_factor"] >= 500 for r in rows)
-    print(f"\ntarget: >= 500x real time in each mode (median of the runs): {'PASS' if ok else 'FAIL'}")
+    compiled, why = accel.status()
+    print(f"\nhot modules: {why}")
+    print(f"target: >= 500x real time in each mode (median of the runs): {'PASS' if ok else 'FAIL'}")
     if args.json:
-        print(json.dumps({"rows": rows, "targets": {"realtime_factor_ge_500": ok}}))
+        print(json.dumps({"rows": rows, "compiled": compiled, "targets": {"realtime_factor_ge_500": ok}}))
     return 0
 
 

@@ -36,6 +36,7 @@ sys.path.insert(0, str(ROOT / "bench"))  # bench/retrieval.py's queries and timi
 from daemons import lockstep, median_run  # noqa: E402
 from retrieval import queries, stats, timed  # noqa: E402
 
+from casecoord import accel  # noqa: E402
 from casecoord.cases import load_library  # noqa: E402
 from casecoord.config import FieldConfig  # noqa: E402
 from casecoord.retrieval import Retriever  # noqa: E402
@@ -133,7 +134,9 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("--repeat and --queries: at least 1; --opponents: 0 to 7")
     sizes = args.sizes
     lib = load_library([ROOT / "cases"])
-    out: dict[str, Any] = {"sizes": list(sizes), "retrieval": {}, "inproc": {}, "daemons": {}}
+    compiled, why = accel.status()  # whether the hot modules run compiled, in process and in the daemons
+    out: dict[str, Any] = {"sizes": list(sizes), "compiled": compiled, "accel": why, "retrieval": {}, "inproc": {},
+                           "daemons": {}}
     for n in sizes:
         out["retrieval"][str(n)] = retrieval_row(lib, n, args.queries, args.seed, args.repeat)
         print(f"  retrieval, {n} robots: {out['retrieval'][str(n)]['median_us']} µs", file=sys.stderr)
@@ -150,7 +153,7 @@ def main(argv: list[str] | None = None) -> int:
         out["daemons"] = {str(n): daemons_row(runs[n]) for n in sizes}
     print(f"in process: {args.minutes:g}-minute games of the case-based team, seed {args.seed}, "
           f"{args.opponents} opponents; daemons: {args.daemon_minutes:g}-minute lockstep games, median of "
-          f"{args.repeat}; retrieval: the shipped library, {args.queries} queries")
+          f"{args.repeat}; retrieval: the shipped library, {args.queries} queries; hot modules: {why}")
     print_table(sizes, out)
     targets: dict[str, bool] = {}
     if "7" in out["retrieval"]:

@@ -28,10 +28,11 @@ OUT = ROOT / "build" / "accel"
 MANIFEST = OUT / "manifest.json"
 GROUP = "casecoord_accel"  # the shared library of the compiled modules, build/accel/lib/casecoord_accel__mypyc
 PURE_ENV = "CASECOORD_PURE"
-# The modules compiled, each unchanged (no pydantic model in any: mypyc would make it a native class)
+# The modules compiled, each unchanged. Not a module with a pydantic model (mypyc would make it a native class), nor
+# fieldsim.scripted, whose players' methods a test replaces (a native class's methods cannot be)
 MODULES = (
-    "casecoord.motion", "casecoord.ballmodel",
-    "fieldsim.sensing", "fieldsim.world", "fieldsim.sim", "fieldsim.referee", "fieldsim.scripted",
+    "casecoord.motion", "casecoord.ballmodel", "casecoord.links", "casecoord.messenger",
+    "fieldsim.sensing", "fieldsim.world", "fieldsim.sim", "fieldsim.referee",
     "robotd.skills", "robotd.implicit", "robotd.game", "robotd.core",
     "lab.engine",
 )
@@ -120,18 +121,19 @@ def build(force: bool = False) -> int:
         print(f"accel: cannot build: {exc.name} is not installed (the dev lock has mypy): pure Python",
               file=sys.stderr)
         return 1
-    digests = {m: _digest(source(m)) for m in MODULES}
-    OUT.parent.mkdir(parents=True, exist_ok=True)
-    stage = Path(tempfile.mkdtemp(prefix="accel-", dir=OUT.parent))
     cwd = os.getcwd()
+    stage: Path | None = None
     try:
+        digests = {m: _digest(source(m)) for m in MODULES}
+        OUT.parent.mkdir(parents=True, exist_ok=True)
+        stage = Path(tempfile.mkdtemp(prefix="accel-", dir=OUT.parent))
         os.chdir(ROOT)  # mypyc names each module by its path from here
         exts = mypycify([*BUILD_FLAGS, *(str(source(m).relative_to(ROOT)) for m in MODULES)],
                         opt_level="3", group_name=GROUP, target_dir=str(stage / "c"))
         dist = Distribution({"name": "casecoord-accel", "ext_modules": exts})
+        dist.verbose = 0  # the compiler's errors only, not every command line
         cmd = dist.get_command_obj("build_ext")
-        cmd.build_lib = str(stage / "out")  # type: ignore[attr-defined]
-        cmd.build_temp = str(stage / "obj")  # type: ignore[attr-defined]
+        cmd.build_lib, cmd.build_temp = str(stage / "out"), str(stage / "obj")
         dist.run_command("build_ext")
         out = stage / "out"
         pkgs, lib = stage / "accel" / "pkgs", stage / "accel" / "lib"
@@ -150,7 +152,8 @@ def build(force: bool = False) -> int:
         return 1
     finally:
         os.chdir(cwd)
-        shutil.rmtree(stage, ignore_errors=True)
+        if stage is not None:
+            shutil.rmtree(stage, ignore_errors=True)
     _state = None
     fresh, why = status()
     print(f"accel: built {OUT.relative_to(ROOT)}: {why}")

@@ -23,7 +23,8 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from casecoord.config import CoordinationConfig
 from casecoord.gamecontroller import GameState
-from casecoord.messaging import MessagingConfig, Outgoing
+from casecoord.messaging import MessagingConfig
+from casecoord.messenger import Outgoing
 from casecoord.protocol import TeamState
 
 

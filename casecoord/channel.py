@@ -1,10 +1,11 @@
 """A seeded model of the team's wireless network, per link: independent and bursty (Gilbert-Elliott) loss,
-latency with jitter, duplication and reordering. Sans-IO: it says when (and how often) a frame arrives."""
+latency with jitter, duplication and reordering. Sans-IO: it says when (and how often) a frame arrives.
+
+Its settings are :class:`ChannelConfig`, here; the model itself, :class:`Channel`, is in :mod:`casecoord.links`
+(a module without a pydantic model, so that it can be compiled: casecoord.accel) and is importable from here too."""
 
 from __future__ import annotations
 
-import random
-from dataclasses import dataclass, field
 from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field
@@ -43,48 +44,9 @@ class ChannelConfig(BaseModel):
         return self.model_dump()
 
 
-@dataclass(slots=True)
-class _Link:
-    rng: random.Random
-    bad: bool = False
-    sent: int = 0
-    lost: int = 0
+def __getattr__(name: str) -> Any:
+    if name == "Channel":  # at first use: casecoord.links imports this module
+        from casecoord.links import Channel
 
-
-@dataclass
-class Channel:
-    """Frames sent on a link (sender, receiver) arrive zero, one or two times, each after some latency."""
-
-    config: ChannelConfig
-    seed: int = 0
-    links: dict[tuple[str, str], _Link] = field(default_factory=dict)
-
-    def _link(self, src: str, dst: str) -> _Link:
-        link = self.links.get((src, dst))
-        if link is None:
-            link = self.links[(src, dst)] = _Link(random.Random(f"{self.seed}:link:{src}>{dst}"))
-        return link
-
-    def transmit(self, t: float, src: str, dst: str) -> list[float]:
-        """Arrival times of one frame sent at ``t`` from ``src`` to ``dst`` (empty when lost)."""
-        c = self.config
-        link = self._link(src, dst)
-        link.sent += 1
-        rng = link.rng
-        if c.burst_enter > 0:
-            link.bad = (rng.random() >= c.burst_leave) if link.bad else (rng.random() < c.burst_enter)
-        lost = (link.bad and rng.random() < c.burst_loss) or (c.loss > 0 and rng.random() < c.loss)
-        if lost:
-            link.lost += 1
-            return []
-        copies = 2 if c.duplicate > 0 and rng.random() < c.duplicate else 1
-        out = []
-        for _ in range(copies):
-            delay = max(0.0, c.latency + (rng.gauss(0.0, c.jitter) if c.jitter else 0.0))
-            if c.reorder > 0 and rng.random() < c.reorder:
-                delay += c.reorder_delay
-            out.append(t + delay)
-        return out
-
-    def stats(self) -> dict[str, int]:
-        return {"sent": sum(lk.sent for lk in self.links.values()), "lost": sum(lk.lost for lk in self.links.values())}
+        return Channel
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -25,8 +25,9 @@ from collections.abc import Callable, Iterable
 
 from casecoord.auth import OVERHEAD, Signer, Verifier, epoch_at
 from casecoord.bus import Bus, Keys
-from casecoord.channel import Channel, ChannelConfig
-from casecoord.messaging import Outgoing
+from casecoord.channel import ChannelConfig
+from casecoord.links import Channel
+from casecoord.messenger import Outgoing
 from casecoord.protocol import Ack, Message, Rejected, Status, TeamState, decode, encode
 
 _UNACKED = (TeamState, Status, Ack)  # never acked, so a duplicate of one is only ever a replay

@@ -22,10 +22,12 @@ from typing import Any
 
 from casecoord.budget import Budget, BudgetConfig
 from casecoord.cases.library import Library
-from casecoord.channel import Channel, ChannelConfig
+from casecoord.channel import ChannelConfig
 from casecoord.config import CoordinationConfig, FieldConfig
 from casecoord.gamecontroller import GameState
-from casecoord.messaging import MessagingConfig, Messenger, Outgoing
+from casecoord.links import Channel
+from casecoord.messaging import MessagingConfig
+from casecoord.messenger import Messenger, Outgoing
 from casecoord.percepts import Command
 from casecoord.protocol import Message, encode
 from casecoord.team import COORDINATOR, kickoff_poses

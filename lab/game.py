@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from casecoord import accel
 from casecoord.budget import BudgetConfig, budget_settings
 from casecoord.cases.library import Library
 from casecoord.channel import ChannelConfig
@@ -41,7 +42,8 @@ class ModeResult:
     messages: dict[str, int]
     wall_s: float
     per_robot_minute: dict[str, float] = field(default_factory=dict)
-    engine: dict[str, Any] = field(default_factory=lambda: {"engine": "inproc"})
+    # in process: whether the hot modules ran compiled (casecoord.accel); over Zenoh: frames, CPU, memory
+    engine: dict[str, Any] = field(default_factory=lambda: {"engine": "inproc", "compiled": accel.active()})
     cases_by_id: dict[str, Any] = field(default_factory=dict)  # lab.casestats.cases_by_id
 
     @property

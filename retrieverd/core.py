@@ -30,7 +30,7 @@ from casecoord.cases.library import Library
 from casecoord.config import CoordinationConfig, FieldConfig
 from casecoord.execution import Transition, check_transition, keep_newest, plan_case, walk_time, within_scope
 from casecoord.gamecontroller import GameState
-from casecoord.messaging import Messenger, Outgoing
+from casecoord.messenger import Messenger, Outgoing
 from casecoord.percepts import Perception
 from casecoord.protocol import ENDED_PHASES, Abort, Assign, Done, Go, Lead, Message, Ready, Status, TeamState
 from casecoord.retrieval import Query, Retriever, Robot

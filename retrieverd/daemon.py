@@ -32,7 +32,7 @@ from casecoord.daemon import (
 )
 from casecoord.eventlog import EventLog
 from casecoord.gamecontroller import GameView, SharedStates
-from casecoord.messaging import Messenger
+from casecoord.messenger import Messenger
 from casecoord.percepts import ContractError, decode_perception
 from casecoord.presence import Presence
 from casecoord.team import COORDINATOR, Team

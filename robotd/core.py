@@ -39,7 +39,7 @@ from casecoord.execution import (
     within_scope,
 )
 from casecoord.gamecontroller import GameState
-from casecoord.messaging import Messenger, Outgoing
+from casecoord.messenger import Messenger, Outgoing
 from casecoord.percepts import Command, Perception
 from casecoord.protocol import (
     ABORT_REASONS,

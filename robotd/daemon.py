@@ -31,7 +31,7 @@ from casecoord.daemon import (
 )
 from casecoord.eventlog import EventLog
 from casecoord.gamecontroller import GameState, ReturnData
-from casecoord.messaging import Messenger
+from casecoord.messenger import Messenger
 from casecoord.percepts import ContractError, decode_perception, encode_command
 from casecoord.presence import Presence
 from casecoord.team import COORDINATOR, Team

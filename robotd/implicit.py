@@ -41,6 +41,7 @@ class Implicit:
         self.fetch: GetBall | None = None
         self.kick: KickBall | None = None
         self.attacker = me
+        self._half = (config.field.half_length, config.field.half_width)  # pydantic properties: read once
 
     def decide_role(self, body: Body, mates: dict[str, tuple[float, float, float]]) -> str:
         """``mates``: fresh teammate poses (x, y, theta) by id. Every robot decides the same way."""
@@ -76,7 +77,7 @@ class Implicit:
         if body.ball is None or body.ball_age > 3.0:
             return Act(0.0, 0.0, 1.2)  # search for the ball
         geo = self.config.field
-        hl, hw = geo.half_length, geo.half_width
+        hl, hw = self._half
         bx, by = body.ball
         goal = (hl, 0.0)
         if role == "attacker":

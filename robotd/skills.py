@@ -47,6 +47,7 @@ class Body:
         self.speed = rc.max_forward
         self.turn = rc.max_turn
         self.chest = rc.length / 2
+        self.half_length, self.half_width = config.field.half_length, config.field.half_width
         self.reach = g.reach
         self.grab_half = g.half_width
         self.t = 0.0
@@ -261,9 +262,8 @@ class GetBall(Skill):
         if body.ball is None or body.ball_age > self.search_after:
             return Act(0.0, 0.0, 1.2)  # look for it
         bx, by = body.ball
-        geo = body.config.field
         # out of play: past the carpet's edge for a second, further than localisation drift usually puts it
-        if abs(bx) > geo.half_length + 450 or abs(by) > geo.half_width + 450:
+        if abs(bx) > body.half_length + 450 or abs(by) > body.half_width + 450:
             self.out_frames = getattr(self, "out_frames", 0) + 1
             if self.out_frames > 30:
                 return self.fail("the ball is out of play")

@@ -10,7 +10,7 @@ import pytest
 from casecoord.auth import OVERHEAD, AuthKeyError, Signer, Verifier, epoch_at, load_key, parse_key
 from casecoord.bus import Keys
 from casecoord.channel import ChannelConfig
-from casecoord.messaging import Outgoing
+from casecoord.messenger import Outgoing
 from casecoord.protocol import MAX_BYTES, Abort, Ack, Assign, Go, Status, TeamState, encode
 from casecoord.transport import Transport
 

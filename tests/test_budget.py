@@ -11,7 +11,7 @@ from casecoord.budget import SPL, Budget, BudgetConfig
 from casecoord.cases import load_library
 from casecoord.channel import ChannelConfig
 from casecoord.config import FieldConfig
-from casecoord.messaging import Outgoing
+from casecoord.messenger import Outgoing
 from casecoord.protocol import Ack, TeamState
 from casecoord.team import protocol_settings
 from lab.game import play

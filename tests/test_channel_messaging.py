@@ -5,8 +5,10 @@ import statistics
 
 import pytest
 
-from casecoord.channel import Channel, ChannelConfig
-from casecoord.messaging import MessagingConfig, Messenger
+from casecoord.channel import ChannelConfig
+from casecoord.links import Channel
+from casecoord.messaging import MessagingConfig
+from casecoord.messenger import Messenger
 from casecoord.protocol import Ack, Ready, TeamState
 
 

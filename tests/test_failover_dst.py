@@ -172,7 +172,7 @@ def test_a_candidate_that_joins_a_game_under_way_waits_to_hear_the_team(shipped)
     before its links are up) claims no term; once a robot's team state says term 3 (candidate 2's), it stands by for
     that term's leader. At a game's start (its first frame at t=0) the first candidate still claims after a lease."""
     from casecoord.config import CoordinationConfig
-    from casecoord.messaging import Messenger
+    from casecoord.messenger import Messenger
     from casecoord.percepts import Perception
     from casecoord.protocol import TeamState
     from casecoord.team import COORDINATOR

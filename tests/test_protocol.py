@@ -133,7 +133,8 @@ def test_a_robot_wraps_its_heading_for_the_team_state(shipped):
     import math
 
     from casecoord.config import CoordinationConfig, FieldConfig
-    from casecoord.messaging import MessagingConfig, Messenger
+    from casecoord.messaging import MessagingConfig
+    from casecoord.messenger import Messenger
     from casecoord.percepts import Perception
     from casecoord.protocol import TeamState, decode, encode
     from robotd.core import RobotBrain
