@@ -6,15 +6,17 @@ same machine at the same moment:
 1. Retrieval: the shipped library, ``--queries`` random situations per size (bench/retrieval.py's queries and
    timing: each query keeps its fastest of ``--repeat`` passes), median and p99 per query.
 2. The in-process game: a ``--minutes`` game of the case-based team (seed ``--seed``, no opponents unless
-   ``--opponents``), wall time and real-time factor.
+   ``--opponents``), wall time and real-time factor; ``--repeat`` games per size interleaved over the sizes (the
+   same seeded game each time), the median by real-time factor. Whether the hot modules ran compiled
+   (casecoord.accel) is in the output.
 3. The daemons in lockstep: fieldsim, retrieverd and one robotd per robot as processes over Zenoh, a
    ``--daemon-minutes`` game, ``--repeat`` games per size interleaved over the sizes, the median game by frames
    per second. Each daemon's CPU per frame (user + system time spent in the game, from /proc, divided by the
    frames) and its peak RSS (VmHWM).
 
 Prints the table and, with ``--json``, one JSON object of the figures as the last line. Targets (issue 19):
-retrieval with 7 robots <= 200 us median; a 60-minute 7-robot game in process >= 200x real time; the 7-robot
-daemons >= 20x real time (median of 3); <= 80 MB RSS per daemon. The 10,000-case figure with 7 robots is
+retrieval with 7 robots <= 200 us median; a 60-minute 7-robot game in process >= 200x real time (median of 3);
+the 7-robot daemons >= 20x real time (median of 3); <= 80 MB RSS per daemon. The 10,000-case figure with 7 robots is
 bench/retrieval.py's.
 """
 
@@ -140,9 +142,16 @@ def main(argv: list[str] | None = None) -> int:
     for n in sizes:
         out["retrieval"][str(n)] = retrieval_row(lib, n, args.queries, args.seed, args.repeat)
         print(f"  retrieval, {n} robots: {out['retrieval'][str(n)]['median_us']} µs", file=sys.stderr)
+    games: dict[int, list[dict[str, Any]]] = {n: [] for n in sizes}
+    for rep in range(args.repeat):  # interleaved, as the daemons' games are
+        for n in sizes:
+            games[n].append(inproc_row(lib, n, args.minutes, args.seed, args.opponents))
+            print(f"  in process, {n} robots, game {rep + 1}/{args.repeat}: {games[n][-1]['realtime_factor']}x",
+                  file=sys.stderr)
     for n in sizes:
-        out["inproc"][str(n)] = inproc_row(lib, n, args.minutes, args.seed, args.opponents)
-        print(f"  in process, {n} robots: {out['inproc'][str(n)]['realtime_factor']}x", file=sys.stderr)
+        ranked = sorted(games[n], key=lambda g: g["realtime_factor"])
+        out["inproc"][str(n)] = {**ranked[(len(ranked) - 1) // 2],
+                                 "runs_realtime_factor": [g["realtime_factor"] for g in games[n]]}
     if not args.no_daemons:
         runs: dict[int, list[dict[str, Any]]] = {n: [] for n in sizes}
         for rep in range(args.repeat):  # interleaved: the machine's drift falls on every size alike
@@ -152,8 +161,8 @@ def main(argv: list[str] | None = None) -> int:
                       file=sys.stderr)
         out["daemons"] = {str(n): daemons_row(runs[n]) for n in sizes}
     print(f"in process: {args.minutes:g}-minute games of the case-based team, seed {args.seed}, "
-          f"{args.opponents} opponents; daemons: {args.daemon_minutes:g}-minute lockstep games, median of "
-          f"{args.repeat}; retrieval: the shipped library, {args.queries} queries; hot modules: {why}")
+          f"{args.opponents} opponents, median of {args.repeat}; daemons: {args.daemon_minutes:g}-minute lockstep "
+          f"games, median of {args.repeat}; retrieval: the shipped library, {args.queries} queries; hot modules: {why}")
     print_table(sizes, out)
     targets: dict[str, bool] = {}
     if "7" in out["retrieval"]:
