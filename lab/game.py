@@ -42,7 +42,8 @@ class ModeResult:
     messages: dict[str, int]
     wall_s: float
     per_robot_minute: dict[str, float] = field(default_factory=dict)
-    # in process: whether the hot modules ran compiled (casecoord.accel); over Zenoh: frames, CPU, memory
+    # in process: whether the hot modules ran compiled (casecoord.accel); over Zenoh: frames, CPU, memory (the
+    # mode's JSON holds these keys)
     engine: dict[str, Any] = field(default_factory=lambda: {"engine": "inproc", "compiled": accel.active()})
     cases_by_id: dict[str, Any] = field(default_factory=dict)  # lab.casestats.cases_by_id
 
