@@ -69,6 +69,8 @@ def _check() -> tuple[bool, str]:
         return False, f"{MANIFEST} is unreadable (make accel builds it again): pure Python"
     if suffix != _ext_suffix():
         return False, f"built for another Python ({suffix}; this one is {_ext_suffix()}): make accel"
+    if set(built) != set(MODULES):  # compiled together, they call each other's native code
+        return False, "built from another list of modules (make accel): pure Python"
     for module in MODULES:
         path = source(module)
         try:

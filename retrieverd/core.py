@@ -239,10 +239,10 @@ class Coordinator:
     def _elect(self, t: float) -> None:
         """A standby: claim the next term of its own once the leader is silent for a lease (or gone), after
         the live candidates ahead of it had their turn."""
-        c = self.coord
-        if t - self.first_t < c.lease:  # first listen: a team that runs already says its term
+        c, first = self.coord, self.first_t
+        if first is None or t - first < c.lease:  # first listen: a team that runs already says its term
             return
-        if self.leader is None and self.first_t > c.lease and not self.heard_team:
+        if self.leader is None and first > c.lease and not self.heard_team:
             # it joined a game under way (a restart): before it claims a term no one holds, the robots say which
             # they follow. In lockstep the team's clock can run a lease before the links to them are up
             return

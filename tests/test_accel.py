@@ -104,6 +104,13 @@ def test_a_build_for_another_python_or_a_missing_module_is_not_used(fake_build) 
     assert not fresh and "the build has no lab.engine" in why
 
 
+def test_a_build_of_other_modules_is_not_used(fake_build) -> None:
+    """Modules compiled together call each other natively: a build with one more (or one fewer) is stale."""
+    manifest = json.loads(accel.MANIFEST.read_text())
+    accel.MANIFEST.write_text(json.dumps({**manifest, "modules": {**manifest["modules"], "retrieverd.core": "0"}}))
+    assert accel._check() == (False, "built from another list of modules (make accel): pure Python")
+
+
 def test_no_build_a_corrupt_manifest_or_the_environment_means_pure_python(fake_build, monkeypatch) -> None:
     accel.MANIFEST.write_text("{not json")
     assert accel._check() == (False, f"{accel.MANIFEST} is unreadable (make accel builds it again): pure Python")

@@ -10,7 +10,7 @@ from __future__ import annotations
 import difflib
 import math
 from collections.abc import Callable
-from typing import Annotated, Any, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 from pydantic import (
     BaseModel,
@@ -273,8 +273,12 @@ class Scope(_Model):
 ActionList = Annotated[list[Action], Field(min_length=1)]
 
 
-# the GameController's set plays (casecoord.gamecontroller.SET_PLAYS, NONE aside), as a case names them
-SetPlay = Literal[tuple(name.lower() for name in SET_PLAYS[1:])]  # type: ignore[valid-type]
+# the GameController's set plays (casecoord.gamecontroller.SET_PLAYS, NONE aside), as a case names them; a str to
+# type checkers and mypyc, which cannot read a Literal built at run time
+if TYPE_CHECKING:
+    SetPlay = str
+else:
+    SetPlay = Literal[tuple(name.lower() for name in SET_PLAYS[1:])]
 
 
 class Case(_Model):
