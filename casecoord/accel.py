@@ -61,8 +61,9 @@ def _check() -> tuple[bool, str]:
         return False, f"{PURE_ENV} is set: pure Python"
     try:
         manifest = json.loads(MANIFEST.read_text())
-        built = manifest["modules"]
-        suffix = manifest["ext_suffix"]
+        built, suffix = manifest["modules"], manifest["ext_suffix"]
+        if not isinstance(built, dict) or not isinstance(suffix, str):
+            raise TypeError("not a manifest")
     except FileNotFoundError:
         return False, "not built (make accel): pure Python"
     except (OSError, ValueError, KeyError, TypeError):

@@ -112,8 +112,9 @@ def test_a_build_of_other_modules_is_not_used(fake_build) -> None:
 
 
 def test_no_build_a_corrupt_manifest_or_the_environment_means_pure_python(fake_build, monkeypatch) -> None:
-    accel.MANIFEST.write_text("{not json")
-    assert accel._check() == (False, f"{accel.MANIFEST} is unreadable (make accel builds it again): pure Python")
+    for bad in ("{not json", "[]", '{"modules": [], "ext_suffix": ".so"}', '{"modules": {}}'):
+        accel.MANIFEST.write_text(bad)
+        assert accel._check() == (False, f"{accel.MANIFEST} is unreadable (make accel builds it again): pure Python")
     accel.MANIFEST.unlink()
     assert accel._check() == (False, "not built (make accel): pure Python")
     monkeypatch.setenv(accel.PURE_ENV, "1")
