@@ -65,12 +65,16 @@ def lockstep(minutes: float, low_latency: bool = True, robots: int = 2, seed: in
             "cpu_us_per_frame": {n: round(c / frames * 1e6) for n, c in sorted(r.engine["cpu_s"].items())}}
 
 
+def middle(runs: list[dict], key: str) -> dict:
+    """The median run by ``key`` (the lower middle one of an even count)."""
+    return sorted(runs, key=lambda r: r[key])[(len(runs) - 1) // 2]
+
+
 def median_run(runs: list[dict]) -> dict:
-    """The median run by frames/s (the lower middle one of an even count), with every run's figure and the best."""
-    ranked = sorted(runs, key=lambda r: r["frames_per_s"])
-    mid = ranked[(len(ranked) - 1) // 2]
+    """The median run by frames/s, with every run's figure and the best."""
+    mid = middle(runs, "frames_per_s")
     return {**mid, "runs_frames_per_s": [r["frames_per_s"] for r in runs],
-            "best_frames_per_s": ranked[-1]["frames_per_s"],
+            "best_frames_per_s": max(r["frames_per_s"] for r in runs),
             "peak_rss_mb": {n: max(r["peak_rss_mb"].get(n, 0.0) for r in runs) for n in mid.get("peak_rss_mb", {})}}
 
 

@@ -35,7 +35,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "bench"))  # bench/retrieval.py's queries and timing, bench/daemons.py's games
 
-from daemons import lockstep, median_run  # noqa: E402
+from daemons import lockstep, median_run, middle  # noqa: E402
 from retrieval import queries, stats, timed  # noqa: E402
 
 from casecoord import accel  # noqa: E402
@@ -149,8 +149,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"  in process, {n} robots, game {rep + 1}/{args.repeat}: {games[n][-1]['realtime_factor']}x",
                   file=sys.stderr)
     for n in sizes:
-        ranked = sorted(games[n], key=lambda g: g["realtime_factor"])
-        out["inproc"][str(n)] = {**ranked[(len(ranked) - 1) // 2],
+        out["inproc"][str(n)] = {**middle(games[n], "realtime_factor"),
                                  "runs_realtime_factor": [g["realtime_factor"] for g in games[n]]}
     if not args.no_daemons:
         runs: dict[int, list[dict[str, Any]]] = {n: [] for n in sizes}

@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 
 from casecoord.config import FieldConfig
-from casecoord.motion import TAU, wrap
+from casecoord.motion import wrap
 from robotd.skills import IDLE, Act, Body, GetBall, KickBall
 
 SHOOT_RANGE = 2300.0  # mm from the goal centre
@@ -41,7 +41,6 @@ class Implicit:
         self.fetch: GetBall | None = None
         self.kick: KickBall | None = None
         self.attacker = me
-        self._half = (config.field.half_length, config.field.half_width)  # pydantic properties: read once
 
     def decide_role(self, body: Body, mates: dict[str, tuple[float, float, float]]) -> str:
         """``mates``: fresh teammate poses (x, y, theta) by id. Every robot decides the same way."""
@@ -52,13 +51,8 @@ class Implicit:
         bx, by = body.ball
         c = self.config
         mine = -1.0 if body.holding else time_to_ball(body.x, body.y, body.theta, bx, by, c)
-        times = [(mine, self.me)]
-        rc, keeper = c.robot, self.goalkeeper
-        forward, turn, atan2, hypot, pi = rc.max_forward, rc.max_turn, math.atan2, math.hypot, math.pi
-        for rid, (x, y, th) in mates.items():  # time_to_ball, written out: every robot, every frame, every mate
-            if rid != keeper:
-                times.append((hypot(bx - x, by - y) / forward + abs((atan2(by - y, bx - x) - th + pi) % TAU - pi)
-                              / turn, rid))
+        times = [(mine, self.me)] + [(time_to_ball(x, y, th, bx, by, c), rid) for rid, (x, y, th) in mates.items()
+                                     if rid != self.goalkeeper]
         best_t, best = min(times)
         current = next((tt for tt, rid in times if rid == self.attacker), None)
         if current is None or best_t < current - HYSTERESIS:
@@ -77,7 +71,7 @@ class Implicit:
         if body.ball is None or body.ball_age > 3.0:
             return Act(0.0, 0.0, 1.2)  # search for the ball
         geo = self.config.field
-        hl, hw = self._half
+        hl, hw = body.half_length, body.half_width
         bx, by = body.ball
         goal = (hl, 0.0)
         if role == "attacker":

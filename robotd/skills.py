@@ -47,7 +47,7 @@ class Body:
         self.speed = rc.max_forward
         self.turn = rc.max_turn
         self.chest = rc.length / 2
-        self.half_length, self.half_width = config.field.half_length, config.field.half_width
+        self.half_length, self.half_width = config.field.half_length, config.field.half_width  # read once (properties)
         self.reach = g.reach
         self.grab_half = g.half_width
         self.t = 0.0
