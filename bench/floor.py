@@ -17,7 +17,6 @@ import argparse
 import asyncio
 import contextlib
 import json
-import os
 import subprocess
 import sys
 import tempfile
@@ -27,7 +26,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from casecoord.bus import Bus, BusConfig, Keys  # noqa: E402
+from casecoord.bus import Bus, BusConfig, Keys, leave_process  # noqa: E402
 from casecoord.daemon import Log, WakeLatency  # noqa: E402
 from lab.processes import unix_endpoint  # noqa: E402
 
@@ -121,9 +120,7 @@ async def _role(role: str, endpoint: str, frames: int, warmup: int, low_latency:
         else:
             await _participant(bus, role)
     finally:
-        if not await bus.close():  # as a daemon does: a close still running must not meet the interpreter's exit
-            sys.stdout.flush()
-            os._exit(0)
+        await bus.close()
 
 
 def floor(frames: int = 6000, low_latency: bool = True, warmup: int = 300) -> dict:
@@ -165,7 +162,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.role:
         asyncio.run(_role(args.role, args.endpoint, args.frames, args.warmup, args.low_latency))
-        return 0
+        leave_process(0)  # as a daemon leaves: Zenoh's threads must not meet the interpreter's finalization
     rows = [floor(args.frames, ll, args.warmup) for ll in (True, False)]
     print(f"{'low latency':<12} {'frames':>7} {'frames/s':>9} {'x real time':>12}")
     for r in rows:

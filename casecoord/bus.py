@@ -38,7 +38,7 @@ import time
 from collections import deque
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import Any, Literal, NoReturn
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
@@ -52,6 +52,33 @@ except ImportError as exc:  # pragma: no cover
 
 WEDGED_AFTER = 10.0  # s a Zenoh declaration may take (it takes a millisecond) before the session counts as wedged
 EXIT_WEDGED = 4  # a wedged session: the service manager (or the lab) starts the daemon again
+
+
+_zenoh_started = False  # a session was opened (or tried) in this process: Zenoh's threads run until it exits
+
+
+def leave_process(code: int) -> NoReturn:
+    """End the process with ``code`` without Python's finalization once a Zenoh session ran in it.
+
+    Python 3.11 ends a thread that takes the GIL while the interpreter finalizes with ``pthread_exit``. In one of
+    Zenoh's callback threads that unwinds into Rust, which catches it, and glibc aborts the whole process ("FATAL:
+    exception not rethrown", status -6): now and then, after a clean stop whose sessions had all closed. Logs and
+    the standard streams are flushed first; every file a daemon writes is closed by its own ``finally``."""
+    import logging
+
+    with contextlib.suppress(Exception):
+        logging.shutdown()
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(Exception):
+            stream.flush()
+    os._exit(code)
+
+
+def exit_code(code: int) -> int:
+    """``code``, or no return at all once a Zenoh session ran in this process: :func:`leave_process` ends it."""
+    if _zenoh_started:
+        leave_process(code)
+    return code
 
 
 class BusConfigError(ValueError):
@@ -318,6 +345,7 @@ class Bus:
         gets a line at most every :data:`WAIT_LOG_PERIOD` s meanwhile. Raises :class:`Unreachable` (one line)
         when that time is up or a listener cannot open, :class:`BusConfigError` for a config that cannot work,
         and :class:`Interrupted` once ``stop`` is set while waiting."""
+        global _zenoh_started
         self._loop = loop = asyncio.get_running_loop()
         cfg = self.config
         runtime = cfg.runtime()
@@ -349,6 +377,7 @@ class Bus:
             if stop.is_set():
                 raise Interrupted(f"stopped while waiting for {what} at {where}")
 
+        _zenoh_started = True
         while self.session is None:
             attempt += 1
             # an attempt towards a host that drops packets ends by the deadline (within 1 to 5 s)

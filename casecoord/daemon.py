@@ -25,7 +25,7 @@ except ImportError:  # not on this platform: the standard loop
 
 from casecoord.args import Parser, input_file
 from casecoord.auth import ControlAuth
-from casecoord.bus import Bus, BusConfigError, Interrupted, Keys, Unreachable
+from casecoord.bus import Bus, BusConfigError, Interrupted, Keys, Unreachable, exit_code
 from casecoord.team import COORDINATOR, Team, TeamError, load_team
 from casecoord.transport import Transport
 
@@ -266,10 +266,8 @@ class Node:
             self.bus.put_json(self.keys.info(self.role, self.ident), self.info)
 
     async def leave(self) -> None:
-        global _UNCLEAN
-        if not await self.bus.close():
+        if not await self.bus.close():  # its thread may hold the process: run() leaves without waiting for it
             self.log.warning("the Zenoh session did not close within 3 s; exiting anyway")
-            _UNCLEAN = True
 
 
 EXIT_CONFIG, EXIT_UNREACHABLE = 2, 3  # 0: stopped, 1: a runtime failure
@@ -285,9 +283,6 @@ def join_failure(exc: BusConfigError | Unreachable | Interrupted, log: Log) -> i
         return EXIT_CONFIG
     log.error(f"cannot join the Zenoh network: {exc}", exit=EXIT_UNREACHABLE)
     return EXIT_UNREACHABLE
-
-
-_UNCLEAN = False  # a session close timed out: its thread may hold the process, so leave with os._exit
 
 
 class WakeLatency:
@@ -384,11 +379,13 @@ class Reload:
         return team
 
 
-def run(main: Callable[[asyncio.Event], Awaitable[None]], reload: Callable[[], Awaitable[None]] | None = None) -> int:
-    """Run a daemon's main coroutine until it returns or SIGTERM/SIGINT arrives; exit code 0 on a signal.
-    SIGHUP runs ``reload`` (when given)."""
+def run(main: Callable[[asyncio.Event], Awaitable[int | None]],
+        reload: Callable[[], Awaitable[None]] | None = None) -> int:
+    """Run a daemon's main coroutine until it returns or SIGTERM/SIGINT arrives; the exit code is what it
+    returns (0 for None, and on a signal). SIGHUP runs ``reload`` (when given). Once a Zenoh session ran, the
+    process ends here (:func:`~casecoord.bus.leave_process`)."""
 
-    async def _wrapper() -> None:
+    async def _wrapper() -> int | None:
         stop = asyncio.Event()
         loop = asyncio.get_running_loop()
         for sig in (signal.SIGTERM, signal.SIGINT):
@@ -402,14 +399,8 @@ def run(main: Callable[[asyncio.Event], Awaitable[None]], reload: Callable[[], A
                 task.add_done_callback(tasks.discard)
 
         loop.add_signal_handler(signal.SIGHUP, hup)
-        await main(stop)
+        return await main(stop)
 
-    if uvloop is not None:
-        uvloop.run(_wrapper())  # its loop wakes from Zenoh's threads faster: 20-25 % more lockstep frames/s
-    else:
-        asyncio.run(_wrapper())
-    if _UNCLEAN:
-        logging.shutdown()
-        sys.stderr.flush()
-        os._exit(0)
-    return 0
+    # uvloop's loop wakes from Zenoh's threads faster: 20-25 % more lockstep frames/s
+    code = uvloop.run(_wrapper()) if uvloop is not None else asyncio.run(_wrapper())
+    return exit_code(code or 0)

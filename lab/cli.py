@@ -1099,6 +1099,17 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """The command line. Run as the program (no ``argv``), a command that held a Zenoh session ends the process
+    itself (:func:`casecoord.bus.leave_process`): Python's finalization can abort it then."""
+    code = _run(argv)
+    if argv is None and "casecoord.bus" in sys.modules:
+        from casecoord.bus import exit_code
+
+        return exit_code(code)
+    return code
+
+
+def _run(argv: Sequence[str] | None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)

@@ -203,4 +203,6 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    from casecoord.bus import exit_code
+
+    sys.exit(exit_code(main()))

@@ -29,7 +29,7 @@ from typing import Any
 from pydantic import ValidationError
 
 from casecoord.auth import ControlAuth
-from casecoord.bus import EXIT_WEDGED, Bus, BusConfig, BusConfigError, Interrupted, Keys, Unreachable
+from casecoord.bus import EXIT_WEDGED, Bus, BusConfig, BusConfigError, Interrupted, Keys, Unreachable, leave_process
 from casecoord.cases import load_library
 from casecoord.channel import ChannelConfig
 from casecoord.config import CoordinationConfig, FieldConfig, RetrievalConfig
@@ -730,16 +730,13 @@ def router(listen: tuple[str, ...], tls: Path | None = None) -> int:
     except ValidationError as exc:
         log.error(f"refusing to start: {one_line(exc)}", exit=2)
         return 2
-    code = 0
 
-    async def main(stop: asyncio.Event) -> None:
-        nonlocal code
+    async def main(stop: asyncio.Event) -> int | None:
         bus = Bus(config, identity="router", acl=acl)
         try:
             await bus.open(stop)
         except (BusConfigError, Unreachable, Interrupted) as exc:
-            code = join_failure(exc, log)
-            return
+            return join_failure(exc, log)
         log.info("router up", listen=",".join(listen), zid=str(bus.session.info.zid()), tls=tls is not None,
                  acl_rules=len(acl["rules"]) if acl else 0)
         try:
@@ -748,7 +745,7 @@ def router(listen: tuple[str, ...], tls: Path | None = None) -> int:
             await bus.close()
             log.info("router stopped")
 
-    return run(main) or code
+    return run(main)
 
 
 def one_line(exc: ValidationError) -> str:
@@ -904,9 +901,7 @@ def up(args: Any) -> int:
     clean: list[bool] = []
     code = asyncio.run(main())
     if clean and not clean[0]:  # the session's close timed out: Zenoh's threads would hold the process forever
-        sys.stdout.flush()
-        sys.stderr.flush()
-        os._exit(code)
+        leave_process(code)
     return code
 
 

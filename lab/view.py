@@ -20,14 +20,13 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import logging
-import os
 import signal
 import sys
 import time
 from collections.abc import Mapping
 from typing import Any
 
-from casecoord.bus import Bus, Keys
+from casecoord.bus import Bus, Keys, leave_process
 
 SCENE_HZ = 10.0
 STATUS_EVERY = 1.0  # s between two /status messages
@@ -242,6 +241,4 @@ def view(args: Any) -> int:
     # the sdk's and Zenoh's threads must not hold the process at its exit (the daemons leave the same way when a
     # session close times out)
     logging.getLogger("foxglove").handlers.clear()
-    sys.stdout.flush()
-    sys.stderr.flush()
-    os._exit(code)
+    leave_process(code)

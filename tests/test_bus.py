@@ -217,7 +217,7 @@ def test_the_zenoh_config_asks_for_the_low_latency_transport_and_one_way_gossip_
 
 PEER = """
 import asyncio, json, sys, time
-from casecoord.bus import Bus, BusConfig, Keys
+from casecoord.bus import Bus, BusConfig, Keys, leave_process
 
 async def main(me, sock):
     keys = Keys("t")
@@ -235,6 +235,7 @@ async def main(me, sock):
     await bus.close()
 
 asyncio.run(main(sys.argv[1], sys.argv[2]))
+leave_process(0)  # as the daemons leave: Python's finalization aborts a process now and then (Zenoh's threads)
 """
 
 
@@ -264,6 +265,44 @@ async def test_peers_that_meet_through_gossip_all_hear_each_other() -> None:
             assert all(p.returncode == 0 for p in peers), [o[1][-2000:] for o in outs]
             heard = [set(json.loads(o[0].strip().splitlines()[-1])) for o in outs]
             assert all(len(h) == 3 for h in heard), f"who heard whom: {heard}"
+
+
+LEAVER = """
+import asyncio, atexit, logging, sys
+from casecoord.bus import Bus, BusConfig, exit_code
+
+print("no session yet:", exit_code(5))
+
+async def main():
+    bus = await Bus(BusConfig(mode="peer", listen=(sys.argv[1],))).open()
+    bus.subscribe("t/**")
+    await bus.close()
+
+asyncio.run(main())
+atexit.register(lambda: print("finalized", flush=True))
+logging.basicConfig(stream=sys.stderr)
+logging.getLogger("t").warning("logged")
+sys.stdout.write("unflushed")
+exit_code(3)
+print("after")
+"""
+
+
+def test_a_process_that_held_a_session_leaves_without_finalization_and_keeps_its_output() -> None:
+    """Python 3.11 ends a thread that takes the GIL during finalization with pthread_exit; in Zenoh's callback
+    threads that aborts the process ("FATAL: exception not rethrown", -6) now and then after a clean stop. So
+    once a session ran, :func:`~casecoord.bus.exit_code` leaves at once with the code, after flushing the streams
+    and the logs, and Python's finalization (here an atexit handler) never runs; before any session it just
+    returns the code."""
+    import subprocess
+    import sys
+
+    with tempfile.TemporaryDirectory(prefix="cc-bus-", dir="/tmp") as d:
+        p = subprocess.run([sys.executable, "-c", LEAVER, f"unixsock-stream/{Path(d) / 'l.sock'}"],
+                           capture_output=True, text=True, timeout=30)
+    assert p.returncode == 3, p.stderr
+    assert p.stdout == "no session yet: 5\nunflushed"
+    assert "logged" in p.stderr
 
 
 WEDGED = """
