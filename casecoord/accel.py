@@ -34,7 +34,7 @@ MODULES = (
     "casecoord.motion", "casecoord.ballmodel", "casecoord.links", "casecoord.messenger",
     "fieldsim.sensing", "fieldsim.world", "fieldsim.sim", "fieldsim.referee",
     "robotd.skills", "robotd.implicit", "robotd.game", "robotd.core",
-    "lab.engine",
+    "retrieverd.core", "lab.engine",
 )
 
 # mypy's checks for the build: the other modules are read for their types only, and an attribute of an Optional

@@ -20,7 +20,7 @@ ranks higher waits as a standby (no flapping).
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -78,7 +78,7 @@ class Record:
 @dataclass
 class Coordinator:
     me: str  # the retriever robot's id
-    team: list[str]
+    team: Sequence[str]  # the team's robot ids
     library: Library
     config: FieldConfig
     coord: CoordinationConfig

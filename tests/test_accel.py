@@ -107,7 +107,7 @@ def test_a_build_for_another_python_or_a_missing_module_is_not_used(fake_build) 
 def test_a_build_of_other_modules_is_not_used(fake_build) -> None:
     """Modules compiled together call each other natively: a build with one more (or one fewer) is stale."""
     manifest = json.loads(accel.MANIFEST.read_text())
-    accel.MANIFEST.write_text(json.dumps({**manifest, "modules": {**manifest["modules"], "retrieverd.core": "0"}}))
+    accel.MANIFEST.write_text(json.dumps({**manifest, "modules": {**manifest["modules"], "fieldsim.scripted": "0"}}))
     assert accel._check() == (False, "built from another list of modules (make accel): pure Python")
 
 
@@ -126,7 +126,7 @@ def test_a_package_path_gets_the_compiled_modules_first_only_when_they_are_used(
     monkeypatch.setattr(sys, "path", list(sys.path))
     assert accel.extend(["/src/robotd"], "robotd") == [str(accel.OUT / "pkgs" / "robotd"), "/src/robotd"]
     assert str(accel.OUT / "lib") in sys.path
-    assert accel.extend(["/src/retrieverd"], "retrieverd") == ["/src/retrieverd"]  # nothing of it is compiled
+    assert accel.extend(["/src/casecoord/cases"], "casecoord.cases") == ["/src/casecoord/cases"]  # none compiled
     monkeypatch.setattr(accel, "_state", (False, "not built"))
     assert accel.extend(["/src/robotd"], "robotd") == ["/src/robotd"]
 
