@@ -23,13 +23,14 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cache
-from typing import NamedTuple
-
-import numpy as np
+from typing import TYPE_CHECKING, NamedTuple
 
 from casecoord.cases.library import CaseEntry
 from casecoord.cases.model import Dribble, GoTo
 from casecoord.config import FieldGeometry
+
+if TYPE_CHECKING:
+    import numpy as np
 
 XY = tuple[float, float]
 MAX_ROBOTS = 7  # a query's robots: an SPL team
@@ -89,10 +90,11 @@ class Candidate(NamedTuple):
 
 
 @cache
-@cache
 def permutations(n_items: int, k: int) -> np.ndarray:
     """All ordered selections of k of n items, in ``itertools.permutations`` order, as a read-only (P, k) int
     array (made once per size)."""
+    import numpy as np  # here: the robots' daemons import this module without needing numpy
+
     perms = list(itertools.permutations(range(n_items), k))
     out = np.array(perms, dtype=np.intp).reshape(len(perms), k)
     out.flags.writeable = False
