@@ -18,11 +18,6 @@ from collections import Counter
 from collections.abc import Awaitable, Callable
 from typing import Any
 
-try:
-    import uvloop
-except ImportError:  # not on this platform: the standard loop
-    uvloop = None
-
 from casecoord.args import Parser, input_file
 from casecoord.auth import ControlAuth
 from casecoord.bus import Bus, BusConfigError, Interrupted, Keys, Unreachable, exit_code
@@ -401,6 +396,5 @@ def run(main: Callable[[asyncio.Event], Awaitable[int | None]],
         loop.add_signal_handler(signal.SIGHUP, hup)
         return await main(stop)
 
-    # uvloop's loop wakes from Zenoh's threads faster: 20-25 % more lockstep frames/s
-    code = uvloop.run(_wrapper()) if uvloop is not None else asyncio.run(_wrapper())
+    code = asyncio.run(_wrapper())
     return exit_code(code or 0)
