@@ -76,7 +76,11 @@ def test_daemons_started_before_the_router_join_it_and_play(tmp_path: Path, mode
             await router.wait_alive(EVERYONE, 60, procs)
             final = await router.wait_final(120, procs)  # the game was played to its end
             reports = await router.collect({"robot/1", "robot/2", "retriever/1"}, procs=procs)
+            # each daemon republishes its info every second; a fast machine plays the minute in less
             seen = {"/".join(k.split("/")[-2:]) for k, _ in info.drain()}
+            end = time.monotonic() + 5.0
+            while not seen >= EVERYONE and time.monotonic() < end:
+                seen |= {"/".join(k.split("/")[-2:]) for k, _ in await info.get(timeout=0.5)}
             return seen, final, reports
 
     try:
