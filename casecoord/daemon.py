@@ -377,8 +377,9 @@ class Reload:
 def run(main: Callable[[asyncio.Event], Awaitable[int | None]],
         reload: Callable[[], Awaitable[None]] | None = None) -> int:
     """Run a daemon's main coroutine until it returns or SIGTERM/SIGINT arrives; the exit code is what it
-    returns (0 for None, and on a signal). SIGHUP runs ``reload`` (when given). Once a Zenoh session ran, the
-    process ends here (:func:`~casecoord.bus.leave_process`)."""
+    returns (0 for None, and on a signal), or that of the ``SystemExit`` it raises (a failed join). SIGHUP runs
+    ``reload`` (when given). Once a Zenoh session ran, the process ends here
+    (:func:`~casecoord.bus.leave_process`)."""
 
     async def _wrapper() -> int | None:
         stop = asyncio.Event()
@@ -396,5 +397,10 @@ def run(main: Callable[[asyncio.Event], Awaitable[int | None]],
         loop.add_signal_handler(signal.SIGHUP, hup)
         return await main(stop)
 
-    code = asyncio.run(_wrapper())
+    try:
+        code = asyncio.run(_wrapper())
+    except SystemExit as exc:  # a daemon that could not join, or a signal during start-up
+        if exc.code is not None and not isinstance(exc.code, int):
+            print(exc.code, file=sys.stderr)
+        code = exc.code if isinstance(exc.code, int) else 0 if exc.code is None else 1
     return exit_code(code or 0)
