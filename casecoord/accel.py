@@ -2,7 +2,7 @@
 match their sources.
 
 A game in process spends its time in a few modules: the robots' perception and the field's physics, the robots'
-skills, implicit behaviours and state machine, and the engine's routing (:data:`MODULES`). ``casecoord accel
+skills, implicit behaviours and state machine, the coordinator, and the engine's routing (:data:`MODULES`). ``casecoord accel
 build`` (``make accel``, which ``make test`` and ``make run`` call) compiles them, unchanged, with
 mypyc into ``build/accel/`` of the repository, with a manifest of their sources' SHA-256. Each package that has
 compiled modules puts them first on its ``__path__`` (:func:`extend`, in its ``__init__``) only when every listed
