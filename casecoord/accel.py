@@ -2,9 +2,9 @@
 match their sources.
 
 A game in process spends its time in a few modules: the robots' perception and the field's physics, the robots'
-skills, implicit behaviours and state machine, the coordinator, and the engine's routing (:data:`MODULES`). ``casecoord accel
-build`` (``make accel``, which ``make test`` and ``make run`` call) compiles them, unchanged, with
-mypyc into ``build/accel/`` of the repository, with a manifest of their sources' SHA-256. Each package that has
+skills, implicit behaviours and state machine, the coordinator, and the engine's routing (:data:`MODULES`).
+``casecoord accel build`` (``make accel``, which ``make test`` and ``make run`` call) compiles them, unchanged,
+with mypyc into ``build/accel/`` of the repository, with a manifest of their sources' SHA-256. Each package that has
 compiled modules puts them first on its ``__path__`` (:func:`extend`, in its ``__init__``) only when every listed
 source still hashes as it did when it was compiled, for this Python; otherwise (a source edited since, another
 Python, no build, ``CASECOORD_PURE=1``) the pure Python modules run. Both compute the same games bit for bit
