@@ -29,7 +29,7 @@ from typing import Any
 from pydantic import ValidationError
 
 from casecoord.auth import ControlAuth
-from casecoord.bus import EXIT_WEDGED, Bus, BusConfig, BusConfigError, Interrupted, Keys, Unreachable, leave_process
+from casecoord.bus import EXIT_WEDGED, Bus, BusConfig, BusConfigError, Interrupted, Keys, Unreachable
 from casecoord.cases import load_library
 from casecoord.channel import ChannelConfig
 from casecoord.config import CoordinationConfig, FieldConfig, RetrievalConfig
@@ -887,7 +887,7 @@ def up(args: Any) -> int:
             scenes.cancel()
             codes = procs.stop()
             _drain_scene(feed)
-            clean.append(await bus.close())
+            await bus.close()  # one that times out leaves its thread: the command ends with leave_process
         print(("\n" if tty and code == 0 else "") + "stopped: " + ", ".join(f"{n} {c}" for n, c in codes.items())
               + (" (-15: ended by the stop while still starting)" if -signal.SIGTERM in codes.values() else ""))
         print(f"writing {procs.logs / 'replay.html'} and game.mcap ({len(scene.frames)} frames) ...", flush=True)
@@ -898,11 +898,7 @@ def up(args: Any) -> int:
         # a daemon that our SIGTERM found still starting (before its handler) ends by it: a clean stop too
         return code if code or all(c in (0, -signal.SIGTERM) for c in codes.values()) else 1
 
-    clean: list[bool] = []
-    code = asyncio.run(main())
-    if clean and not clean[0]:  # the session's close timed out: Zenoh's threads would hold the process forever
-        leave_process(code)
-    return code
+    return asyncio.run(main())
 
 
 UP_SCENE_LIMIT = 500_000  # items kept per list of the scene (frames: 5 a second, so the last 27 hours)

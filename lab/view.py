@@ -238,7 +238,6 @@ def view(args: Any) -> int:
         return 0
 
     code = asyncio.run(main())
-    # the sdk's and Zenoh's threads must not hold the process at its exit (the daemons leave the same way when a
-    # session close times out)
+    # the sdk's own threads call these handlers until the process ends: no line of theirs after the stop line
     logging.getLogger("foxglove").handlers.clear()
     leave_process(code)
