@@ -224,12 +224,13 @@ class Coordinator:
 
     def candidate_up(self, t: float, robot: str, up: bool) -> None:
         """A candidate's liveliness token came or went (the daemon watches them; the engine simulates them):
-        the leader's gone means no waiting for its lease."""
+        the leader's gone means no waiting for its lease. A token that comes back after its loss was confirmed
+        (the daemon's Presence ignores shorter flaps) does not bring its term back: the process that led it
+        died or was cut off, and a restarted one, in its first lease, leads nothing. So the standby still claims
+        at its next frame (in lockstep a restart can beat fieldsim's ``leave_pause``)."""
         if up:
             self.down.discard(robot)
             self.up.add(robot)
-            if robot == self.leader:
-                self.leader_gone_at = None
             return
         self.down.add(robot)
         self.up.discard(robot)

@@ -200,3 +200,43 @@ def test_a_candidate_that_joins_a_game_under_way_waits_to_hear_the_team(shipped)
     fresh = candidate()
     frames(fresh, 0.0, 1.0)
     assert [term for _, term in fresh.claims] == [2]  # candidate k of n claims the terms k (mod n)
+
+
+def test_a_leader_restarted_before_the_standbys_next_frame_is_still_replaced(shipped):
+    """The leader's token vanished (a SIGKILL) and came back (its process restarted: docker's restart policy
+    takes under half a second, less than fieldsim's lockstep ``leave_pause``) before the standby's next frame.
+    The new process leads nothing, so the standby claims at that frame, as it would had the token stayed gone;
+    a standby that only saw the token there (no loss) keeps waiting for the leader's Leads."""
+    from casecoord.config import CoordinationConfig
+    from casecoord.messenger import Messenger
+    from casecoord.percepts import Perception
+    from casecoord.protocol import TeamState
+    from casecoord.team import COORDINATOR
+    from retrieverd.core import Coordinator
+
+    def standby() -> Coordinator:
+        c = Coordinator("2", ("1", "2"), shipped, CONFIG, CoordinationConfig(),
+                        Messenger(COORDINATOR, ["1", "2", COORDINATOR], MessagingConfig()), candidates=("1", "2"))
+        c.candidate_up(0.0, "1", True)
+        c.tokens_known = True
+        state = TeamState("1", 1, 0.0, -1750.0, 1000.0, 0.0, None, 9.0, "WAIT_INFO", term=2)
+        frames(c, 0.0, 1.0, [state])
+        assert c.state == STANDBY and not c.claims and c.term == 2 and c.leader == "1"
+        return c
+
+    def frames(c: Coordinator, t0: float, seconds: float, inbox=()) -> None:
+        for k in range(round(seconds * 30)):
+            t = t0 + k / 30
+            c.step(Perception("2", t, k, -1900.0, -500.0, 0.0, (0.0, 0.0), True, 0.0, False, (), (), (0, 0, 0)),
+                   list(inbox) if k == 0 else [])
+
+    restarted = standby()
+    restarted.candidate_up(1.0, "1", False)
+    restarted.candidate_up(1.0, "1", True)
+    frames(restarted, 1.0, 1 / 30)
+    assert [term for _, term in restarted.claims] == [3] and restarted.leading
+    assert restarted.claim_why == "its leader's token vanished"
+    steady = standby()
+    steady.candidate_up(1.0, "1", True)
+    frames(steady, 1.0, 0.2)
+    assert steady.state == STANDBY and not steady.claims
