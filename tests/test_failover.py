@@ -94,19 +94,24 @@ def netns_available() -> bool:
 @pytest.mark.skipif(not netns_available(), reason="network namespaces need root and ip (iproute2)")
 def test_a_partition_elects_on_the_far_side_and_one_term_wins_on_heal(tmp_path: Path) -> None:
     """Each robot in a network namespace of its own; the active coordinator's robot is cut off the bridge for
-    4 s: the other side elects the standby, and when the cut heals the whole team follows its term."""
+    6 s (three of Zenoh's 2 s leases): the other side elects the standby, and when the cut heals the whole team
+    follows its term."""
     from lab.failover import Run
     from lab.netns import Unavailable
 
-    async def scenario() -> tuple[dict, dict, float]:
+    async def scenario(base: Path) -> tuple[dict, dict, float] | None:
+        """One round; None when the router stalled (below)."""
         try:
-            run = Run(short_dir(tmp_path), netns=True)
+            run = Run(base, netns=True)
             async with run:
                 assert await run.until(lambda: run.watch.leader is not None, 90)
-                mark = await run.fault("partition", hold=4.0, phase="execution")
-                await run.until(lambda: mark.host not in run.robots_alive, 10)
-                # healed after 4 s; then its robot's link to the router comes back (Zenoh reconnects)
-                assert await run.until(lambda: not run.down and mark.host in run.robots_alive, 30)
+                mark = await run.fault("partition", hold=6.0, phase="execution")
+                if not await run.until(lambda: mark.host not in run.robots_alive, 6):
+                    return None
+                # healed after 6 s; then the links of its two daemons to the router come back, each on its own
+                # retry schedule (Zenoh reconnects, up to 1 s apart): the settling counts from the later one
+                assert await run.until(lambda: not run.down and mark.host in run.robots_alive
+                                       and mark.host in run.alive, 30)
                 back = time.monotonic()
                 reports: dict = {}
                 while time.monotonic() - back < 10:
@@ -123,14 +128,38 @@ def test_a_partition_elects_on_the_far_side_and_one_term_wins_on_heal(tmp_path: 
         except Unavailable as exc:
             pytest.skip(str(exc))
 
-    figures, got, settled = asyncio.run(scenario())
+    # Now and then (about 1 round in 20 here) the router stops forwarding while the cut robot's link is dead: the
+    # robot's token outlives three leases, fieldsim's frames stop reaching the standby, and nobody claims until
+    # the heal (docs/failover.md, "Partitions"). Zenoh's, not the coordinators': such a round is played again,
+    # at most twice; any other failure fails.
+    for attempt in range(3):
+        (tmp_path / f"round{attempt}").mkdir()
+        base = short_dir(tmp_path / f"round{attempt}")
+        result = asyncio.run(scenario(base))
+        if result is not None:
+            break
+    else:
+        pytest.fail(f"in 3 rounds, the cut robot's token outlived three leases{events(base)}")
+    figures, got, settled = result
     assert set(got) >= REPORTERS, f"no report from {sorted(REPORTERS - set(got))} within 10 s of the heal"
     part = figures["faults"]["partition"]
-    assert part["n"] == 1 and part["takeovers"] == 1 and part["takeover_max_s"] <= 1.0, figures
+    why = f"{part}, faults at {figures['faults_at']}{events(base)}"
+    assert part["n"] == 1 and part["takeovers"] == 1 and part["takeover_max_s"] <= 1.0, why
     assert figures["conflicts"] == 0 and figures["false_takeovers"] == 0, figures
     new_term = max(got[f"retriever/{c}"]["term"] for c in CANDIDATES)
     assert new_term > got["mark"].term and {got[f"robot/{r}"]["term"] for r in ("1", "2", "3")} == {new_term}
     assert settled <= 1.0, f"one term won {settled:.2f} s after the cut robot was back"  # reports included
+
+
+def events(base: Path) -> str:
+    """The coordinators' and fieldsim's log lines on terms, tokens and participants: why a failover went as it
+    did, in a failure's message."""
+    lines = []
+    for path in sorted((base / "logs").glob("*.log")):
+        if path.stem.startswith(("retrieverd", "fieldsim")):
+            lines += [f"  {path.stem}: {line.strip()}" for line in path.read_text(errors="replace").splitlines()
+                      if any(w in line for w in ("claimed", "candidate", "step", "participant", "link", "gone"))]
+    return "\n" + "\n".join(lines[-60:]) if lines else ""
 
 
 async def collect(run) -> dict:
