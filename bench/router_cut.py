@@ -1,0 +1,165 @@
+"""A client cut off the router: do the others still get their samples, and does its token vanish?
+
+``.venv/bin/python bench/router_cut.py [--json]``, as root (iproute2 network namespaces, lab.netns). A
+Zenoh router set up as ``casecoord router`` sets it up, in a namespace with a bridge; clients set up as the
+daemons set them up (``[bus]`` defaults), each in a namespace of its own: ``pub`` streams 2,000 samples/s to
+each of ``x/b`` and ``x/c``; ``b`` and ``b2`` (one namespace, as a robot's robotd and retrieverd) and ``c``
+count theirs, and ``c`` prints the liveliness tokens as they come and go. After 3 s the bridge is cut from
+``b``'s namespace for 8 s. Once with the router on the LowLatency transport (``[bus] transport``, the
+default) and once on the universal one. docs/failover.md ("Partitions") says what it found.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import time
+from itertools import pairwise
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+CUT_AFTER, CUT_FOR = 3.0, 8.0
+
+
+def role(name: str, endpoint: str, transport: str) -> None:
+    """One process of the setup (run in its namespace by :func:`trial`): JSON lines on stdout."""
+    from casecoord.bus import BusConfig
+
+    router = name == "router"
+    cfg = BusConfig(mode="router" if router else "client", listen=(endpoint,) if router else (),
+                    connect=() if router else (endpoint,), transport=transport if router else "lowlatency")
+    runtime = cfg.runtime()
+    if runtime:
+        os.environ.setdefault("ZENOH_RUNTIME", runtime)
+    import zenoh
+
+    session = zenoh.open(cfg.zenoh_config())
+
+    def say(**kw: object) -> None:
+        print(json.dumps({"t": time.monotonic(), **kw}), flush=True)
+
+    if router:
+        say(up=True)
+        time.sleep(1e9)
+    token = session.liveliness().declare_token(f"alive/{name}")  # noqa: F841  (kept: the token lives with it)
+    if name == "pub":
+        pb, pc = session.declare_publisher("x/b"), session.declare_publisher("x/c")
+        while True:
+            pb.put(b"p" * 200)
+            pc.put(b"p" * 200)
+            time.sleep(0.0005)
+    count = [0]
+
+    def on_token(sample: zenoh.Sample) -> None:  # every client watches the tokens, as the daemons do
+        if name == "c":
+            say(token=str(sample.key_expr), up=sample.kind == zenoh.SampleKind.PUT)
+
+    keep = [session.declare_subscriber(f"x/{name.rstrip('2')}", lambda s: count.__setitem__(0, count[0] + 1)),
+            session.liveliness().declare_subscriber("alive/*", on_token, history=True)]
+    while keep:
+        time.sleep(0.25)
+        say(got=count[0])
+
+
+def trial(transport: str) -> dict[str, object]:
+    """The cut with the router on ``transport``: c's samples/s before and during it, and when b's and b2's
+    tokens vanished (s after the cut; None: not while it lasted)."""
+    from lab.netns import PORT, Fabric
+
+    fabric = Fabric(("a", "b", "c"))
+    procs: dict[str, subprocess.Popen[str]] = {}
+    try:
+        fabric.up()
+        ep = fabric.endpoint
+
+        def start(ns: str, name: str) -> None:
+            procs[name] = subprocess.Popen(["ip", "netns", "exec", ns, sys.executable, __file__, "--role", name,
+                                            "--endpoint", ep, "--transport", transport],
+                                           stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+
+        start(fabric.router_ns, "router")
+        import socket
+        end = time.monotonic() + 20
+        while time.monotonic() < end:
+            try:
+                socket.create_connection((fabric.addr(1), PORT), timeout=0.5).close()
+                break
+            except OSError:
+                time.sleep(0.1)
+        for name, ns in (("b", "b"), ("b2", "b"), ("c", "c")):
+            start(fabric.ns[ns], name)
+        time.sleep(1.0)
+        start(fabric.ns["a"], "pub")
+        time.sleep(CUT_AFTER)
+        cut = time.monotonic()
+        fabric.cut(("b",))
+        time.sleep(CUT_FOR)
+        fabric.heal(("b",))
+        time.sleep(1.0)
+    finally:
+        for p in procs.values():
+            p.kill()
+        fabric.down()
+    out, _ = procs["c"].communicate(timeout=10)
+    lines = [json.loads(x) for x in out.splitlines() if x.startswith("{")]
+    counts = [(r["t"], r["got"]) for r in lines if "got" in r]
+    rate = [(t1, (b - a) / (t1 - t0)) for (t0, a), (t1, b) in pairwise(counts)]
+    before = [r for t, r in rate if cut - 2.0 <= t <= cut]
+    during = [r for t, r in rate if cut + 0.5 <= t <= cut + CUT_FOR]
+
+    def gone(who: str) -> float | None:
+        t = [r["t"] - cut for r in lines if r.get("token") == f"alive/{who}" and not r["up"] and r["t"] > cut]
+        return round(t[0], 2) if t and t[0] <= CUT_FOR else None
+
+    return {"router_transport": transport,
+            "before_per_s": round(statistics.median(before)) if before else None,
+            "during_min_per_s": round(min(during)) if during else None,
+            "during_median_per_s": round(statistics.median(during)) if during else None,
+            "b_token_gone_s": gone("b"), "b2_token_gone_s": gone("b2")}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--json", action="store_true", help="also print the figures as one JSON object")
+    parser.add_argument("--role", help=argparse.SUPPRESS)
+    parser.add_argument("--endpoint", help=argparse.SUPPRESS)
+    parser.add_argument("--transport", default="lowlatency", help=argparse.SUPPRESS)
+    args = parser.parse_args(argv)
+    if args.role:
+        role(args.role, args.endpoint, args.transport)
+        return 0
+    from lab.netns import Unavailable
+
+    if os.geteuid() != 0:
+        print("router_cut: network namespaces need root", file=sys.stderr)
+        return 1
+    rows = []
+    try:
+        for transport in ("lowlatency", "universal"):
+            rows.append(trial(transport))
+    except Unavailable as exc:
+        print(f"router_cut: {exc}", file=sys.stderr)
+        return 1
+    print(f"a stream of 2,000 samples/s to c, b's namespace (b, b2) cut off the bridge for {CUT_FOR:g} s:")
+    print(f"  {'router transport':<17} {'c before':>10} {'c during: min':>14} {'median':>8} {'b token':>9} "
+          f"{'b2 token':>9}")
+
+    def gone(v: object) -> str:
+        return "never" if v is None else f"{v:.2f} s"
+
+    for r in rows:
+        print(f"  {r['router_transport']:<17} {r['before_per_s']!s:>8}/s {r['during_min_per_s']!s:>12}/s "
+              f"{r['during_median_per_s']!s:>6}/s {gone(r['b_token_gone_s']):>9} {gone(r['b2_token_gone_s']):>9}")
+    if args.json:
+        print(json.dumps({"rows": rows}))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
