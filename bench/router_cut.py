@@ -131,8 +131,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--endpoint", help=argparse.SUPPRESS)
     parser.add_argument("--transport", default="lowlatency", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
-    if args.role:
-        role(args.role, args.endpoint, args.transport)
+    if args.role:  # one of the trial's own processes
+        if args.role not in ("router", "pub", "b", "b2", "c") or not args.endpoint:
+            parser.error("--role router|pub|b|b2|c needs --endpoint")
+        try:
+            role(args.role, args.endpoint, args.transport)
+        except ValueError as exc:  # a bad endpoint or transport (pydantic's ValidationError is one)
+            parser.error(str(exc).splitlines()[0] if str(exc) else type(exc).__name__)
         return 0
     from lab.netns import Unavailable
 
