@@ -17,6 +17,7 @@ import os
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
 from itertools import pairwise
 from pathlib import Path
@@ -70,28 +71,27 @@ def role(name: str, endpoint: str, transport: str) -> None:
 def trial(transport: str) -> dict[str, object]:
     """The cut with the router on ``transport``: c's samples/s before and during it, and when b's and b2's
     tokens vanished (s after the cut; None: not while it lasted)."""
-    from lab.netns import PORT, Fabric
+    from lab.netns import PORT, Fabric, wait_listening
+    from lab.processes import Processes
 
     fabric = Fabric(("a", "b", "c"))
+    infra = Processes(Path(tempfile.mkdtemp(prefix="router-cut-")))  # the router, its log kept there
     procs: dict[str, subprocess.Popen[str]] = {}
     try:
         fabric.up()
         ep = fabric.endpoint
 
-        def start(ns: str, name: str) -> None:
-            procs[name] = subprocess.Popen(["ip", "netns", "exec", ns, sys.executable, __file__, "--role", name,
-                                            "--endpoint", ep, "--transport", transport],
-                                           stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+        def command(ns: str, name: str) -> list[str]:
+            return ["ip", "netns", "exec", ns, sys.executable, __file__, "--role", name, "--endpoint", ep,
+                    "--transport", transport]
 
-        start(fabric.router_ns, "router")
-        import socket
-        end = time.monotonic() + 20
-        while time.monotonic() < end:
-            try:
-                socket.create_connection((fabric.addr(1), PORT), timeout=0.5).close()
-                break
-            except OSError:
-                time.sleep(0.1)
+        router = infra.spawn("router", command(fabric.router_ns, "router"))
+        wait_listening(fabric.addr(1), PORT, 20, router, infra)
+
+        def start(ns: str, name: str) -> None:
+            procs[name] = subprocess.Popen(command(ns, name), stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
+                                           text=True)
+
         for name, ns in (("b", "b"), ("b2", "b"), ("c", "c")):
             start(fabric.ns[ns], name)
         time.sleep(1.0)
@@ -105,6 +105,7 @@ def trial(transport: str) -> dict[str, object]:
     finally:
         for p in procs.values():
             p.kill()
+        infra.stop()
         fabric.down()
     out, _ = procs["c"].communicate(timeout=10)
     lines = [json.loads(x) for x in out.splitlines() if x.startswith("{")]
@@ -148,7 +149,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         for transport in ("lowlatency", "universal"):
             rows.append(trial(transport))
-    except Unavailable as exc:
+    except (Unavailable, AssertionError) as exc:  # no namespaces here; the router did not listen (its log)
         print(f"router_cut: {exc}", file=sys.stderr)
         return 1
     print(f"a stream of 2,000 samples/s to c, b's namespace (b, b2) cut off the bridge for {CUT_FOR:g} s:")

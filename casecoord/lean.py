@@ -46,11 +46,10 @@ def daemon_program(argv: Sequence[str]) -> str | None:
     return None
 
 
-def apply(argv: Sequence[str] | None = None, environ: dict[str, str] | None = None) -> str | None:
+def apply() -> str | None:
     """Leave OpenSSL out of this process if it runs a daemon; the daemon's name, or None."""
-    env = os.environ if environ is None else environ
-    name = daemon_program(sys.orig_argv if argv is None else argv)
-    if name is None or env.get("CASECOORD_OPENSSL", "") not in ("", "0"):
+    name = daemon_program(sys.orig_argv)
+    if name is None or os.environ.get("CASECOORD_OPENSSL", "") not in ("", "0"):
         return None
     for module in LEFT_OUT:
         sys.modules.setdefault(module, None)  # type: ignore[arg-type]  # None: an ImportError on import

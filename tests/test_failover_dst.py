@@ -167,13 +167,23 @@ def test_casecoord_dst_replays_a_seed_as_the_sweep_ran_it(shipped, capsys):
     assert "4 seeds (1000-1003)" in capsys.readouterr().out
 
 
+def frames(c, t0: float, seconds: float, inbox=()) -> None:
+    """``seconds`` of 30 Hz frames of the coordinator ``c`` from ``t0``, its robot standing still; ``inbox`` comes
+    with the first."""
+    from casecoord.percepts import Perception
+
+    for k in range(round(seconds * 30)):
+        t = t0 + k / 30
+        c.step(Perception(c.me, t, k, -1900.0, -500.0, 0.0, (0.0, 0.0), True, 0.0, False, (), (), (0, 0, 0)),
+               list(inbox) if k == 0 else [])
+
+
 def test_a_candidate_that_joins_a_game_under_way_waits_to_hear_the_team(shipped):
     """A candidate restarted mid-game that has heard nobody yet (in lockstep the team's clock can run a lease
     before its links are up) claims no term; once a robot's team state says term 3 (candidate 2's), it stands by for
     that term's leader. At a game's start (its first frame at t=0) the first candidate still claims after a lease."""
     from casecoord.config import CoordinationConfig
     from casecoord.messenger import Messenger
-    from casecoord.percepts import Perception
     from casecoord.protocol import TeamState
     from casecoord.team import COORDINATOR
     from retrieverd.core import Coordinator
@@ -184,12 +194,6 @@ def test_a_candidate_that_joins_a_game_under_way_waits_to_hear_the_team(shipped)
                         candidates=("1", "2"))
         c.candidate_up(0.0, "2", True)
         return c
-
-    def frames(c: Coordinator, t0: float, seconds: float, inbox=()) -> None:
-        for k in range(round(seconds * 30)):
-            t = t0 + k / 30
-            c.step(Perception("1", t, k, -1900.0, -500.0, 0.0, (0.0, 0.0), True, 0.0, False, (), (), (0, 0, 0)),
-                   list(inbox) if k == 0 else [])
 
     late = candidate()
     frames(late, 60.0, 2.0)
@@ -209,7 +213,6 @@ def test_a_leader_restarted_before_the_standbys_next_frame_is_still_replaced(shi
     a standby that only saw the token there (no loss) keeps waiting for the leader's Leads."""
     from casecoord.config import CoordinationConfig
     from casecoord.messenger import Messenger
-    from casecoord.percepts import Perception
     from casecoord.protocol import TeamState
     from casecoord.team import COORDINATOR
     from retrieverd.core import Coordinator
@@ -223,12 +226,6 @@ def test_a_leader_restarted_before_the_standbys_next_frame_is_still_replaced(shi
         frames(c, 0.0, 1.0, [state])
         assert c.state == STANDBY and not c.claims and c.term == 2 and c.leader == "1"
         return c
-
-    def frames(c: Coordinator, t0: float, seconds: float, inbox=()) -> None:
-        for k in range(round(seconds * 30)):
-            t = t0 + k / 30
-            c.step(Perception("2", t, k, -1900.0, -500.0, 0.0, (0.0, 0.0), True, 0.0, False, (), (), (0, 0, 0)),
-                   list(inbox) if k == 0 else [])
 
     restarted = standby()
     restarted.candidate_up(1.0, "1", False)
