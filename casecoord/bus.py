@@ -42,6 +42,7 @@ from typing import Any, Literal, NoReturn
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
+from casecoord import tcp
 from casecoord.args import endpoint_problem
 
 try:  # zenoh is a pinned dependency; the import is guarded only so that the error names what is missing
@@ -114,6 +115,10 @@ class BusConfig(BaseModel):
     listen: tuple[str, ...] = ()
     multicast_scouting: bool = False  # on, it would mix this team with anything else on the LAN
     lease_ms: int = Field(2000, ge=500, le=60_000)  # a hung node is noticed after about 3/4 of this
+    # ms a link this session listens for may hold unacknowledged data before the kernel ends it
+    # (TCP_USER_TIMEOUT, casecoord.tcp): a router's write to a client that went off the network would otherwise
+    # hold its forwarding to everyone for about 15 minutes; None: the lease; 0: the kernel's own retries
+    unacked_ms: int | None = Field(None, ge=0, le=600_000)
     namespace: str | None = None  # isolates sessions sharing a router (tests)
     inbox: int = Field(1024, ge=8)  # bounded inboxes: the oldest sample goes when a reader falls behind
     express: bool = True  # send each sample at once instead of batching it (latency over throughput)
@@ -186,6 +191,10 @@ class BusConfig(BaseModel):
         if self.namespace:
             c.insert_json5("namespace", json.dumps(self.namespace))
         return c
+
+    def unacked_bound(self) -> int:
+        """The ``TCP_USER_TIMEOUT`` of the links this session listens for, in ms (0: none)."""
+        return self.lease_ms if self.unacked_ms is None else self.unacked_ms
 
     def runtime(self) -> str | None:
         """The ``ZENOH_RUNTIME`` value for :attr:`threads` (None: Zenoh's default)."""
@@ -378,6 +387,7 @@ class Bus:
                 raise Interrupted(f"stopped while waiting for {what} at {where}")
 
         _zenoh_started = True
+        sockets = tcp.socket_inodes() if cfg.listen else {}
         while self.session is None:
             attempt += 1
             # an attempt towards a host that drops packets ends by the deadline (within 1 to 5 s)
@@ -396,6 +406,8 @@ class Bus:
                 waiting(f"attempt {attempt}")
                 await sleep(min(pause, max(0.0, deadline - loop.time())))
                 pause = min(pause * 2, RETRY_MAX)
+        if cfg.listen:
+            tcp.bound_unacked(sockets, cfg.unacked_bound())
         if not waits:
             return self
         while not self.connected():  # a peer: Zenoh dials in the background

@@ -99,15 +99,16 @@ def test_a_partition_elects_on_the_far_side_and_one_term_wins_on_heal(tmp_path: 
     from lab.failover import Run
     from lab.netns import Unavailable
 
-    async def scenario(base: Path) -> tuple[dict, dict, float] | None:
-        """One round; None when the router stalled (below)."""
+    async def scenario(base: Path) -> tuple[dict, dict, float]:
         try:
             run = Run(base, netns=True)
             async with run:
                 assert await run.until(lambda: run.watch.leader is not None, 90)
                 mark = await run.fault("partition", hold=6.0, phase="execution")
-                if not await run.until(lambda: mark.host not in run.robots_alive, 6):
-                    return None
+                # the router's link to the cut robot ends once its data has waited a lease for an
+                # acknowledgement (casecoord.tcp): it neither outlives the lease nor holds up the others' frames
+                cut = await run.until(lambda: mark.host not in run.robots_alive, 6)
+                assert cut, f"the cut robot's token outlived three leases{events(base)}"
                 # healed after 6 s; then the links of its two daemons to the router come back, each on its own
                 # retry schedule (Zenoh reconnects, up to 1 s apart): the settling counts from the later one
                 assert await run.until(lambda: not run.down and mark.host in run.robots_alive
@@ -128,19 +129,8 @@ def test_a_partition_elects_on_the_far_side_and_one_term_wins_on_heal(tmp_path: 
         except Unavailable as exc:
             pytest.skip(str(exc))
 
-    # Now and then (about 1 round in 20 here) the router stops forwarding while the cut robot's link is dead: the
-    # robot's token outlives three leases, fieldsim's frames stop reaching the standby, and nobody claims until
-    # the heal (docs/failover.md, "Partitions"). Zenoh's, not the coordinators': such a round is played again,
-    # at most twice; any other failure fails.
-    for attempt in range(3):
-        (tmp_path / f"round{attempt}").mkdir()
-        base = short_dir(tmp_path / f"round{attempt}")
-        result = asyncio.run(scenario(base))
-        if result is not None:
-            break
-    else:
-        pytest.fail(f"in 3 rounds, the cut robot's token outlived three leases{events(base)}")
-    figures, got, settled = result
+    base = short_dir(tmp_path)
+    figures, got, settled = asyncio.run(scenario(base))
     assert set(got) >= REPORTERS, f"no report from {sorted(REPORTERS - set(got))} within 10 s of the heal"
     part = figures["faults"]["partition"]
     why = f"{part}, faults at {figures['faults_at']}{events(base)}"

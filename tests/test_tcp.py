@@ -1,0 +1,166 @@
+"""casecoord.tcp: the bound on a link's unacknowledged data (TCP_USER_TIMEOUT) that keeps a router forwarding
+when one of its clients stops reading; on plain sockets, on a router's Zenoh session, and with real processes."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from itertools import pairwise
+from pathlib import Path
+
+import pytest
+
+from casecoord import tcp
+from casecoord.bus import Bus, BusConfig
+
+pytestmark = [pytest.mark.timeout(120),
+              pytest.mark.skipif(not tcp.SUPPORTED, reason="TCP_USER_TIMEOUT and /proc/self/fd are Linux's")]
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def listening(port: int) -> bool:
+    with socket.socket() as s:
+        return s.connect_ex(("127.0.0.1", port)) == 0
+
+
+def user_timeout(s: socket.socket) -> int:
+    return s.getsockopt(socket.IPPROTO_TCP, socket.TCP_USER_TIMEOUT)
+
+
+def test_only_the_tcp_sockets_opened_since_are_bounded_and_accepted_links_inherit_it() -> None:
+    old = socket.create_server(("127.0.0.1", 0))
+    before = tcp.socket_inodes()
+    new = socket.create_server(("127.0.0.1", 0))
+    udp = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    unix = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+    try:
+        assert tcp.bound_unacked(before, 0) == 0  # 0: the kernel's own retries, nothing set
+        assert user_timeout(new) == 0
+        assert tcp.bound_unacked(before, 1500) == 1
+        assert (user_timeout(old), user_timeout(new)) == (0, 1500)
+        with socket.create_connection(new.getsockname()) as client:
+            accepted, _ = new.accept()
+            with accepted:
+                assert user_timeout(accepted) == 1500  # the listener's option is the accepted link's
+                assert user_timeout(client) == 0
+                accepted.sendall(b"x")  # the descriptors stayed open and usable
+                assert client.recv(1) == b"x"
+    finally:
+        for s in (old, new, udp, unix):
+            s.close()
+
+
+@pytest.mark.parametrize(("unacked_ms", "want"), [(None, 2000), (750, 750), (0, 0)])
+async def test_a_routers_listener_is_bounded_by_its_lease_unless_configured(unacked_ms: int | None,
+                                                                            want: int) -> None:
+    port = free_port()
+    bus = await Bus(BusConfig(mode="router", listen=(f"tcp/127.0.0.1:{port}",), unacked_ms=unacked_ms)).open()
+    try:
+        listeners = []
+        for fd in tcp.socket_inodes():
+            try:
+                s = socket.socket(fileno=fd)
+            except OSError:
+                continue
+            try:
+                if s.type == socket.SOCK_STREAM and s.family == socket.AF_INET and \
+                        s.getsockname()[1] == port and s.getsockopt(socket.SOL_SOCKET, socket.SO_ACCEPTCONN):
+                    listeners.append(user_timeout(s))
+            finally:
+                s.detach()
+        assert listeners == [want]
+    finally:
+        await bus.close()
+
+
+CLIENT = """
+import json, sys, time
+from casecoord.bus import BusConfig
+import zenoh
+name, endpoint = sys.argv[1:]
+session = zenoh.open(BusConfig(connect=(endpoint,)).zenoh_config())
+token = session.liveliness().declare_token(f"cut/alive/{name}")
+if name == "pub":  # a heavy stream to b (who stops reading) and a light one to c
+    to_b, to_c = session.declare_publisher("cut/x/b"), session.declare_publisher("cut/x/c")
+    while True:
+        to_b.put(b"p" * 20000)
+        to_c.put(b"p" * 200)
+        time.sleep(0.0005)
+got = [0]
+keep = [session.declare_subscriber(f"cut/x/{name}", lambda s: got.__setitem__(0, got[0] + 1))]
+if name == "c":
+    def token_change(s):
+        print(json.dumps({"t": time.monotonic(), "token": str(s.key_expr), "up": s.kind == zenoh.SampleKind.PUT}),
+              flush=True)
+    keep.append(session.liveliness().declare_subscriber("cut/alive/*", token_change, history=True))
+while True:
+    time.sleep(0.1)
+    print(json.dumps({"t": time.monotonic(), "got": got[0]}), flush=True)
+"""
+
+
+def test_a_client_that_stops_reading_holds_up_the_routers_forwarding_for_at_most_about_a_lease(
+        tmp_path: Path) -> None:
+    """``casecoord router`` and three clients set up as the daemons' buses: ``pub`` streams to ``b`` and ``c``;
+    ``b`` is stopped (SIGSTOP, a hung process: its socket fills) for 8 s. The router's link to b ends about a
+    lease (2 s) after its data stopped being acknowledged, so c's samples stop for no longer than that, and b's
+    token vanishes while it is still stopped. Without the bound (Zenoh's default) c got nothing for 6.7 s of
+    8, and b's token stayed until b went on."""
+    port = free_port()
+    endpoint = f"tcp/127.0.0.1:{port}"
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    procs: dict[str, subprocess.Popen[str]] = {}
+
+    def start(name: str, *command: str, out: int | None = subprocess.DEVNULL) -> None:
+        procs[name] = subprocess.Popen(list(command), stdout=out, stderr=subprocess.DEVNULL, text=True, env=env,
+                                       cwd=tmp_path)
+
+    try:
+        start("router", sys.executable, "-m", "lab.cli", "router", "--listen", endpoint)
+        end = time.monotonic() + 20
+        while not listening(port):
+            assert time.monotonic() < end and procs["router"].poll() is None, "the router did not listen"
+            time.sleep(0.05)
+        start("b", sys.executable, "-c", CLIENT, "b", endpoint)
+        start("c", sys.executable, "-c", CLIENT, "c", endpoint, out=subprocess.PIPE)
+        time.sleep(1.0)
+        start("pub", sys.executable, "-c", CLIENT, "pub", endpoint)
+        time.sleep(2.0)
+        stopped = time.monotonic()
+        os.kill(procs["b"].pid, signal.SIGSTOP)
+        time.sleep(8.0)
+        os.kill(procs["b"].pid, signal.SIGCONT)
+        time.sleep(0.5)
+    finally:
+        for p in procs.values():
+            p.kill()
+    out, _ = procs["c"].communicate(timeout=10)
+    lines = [json.loads(x) for x in out.splitlines() if x.startswith("{")]
+    counts = [(r["t"], r["got"]) for r in lines if "got" in r]
+    assert any(b > a for (t, a), (_, b) in pairwise(counts) if t < stopped), \
+        "c received nothing before b stopped"
+    silent, since = 0.0, None
+    for (t0, a), (t1, b) in pairwise(counts):
+        if t1 < stopped:
+            continue
+        if b == a:
+            since = t0 if since is None else since
+            silent = max(silent, t1 - since)
+        else:
+            since = None
+    assert counts[-1][0] > stopped + 8.0, "c stopped reporting"
+    assert silent <= 4.5, f"c got nothing for {silent:.2f} s while b was stopped"
+    gone = [r["t"] - stopped for r in lines if r.get("token") == "cut/alive/b" and not r["up"]]
+    assert gone and gone[0] <= 6.0, f"b's token vanished {gone[0]:.2f} s after it stopped" if gone else \
+        "b's token never vanished"
