@@ -5,11 +5,11 @@ Zenoh router set up as ``casecoord router`` sets it up, in a namespace with a br
 daemons set them up (``[bus]`` defaults), each in a namespace of its own: ``pub`` streams 2,000 samples/s to
 each of ``x/b`` and ``x/c``; ``b`` and ``b2`` (one namespace, as a robot's robotd and retrieverd) and ``c``
 count theirs, and ``c`` prints the liveliness tokens as they come and go. After 3 s the bridge is cut from
-``b``'s namespace for 8 s. Three setups of the router: as ``casecoord router`` sets it up (the LowLatency
-transport, its links' unacknowledged data bounded by the lease: ``[bus] unacked_ms``, casecoord.tcp), the same
-with the kernel's own bound (``unacked_ms = 0``: the Zenoh default, about 15 minutes), and the universal
-transport with the lease's bound. docs/failover.md ("A robot off the network must not hold up the router") says
-what it found.
+``b``'s namespace for 8 s. Four setups of the router (:data:`SETUPS`): Zenoh's defaults (the kernel's bound on
+unacknowledged data, about 15 minutes, and its autotuned send buffers), the lease's bound alone (``[bus]
+unacked_ms``, casecoord.tcp), the bound and a 1 MiB send buffer (``[bus] send_buffer``) as ``casecoord router``
+sets it up, and the same on the universal transport. docs/failover.md ("A robot off the network must not hold
+up the router") says what it found.
 """
 
 from __future__ import annotations
@@ -31,10 +31,12 @@ sys.path.insert(0, str(ROOT))
 CUT_AFTER, CUT_FOR = 3.0, 8.0
 
 
-SETUPS = (("lowlatency", 0), ("lowlatency", None), ("universal", None))  # router transport, unacked_ms
+# the router's transport, unacked_ms (None: the lease) and send_buffer: Zenoh's defaults, the bound alone,
+# casecoord's, and casecoord's on the universal transport
+SETUPS = (("lowlatency", 0, 0), ("lowlatency", None, 0), ("lowlatency", None, 1 << 20), ("universal", None, 1 << 20))
 
 
-def role(name: str, endpoint: str, transport: str, unacked_ms: int | None) -> None:
+def role(name: str, endpoint: str, transport: str, unacked_ms: int | None, send_buffer: int) -> None:
     """One process of the setup (run in its namespace by :func:`trial`): JSON lines on stdout."""
     from casecoord import tcp
     from casecoord.bus import BusConfig
@@ -42,7 +44,7 @@ def role(name: str, endpoint: str, transport: str, unacked_ms: int | None) -> No
     router = name == "router"
     cfg = BusConfig(mode="router" if router else "client", listen=(endpoint,) if router else (),
                     connect=() if router else (endpoint,), transport=transport if router else "lowlatency",
-                    unacked_ms=unacked_ms if router else None)
+                    unacked_ms=unacked_ms if router else None, send_buffer=send_buffer)
     runtime = cfg.runtime()
     if runtime:
         os.environ.setdefault("ZENOH_RUNTIME", runtime)
@@ -79,10 +81,10 @@ def role(name: str, endpoint: str, transport: str, unacked_ms: int | None) -> No
         say(got=count[0])
 
 
-def trial(transport: str, unacked_ms: int | None) -> dict[str, object]:
-    """The cut with the router on ``transport`` and ``unacked_ms``: c's samples/s before and during it, the
-    longest time c got nothing, and when b's and b2's tokens vanished (s after the cut; None: not while it
-    lasted)."""
+def trial(transport: str, unacked_ms: int | None, send_buffer: int) -> dict[str, object]:
+    """The cut with the router on ``transport``, ``unacked_ms`` and ``send_buffer``: c's samples/s before and
+    during it, the longest time c got nothing, and when b's and b2's tokens vanished (s after the cut; None: not
+    while it lasted)."""
     from lab.netns import PORT, Fabric, wait_listening
     from lab.processes import Processes
 
@@ -95,7 +97,8 @@ def trial(transport: str, unacked_ms: int | None) -> dict[str, object]:
 
         def command(ns: str, name: str) -> list[str]:
             return ["ip", "netns", "exec", ns, sys.executable, __file__, "--role", name, "--endpoint", ep,
-                    "--transport", transport, "--unacked-ms", "lease" if unacked_ms is None else str(unacked_ms)]
+                    "--transport", transport, "--unacked-ms", "lease" if unacked_ms is None else str(unacked_ms),
+                    "--send-buffer", str(send_buffer)]
 
         router = infra.spawn("router", command(fabric.router_ns, "router"))
         wait_listening(fabric.addr(1), PORT, 20, router, infra)
@@ -140,6 +143,7 @@ def trial(transport: str, unacked_ms: int | None) -> dict[str, object]:
         return round(t[0], 2) if t and t[0] <= CUT_FOR else None
 
     return {"router_transport": transport, "unacked_ms": "lease" if unacked_ms is None else unacked_ms,
+            "send_buffer": send_buffer,
             "longest_silence_s": round(silent, 2),
             "before_per_s": round(statistics.median(before)) if before else None,
             "during_min_per_s": round(min(during)) if during else None,
@@ -154,13 +158,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--endpoint", help=argparse.SUPPRESS)
     parser.add_argument("--transport", default="lowlatency", help=argparse.SUPPRESS)
     parser.add_argument("--unacked-ms", default="lease", help=argparse.SUPPRESS)
+    parser.add_argument("--send-buffer", default="0", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.role:  # one of the trial's own processes
         if args.role not in ("router", "pub", "b", "b2", "c") or not args.endpoint:
             parser.error("--role router|pub|b|b2|c needs --endpoint")
         try:
             unacked = None if args.unacked_ms == "lease" else int(args.unacked_ms)
-            role(args.role, args.endpoint, args.transport, unacked)
+            role(args.role, args.endpoint, args.transport, unacked, int(args.send_buffer))
         except ValueError as exc:  # a bad endpoint or transport (pydantic's ValidationError is one)
             parser.error(str(exc).splitlines()[0] if str(exc) else type(exc).__name__)
         return 0
@@ -171,23 +176,24 @@ def main(argv: list[str] | None = None) -> int:
         return 1
     rows = []
     try:
-        for transport, unacked_ms in SETUPS:
-            rows.append(trial(transport, unacked_ms))
+        for setup in SETUPS:
+            rows.append(trial(*setup))
     except (Unavailable, AssertionError) as exc:  # no namespaces here; the router did not listen (its log)
         print(f"router_cut: {exc}", file=sys.stderr)
         return 1
     print(f"a stream of 2,000 samples/s to c, b's namespace (b, b2) cut off the bridge for {CUT_FOR:g} s:")
-    print(f"  {'router transport':<17} {'unacked':>8} {'c before':>10} {'c during: min':>14} {'median':>8} "
-          f"{'c silent':>9} {'b token':>9} {'b2 token':>9}")
+    print(f"  {'router transport':<17} {'unacked':>8} {'buffer':>7} {'c before':>10} {'c during: min':>14} "
+          f"{'median':>8} {'c silent':>9} {'b token':>9} {'b2 token':>9}")
 
     def gone(v: object) -> str:
         return "never" if v is None else f"{v:.2f} s"
 
     for r in rows:
         bound = "kernel" if r["unacked_ms"] == 0 else str(r["unacked_ms"])
-        print(f"  {r['router_transport']:<17} {bound:>8} {r['before_per_s']!s:>8}/s {r['during_min_per_s']!s:>12}/s "
-              f"{r['during_median_per_s']!s:>6}/s {r['longest_silence_s']:>7.2f} s {gone(r['b_token_gone_s']):>9} "
-              f"{gone(r['b2_token_gone_s']):>9}")
+        buffer = f"{r['send_buffer'] >> 20} MiB" if r["send_buffer"] else "auto"
+        print(f"  {r['router_transport']:<17} {bound:>8} {buffer:>7} {r['before_per_s']!s:>8}/s "
+              f"{r['during_min_per_s']!s:>12}/s {r['during_median_per_s']!s:>6}/s {r['longest_silence_s']:>7.2f} s "
+              f"{gone(r['b_token_gone_s']):>9} {gone(r['b2_token_gone_s']):>9}")
     if args.json:
         print(json.dumps({"rows": rows}))
     return 0

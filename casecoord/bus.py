@@ -119,6 +119,10 @@ class BusConfig(BaseModel):
     # (TCP_USER_TIMEOUT, casecoord.tcp): a router's write to a client that went off the network would otherwise
     # hold its forwarding to everyone for about 15 minutes; None: the lease; 0: the kernel's own retries
     unacked_ms: int | None = Field(None, ge=0, le=600_000)
+    # bytes of send buffer on each TCP or TLS link this session listens for (SO_SNDBUF; the kernel caps it at
+    # net.core.wmem_max): room for a lease of a client's samples, so that a client off the network has its
+    # link ended (above) before a write to it has to wait; 0: the kernel's autotuning
+    send_buffer: int = Field(1 << 20, ge=0, le=1 << 26)
     namespace: str | None = None  # isolates sessions sharing a router (tests)
     inbox: int = Field(1024, ge=8)  # bounded inboxes: the oldest sample goes when a reader falls behind
     express: bool = True  # send each sample at once instead of batching it (latency over throughput)
@@ -190,6 +194,9 @@ class BusConfig(BaseModel):
             c.insert_json5("transport/unicast/qos/enabled", "false")
         if self.namespace:
             c.insert_json5("namespace", json.dumps(self.namespace))
+        if self.listen and self.send_buffer:
+            for link in ("tcp", "tls"):
+                c.insert_json5(f"transport/link/{link}/so_sndbuf", json.dumps(self.send_buffer))
         return c
 
     def unacked_bound(self) -> int:

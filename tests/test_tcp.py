@@ -61,11 +61,18 @@ def test_only_the_tcp_sockets_opened_since_are_bounded_and_accepted_links_inheri
             s.close()
 
 
-@pytest.mark.parametrize(("unacked_ms", "want"), [(None, 2000), (750, 750), (0, 0)])
-async def test_a_routers_listener_is_bounded_by_its_lease_unless_configured(unacked_ms: int | None,
-                                                                            want: int) -> None:
+def wmem_max() -> int:
+    return int(Path("/proc/sys/net/core/wmem_max").read_text())
+
+
+@pytest.mark.parametrize(("unacked_ms", "send_buffer", "want"), [(None, 1 << 20, 2000), (750, 1 << 16, 750),
+                                                                 (0, 0, 0)])
+async def test_a_routers_listener_is_bounded_by_its_lease_and_has_its_send_buffer_unless_configured(
+        unacked_ms: int | None, send_buffer: int, want: int) -> None:
     port = free_port()
-    bus = await Bus(BusConfig(mode="router", listen=(f"tcp/127.0.0.1:{port}",), unacked_ms=unacked_ms)).open()
+    config = BusConfig(mode="router", listen=(f"tcp/127.0.0.1:{port}",), unacked_ms=unacked_ms,
+                       send_buffer=send_buffer)
+    bus = await Bus(config).open()
     try:
         listeners = []
         for fd in tcp.socket_inodes():
@@ -76,10 +83,14 @@ async def test_a_routers_listener_is_bounded_by_its_lease_unless_configured(unac
             try:
                 if s.type == socket.SOCK_STREAM and s.family == socket.AF_INET and \
                         s.getsockname()[1] == port and s.getsockopt(socket.SOL_SOCKET, socket.SO_ACCEPTCONN):
-                    listeners.append(user_timeout(s))
+                    listeners.append((user_timeout(s), s.getsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF)))
             finally:
                 s.detach()
-        assert listeners == [want]
+        assert [t for t, _ in listeners] == [want]
+        if send_buffer:  # the kernel doubles what it is asked for (its bookkeeping), up to twice wmem_max
+            assert listeners[0][1] == 2 * min(send_buffer, wmem_max())
+        else:
+            assert listeners[0][1] == int(Path("/proc/sys/net/ipv4/tcp_wmem").read_text().split()[1])  # its own
     finally:
         await bus.close()
 
