@@ -354,6 +354,7 @@ class Bus:
         self.sent = 0
         self.sent_bytes = 0
         self.dropped = 0
+        self.bounded = 0  # TCP sockets of this session given the bound on unacknowledged data (casecoord.tcp)
 
     async def open(self, stop: asyncio.Event | None = None, on_wait: Callable[[str], None] | None = None) -> Bus:
         """Open the session and join the network, whichever came up first: a client retries its ``connect``
@@ -414,7 +415,7 @@ class Bus:
                 await sleep(min(pause, max(0.0, deadline - loop.time())))
                 pause = min(pause * 2, RETRY_MAX)
         if cfg.listen:
-            tcp.bound_unacked(sockets, cfg.unacked_bound())
+            self.bounded = tcp.bound_unacked(sockets, cfg.unacked_bound())
         if not waits:
             return self
         while not self.connected():  # a peer: Zenoh dials in the background

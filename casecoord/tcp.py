@@ -5,7 +5,7 @@ writes until its send buffer is full; then Zenoh's write to it waits, and with i
 the same task carries, to every other client too. Zenoh's lease does not end that wait, and the kernel gives up
 on the link only after ``tcp_retries2`` (about 15 minutes). With ``TCP_USER_TIMEOUT`` the kernel ends such a link
 once its data has waited that long for an acknowledgement, the write fails, Zenoh closes the session, and the
-router forwards again (docs/failover.md, "Partitions").
+router forwards again (docs/failover.md, "A robot off the network must not hold up the router").
 
 Zenoh opens its sockets itself and has no setting for it, so :func:`bound_unacked` sets the option on the
 process's TCP sockets that appeared since :func:`socket_inodes` was called: the listeners Zenoh opened (the

@@ -738,7 +738,8 @@ def router(listen: tuple[str, ...], tls: Path | None = None) -> int:
         except (BusConfigError, Unreachable, Interrupted) as exc:
             return join_failure(exc, log)
         log.info("router up", listen=",".join(listen), zid=str(bus.session.info.zid()), tls=tls is not None,
-                 acl_rules=len(acl["rules"]) if acl else 0)
+                 acl_rules=len(acl["rules"]) if acl else 0, unacked_ms=config.unacked_bound() if bus.bounded else 0,
+                 send_buffer=config.send_buffer)
         try:
             await stop.wait()
         finally:

@@ -134,8 +134,8 @@ def test_a_client_that_stops_reading_holds_up_the_routers_forwarding_for_at_most
     procs: dict[str, subprocess.Popen[str]] = {}
 
     def start(name: str, *command: str, out: int | None = subprocess.DEVNULL) -> None:
-        procs[name] = subprocess.Popen(list(command), stdout=out, stderr=subprocess.DEVNULL, text=True, env=env,
-                                       cwd=tmp_path)
+        with (tmp_path / f"{name}.log").open("w") as err:
+            procs[name] = subprocess.Popen(list(command), stdout=out, stderr=err, text=True, env=env, cwd=tmp_path)
 
     try:
         start("router", sys.executable, "-m", "lab.cli", "router", "--listen", endpoint)
@@ -157,6 +157,8 @@ def test_a_client_that_stops_reading_holds_up_the_routers_forwarding_for_at_most
         for p in procs.values():
             p.kill()
     out, _ = procs["c"].communicate(timeout=10)
+    up = [line for line in (tmp_path / "router.log").read_text().splitlines() if "router up" in line]
+    assert up and "unacked_ms=2000" in up[0] and "send_buffer=1048576" in up[0], up
     lines = [json.loads(x) for x in out.splitlines() if x.startswith("{")]
     counts = [(r["t"], r["got"]) for r in lines if "got" in r]
     assert any(b > a for (t, a), (_, b) in pairwise(counts) if t < stopped), \
