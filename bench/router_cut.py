@@ -15,6 +15,7 @@ up the router") says what it found.
 from __future__ import annotations
 
 import argparse
+import asyncio
 import json
 import os
 import statistics
@@ -38,29 +39,26 @@ SETUPS = (("lowlatency", 0, 0), ("lowlatency", None, 0), ("lowlatency", None, 1 
 
 def role(name: str, endpoint: str, transport: str, unacked_ms: int | None, send_buffer: int) -> None:
     """One process of the setup (run in its namespace by :func:`trial`): JSON lines on stdout."""
-    from casecoord import tcp
-    from casecoord.bus import BusConfig
+    from casecoord.bus import Bus, BusConfig
 
     router = name == "router"
     cfg = BusConfig(mode="router" if router else "client", listen=(endpoint,) if router else (),
                     connect=() if router else (endpoint,), transport=transport if router else "lowlatency",
                     unacked_ms=unacked_ms if router else None, send_buffer=send_buffer)
+
+    def say(**kw: object) -> None:
+        print(json.dumps({"t": time.monotonic(), **kw}), flush=True)
+
+    if router:  # opened as casecoord router opens it: the bound and the send buffer on its links
+        bus = asyncio.run(Bus(cfg).open())  # noqa: F841  (kept: the router lives with it)
+        say(up=True)
+        time.sleep(1e9)
     runtime = cfg.runtime()
     if runtime:
         os.environ.setdefault("ZENOH_RUNTIME", runtime)
     import zenoh
 
-    sockets = tcp.socket_inodes()
     session = zenoh.open(cfg.zenoh_config())
-    if router:  # as casecoord.bus.Bus.open does for a session that listens
-        tcp.bound_unacked(sockets, cfg.unacked_bound())
-
-    def say(**kw: object) -> None:
-        print(json.dumps({"t": time.monotonic(), **kw}), flush=True)
-
-    if router:
-        say(up=True)
-        time.sleep(1e9)
     token = session.liveliness().declare_token(f"alive/{name}")  # noqa: F841  (kept: the token lives with it)
     if name == "pub":
         pb, pc = session.declare_publisher("x/b"), session.declare_publisher("x/c")
@@ -79,6 +77,21 @@ def role(name: str, endpoint: str, transport: str, unacked_ms: int | None, send_
     while keep:
         time.sleep(0.25)
         say(got=count[0])
+
+
+def longest_silence(counts: list[tuple[float, int]], start: float) -> float:
+    """The longest time, from ``start`` on, over which a count of samples received (``(t, count)`` reports)
+    did not grow."""
+    silent, since = 0.0, None
+    for (t0, a), (t1, b) in pairwise(counts):
+        if t1 < start:
+            continue
+        if b == a:
+            since = t0 if since is None else since
+            silent = max(silent, t1 - since)
+        else:
+            since = None
+    return silent
 
 
 def trial(transport: str, unacked_ms: int | None, send_buffer: int) -> dict[str, object]:
@@ -128,15 +141,7 @@ def trial(transport: str, unacked_ms: int | None, send_buffer: int) -> dict[str,
     rate = [(t1, (b - a) / (t1 - t0)) for (t0, a), (t1, b) in pairwise(counts)]
     before = [r for t, r in rate if cut - 2.0 <= t <= cut]
     during = [r for t, r in rate if cut + 0.5 <= t <= cut + CUT_FOR]
-    silent, since = 0.0, None  # the longest run of c's reports with no new sample, from the cut on
-    for (t0, a), (t1, b) in pairwise(counts):
-        if t1 < cut:
-            continue
-        if b == a:
-            since = t0 if since is None else since
-            silent = max(silent, t1 - since)
-        else:
-            since = None
+    silent = longest_silence(counts, cut)
 
     def gone(who: str) -> float | None:
         t = [r["t"] - cut for r in lines if r.get("token") == f"alive/{who}" and not r["up"] and r["t"] > cut]

@@ -3,6 +3,7 @@ when one of its clients stops reading; on plain sockets, on a router's Zenoh ses
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import os
 import signal
@@ -21,6 +22,9 @@ from casecoord.bus import Bus, BusConfig
 pytestmark = [pytest.mark.timeout(120),
               pytest.mark.skipif(not tcp.SUPPORTED, reason="TCP_USER_TIMEOUT and /proc/self/fd are Linux's")]
 ROOT = Path(__file__).resolve().parents[1]
+spec = importlib.util.spec_from_file_location("router_cut", ROOT / "bench" / "router_cut.py")
+router_cut = importlib.util.module_from_spec(spec)
+spec.loader.exec_module(router_cut)  # its measure of a silence, shared
 
 
 def free_port() -> int:
@@ -163,15 +167,7 @@ def test_a_client_that_stops_reading_holds_up_the_routers_forwarding_for_at_most
     counts = [(r["t"], r["got"]) for r in lines if "got" in r]
     assert any(b > a for (t, a), (_, b) in pairwise(counts) if t < stopped), \
         "c received nothing before b stopped"
-    silent, since = 0.0, None
-    for (t0, a), (t1, b) in pairwise(counts):
-        if t1 < stopped:
-            continue
-        if b == a:
-            since = t0 if since is None else since
-            silent = max(silent, t1 - since)
-        else:
-            since = None
+    silent = router_cut.longest_silence(counts, stopped)
     assert counts[-1][0] > stopped + 8.0, "c stopped reporting"
     assert silent <= 4.5, f"c got nothing for {silent:.2f} s while b was stopped"
     gone = [r["t"] - stopped for r in lines if r.get("token") == "cut/alive/b" and not r["up"]]
