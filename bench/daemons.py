@@ -3,10 +3,11 @@ through this process and then talk directly over loopback TCP).
 
 1. Lockstep: games of ``--minutes`` simulated minutes, ``--repeat`` of each setting, interleaved; frames per
    second and real-time factor (30 frames/s) of the median game, and the best. As configured (``[sim]
-   low_latency`` on: fieldsim holds the PM QoS request when it may) and with it off. Its peer in the same run:
-   the messaging floor (``bench/floor.py``), the same exchange over the same bus with no work, with the request
-   on and off. The target is judged on the median: this machine's speed drifts by half from one minute to the
-   next, and one game does not tell the build from the moment.
+   low_latency`` on: fieldsim holds the PM QoS request when it may; ``[sim] batch`` on: the robots and retrieverd
+   run as ``SCHED_BATCH``), with the request off, and with ``batch`` off. Its peer in the same run: the messaging
+   floor (``bench/floor.py``), the same exchange over the same bus with no work, with the request on and off.
+   The target is judged on the median: this machine's speed drifts by half from one minute to the next, and one
+   game does not tell the build from the moment.
 2. Real time (``--speed 1``): assignment -> all READY latency, walking excluded. The robots are put exactly at
    the planned initial positions of a case the retriever then picks (one whose initial poses face the ball,
    which the waiting robots watch), and localisation has no drift episodes (a drifting robot believes itself
@@ -51,12 +52,12 @@ from casecoord.trials import trial_library  # noqa: E402
 from lab.processes import Processes, Router, daemon_commands, play_zenoh, unix_endpoint, write_team  # noqa: E402
 
 
-def lockstep(minutes: float, low_latency: bool = True, robots: int = 2, seed: int = 1) -> dict:
+def lockstep(minutes: float, low_latency: bool = True, robots: int = 2, seed: int = 1, batch: bool = True) -> dict:
     """``low_latency``: ``[sim] low_latency`` (fieldsim's PM QoS request; whether it was granted is in the row);
-    ``robots``: the team's size (bench/scale.py's curve)."""
+    ``robots``: the team's size (bench/scale.py's curve); ``batch``: ``[sim] batch``."""
     messaging, coord = protocol_settings("reliable")
     r = play_zenoh(FieldConfig(), "cbr", minutes, seed, messaging, coord=coord, low_latency=low_latency,
-                   robots=tuple(str(k) for k in range(1, robots + 1)))
+                   robots=tuple(str(k) for k in range(1, robots + 1)), batch=batch)
     frames = r.engine["frames"]
     return {"minutes": minutes, "frames": frames, "wall_s": round(r.wall_s, 3),
             "frames_per_s": round(frames / r.wall_s, 1), "realtime_factor": round(minutes * 60 / r.wall_s, 1),
@@ -171,13 +172,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--repeat", type=int, default=3, help="lockstep games (and floor runs) per setting")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args(argv)
-    on, off, floor_on, floor_off = [], [], [], []
+    on, off, unbatched, floor_on, floor_off = [], [], [], [], []
     for _ in range(max(1, args.repeat)):  # interleaved: a slow spell of the machine hits every setting
         on.append(lockstep(args.minutes))
         off.append(lockstep(args.minutes, low_latency=False))
+        unbatched.append(lockstep(args.minutes, batch=False))
         floor_on.append(floor(round(args.minutes * 1800), True))
         floor_off.append(floor(round(args.minutes * 1800), False))
-    ls, ls_off = median_run(on), median_run(off)
+    ls, ls_off, ls_unbatched = median_run(on), median_run(off), median_run(unbatched)
     peers = [median_run(runs) for runs in (floor_on, floor_off)]
     rt = ready_latency(args.samples, args.seed)
     rss = {n: max(ls["peak_rss_mb"].get(n, 0.0), ls_off["peak_rss_mb"].get(n, 0.0), rt["peak_rss_mb"].get(n, 0.0))
@@ -185,6 +187,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"lockstep, {ls['minutes']:g} simulated minutes ({ls['frames']} frames), the median of {len(on)} runs:")
     print(f"  {'run':<34} {'low latency':>11} {'frames/s':>9} {'x real time':>12} {'cases':>6} {'best':>6}  runs")
     for name, r in (("daemons, as configured", ls), ("daemons, [sim] low_latency = false", ls_off),
+                    ("daemons, [sim] batch = false", ls_unbatched),
                     *(("floor: the exchange, no work", p) for p in peers)):
         print(f"  {name:<34} {'on' if r['low_latency'] else 'off':>11} {r['frames_per_s']:>9.0f} "
               f"{r['realtime_factor']:>11.1f}x {r.get('cases', '-'):>6} {r['best_frames_per_s']:>6.0f}  "
@@ -204,7 +207,8 @@ def main(argv: list[str] | None = None) -> int:
                "rss_le_80mb": bool(rss) and max(rss.values()) <= 80.0}
     print("\ntargets: " + ", ".join(f"{k} {'PASS' if v else 'FAIL'}" for k, v in targets.items()))
     if args.json:
-        print(json.dumps({"lockstep": ls, "lockstep_low_latency_off": ls_off, "floor": peers, "ready": rt,
+        print(json.dumps({"lockstep": ls, "lockstep_low_latency_off": ls_off, "lockstep_batch_off": ls_unbatched,
+                          "floor": peers, "ready": rt,
                           "floor_share": round(share, 3), "peak_rss_mb": rss, "targets": targets}))
     return 0
 

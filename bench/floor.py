@@ -1,7 +1,8 @@
 """The messaging floor of a lockstep frame: the daemons' exchange with no work in it.
 
 Four processes over :mod:`casecoord.bus`, configured as the daemons are (Zenoh peers over loopback TCP that find
-each other through this process, the same handlers on Zenoh's callback threads, the same Zenoh threads): a field
+each other through this process, the same handlers on Zenoh's callback threads, the same Zenoh threads, the
+answering roles ``SCHED_BATCH`` as ``[sim] batch`` makes the robots and retrieverd): a field
 that puts two perceptions per frame (one read by robot 1 and the retriever, one by robot 2) and, on the third
 answer, puts the next frame's; two robots that answer with a command, and a retriever that answers on
 ``sync``. Payloads have the sizes of the real ones. No physics, no brains, no signing: what is left is what
@@ -28,7 +29,7 @@ sys.path.insert(0, str(ROOT))
 
 from casecoord.bus import Bus, BusConfig, Keys, leave_process  # noqa: E402
 from casecoord.daemon import Log, WakeLatency  # noqa: E402
-from lab.processes import unix_endpoint  # noqa: E402
+from lab.processes import batched, set_batch, unix_endpoint  # noqa: E402
 
 PERCEPTION_BYTES = 120
 COMMAND_BYTES = 40
@@ -123,8 +124,12 @@ async def _role(role: str, endpoint: str, frames: int, warmup: int, low_latency:
         await bus.close()
 
 
-def floor(frames: int = 6000, low_latency: bool = True, warmup: int = 300) -> dict:
-    """One run of the four processes; the field's figures."""
+PROCESS = {"robot1": "robotd.1", "robot2": "robotd.2", "retriever": "retrieverd", "field": "fieldsim"}
+
+
+def floor(frames: int = 6000, low_latency: bool = True, warmup: int = 300, batch: bool = True) -> dict:
+    """One run of the four processes; the field's figures. ``batch``: the roles whose daemons ``[sim] batch``
+    runs as ``SCHED_BATCH`` (:func:`lab.processes.batched`) run so too."""
 
     async def run(tmp: Path) -> dict:
         endpoint = unix_endpoint(tmp)
@@ -133,7 +138,10 @@ def floor(frames: int = 6000, low_latency: bool = True, warmup: int = 300) -> di
                                    "--frames", str(frames), "--warmup", str(warmup),
                                    *(["--low-latency"] if low_latency else [])],
                                   stdout=subprocess.PIPE if role == "field" else subprocess.DEVNULL, text=True)
-                 for role in ("robot1", "robot2", "retriever", "field")]
+                 for role in PROCESS]
+        for p, role in zip(procs, PROCESS, strict=True):
+            if batch and batched(PROCESS[role]):
+                set_batch(p.pid)
         try:
             out, _ = await asyncio.to_thread(procs[-1].communicate, timeout=300)
             for p in procs[:-1]:

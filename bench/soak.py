@@ -134,7 +134,7 @@ def soak(hours: int, seed: int, per_hour: int, logs: Path | None = None,
                           minutes=hours * 60, robots=robots, coordinators=coordinators)
         team = load_team(path)
         cands = team.file.team.candidates
-        procs = Processes(base / "logs", pin=team.file.sim.pin)
+        procs = Processes(base / "logs", pin=team.file.sim.pin, batch=team.file.sim.batch)
         procs.finite.add("fieldsim")
         retrievers = {f"retriever/{c}" for c in cands}
         everyone = {f"robot/{r}" for r in robots} | retrievers | {"fieldsim/field"}

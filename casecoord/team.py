@@ -124,6 +124,10 @@ class SimSection(_Strict):
     # lockstep: the lab and ``casecoord up`` pin the daemons they start on one host to CPUs (lab.processes.cpu_plan):
     # each keeps its caches, instead of all of them taking turns on every CPU (in real time it would add latency)
     pin: bool = True
+    # lockstep: the robots and retrieverd that the lab and ``casecoord up`` start run as SCHED_BATCH
+    # (lab.processes.batched): woken by a perception, they wait for their CPU instead of preempting fieldsim while it
+    # puts the frame's other perceptions; answers still wake fieldsim at once
+    batch: bool = True
 
 
 class PathsSection(_Strict):

@@ -78,7 +78,7 @@ def write_team(directory: Path, endpoint: str, *, mode: str = "cbr", messaging: 
                speed: float = 1.0, minutes: float | None = None, cases: tuple[str, ...] = (str(ROOT / "cases"),),
                name: str = "blue", peer: bool = False, retrieval: RetrievalConfig | None = None,
                sign: bool = True, budget: str = "off", tls: Path | None = None, low_latency: bool = True,
-               connect_timeout: float | None = None, coordinators: tuple[str, ...] = (),
+               batch: bool = True, connect_timeout: float | None = None, coordinators: tuple[str, ...] = (),
                gamecontroller: dict[str, Any] | None = None, goalkeeper: str | None = None) -> Path:
     """A team config for daemons that connect to ``endpoint``, with its field and retrieval configs next to it
     (the retrieval config: the lab library's, so that both engines retrieve alike). ``peer``: the
@@ -91,7 +91,7 @@ def write_team(directory: Path, endpoint: str, *, mode: str = "cbr", messaging: 
     (directory / "field.toml").write_text(toml_text((config or FieldConfig()).model_dump()))
     (directory / "retrieval.toml").write_text(toml_text({"retrieval": (retrieval or RetrievalConfig()).model_dump()}))
     messaging, coord = messaging or MessagingConfig(mode="reliable"), coord or CoordinationConfig()
-    sim: dict[str, Any] = {"lockstep": lockstep, "speed": speed, "low_latency": low_latency}
+    sim: dict[str, Any] = {"lockstep": lockstep, "speed": speed, "low_latency": low_latency, "batch": batch}
     if minutes is not None:
         sim["minutes"] = minutes
     tables: dict[str, Any] = {
@@ -182,6 +182,24 @@ def cpu_plan(names: Iterable[str], cpus: Iterable[int]) -> dict[str, set[int]]:
     return plan
 
 
+def batched(name: str) -> bool:
+    """Whether a one-host team's daemon (by process name) runs as ``SCHED_BATCH`` in lockstep (``[sim] batch``):
+    the robots and the retrievers. Woken by a frame's perception, such a daemon does not preempt the one running on
+    its CPU; fieldsim, whose step and fan-out of perceptions are every frame's critical path, keeps preempting
+    them when an answer wakes it."""
+    return name.startswith("robotd.") or name == "retrieverd" or name.startswith("retrieverd.")
+
+
+def set_batch(pid: int) -> bool:
+    """Make a just-started process ``SCHED_BATCH`` (its threads, started later, inherit it); False when it could
+    not be (already gone). Needs no privilege."""
+    try:
+        os.sched_setscheduler(pid, os.SCHED_BATCH, os.sched_param(0))
+    except OSError:
+        return False
+    return True
+
+
 def _proc_status(pid: int) -> dict[str, str]:
     """``/proc/<pid>/status`` as field -> value (``VmRSS`` -> ``"75716 kB"``); OSError once the process is gone."""
     return dict(line.split(":", 1) for line in Path(f"/proc/{pid}/status").read_text().splitlines() if ":" in line)
@@ -191,13 +209,16 @@ def _proc_status(pid: int) -> dict[str, str]:
 class Processes:
     """Children daemons, each with its log file; stopped with SIGTERM, then SIGKILL after ``grace``. ``pin``: the
     daemons run on the CPUs of :func:`cpu_plan` (``[sim] pin``, for lockstep games: in real time it would only
-    add latency, the robots taking turns on one CPU)."""
+    add latency, the robots taking turns on one CPU). ``batch``: the daemons that :func:`batched` names run as
+    ``SCHED_BATCH`` (``[sim] batch``, for lockstep games too: in real time a robot woken by its perception should
+    run at once)."""
 
     logs: Path
     procs: dict[str, subprocess.Popen] = field(default_factory=dict)
     commands: dict[str, list[str]] = field(default_factory=dict)
     finite: set[str] = field(default_factory=set)  # children that end by themselves (not daemons)
     pin: bool = False
+    batch: bool = False
     # times a daemon whose Zenoh session wedged (exit EXIT_WEDGED) is started again, by :meth:`respawn_wedged`
     respawn: int = 0
     respawned: Counter[str] = field(default_factory=Counter)
@@ -216,6 +237,8 @@ class Processes:
         if name in self.plan:  # before the child starts any thread (its threads inherit it)
             with contextlib.suppress(OSError):  # already gone, or a CPU taken away: it runs unpinned
                 os.sched_setaffinity(p.pid, self.plan[name])
+        if self.batch and batched(name):
+            set_batch(p.pid)
         return p
 
     def start(self, commands: dict[str, list[str]]) -> None:
@@ -445,17 +468,18 @@ def play_zenoh(config: FieldConfig, mode: str, minutes: float, seed: int, messag
                timeout: float | None = None, retrieval: RetrievalConfig | None = None,
                extra: Callable[[Path], dict[str, list[str]]] | None = None, budget: str = "off",
                low_latency: bool = True, progress: Callable[[float, int, int], None] | None = None,
-               scene: Any = None, robots: tuple[str, ...] = ("1", "2"), goalkeeper: str | None = None) -> Any:
+               scene: Any = None, robots: tuple[str, ...] = ("1", "2"), goalkeeper: str | None = None,
+               batch: bool = True) -> Any:
     """One game in one mode over the daemons in lockstep (``robots``: the team's ids, 1 to 7); a
     :class:`lab.game.ModeResult` like the in-process engine's.
 
     ``extra``: more processes to run beside the daemons (their commands by name, given the team config; e.g.
     ``casecoord intrude``): they start first, and the daemons once each has declared its liveliness token
     ``alive/tool/<name>`` (ready to watch the game); they must end by themselves, before the game does.
-    ``low_latency``: ``[sim] low_latency``. ``progress(sim seconds, cases started, kicks)``: called twice a second
-    (wall) from fieldsim's clock and the coordinator's announcements. ``scene``: a :class:`lab.scene.SceneRecorder`
-    that records the game from what the daemons put on Zenoh (fieldsim's true states, team states, coordination
-    messages)."""
+    ``low_latency``: ``[sim] low_latency``; ``batch``: ``[sim] batch``. ``progress(sim seconds, cases started,
+    kicks)``: called twice a second (wall) from fieldsim's clock and the coordinator's announcements. ``scene``: a
+    :class:`lab.scene.SceneRecorder` that records the game from what the daemons put on Zenoh (fieldsim's true
+    states, team states, coordination messages)."""
     from lab.game import ModeResult, case_counts, mode_summary
 
     with tempfile.TemporaryDirectory(prefix="casecoord-") as tmp:
@@ -463,10 +487,11 @@ def play_zenoh(config: FieldConfig, mode: str, minutes: float, seed: int, messag
         endpoint = unix_endpoint(Path(tmp))
         path = write_team(base / mode, endpoint, peer=True, mode=mode, messaging=messaging, coord=coord, seed=seed,
                           channel=channel, config=config, minutes=minutes, cases=cases, retrieval=retrieval,
-                          budget=budget, low_latency=low_latency, robots=robots, goalkeeper=goalkeeper)
+                          budget=budget, low_latency=low_latency, batch=batch, robots=robots,
+                          goalkeeper=goalkeeper)
         team = load_team(path)
         robots = team.file.team.robots
-        procs = Processes(base / mode / "logs", pin=team.file.sim.pin, respawn=2)
+        procs = Processes(base / mode / "logs", pin=team.file.sim.pin, batch=team.file.sim.batch, respawn=2)
         procs.finite.add("fieldsim")  # it exits 0 once its final report is out
         scene_feed = None
         if scene is not None:
@@ -809,7 +834,8 @@ def up(args: Any) -> int:
     commands = daemon_commands(Path(args.config).resolve(), tf.team.robots, fieldsim=not args.no_fieldsim,
                                fieldsim_args=tuple(fs_args), coordinators=tf.team.candidates,
                                gamecontroller=args.gamecontroller)
-    procs = Processes(Path(args.logs), pin=tf.sim.pin and lockstep and not args.no_fieldsim, respawn=2)
+    procs = Processes(Path(args.logs), pin=tf.sim.pin and lockstep and not args.no_fieldsim,
+                      batch=tf.sim.batch and lockstep and not args.no_fieldsim, respawn=2)
     procs.finite.add("fieldsim")  # it ends by itself, with exit 0, when its game is over
     tty = sys.stdout.isatty()
     arrivals = Arrivals(tf.team.robots) if args.no_fieldsim else None
@@ -944,7 +970,7 @@ def run_trials_zenoh(library: Any, config: FieldConfig, n: int, messaging: Messa
                           channel=channel, config=config, cases=cases, retrieval=library.retrieval)
         team = load_team(path)
         robots, me = team.file.team.robots, team.file.team.retriever
-        procs = Processes(base / "trials" / "logs", pin=team.file.sim.pin, respawn=2)
+        procs = Processes(base / "trials" / "logs", pin=team.file.sim.pin, batch=team.file.sim.batch, respawn=2)
         everyone = {f"robot/{r}" for r in robots} | {f"retriever/{me}", "fieldsim/field"}
         results, traffic = [], Counter()
         scene_feed = None

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from lab.processes import Processes, cpu_plan
+from lab.processes import Processes, batched, cpu_plan
 
 TEAM = ["fieldsim", "retrieverd", "robotd.1", "robotd.2"]
 
@@ -51,6 +51,41 @@ def test_the_children_run_where_the_plan_says(tmp_path: Path) -> None:
         assert os.sched_getaffinity(unpinned.procs["fieldsim"].pid) == os.sched_getaffinity(0)
     finally:
         unpinned.stop()
+
+
+def test_batched() -> None:
+    assert [n for n in [*TEAM, "retrieverd.2", "router", "intruder"] if batched(n)] == \
+        ["retrieverd", "robotd.1", "robotd.2", "retrieverd.2"]
+
+
+def _policies(pid: int) -> set[int]:
+    """The scheduling policy of every thread of ``pid``."""
+    return {os.sched_getscheduler(int(t)) for t in os.listdir(f"/proc/{pid}/task")}
+
+
+def test_the_robots_and_the_retriever_run_as_batch_and_their_threads_too(tmp_path: Path) -> None:
+    """``[sim] batch``: the robots and retrieverd are SCHED_BATCH from their start, so the threads they start later
+    (Zenoh's) are too; fieldsim keeps the normal policy, and so does everyone without ``batch``."""
+    threads = [sys.executable, "-c", "import threading, time\nfor _ in range(3):\n"
+               "    threading.Thread(target=time.sleep, args=(30,), daemon=True).start()\nprint('up', flush=True)\n"
+               "time.sleep(30)"]
+    procs = Processes(tmp_path / "a", batch=True)
+    procs.start({"fieldsim": threads, "retrieverd": threads, "robotd.1": threads})
+    plain = Processes(tmp_path / "b")
+    plain.start({"robotd.1": threads})
+    try:
+        end = time.monotonic() + 20
+        while not all("up" in p.log_tail(n) for p in (procs, plain) for n in p.procs) and time.monotonic() < end:
+            time.sleep(0.05)
+        got = {n: _policies(p.pid) for n, p in procs.procs.items()}
+        assert got == {"fieldsim": {os.SCHED_OTHER}, "retrieverd": {os.SCHED_BATCH}, "robotd.1": {os.SCHED_BATCH}}
+        assert all(len(os.listdir(f"/proc/{p.pid}/task")) == 4 for p in procs.procs.values())  # main + 3
+        assert _policies(plain.procs["robotd.1"].pid) == {os.SCHED_OTHER}
+        procs.kill("robotd.1")
+        assert os.sched_getscheduler(procs.restart("robotd.1").pid) == os.SCHED_BATCH  # a restart too
+    finally:
+        procs.stop()
+        plain.stop()
 
 
 def test_a_child_that_does_not_stop_leaves_its_stacks_in_its_log(tmp_path: Path) -> None:
