@@ -160,10 +160,12 @@ def process_name(daemon: str, coordinators: tuple[str, ...] = ()) -> str:
 def cpu_plan(names: Iterable[str], cpus: Iterable[int]) -> dict[str, set[int]]:
     """The CPUs of a one-host team's daemons (by process name, as :func:`daemon_commands` names them). With a CPU
     for each, each has its own. With fewer, fieldsim and retrieverd share the first (in lockstep one works while
-    the other waits for the frame) and the robots take the others in turn. With one CPU, or with more robots than
-    twice the CPUs left to them, nobody is pinned: the kernel spreads a large team over the CPUs better than a
-    fixed plan does (bench/scale.py's 7 robots on 2 CPUs: 455 frames/s unpinned, 349 pinned; 2 robots: 1,569
-    pinned, 1,457 unpinned)."""
+    the other waits for the frame) and the robots take the others in turn. With more robots than twice the CPUs
+    left to them (3 or more robots on 2 CPUs), each daemon goes in turn to the CPU with the least work on it,
+    counting fieldsim as two robots and a retriever as one (their CPU per frame in bench/scale.py): on 2 CPUs
+    fieldsim and robots 2, 4 and 6 on one, retrieverd and robots 1, 3, 5 and 7 on the other. That beat leaving
+    them to the kernel, which in turn beat the robots all on one CPU (docs/architecture.md, The lab). With one
+    CPU nobody is pinned."""
     cpus = sorted(cpus)
     def coordinating(n: str) -> bool:
         return n in ("fieldsim", "retrieverd") or n.startswith("retrieverd.")
@@ -176,7 +178,14 @@ def cpu_plan(names: Iterable[str], cpus: Iterable[int]) -> dict[str, set[int]]:
     robots = [n for n in daemons if n.startswith("robotd.")]
     rest = cpus[1:]
     if len(robots) > 2 * len(rest):
-        return {}
+        load = dict.fromkeys(cpus, 0)
+        plan: dict[str, set[int]] = {}
+        order = sorted(daemons, key=lambda n: (n != "fieldsim", n.startswith("robotd.")))  # stable: robots in turn
+        for n in order:
+            cpu = min(cpus, key=lambda c: (load[c], c))
+            plan[n] = {cpu}
+            load[cpu] += 2 if n == "fieldsim" else 1
+        return plan
     plan = {n: {cpus[0]} for n in daemons if coordinating(n)}
     plan.update({n: {rest[i % len(rest)]} for i, n in enumerate(robots)})
     return plan

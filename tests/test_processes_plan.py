@@ -23,9 +23,19 @@ def test_cpu_plan() -> None:
     assert cpu_plan(TEAM, range(8)) == {"fieldsim": {0}, "retrieverd": {1}, "robotd.1": {2}, "robotd.2": {3}}
     assert "intruder" not in cpu_plan([*TEAM, "intruder"], [0, 1])  # only the team's daemons
     seven = ["fieldsim", "retrieverd", *(f"robotd.{k}" for k in range(1, 8))]
-    assert cpu_plan(seven[:5], [0, 1]) == {}  # three robots on one CPU left: the kernel balances them
-    assert cpu_plan(seven, [0, 1]) == {}
-    assert cpu_plan(seven, [0, 1, 2, 3]) == {}
+    # three robots or more on one CPU left: each daemon to the CPU with the least work, fieldsim counting two
+    assert cpu_plan(seven[:5], [0, 1]) == {"fieldsim": {0}, "retrieverd": {1}, "robotd.1": {1}, "robotd.2": {0},
+                                           "robotd.3": {1}}
+    assert cpu_plan(seven, [1, 0]) == {"fieldsim": {0}, "retrieverd": {1}, "robotd.1": {1}, "robotd.2": {0},
+                                       "robotd.3": {1}, "robotd.4": {0}, "robotd.5": {1}, "robotd.6": {0},
+                                       "robotd.7": {1}}
+    assert cpu_plan(seven, [0, 1, 2, 3]) == {"fieldsim": {0}, "retrieverd": {1}, "robotd.1": {2}, "robotd.2": {3},
+                                             "robotd.3": {1}, "robotd.4": {2}, "robotd.5": {3}, "robotd.6": {0},
+                                             "robotd.7": {1}}
+    spl = ["fieldsim", "retrieverd.1", "retrieverd.2", *seven[2:]]  # two coordinator candidates
+    assert cpu_plan(spl, [0, 1]) == {"fieldsim": {0}, "retrieverd.1": {1}, "retrieverd.2": {1}, "robotd.1": {0},
+                                     "robotd.2": {1}, "robotd.3": {0}, "robotd.4": {1}, "robotd.5": {0},
+                                     "robotd.6": {1}, "robotd.7": {0}}
     assert cpu_plan(seven, range(5)) == {"fieldsim": {0}, "retrieverd": {0}, "robotd.1": {1}, "robotd.2": {2},
                                          "robotd.3": {3}, "robotd.4": {4}, "robotd.5": {1}, "robotd.6": {2},
                                          "robotd.7": {3}}
