@@ -201,9 +201,12 @@ def batched(name: str) -> bool:
 
 def set_batch(pid: int) -> bool:
     """Make a just-started process ``SCHED_BATCH`` (its threads, started later, inherit it); False when it could
-    not be (already gone). Needs no privilege."""
+    not be (already gone, a sandbox that refuses it, or a system without the policy). Needs no privilege."""
+    policy = getattr(os, "SCHED_BATCH", None)
+    if policy is None:
+        return False
     try:
-        os.sched_setscheduler(pid, os.SCHED_BATCH, os.sched_param(0))
+        os.sched_setscheduler(pid, policy, os.sched_param(0))
     except OSError:
         return False
     return True

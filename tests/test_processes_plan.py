@@ -4,13 +4,14 @@ daemon that will not stop."""
 from __future__ import annotations
 
 import os
+import subprocess
 import sys
 import time
 from pathlib import Path
 
 import pytest
 
-from lab.processes import Processes, batched, cpu_plan
+from lab.processes import Processes, batched, cpu_plan, set_batch
 
 TEAM = ["fieldsim", "retrieverd", "robotd.1", "robotd.2"]
 
@@ -66,6 +67,9 @@ def test_the_children_run_where_the_plan_says(tmp_path: Path) -> None:
 def test_batched() -> None:
     assert [n for n in [*TEAM, "retrieverd.2", "router", "intruder"] if batched(n)] == \
         ["retrieverd", "robotd.1", "robotd.2", "retrieverd.2"]
+    gone = subprocess.Popen([sys.executable, "-c", "pass"])
+    gone.wait()
+    assert set_batch(gone.pid) is False  # already gone: no error, the game goes on
 
 
 def _policies(pid: int) -> set[int]:
