@@ -1,5 +1,5 @@
-"""Where the lab puts a one-host team's daemons (lab.processes.cpu_plan), and that it does; what it does with a
-daemon that will not stop."""
+"""Where the lab puts a one-host team's daemons (lab.processes.cpu_plan) and how it schedules them (batched), and that
+it does; what it does with a daemon that will not stop."""
 
 from __future__ import annotations
 
