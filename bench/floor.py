@@ -134,14 +134,15 @@ def floor(frames: int = 6000, low_latency: bool = True, warmup: int = 300, batch
     async def run(tmp: Path) -> dict:
         endpoint = unix_endpoint(tmp)
         rendezvous = await Bus(BusConfig(mode="peer", listen=(endpoint,))).open()
-        procs = [subprocess.Popen([sys.executable, __file__, "--role", role, "--endpoint", endpoint,
-                                   "--frames", str(frames), "--warmup", str(warmup),
-                                   *(["--low-latency"] if low_latency else [])],
-                                  stdout=subprocess.PIPE if role == "field" else subprocess.DEVNULL, text=True)
-                 for role in PROCESS]
-        for p, role in zip(procs, PROCESS, strict=True):
-            if batch and batched(PROCESS[role]):
-                set_batch(p.pid)
+        procs = []
+        for role, name in PROCESS.items():
+            procs.append(subprocess.Popen([sys.executable, __file__, "--role", role, "--endpoint", endpoint,
+                                           "--frames", str(frames), "--warmup", str(warmup),
+                                           *(["--low-latency"] if low_latency else [])],
+                                          stdout=subprocess.PIPE if role == "field" else subprocess.DEVNULL,
+                                          text=True))
+            if batch and batched(name):  # before the child starts a thread, as lab.processes does
+                set_batch(procs[-1].pid)
         try:
             out, _ = await asyncio.to_thread(procs[-1].communicate, timeout=300)
             for p in procs[:-1]:
