@@ -157,6 +157,11 @@ def process_name(daemon: str, coordinators: tuple[str, ...] = ()) -> str:
     return {"robot": f"robotd.{ident}", "retriever": retriever}.get(role, role)
 
 
+def _retriever(name: str) -> bool:
+    """Whether a process name is a retrieverd's (``retrieverd``, or ``retrieverd.<id>`` with several candidates)."""
+    return name == "retrieverd" or name.startswith("retrieverd.")
+
+
 def cpu_plan(names: Iterable[str], cpus: Iterable[int]) -> dict[str, set[int]]:
     """The CPUs of a one-host team's daemons (by process name, as :func:`daemon_commands` names them). With a CPU
     for each, each has its own. With fewer, fieldsim and retrieverd share the first (in lockstep one works while
@@ -168,7 +173,7 @@ def cpu_plan(names: Iterable[str], cpus: Iterable[int]) -> dict[str, set[int]]:
     CPU nobody is pinned."""
     cpus = sorted(cpus)
     def coordinating(n: str) -> bool:
-        return n in ("fieldsim", "retrieverd") or n.startswith("retrieverd.")
+        return n == "fieldsim" or _retriever(n)
 
     daemons = [n for n in names if coordinating(n) or n.startswith("robotd.")]
     if len(cpus) < 2:
@@ -196,7 +201,7 @@ def batched(name: str) -> bool:
     the robots and the retrievers. Woken by a frame's perception, such a daemon does not preempt the one running on
     its CPU; fieldsim, whose step and fan-out of perceptions are every frame's critical path, keeps preempting
     them when an answer wakes it."""
-    return name.startswith("robotd.") or name == "retrieverd" or name.startswith("retrieverd.")
+    return name.startswith("robotd.") or _retriever(name)
 
 
 def set_batch(pid: int) -> bool:
@@ -846,8 +851,9 @@ def up(args: Any) -> int:
     commands = daemon_commands(Path(args.config).resolve(), tf.team.robots, fieldsim=not args.no_fieldsim,
                                fieldsim_args=tuple(fs_args), coordinators=tf.team.candidates,
                                gamecontroller=args.gamecontroller)
-    procs = Processes(Path(args.logs), pin=tf.sim.pin and lockstep and not args.no_fieldsim,
-                      batch=tf.sim.batch and lockstep and not args.no_fieldsim, respawn=2)
+    one_host_lockstep = lockstep and not args.no_fieldsim  # what pin and batch are for
+    procs = Processes(Path(args.logs), pin=tf.sim.pin and one_host_lockstep, batch=tf.sim.batch and one_host_lockstep,
+                      respawn=2)
     procs.finite.add("fieldsim")  # it ends by itself, with exit 0, when its game is over
     tty = sys.stdout.isatty()
     arrivals = Arrivals(tf.team.robots) if args.no_fieldsim else None
