@@ -41,6 +41,7 @@ sys.path.insert(0, str(ROOT / "bench"))  # its peer, bench/floor.py
 
 from floor import floor  # noqa: E402
 
+from casecoord.args import MINUTES, SEED, integer  # noqa: E402
 from casecoord.cases import load_library  # noqa: E402
 from casecoord.config import FieldConfig  # noqa: E402
 from casecoord.execution import plan_case  # noqa: E402
@@ -166,14 +167,16 @@ def ready_latency(samples: int, seed: int) -> dict:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--minutes", type=float, default=3.0, help="lockstep game length (simulated)")
-    parser.add_argument("--samples", type=int, default=100, help="assignments measured in real time")
-    parser.add_argument("--seed", type=int, default=1)
-    parser.add_argument("--repeat", type=int, default=3, help="lockstep games (and floor runs) per setting")
+    parser.add_argument("--minutes", type=MINUTES, default=3.0, help="lockstep game length (simulated)")
+    parser.add_argument("--samples", type=integer("assignments", 1, 100_000), default=100,
+                        help="assignments measured in real time")
+    parser.add_argument("--seed", type=SEED, default=1)
+    parser.add_argument("--repeat", type=integer("runs per setting", 1, 100), default=3,
+                        help="lockstep games (and floor runs) per setting")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args(argv)
     on, off, unbatched, floor_on, floor_off = [], [], [], [], []
-    for _ in range(max(1, args.repeat)):  # interleaved: a slow spell of the machine hits every setting
+    for _ in range(args.repeat):  # interleaved: a slow spell of the machine hits every setting
         on.append(lockstep(args.minutes))
         off.append(lockstep(args.minutes, low_latency=False))
         unbatched.append(lockstep(args.minutes, batch=False))

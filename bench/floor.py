@@ -27,6 +27,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+from casecoord.args import integer  # noqa: E402
 from casecoord.bus import Bus, BusConfig, Keys, leave_process  # noqa: E402
 from casecoord.daemon import Log, WakeLatency  # noqa: E402
 from lab.processes import batched, set_batch, unix_endpoint  # noqa: E402
@@ -162,8 +163,9 @@ def floor(frames: int = 6000, low_latency: bool = True, warmup: int = 300, batch
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--frames", type=int, default=6000)
-    parser.add_argument("--warmup", type=int, default=300)
+    parser.add_argument("--frames", type=integer("frames", 1, 10_000_000), default=6000)
+    parser.add_argument("--warmup", type=integer("frames", 1, 100_000), default=300,
+                        help="frames before the timing starts")
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--role", choices=("field", "robot1", "robot2", "retriever"), help=argparse.SUPPRESS)
     parser.add_argument("--endpoint", help=argparse.SUPPRESS)
