@@ -1,6 +1,6 @@
 """The documentation under docs/ stays true to the code: the option lists of docs/cli.md are the parsers' own
-``--help``, every relative link and anchor resolves, and nothing in the repository refers to a document outside
-it."""
+``--help``, every relative link and anchor resolves, nothing in the repository refers to a document outside
+it, and the README counts the shipped plays right."""
 
 from __future__ import annotations
 
@@ -134,3 +134,10 @@ def rewrite_cli_md() -> None:
 
 if __name__ == "__main__":  # python -m tests.test_docs_pages
     rewrite_cli_md()
+
+
+def test_the_readme_counts_the_shipped_plays(shipped) -> None:
+    """The README's caption says how many plays ship: the cases defined under cases/ (mirrored twins aside)."""
+    said = re.search(r"One of the (\d+) shipped plays", (ROOT / "README.md").read_text(encoding="utf-8"))
+    assert said, "the README's picture caption no longer counts the shipped plays"
+    assert int(said.group(1)) == sum(not e.mirrored for e in shipped.entries)
