@@ -426,7 +426,7 @@ def cmd_trials(args: argparse.Namespace) -> int:
     lib, config, channel = _setting(args)
     messaging, coord = protocol_settings(args.protocol, args.deadlines)
     log_rows: list[dict[str, Any]] = []
-    scene = _recorder("trials", "experiment 1: trials one after the other", lib, config, coord, 2) \
+    scene = _recorder("trials", "experiment 1: trials one after the other", lib, config, coord, args.robots) \
         if _scene_wanted(args) else None
     bar = TrialsProgress(args.n, wanted(args.progress))
     try:
@@ -435,15 +435,15 @@ def cmd_trials(args: argparse.Namespace) -> int:
 
             cases = tuple(str(Path(f).resolve()) for f in lib.files)
             report = run_trials_zenoh(lib, config, args.n, messaging, channel, args.seed, coord,
-                                      lambda k, r: bar.update(r.outcome), cases, scene=scene)
+                                      lambda k, r: bar.update(r.outcome), cases, scene=scene, robots=args.robots)
         else:
             report = run_trials(lib, config, args.n, messaging, channel, args.seed, coord,
                                 progress=lambda k, r: bar.update(r.outcome),
-                                log=log_rows.append if args.log else None, scene=scene)
+                                log=log_rows.append if args.log else None, scene=scene, robots=args.robots)
     finally:
         bar.close()
     print_trials(report, OUTCOMES)
-    title = f"trials: {args.n}, seed {args.seed} ({args.engine} engine)"
+    title = f"trials: {args.n}, seed {args.seed}, {args.robots} robots ({args.engine} engine)"
     if scene is not None:
         results = report.as_json()
         scene.summary = {"trials": args.n, "succeeded": results["succeeded"],
@@ -592,6 +592,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             text = getattr(args, f"grid_{name}", None)
             if text is not None:
                 grid[name] = S.parse_values(name, text)
+        S.check(args.experiment, grid)
     except S.GridError as exc:
         raise UsageError(str(exc)) from None
     given = [*(args.library or []), *(getattr(args, "library_after", None) or [])]
@@ -920,6 +921,9 @@ def build_parser() -> argparse.ArgumentParser:
                         help="experiment 1: single case executions by two robots, classified")
     p.add_argument("--n", type=A.integer("trials", 1, 100_000), default=210,
                    help="number of trials (default 210, as the paper)")
+    p.add_argument("--robots", type=A.integer("robots", 2, MAX_TEAM), default=2,
+                   help=f"the team's size, 2 to {MAX_TEAM} (default 2, the paper's): two robots are placed for the "
+                        "case, the others anywhere on the field, and retrieval picks the two that play it")
     _experiment_args(p, "simple")
     p.add_argument("--progress", action="store_true", help="show the progress bar even when not on a terminal")
     p.add_argument("--replay", metavar="FILE.html", type=A.output_file(".html", ".htm"),
@@ -972,7 +976,8 @@ def build_parser() -> argparse.ArgumentParser:
                        ("latency", "seconds"), ("jitter", "seconds"),
                        ("duplicate", "probability"), ("reorder", "probability"), ("protocol", "simple, reliable"),
                        ("deadlines", "fixed, progress"), ("library", "case files or folders"),
-                       ("paper", "false, true: the --paper preset")):
+                       ("paper", "false, true: the --paper preset"),
+                       ("robots", f"the team's size, 1 to {MAX_TEAM}; experiment 1: 2 to {MAX_TEAM}")):
         p.add_argument(f"--{name}", dest=f"grid_{name}", metavar="A,B,...", help=f"values to sweep ({what})")
     p.add_argument("--grid", metavar="FILE.toml", type=A.input_file(),
                    help="the grid as TOML lists (loss = [0, 0.1]); options given too replace its settings")

@@ -32,7 +32,8 @@ def paper_preset(config: FieldConfig, channel: ChannelConfig) -> tuple[FieldConf
 def print_trials(report: Any, outcomes: tuple[str, ...]) -> None:
     c = report.counts()
     n = len(report.results)
-    print(f"{n} trials, protocol {report.protocol}, seed {report.seed}")
+    team = f", {report.robots} robots" if report.robots != 2 else ""
+    print(f"{n} trials, protocol {report.protocol}, seed {report.seed}{team}")
     print(f"{'outcome':<10} {'trials':>7} {'share':>8}")
     for k in outcomes:
         print(f"{k:<10} {c[k]:>7} {100 * c[k] / n if n else 0:>7.2f} %")
@@ -41,6 +42,10 @@ def print_trials(report: Any, outcomes: tuple[str, ...]) -> None:
     j = report.as_json()
     print(f"robots agreeing on the outcome: {j['agreement']}/{n}; stuck: {j['stuck']}; "
           f"messages sent {j['messages'].get('sent', 0)}, dropped {j['messages'].get('dropped', 0)}")
+    if report.robots != 2:
+        played = j["placed_robots_played"]
+        print(f"played by robots 1 and 2 (the two placed for the case): {played}/{n}; by another pair: "
+              f"{sum(bool(r.players) for r in report.results) - played}")
     tm = j["timing"]
     if tm:
         settle = f"; back in WAIT_INFO after the outcome: p95 {tm['settle_p95']:.2f} s, max {tm['settle_max']:.2f} s" \

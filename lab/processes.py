@@ -972,11 +972,12 @@ def write_up_scene(scene: Any, logs: Path, title: str, geometry: Any) -> list[st
 def run_trials_zenoh(library: Any, config: FieldConfig, n: int, messaging: MessagingConfig, channel: ChannelConfig,
                      seed: int, coord: CoordinationConfig | None = None, progress: Any = None,
                      cases: tuple[str, ...] = (str(ROOT / "cases"),), workdir: Path | None = None,
-                     scene: Any = None) -> Any:
-    """Experiment 1 over the daemons in lockstep: the same seeded trials as :func:`lab.trials.run_trials`, each
-    set up in fieldsim and in fresh brains by a ``trial`` control message, run until the coordinator's execution
-    ended and every robot is back in WAIT_INFO (or the trial limit), and judged the same way. ``scene``: a
-    :class:`lab.scene.SceneRecorder` that records them one after the other, from what the daemons put on Zenoh."""
+                     scene: Any = None, robots: int = 2) -> Any:
+    """Experiment 1 over the daemons in lockstep: the same seeded trials as :func:`lab.trials.run_trials` (a team
+    of ``robots``), each set up in fieldsim and in fresh brains by a ``trial`` control message, run until the
+    coordinator's execution ended and every robot is back in WAIT_INFO (or the trial limit), and judged the same
+    way. ``scene``: a :class:`lab.scene.SceneRecorder` that records them one after the other, from what the
+    daemons put on Zenoh."""
     from casecoord.trials import TRIAL_LIMIT, trial_library
     from lab.trials import TrialsReport, judge, trial_setup
 
@@ -985,11 +986,12 @@ def run_trials_zenoh(library: Any, config: FieldConfig, n: int, messaging: Messa
         base = Path(workdir or tmp)
         endpoint = unix_endpoint(Path(tmp))
         path = write_team(base / "trials", endpoint, peer=True, messaging=messaging, coord=coord, seed=seed,
-                          channel=channel, config=config, cases=cases, retrieval=library.retrieval)
+                          channel=channel, config=config, cases=cases, retrieval=library.retrieval,
+                          robots=tuple(str(k) for k in range(1, robots + 1)))
         team = load_team(path)
-        robots, me = team.file.team.robots, team.file.team.retriever
+        ids, me = team.file.team.robots, team.file.team.retriever
         procs = Processes(base / "trials" / "logs", pin=team.file.sim.pin, batch=team.file.sim.batch, respawn=2)
-        everyone = {f"robot/{r}" for r in robots} | {f"retriever/{me}", "fieldsim/field"}
+        everyone = {f"robot/{r}" for r in ids} | {f"retriever/{me}", "fieldsim/field"}
         results, traffic = [], Counter()
         scene_feed = None
         if scene is not None:
@@ -998,7 +1000,7 @@ def run_trials_zenoh(library: Any, config: FieldConfig, n: int, messaging: Messa
             scene_feed = ZenohFeed(scene, Keys(team.name), team.key, me)
 
         async def one(router: Router, k: int) -> Any:
-            entry, ball, specs, run_seed = trial_setup(lib, config, k, seed)
+            entry, ball, specs, run_seed = trial_setup(lib, config, k, seed, robots)
             tid = f"t{k}"
             if scene_feed is not None:
                 _drain_scene(scene_feed)
@@ -1027,18 +1029,18 @@ def run_trials_zenoh(library: Any, config: FieldConfig, n: int, messaging: Messa
                 pid = f"{tid}:pause{attempt}"
                 got = await router.control({"op": "pause", "id": pid}, {"fieldsim/field"}, pid, procs=procs)
                 got.update(await router.collect(everyone - {"fieldsim/field"}))  # after the last frame
-                states = {r: got[f"robot/{r}"]["state"] for r in robots}
+                states = {r: got[f"robot/{r}"]["state"] for r in ids}
                 ret, fs = got[f"retriever/{me}"], got["fieldsim/field"]
                 ended = bool(ret["records"]) and bool(ret["records"][0][4])
                 if fs["t"] >= TRIAL_LIMIT - 1e-6 or (ended and all(st == "WAIT_INFO" for st in states.values())):
                     break
             rec = ret["records"][0] if ret["records"] else None
-            outcomes = {r: [(o[2], o[5]) for o in got[f"robot/{r}"]["outcomes"]] for r in robots}
+            outcomes = {r: [(o[2], o[5]) for o in got[f"robot/{r}"]["outcomes"]] for r in ids}
             if scene_feed is not None:
                 _drain_scene(scene_feed)
-                reconcile_scene(scene, ret["records"], {r: got[f"robot/{r}"]["outcomes"] for r in robots},
+                reconcile_scene(scene, ret["records"], {r: got[f"robot/{r}"]["outcomes"] for r in ids},
                                 scene_feed.offset)
-            for name in (f"robot/{r}" for r in robots):
+            for name in (f"robot/{r}" for r in ids):
                 traffic["sent"] += got[name]["traffic"]["sent"]
                 traffic["bytes"] += got[name]["traffic"]["bytes"]
                 traffic["dropped"] += got[name]["traffic"]["dropped"]
@@ -1046,11 +1048,11 @@ def run_trials_zenoh(library: Any, config: FieldConfig, n: int, messaging: Messa
             traffic["bytes"] += ret["traffic"]["bytes"]
             traffic["dropped"] += ret["traffic"]["dropped"]
             return judge(k, entry.id, (rec[1], rec[4], rec[6]) if rec else None, fs["t"], outcomes, states,
-                         rec[7] if rec else None)
+                         rec[7] if rec else None, tuple(rec[2]) if rec else None)
 
         async def run() -> None:
             async with Router((endpoint,), team.name, mode="peer", key=team.key) as router:
-                procs.start(daemon_commands(path, robots, trials=True))
+                procs.start(daemon_commands(path, ids, trials=True))
                 await router.wait_alive(everyone, 60, procs)
                 scenes = asyncio.create_task(watch_scene(router.bus, scene_feed)) if scene_feed else None
                 try:
@@ -1069,4 +1071,4 @@ def run_trials_zenoh(library: Any, config: FieldConfig, n: int, messaging: Messa
         bad = {name: c for name, c in codes.items() if c != 0}
         if bad:
             raise RuntimeError(f"daemons did not exit cleanly: {bad}")
-    return TrialsReport(results, messaging.mode, channel, seed, traffic)
+    return TrialsReport(results, messaging.mode, channel, seed, traffic, robots)

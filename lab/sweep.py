@@ -21,7 +21,10 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
-SETTINGS = ("loss", "burst", "latency", "jitter", "duplicate", "reorder", "protocol", "deadlines", "library", "paper")
+from casecoord.team import MAX_TEAM
+
+SETTINGS = ("loss", "burst", "latency", "jitter", "duplicate", "reorder", "protocol", "deadlines", "library", "paper",
+            "robots")
 NUMERIC = frozenset(("loss", "burst", "latency", "jitter", "duplicate", "reorder"))
 CHANNEL = ("latency", "jitter", "duplicate", "reorder")  # passed to the channel as they are
 EXPERIMENTS = ("trials", "game")
@@ -42,7 +45,7 @@ def parse_values(name: str, text: str) -> list[Any]:
 
 def _example(name: str) -> str:
     return {"protocol": "simple,reliable", "deadlines": "fixed,progress", "library": "cases",
-            "paper": "false,true"}.get(name, "0,0.1,0.3")
+            "paper": "false,true", "robots": "2,4,7"}.get(name, "0,0.1,0.3")
 
 
 def _value(name: str, raw: Any, where: str) -> Any:
@@ -54,6 +57,14 @@ def _value(name: str, raw: Any, where: str) -> Any:
         hi = None if name in ("latency", "jitter", "burst") else 1.0
         if not (math.isfinite(v) and v >= 0 and (hi is None or v <= hi)):
             raise GridError(f"{where}: {raw!r} must be between 0 and {hi if hi is not None else 'any'}")
+        return v
+    if name == "robots":
+        try:
+            v = int(raw) if not isinstance(raw, bool) and float(raw) == int(float(raw)) else None
+        except (TypeError, ValueError, OverflowError):
+            v = None
+        if v is None or not 1 <= v <= MAX_TEAM:
+            raise GridError(f"{where}: {raw!r} is not a team size, a whole number from 1 to {MAX_TEAM}")
         return v
     if name == "paper":
         if isinstance(raw, bool):
@@ -95,6 +106,12 @@ def grid_file(path: Path) -> dict[str, list[Any]]:
     return out
 
 
+def check(experiment: str, grid: dict[str, list[Any]]) -> None:
+    """What a grid asks that its experiment cannot do: experiment 1's cases have two roles."""
+    if experiment == "trials" and any(r < 2 for r in grid.get("robots", ())):
+        raise GridError("robots: experiment 1 needs at least 2 robots (its cases have two roles)")
+
+
 def cells(grid: dict[str, list[Any]]) -> list[dict[str, Any]]:
     """Every combination of the grid's values, in the grid's order (settings as given, values as given)."""
     names = list(grid)
@@ -131,14 +148,16 @@ def run_cell(experiment: str, settings: dict[str, Any], n: int, seed: int, minut
     if experiment == "trials":
         from lab.trials import run_trials
 
-        report = run_trials(library, config, n, messaging, channel, own, coord).as_json()
+        report = run_trials(library, config, n, messaging, channel, own, coord,
+                            robots=settings.get("robots", 2)).as_json()
         row |= {"trials": report["trials"], "succeeded": report["succeeded"], "failed": report["failed"],
                 "agreement": report["agreement"], "stuck": report["stuck"], "timing": report["timing"],
                 "messages": report["messages"]}
     else:
         from lab.game import play
 
-        result, _ = play(library, config, "cbr", minutes, own, messaging, channel, coord)
+        result, _ = play(library, config, "cbr", minutes, own, messaging, channel, coord,
+                         robots=settings.get("robots", 2))
         j = result.as_json()
         row |= {"minutes": minutes, "kicks": j["kicks"], "percent": j["percent"], "cases": j["cases"],
                 "trials": j["cases"]["started"], "succeeded": j["cases"]["succeeded"],
@@ -151,6 +170,7 @@ def run(experiment: str, grid: dict[str, list[Any]], n: int, seed: int, minutes:
         workers: int = 1, scheduler: str | None = None, config_dir: str | None = None,
         on_row: Callable[[dict[str, Any]], None] | None = None) -> dict[str, Any]:
     """Every cell of ``grid``; ``on_row`` sees each row as its cell finishes. The rows come back in grid order."""
+    check(experiment, grid)
     todo = cells(grid)
     t0 = time.perf_counter()
     rows: list[dict[str, Any] | None] = [None] * len(todo)

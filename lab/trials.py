@@ -4,6 +4,10 @@ Each trial places two robots and the ball at seeded random positions where a 2-r
 inside the case's scope, each robot a few hundred millimetres from its adapted initial position, facing
 anywhere), lets the coordinator retrieve and run exactly one case, and records the outcome: ``success``
 (both robots completed their actions), ``timeout``, ``network`` (lost messages) or ``lost_case``.
+
+With a larger team (``robots`` 3 to 7), the others stand at seeded random places on the field, drawn from a
+stream of their own (so robots 1 and 2 and the ball are where a 2-robot trial puts them). Retrieval then picks
+which two robots play the case, and the trial is judged on those two.
 """
 
 from __future__ import annotations
@@ -41,6 +45,7 @@ class TrialResult:
     stuck: bool = False
     details: dict[str, list[str]] = field(default_factory=dict)
     ended: float | None = None  # when the coordinator recorded the outcome (sim s)
+    players: tuple[str, ...] = ()  # the robots the case was assigned to
 
     @property
     def settle(self) -> float | None:
@@ -55,6 +60,7 @@ class TrialsReport:
     channel: ChannelConfig
     seed: int
     traffic: Counter[str] = field(default_factory=Counter)
+    robots: int = 2  # the team's size
 
     def counts(self) -> Counter[str]:
         return Counter(r.outcome for r in self.results)
@@ -80,6 +86,8 @@ class TrialsReport:
             "protocol": self.protocol,
             "channel": self.channel.describe(),
             "seed": self.seed,
+            "robots": self.robots,
+            "placed_robots_played": sum(set(r.players) == {"1", "2"} for r in self.results),
             "agreement": sum(r.agreed for r in self.results),
             "stuck": sum(r.stuck for r in self.results),
             "messages": dict(self.traffic),
@@ -116,24 +124,48 @@ def place(entry: CaseEntry, rng: random.Random, config: FieldConfig) -> tuple[tu
     return (bx, by), specs
 
 
-def trial_setup(library: Library, config: FieldConfig, k: int, seed: int
+OTHERS_CLEAR_BALL = 500.0  # mm: a robot outside the case stands at least this far from the ball
+OTHERS_CLEAR_ROBOT = 400.0  # mm: and from every other robot
+
+
+def place_others(specs: list[RobotSpec], ball: tuple[float, float], robots: int, rng: random.Random,
+                 config: FieldConfig) -> list[RobotSpec]:
+    """``specs`` and robots ``len(specs) + 1`` to ``robots`` at random places on the field, facing anywhere,
+    clear of the ball and of each other."""
+    geo = config.field
+    out = list(specs)
+    for rid in range(len(specs) + 1, robots + 1):
+        for _ in range(200):
+            x = rng.uniform(-geo.half_length + 300, geo.half_length - 300)
+            y = rng.uniform(-geo.half_width + 300, geo.half_width - 300)
+            if math.hypot(x - ball[0], y - ball[1]) > OTHERS_CLEAR_BALL and all(
+                    math.hypot(x - s.x, y - s.y) > OTHERS_CLEAR_ROBOT for s in out):
+                break
+        out.append(RobotSpec(str(rid), 0, x, y, rng.uniform(-math.pi, math.pi)))
+    return out
+
+
+def trial_setup(library: Library, config: FieldConfig, k: int, seed: int, robots: int = 2
                 ) -> tuple[CaseEntry, tuple[float, float], list[RobotSpec], int]:
-    """Trial ``k``'s own seeded draw: the case it is placed for, the ball, the robots, and the seed of its run."""
+    """Trial ``k``'s own seeded draw: the case it is placed for, the ball, the team's ``robots`` (two placed for
+    the case, the others anywhere: :func:`place_others`), and the seed of its run."""
     rng = random.Random(f"{seed}:trial:{k}")
     entry = rng.choice(library.entries)
     ball, specs = place(entry, rng, config)
+    if robots > len(specs):
+        specs = place_others(specs, ball, robots, random.Random(f"{seed}:trial:{k}:others"), config)
     return entry, ball, specs, seed * 100_003 + k
 
 
 def build_trial(
     library: Library, config: FieldConfig, k: int, messaging: MessagingConfig, channel: ChannelConfig, seed: int,
-    coord: CoordinationConfig | None = None, log: Callable[[dict[str, Any]], None] | None = None,
+    coord: CoordinationConfig | None = None, log: Callable[[dict[str, Any]], None] | None = None, robots: int = 2,
 ) -> tuple[Engine, CaseEntry]:
     """The engine of trial ``k`` (each trial has its own seeded draw, so any one can be rerun alone).
 
     ``library`` must already be the :func:`trial_library`.
     """
-    entry, ball, specs, engine_seed = trial_setup(library, config, k, seed)
+    entry, ball, specs, engine_seed = trial_setup(library, config, k, seed, robots)
     return trial_engine(library, config, specs, ball, engine_seed, messaging, channel, coord, log), entry
 
 
@@ -159,30 +191,33 @@ def finished(e: Engine) -> bool:
 
 
 def judge(k: int, placed: str, record: tuple[str, str, str] | None, t: float,
-          outcomes: dict[str, list[tuple[str, str]]], states: dict[str, str], ended: float | None = None
-          ) -> TrialResult:
+          outcomes: dict[str, list[tuple[str, str]]], states: dict[str, str], ended: float | None = None,
+          players: tuple[str, ...] | None = None) -> TrialResult:
     """A trial's result from the coordinator's first record (case id, outcome, detail) and each robot's outcomes
-    ``(outcome, detail)`` and final state (the same judgement for both engines)."""
+    ``(outcome, detail)`` and final state (the same judgement for both engines). ``players``: the robots the
+    record's case was assigned to (the robots agree when each of them ended it as the coordinator did); None:
+    every robot."""
     robot_outcomes = {rid: [o for o, _ in os_] for rid, os_ in outcomes.items()}
     details = {rid: [d for _, d in os_] for rid, os_ in outcomes.items()}
     if record is None:
         return TrialResult(k, None, placed, "timeout", "no case was retrieved", t, robot_outcomes, details=details)
     case_id, rec_outcome, detail = record
     outcome = "network" if rec_outcome == "refused" else (rec_outcome or "timeout")
-    finals = {o[-1] if o else None for o in robot_outcomes.values()}
+    finals = {o[-1] if o else None for rid, o in robot_outcomes.items() if players is None or rid in players}
     stuck = not rec_outcome or any(s != "WAIT_INFO" for s in states.values())
     return TrialResult(k, case_id, placed, outcome, detail or "did not end", t, robot_outcomes,
                        agreed=finals == {rec_outcome}, stuck=stuck, details=details,
-                       ended=ended if rec_outcome else None)
+                       ended=ended if rec_outcome else None, players=tuple(players or ()))
 
 
 def run_trials(
     library: Library, config: FieldConfig, n: int, messaging: MessagingConfig, channel: ChannelConfig, seed: int,
     coord: CoordinationConfig | None = None, progress: Callable[[int, TrialResult], None] | None = None,
-    log: Callable[[dict[str, Any]], None] | None = None, scene: Any = None,
+    log: Callable[[dict[str, Any]], None] | None = None, scene: Any = None, robots: int = 2,
 ) -> TrialsReport:
-    """``n`` seeded trials; the same seed gives the same results. ``scene``: a :class:`lab.scene.SceneRecorder`
-    that records them one after the other (each starts 2 s after the last one's end, with a ``run`` event)."""
+    """``n`` seeded trials of a team of ``robots``; the same seed gives the same results. ``scene``: a
+    :class:`lab.scene.SceneRecorder` that records them one after the other (each starts 2 s after the last one's
+    end, with a ``run`` event)."""
     from lab.scene import EngineFeed
 
     offset = 0.0
@@ -192,7 +227,7 @@ def run_trials(
     with long_run():
         for k in range(n):
             hook = (lambda m, k=k: log({**m, "trial": k})) if log else None
-            eng, entry = build_trial(lib, config, k, messaging, channel, seed, coord, hook)
+            eng, entry = build_trial(lib, config, k, messaging, channel, seed, coord, hook, robots)
             if scene is None:
                 eng.run(TRIAL_LIMIT, finished)
             else:
@@ -206,7 +241,8 @@ def run_trials(
             record = (recs[0].case_id, recs[0].outcome, recs[0].detail) if recs else None
             result = judge(k, entry.id, record, eng.t,
                            {rid: [(o.outcome, o.detail) for o in b.outcomes] for rid, b in eng.brains.items()},
-                           {rid: b.state for rid, b in eng.brains.items()}, recs[0].ended if recs else None)
+                           {rid: b.state for rid, b in eng.brains.items()}, recs[0].ended if recs else None,
+                           recs[0].robots if recs else None)
             if log is not None:
                 executions, robot_outcomes = engine_rows(eng)
                 for row in (*transition_rows(eng), *executions, *robot_outcomes):
@@ -220,4 +256,4 @@ def run_trials(
             results.append(result)
             if progress:
                 progress(k, result)
-    return TrialsReport(results, messaging.mode, channel, seed, traffic)
+    return TrialsReport(results, messaging.mode, channel, seed, traffic, robots)

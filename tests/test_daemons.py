@@ -173,6 +173,28 @@ def test_trials_over_the_daemons_agree_with_inproc(tmp_path: Path) -> None:
     assert rate[0] == pytest.approx(rate[1], rel=0.15), rate
 
 
+def test_a_three_robot_teams_trials_over_the_daemons(tmp_path: Path) -> None:
+    """Experiment 1 with a third robot standing elsewhere, over the daemons: the same seeded situations as in
+    process, each case played by two of the three and judged on them, nobody left stuck."""
+    from casecoord.channel import ChannelConfig
+    from lab.processes import run_trials_zenoh
+    from lab.trials import run_trials
+
+    lib = load_library([ROOT / "cases"])
+    messaging, coord = protocol_settings("reliable")
+    n = 8
+    z = run_trials_zenoh(lib, FieldConfig(), n, messaging, ChannelConfig(), 4, coord, workdir=short_dir(tmp_path),
+                         robots=3)
+    i = run_trials(lib, FieldConfig(), n, messaging, ChannelConfig(), 4, coord, robots=3)
+    assert z.robots == 3 and z.as_json()["robots"] == 3
+    assert [r.placed for r in z.results] == [r.placed for r in i.results]
+    assert all(len(r.players) == 2 and set(r.players) <= {"1", "2", "3"} for r in z.results)
+    assert not any(r.stuck for r in z.results) and all(r.agreed for r in z.results)
+    assert sum(set(a.players) == set(b.players) for a, b in zip(z.results, i.results, strict=True)) >= n - 2
+    assert any("3" in r.players for r in z.results)  # seed 4: robot 3 is the cheaper one in two of the trials
+    assert abs(z.counts()["success"] - i.counts()["success"]) <= 2, (z.counts(), i.counts())
+
+
 def test_a_robot_refuses_a_coordinator_with_another_library(tmp_path: Path) -> None:
     """Robot 2 was given a library that lacks one play: its digest differs, so it refuses every assignment
     (an Abort with reason ``refused``) and its log says why."""

@@ -25,6 +25,42 @@ def test_trials_cli_json_and_log(tmp_path, capsys):
     assert sum(r["event"] == "trial" for r in rows) == 8
 
 
+def test_a_larger_teams_trials_keep_the_pairs_draw_and_retrieval_picks_who_plays(shipped, tmp_path, capsys):
+    """Robots 1 and 2 and the ball stand where a 2-robot trial puts them, the others anywhere on the field, clear
+    of the ball and of each other; retrieval then gives the case to the cheapest pair, often another one."""
+    import math
+
+    from casecoord.channel import ChannelConfig
+    from casecoord.team import protocol_settings
+    from lab.trials import OTHERS_CLEAR_BALL, OTHERS_CLEAR_ROBOT, run_trials, trial_library, trial_setup
+
+    lib, config = trial_library(shipped), FieldConfig()
+    geo = config.field
+    for k in range(30):
+        pair, team = trial_setup(lib, config, k, 7), trial_setup(lib, config, k, 7, robots=6)
+        assert pair[0] is team[0] and pair[1] == team[1] and pair[3] == team[3] and team[2][:2] == pair[2]
+        others = team[2][2:]
+        assert [s.id for s in others] == ["3", "4", "5", "6"]
+        for i, s in enumerate(others):
+            assert abs(s.x) < geo.half_length and abs(s.y) < geo.half_width
+            assert math.hypot(s.x - team[1][0], s.y - team[1][1]) > OTHERS_CLEAR_BALL
+            assert all(math.hypot(s.x - o.x, s.y - o.y) > OTHERS_CLEAR_ROBOT for o in team[2][:2 + i])
+    messaging, coord = protocol_settings("reliable")
+    a = run_trials(shipped, config, 16, messaging, ChannelConfig(), 4, coord, robots=5)
+    b = run_trials(shipped, config, 16, messaging, ChannelConfig(), 4, coord, robots=5)
+    assert a.as_json() == b.as_json() and [r.players for r in a.results] == [r.players for r in b.results]
+    assert all(len(r.players) == 2 and set(r.players) <= {"1", "2", "3", "4", "5"} for r in a.results)
+    assert any(set(r.players) != {"1", "2"} for r in a.results)  # another pair was cheaper
+    j = a.as_json()
+    assert j["robots"] == 5 and j["placed_robots_played"] == sum(set(r.players) == {"1", "2"} for r in a.results)
+    assert j["agreement"] == 16 and j["stuck"] == 0  # judged on the pair that played: the others have no outcome
+    out = tmp_path / "t.json"
+    assert main(["trials", "--n", "4", "--robots", "3", "--seed", "2", "--json", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "4 trials, protocol simple, seed 2, 3 robots" in text and "played by robots 1 and 2" in text
+    assert json.loads(out.read_text())["robots"] == 3
+
+
 def test_game_modes_differ_and_the_json_has_the_promised_shape(shipped, tmp_path, capsys):
     cbr, eng = play(shipped, FieldConfig(), "cbr", 4, seed=3)
     implicit, _ = play(shipped, FieldConfig(), "implicit", 4, seed=3)

@@ -72,6 +72,9 @@ def test_the_command_prints_the_table_as_cells_finish_and_writes_the_json(tmp_pa
     (["--n", "3"], "give at least one setting to sweep"),
     (["--loss", "0", "--workers", "2", "--scheduler", "tcp://127.0.0.1:1"], "--workers is for a local cluster"),
     (["--library", "/nonexistent/plays"], "no such file or folder"),
+    (["--robots", "2,8"], "'8' is not a team size, a whole number from 1 to 7"),
+    (["--robots", "2.5"], "'2.5' is not a team size"),
+    (["--robots", "1,2"], "experiment 1 needs at least 2 robots"),
 ])
 def test_bad_grids_are_usage_errors_that_say_what_is_wrong(args, says):
     r = run_cli(*args)
@@ -89,3 +92,18 @@ def test_a_grid_file_names_its_problems(tmp_path):
     good = tmp_path / "ok.toml"
     good.write_text("[grid]\nloss = [0.0, 0.2]\n")
     assert S.grid_file(good) == {"loss": [0.0, 0.2]}
+
+
+def test_the_teams_size_is_a_setting_of_both_experiments(tmp_path):
+    rows = S.run("trials", {"robots": [2, 4]}, 6, seed=3)["rows"]
+    assert [r["robots"] for r in rows] == [2, 4] and all(r["trials"] == 6 for r in rows)
+    assert strip(rows) == strip(S.run("trials", {"robots": [4, 2]}, 6, seed=3)["rows"])[::-1]
+    game = S.run("game", {"robots": [1, 3]}, 1, seed=3, minutes=1.0)["rows"]
+    assert [r["robots"] for r in game] == [1, 3] and all(r["minutes"] == 1.0 for r in game)
+    (tmp_path / "grid.toml").write_text("robots = [3, 7]\n")
+    assert S.grid_file(tmp_path / "grid.toml") == {"robots": [3, 7]}
+    (tmp_path / "grid.toml").write_text("robots = [true]\n")
+    with pytest.raises(S.GridError, match="not a team size"):
+        S.grid_file(tmp_path / "grid.toml")
+    with pytest.raises(S.GridError, match="at least 2 robots"):
+        S.run("trials", {"robots": [1]}, 2, seed=1)
