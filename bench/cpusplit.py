@@ -133,11 +133,17 @@ def measure(run: str, seconds: float, minutes: float, frames: int, tmp: Path) ->
         _perf(seconds, data)
         if proc.poll() is not None:
             raise SplitError(f"{run}: the run ended within the {seconds:g} s window (longer --minutes or --frames)")
-        out, _ = proc.communicate(timeout=600)
+        try:
+            out, _ = proc.communicate(timeout=600)
+        except subprocess.TimeoutExpired:
+            raise SplitError(f"{run}: the run did not end within 10 minutes of the window") from None
     finally:
         if proc.poll() is None:
             proc.kill()
-    result = json.loads(out.strip().splitlines()[-1])
+    lines = out.strip().splitlines()
+    if proc.returncode != 0 or not lines:
+        raise SplitError(f"{run}: the run failed (exit {proc.returncode})")
+    result = json.loads(lines[-1])
     per_frame = 1e6 / HZ / (result["frames_per_s"] * seconds)
     by = {n: {k: round(c[k] * per_frame) for k in KINDS} for n, c in sorted(_samples(data, names).items())}
     for row in by.values():
