@@ -49,13 +49,13 @@ chromium:
 # deploy/wheelhouse: every wheel of requirements.lock and casecoord's own, for offline installs and image builds
 # (deploy/systemd/install.sh --wheelhouse, CASECOORD_WHEELHOUSE=deploy/wheelhouse docker compose ... --build).
 wheelhouse: $(STAMP)
-	$(BIN)/python -m lab.deploy wheelhouse
+	$(BIN)/python -m lab.ops.deploy wheelhouse
 
 # The deploy files run for real, as root: the compose trial in containers and the systemd units under systemd,
-# built offline (lab/deploy.py; docs/deployment.md). Needs root; installs docker.io, docker-compose and
+# built offline (lab/ops/deploy.py; docs/deployment.md). Needs root; installs docker.io, docker-compose and
 # debootstrap from Debian's packages when they are missing.
 deploy-test: $(STAMP)
-	$(BIN)/python -m lab.deploy test
+	$(BIN)/python -m lab.ops.deploy test
 
 # Benchmarks run in their own environment, which also holds the peer library they compare against (cbrkit); the
 # dev lock brings Dask, which bench/reliability.py's sweep runs on.

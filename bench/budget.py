@@ -14,11 +14,11 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from casecoord.budget import SPL  # noqa: E402
 from casecoord.cases import load_library  # noqa: E402
 from casecoord.config import FieldConfig  # noqa: E402
-from casecoord.team import protocol_settings  # noqa: E402
-from lab.game import play  # noqa: E402
+from casecoord.net.team import protocol_settings  # noqa: E402
+from casecoord.protocol.budget import SPL  # noqa: E402
+from lab.sim.game import play  # noqa: E402
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -35,7 +35,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "bench"))
 
-from casecoord.args import integer, number  # noqa: E402
+from casecoord.config.args import integer, number  # noqa: E402
 
 HZ = 4000  # perf's samples per second of a busy CPU
 KINDS = ("python", "zenoh", "kernel", "other")

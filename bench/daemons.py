@@ -41,16 +41,16 @@ sys.path.insert(0, str(ROOT / "bench"))  # its peer, bench/floor.py
 
 from floor import floor  # noqa: E402
 
-from casecoord.args import MINUTES, SEED, integer  # noqa: E402
 from casecoord.cases import load_library  # noqa: E402
+from casecoord.cases.trialset import trial_library  # noqa: E402
 from casecoord.config import FieldConfig  # noqa: E402
-from casecoord.execution import plan_case  # noqa: E402
-from casecoord.protocol import Assign, Ready, Rejected  # noqa: E402
+from casecoord.config.args import MINUTES, SEED, integer  # noqa: E402
+from casecoord.net.team import load_team, protocol_settings  # noqa: E402
+from casecoord.net.transport import decode_signed  # noqa: E402
+from casecoord.protocol.messages import Assign, Ready, Rejected  # noqa: E402
 from casecoord.retrieval.common import adapted_positions  # noqa: E402
-from casecoord.team import load_team, protocol_settings  # noqa: E402
-from casecoord.transport import decode_signed  # noqa: E402
-from casecoord.trials import trial_library  # noqa: E402
-from lab.processes import Processes, Router, daemon_commands, play_zenoh, unix_endpoint, write_team  # noqa: E402
+from casecoord.retrieval.plan import plan_case  # noqa: E402
+from lab.launch.processes import Processes, Router, daemon_commands, play_zenoh, unix_endpoint, write_team  # noqa: E402
 
 
 def lockstep(minutes: float, low_latency: bool = True, robots: int = 2, seed: int = 1, batch: bool = True) -> dict:

@@ -10,7 +10,7 @@
    event log).
 2. The same in real time with the other CPU busy (a spinning process): false takeovers and takeovers in wall
    time.
-3. Deterministic simulation testing: as many seeded fault schedules as fit in the time given (lab.dst).
+3. Deterministic simulation testing: as many seeded fault schedules as fit in the time given (lab.verify.dst).
 4. Experiment 1 with the coordinator killed mid-trial, in process: one candidate (today) against 2 and 3, the
    same seeded trials.
 
@@ -38,8 +38,8 @@ sys.path.insert(0, str(ROOT))
 
 from casecoord.cases import load_library  # noqa: E402
 from casecoord.config import FieldConfig  # noqa: E402
-from lab.dst import run_seeds  # noqa: E402
-from lab.failover import KINDS, measure, trials_with_kill  # noqa: E402
+from lab.verify.dst import run_seeds  # noqa: E402
+from lab.verify.failover import KINDS, measure, trials_with_kill  # noqa: E402
 
 TAKEOVER_P99, NEXT_CASE_P50 = 1.0, 2.5
 

@@ -19,9 +19,9 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from casecoord.config import FieldConfig  # noqa: E402
+from fieldsim.field import paper_lineup  # noqa: E402
 from fieldsim.referee import Referee  # noqa: E402
 from fieldsim.scripted import ScriptedTeam, opponents_for  # noqa: E402
-from fieldsim.sim import paper_lineup  # noqa: E402
 from fieldsim.world import World  # noqa: E402
 
 

@@ -1,6 +1,6 @@
 """The messaging floor of a lockstep frame: the daemons' exchange with no work in it.
 
-Four processes over :mod:`casecoord.bus`, configured as the daemons are (Zenoh peers over loopback TCP that find
+Four processes over :mod:`casecoord.net.bus`, configured as the daemons are (Zenoh peers over loopback TCP that find
 each other through this process, the same handlers on Zenoh's callback threads, the same Zenoh threads, the
 answering roles ``SCHED_BATCH`` as ``[sim] batch`` makes the robots and retrieverd): a field
 that puts two perceptions per frame (one read by robot 1 and the retriever, one by robot 2) and, on the third
@@ -27,10 +27,11 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from casecoord.args import integer  # noqa: E402
-from casecoord.bus import Bus, BusConfig, Keys, leave_process  # noqa: E402
-from casecoord.daemon import Log, WakeLatency  # noqa: E402
-from lab.processes import batched, set_batch, unix_endpoint  # noqa: E402
+from casecoord.config import BusConfig  # noqa: E402
+from casecoord.config.args import integer  # noqa: E402
+from casecoord.net.bus import Bus, Keys, leave_process  # noqa: E402
+from casecoord.net.node import Log, WakeLatency  # noqa: E402
+from lab.launch.processes import batched, set_batch, unix_endpoint  # noqa: E402
 
 PERCEPTION_BYTES = 120
 COMMAND_BYTES = 40
@@ -130,7 +131,7 @@ PROCESS = {"robot1": "robotd.1", "robot2": "robotd.2", "retriever": "retrieverd"
 
 def floor(frames: int = 6000, low_latency: bool = True, warmup: int = 300, batch: bool = True) -> dict:
     """One run of the four processes; the field's figures. ``batch``: the roles whose daemons ``[sim] batch``
-    runs as ``SCHED_BATCH`` (:func:`lab.processes.batched`) run so too."""
+    runs as ``SCHED_BATCH`` (:func:`lab.launch.processes.batched`) run so too."""
 
     async def run(tmp: Path) -> dict:
         endpoint = unix_endpoint(tmp)
@@ -142,7 +143,7 @@ def floor(frames: int = 6000, low_latency: bool = True, warmup: int = 300, batch
                                            *(["--low-latency"] if low_latency else [])],
                                           stdout=subprocess.PIPE if role == "field" else subprocess.DEVNULL,
                                           text=True))
-            if batch and batched(name):  # before the child starts a thread, as lab.processes does
+            if batch and batched(name):  # before the child starts a thread, as lab.launch.processes does
                 set_batch(procs[-1].pid)
         try:
             out, _ = await asyncio.to_thread(procs[-1].communicate, timeout=300)

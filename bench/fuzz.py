@@ -1,4 +1,4 @@
-"""Bad input at scale (lab.fuzz): ``--n`` seeded inputs through every decoder and each daemon's receive path
+"""Bad input at scale (lab.verify.fuzz): ``--n`` seeded inputs through every decoder and each daemon's receive path
 (robotd, retrieverd, fieldsim, control ops), with a team key. Prints the inputs per target, the crashes (the
 target is 0), each daemon's rejections by reason and the log lines they cost; with ``--json``, one JSON object
 of the figures as the last line."""
@@ -15,9 +15,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from casecoord.team import load_team  # noqa: E402
-from lab.fuzz import TARGETS, Fuzzer  # noqa: E402
-from lab.processes import write_team  # noqa: E402
+from casecoord.net.team import load_team  # noqa: E402
+from lab.launch.processes import write_team  # noqa: E402
+from lab.verify.fuzz import TARGETS, Fuzzer  # noqa: E402
 
 
 def table(title: str, counts: dict[str, int]) -> None:

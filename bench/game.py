@@ -20,7 +20,7 @@ sys.path.insert(0, str(ROOT))
 from casecoord import accel  # noqa: E402
 from casecoord.cases import load_library  # noqa: E402
 from casecoord.config import FieldConfig  # noqa: E402
-from lab.game import play  # noqa: E402
+from lab.sim.game import play  # noqa: E402
 
 
 def main(argv: list[str] | None = None) -> int:

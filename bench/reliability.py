@@ -25,10 +25,9 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from casecoord.cases import load_library  # noqa: E402
-from casecoord.channel import ChannelConfig  # noqa: E402
-from casecoord.config import FieldConfig  # noqa: E402
-from casecoord.team import protocol_settings  # noqa: E402
-from lab.trials import OUTCOMES  # noqa: E402
+from casecoord.config import ChannelConfig, FieldConfig  # noqa: E402
+from casecoord.net.team import protocol_settings  # noqa: E402
+from lab.sim.trials import OUTCOMES  # noqa: E402
 
 RATES = (0.0, 0.05, 0.10, 0.20, 0.30, 0.50)
 # A robot that hears nothing more waits end_wait (8 s) after its last action; the coordinator re-announces the
@@ -57,9 +56,9 @@ def row(engine: str, kind: str, p: float, j: dict, wall: float) -> dict:
 
 def inproc_rows(args: argparse.Namespace, rates: list[float], kinds: list[str], walls: dict[int, float]
                 ) -> list[dict]:
-    """The in-process rows as one casecoord sweep (lab.sweep) on ``--workers`` processes, then again on one to
+    """The in-process rows as one casecoord sweep (lab.sim.sweep) on ``--workers`` processes, then again on one to
     state both wall times; the rows must be the same."""
-    from lab import sweep as S
+    from lab.sim import sweep as S
 
     grids = [(kind, {"loss": [p for p in rates if kind == "independent" or p > 0],
                      "burst": [0.0 if kind == "independent" else args.burst_length], "protocol": ["reliable"]})
@@ -119,7 +118,7 @@ def main(argv: list[str] | None = None) -> int:
                     continue  # the same as independent 0 %
                 ch = channel(kind, p, args.burst_length)
                 t0 = time.perf_counter()
-                from lab.processes import run_trials_zenoh
+                from lab.launch.processes import run_trials_zenoh
 
                 report = run_trials_zenoh(lib, config, args.zenoh_n, messaging, ch, args.seed, coord)
                 rows.append(row(engine, kind, p, report.as_json(), time.perf_counter() - t0))

@@ -1,13 +1,13 @@
 """A client cut off the router: do the others still get their samples, and does its token vanish?
 
-``.venv/bin/python bench/router_cut.py [--json]``, as root (iproute2 network namespaces, lab.netns). A
+``.venv/bin/python bench/router_cut.py [--json]``, as root (iproute2 network namespaces, lab.ops.netns). A
 Zenoh router set up as ``casecoord router`` sets it up, in a namespace with a bridge; clients set up as the
 daemons set them up (``[bus]`` defaults), each in a namespace of its own: ``pub`` streams 2,000 samples/s to
 each of ``x/b`` and ``x/c``; ``b`` and ``b2`` (one namespace, as a robot's robotd and retrieverd) and ``c``
 count theirs, and ``c`` prints the liveliness tokens as they come and go. After 3 s the bridge is cut from
 ``b``'s namespace for 8 s. Four setups of the router (:data:`SETUPS`): Zenoh's defaults (the kernel's bound on
 unacknowledged data, about 15 minutes, and its autotuned send buffers), the lease's bound alone (``[bus]
-unacked_ms``, casecoord.tcp), the bound and a 1 MiB send buffer (``[bus] send_buffer``) as ``casecoord router``
+unacked_ms``, casecoord.net.tcp), the bound and a 1 MiB send buffer (``[bus] send_buffer``) as ``casecoord router``
 sets it up, and the same on the universal transport. docs/failover.md ("A robot off the network must not hold
 up the router") says what it found.
 """
@@ -39,7 +39,8 @@ SETUPS = (("lowlatency", 0, 0), ("lowlatency", None, 0), ("lowlatency", None, 1 
 
 def role(name: str, endpoint: str, transport: str, unacked_ms: int | None, send_buffer: int) -> None:
     """One process of the setup (run in its namespace by :func:`trial`): JSON lines on stdout."""
-    from casecoord.bus import Bus, BusConfig
+    from casecoord.config import BusConfig
+    from casecoord.net.bus import Bus, zenoh_config
 
     router = name == "router"
     cfg = BusConfig(mode="router" if router else "client", listen=(endpoint,) if router else (),
@@ -58,7 +59,7 @@ def role(name: str, endpoint: str, transport: str, unacked_ms: int | None, send_
         os.environ.setdefault("ZENOH_RUNTIME", runtime)
     import zenoh
 
-    session = zenoh.open(cfg.zenoh_config())
+    session = zenoh.open(zenoh_config(cfg))
     token = session.liveliness().declare_token(f"alive/{name}")  # noqa: F841  (kept: the token lives with it)
     if name == "pub":
         pb, pc = session.declare_publisher("x/b"), session.declare_publisher("x/c")
@@ -98,8 +99,8 @@ def trial(transport: str, unacked_ms: int | None, send_buffer: int) -> dict[str,
     """The cut with the router on ``transport``, ``unacked_ms`` and ``send_buffer``: c's samples/s before and
     during it, the longest time c got nothing, and when b's and b2's tokens vanished (s after the cut; None: not
     while it lasted)."""
-    from lab.netns import PORT, Fabric, wait_listening
-    from lab.processes import Processes
+    from lab.launch.processes import Processes
+    from lab.ops.netns import PORT, Fabric, wait_listening
 
     fabric = Fabric(("a", "b", "c"))
     infra = Processes(Path(tempfile.mkdtemp(prefix="router-cut-")))  # the router, its log kept there
@@ -174,7 +175,7 @@ def main(argv: list[str] | None = None) -> int:
         except ValueError as exc:  # a bad endpoint or transport (pydantic's ValidationError is one)
             parser.error(str(exc).splitlines()[0] if str(exc) else type(exc).__name__)
         return 0
-    from lab.netns import Unavailable
+    from lab.ops.netns import Unavailable
 
     if os.geteuid() != 0:
         print("router_cut: network namespaces need root", file=sys.stderr)

@@ -42,8 +42,8 @@ from casecoord import accel  # noqa: E402
 from casecoord.cases import load_library  # noqa: E402
 from casecoord.config import FieldConfig  # noqa: E402
 from casecoord.retrieval import Retriever  # noqa: E402
-from fieldsim.sim import LINEUP  # noqa: E402
-from lab.game import play  # noqa: E402
+from fieldsim.field import LINEUP  # noqa: E402
+from lab.sim.game import play  # noqa: E402
 
 SIZES = (2, 3, 4, 5, 7)
 TARGETS = {"retrieval_7_median_us": 200.0, "inproc_7_realtime": 200.0, "daemons_7_realtime": 20.0,

@@ -41,10 +41,10 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from casecoord.args import MAX_MINUTES, integer  # noqa: E402
-from casecoord.bus import Keys  # noqa: E402
-from casecoord.team import load_team, protocol_settings  # noqa: E402
-from lab.processes import Processes, Router, daemon_commands, unix_endpoint, write_team  # noqa: E402
+from casecoord.config.args import MAX_MINUTES, integer  # noqa: E402
+from casecoord.net.bus import Keys  # noqa: E402
+from casecoord.net.team import load_team, protocol_settings  # noqa: E402
+from lab.launch.processes import Processes, Router, daemon_commands, unix_endpoint, write_team  # noqa: E402
 
 HOUR = 3600.0
 FAULT_KINDS = ("robot_restart", "coordinator_restart")

@@ -31,10 +31,10 @@ PURE_ENV = "CASECOORD_PURE"
 # The modules compiled, each unchanged. Not a module with a pydantic model (mypyc would make it a native class), nor
 # fieldsim.scripted, whose players' methods a test replaces (a native class's methods cannot be)
 MODULES = (
-    "casecoord.motion", "casecoord.ballmodel", "casecoord.links", "casecoord.messenger",
-    "fieldsim.sensing", "fieldsim.world", "fieldsim.sim", "fieldsim.referee",
-    "robotd.skills", "robotd.implicit", "robotd.game", "robotd.core",
-    "retrieverd.core", "lab.engine",
+    "casecoord.domain.motion", "casecoord.domain.ballmodel", "casecoord.protocol.channel",
+    "casecoord.protocol.messenger", "fieldsim.sensing", "fieldsim.world", "fieldsim.field", "fieldsim.referee",
+    "robotd.skills", "robotd.implicit", "robotd.gamestate", "robotd.core",
+    "retrieverd.core", "lab.sim.engine",
 )
 
 # mypy's checks for the build: the other modules are read for their types only, and an attribute of an Optional

@@ -10,7 +10,7 @@ Each frame it publishes every robot's perception on ``perception/<id>`` and take
   ``sync/retriever/<robot>``. A participant silent for ``answer_timeout``
   is skipped for that frame, and a robot without a command stands. So games run as fast as the processes allow:
   the answer that completes a frame steps the world and puts the next frame's perceptions at once, on Zenoh's
-  callback thread (:meth:`casecoord.bus.Bus.handle`, under the bus's lock). The event loop takes over whenever
+  callback thread (:meth:`casecoord.net.bus.Bus.handle`, under the bus's lock). The event loop takes over whenever
   the next frame cannot follow at once (a pause, a trial's end, the game's end, a reload, nobody up), and it
   watches the deadline and the participants' tokens.
 * Real time: frames are paced by the wall clock times ``--speed``; the latest command of each robot applies,
@@ -29,9 +29,12 @@ import sys
 import time
 from typing import Any
 
-from casecoord.args import MINUTES, SPEED
-from casecoord.bus import Inbox
-from casecoord.daemon import (
+from casecoord.cases.trialset import TRIAL_LIMIT
+from casecoord.config.args import MINUTES, SPEED
+from casecoord.domain.gamecontroller import GameView, SharedStates
+from casecoord.domain.percepts import Command, ContractError, decode_command, encode_perception
+from casecoord.net.bus import Inbox
+from casecoord.net.node import (
     Log,
     Node,
     Reload,
@@ -44,12 +47,9 @@ from casecoord.daemon import (
     run,
     wake_on,
 )
-from casecoord.gamecontroller import GameView, SharedStates
-from casecoord.percepts import Command, ContractError, decode_command, encode_perception
-from casecoord.team import Team
-from casecoord.trials import TRIAL_LIMIT
+from casecoord.net.team import Team
+from fieldsim.field import Simulation, paper_lineup
 from fieldsim.referee import CLASSES
-from fieldsim.sim import Simulation, paper_lineup
 from fieldsim.world import OWN, RobotSpec
 
 IDENT = "field"

@@ -13,7 +13,7 @@ import math
 import random
 from collections import deque
 
-from casecoord.motion import round_behind, walk_to, wrap
+from casecoord.domain.motion import round_behind, walk_to, wrap
 from fieldsim.world import OPPONENT, OWN, World
 
 

@@ -13,7 +13,7 @@ import random
 import numpy as np
 
 from casecoord.config import LocalisationConfig, PerceptionConfig
-from casecoord.percepts import Perception
+from casecoord.domain.percepts import Perception
 from fieldsim.world import World
 
 

@@ -24,16 +24,16 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-from casecoord.ballmodel import BallModel, rotate
-from casecoord.budget import Budget
 from casecoord.cases.library import Library
 from casecoord.config import CoordinationConfig, FieldConfig
-from casecoord.execution import Transition, check_transition, keep_newest, plan_case, walk_time, within_scope
-from casecoord.gamecontroller import GameState
-from casecoord.messenger import Messenger, Outgoing
-from casecoord.percepts import Perception
-from casecoord.protocol import ENDED_PHASES, Abort, Assign, Done, Go, Lead, Message, Ready, Status, TeamState
+from casecoord.domain.ballmodel import BallModel, rotate
+from casecoord.domain.gamecontroller import GameState
+from casecoord.domain.percepts import Perception
+from casecoord.protocol.budget import Budget
+from casecoord.protocol.messages import ENDED_PHASES, Abort, Assign, Done, Go, Lead, Message, Ready, Status, TeamState
+from casecoord.protocol.messenger import Messenger, Outgoing
 from casecoord.retrieval import Query, Retriever, Robot
+from casecoord.retrieval.plan import Transition, check_transition, keep_newest, plan_case, walk_time, within_scope
 
 INIT, SEARCH, RETRIEVE, SEND_INFO = "INIT", "SEARCH", "RETRIEVE", "SEND_INFO"
 WAIT_SYNC, EXECUTE, STANDBY = "WAIT_SYNC", "EXECUTE", "STANDBY"
@@ -42,7 +42,7 @@ RACE_CANDIDATES = 8  # with opponents near, the best cases tried in turn for one
 END_ANNOUNCE_MAX = 10.0  # s after an end that it is announced on to a robot that still says it is in the execution
 STEADY = 5  # Leads in a row (each within 3 heartbeats of the last) before their silence is trusted
 # The whole machine in one place, (from, to) -> when: the paper's Figure 2a, and the failover's STANDBY. The
-# Coordinator refuses any other change of state, and the docs' figure is drawn from this table (lab.diagrams).
+# Coordinator refuses any other change of state, and the docs' figure is drawn from this table (lab.watch.diagrams).
 TRANSITIONS: dict[tuple[str, str], str] = {
     (STANDBY, INIT): "elected: claims a term",
     (INIT, SEARCH): "localised, no ball",
@@ -89,9 +89,9 @@ class Coordinator:
     transitions: list[Transition] = field(default_factory=list)
     active: bool = True  # False: never retrieves (the implicit-only team)
     max_executions: int | None = None  # stop retrieving after this many (the trials run exactly one)
-    budget: Budget | None = None  # a message budget (casecoord.budget): a case starts only when it is affordable
+    budget: Budget | None = None  # a message budget (casecoord.protocol.budget): a case starts only when affordable
     candidates: tuple[str, ...] = ()  # the robots that may coordinate, in order (default: only this one)
-    on_event: Callable[[tuple[Any, ...]], None] | None = None  # its claims, for lab.invariants
+    on_event: Callable[[tuple[Any, ...]], None] | None = None  # its claims, for lab.verify.invariants
     # the candidates' tokens are all known (a daemon sets it once its liveliness query had time to answer)
     tokens_known: bool = True
     keep: int | None = None  # the newest records and transitions kept (None: all); started and totals count all

@@ -3,7 +3,7 @@
 It runs on the retriever robot: it reads that robot's perceptions (``perception/<retriever>``), and each one is
 a step of the sans-IO :class:`~retrieverd.core.Coordinator` with the messages received since the last. After the
 step it answers fieldsim's lockstep frame on ``sync/retriever/<robot>``. The step runs on Zenoh's callback thread
-(:meth:`casecoord.bus.Bus.handle`), under the bus's lock, which the event loop takes for control ops and
+(:meth:`casecoord.net.bus.Bus.handle`), under the bus's lock, which the event loop takes for control ops and
 liveliness. It watches the robots' liveliness tokens: a robot whose token vanishes while it plays a case aborts
 that case at once.
 """
@@ -16,9 +16,13 @@ import sys
 import time
 from typing import Any
 
-from casecoord.args import HOST_PORT, ROBOT, output_file
-from casecoord.bus import Inbox
-from casecoord.daemon import (
+from casecoord.cases.trialset import trial_library
+from casecoord.config.args import HOST_PORT, ROBOT, output_file
+from casecoord.domain.gamecontroller import GameView, SharedStates
+from casecoord.domain.percepts import ContractError, decode_perception
+from casecoord.net.bus import Inbox
+from casecoord.net.eventlog import EventLog
+from casecoord.net.node import (
     Log,
     Node,
     Reload,
@@ -30,14 +34,10 @@ from casecoord.daemon import (
     run,
     wake_on,
 )
-from casecoord.eventlog import EventLog
-from casecoord.gamecontroller import GameView, SharedStates
-from casecoord.messenger import Messenger
-from casecoord.percepts import ContractError, decode_perception
-from casecoord.presence import Presence
-from casecoord.team import COORDINATOR, Team
-from casecoord.transport import Transport
-from casecoord.trials import trial_library
+from casecoord.net.team import COORDINATOR, Team
+from casecoord.net.transport import Transport
+from casecoord.protocol.messenger import Messenger
+from casecoord.protocol.presence import Presence
 from retrieverd.core import Coordinator
 
 RECORDS_KEPT = 1000  # the newest executions' records (and transitions) kept and reported; totals count all
@@ -132,7 +132,7 @@ class RetrieverDaemon:
         return reset
 
     def _liveliness(self, samples: list[tuple[str, bytes]], connected: bool = True) -> None:
-        """Robots' tokens through :class:`~casecoord.presence.Presence`: a robot that died is lost at once, a
+        """Robots' tokens through :class:`~casecoord.protocol.presence.Presence`: a robot that died is lost at once, a
         router that restarted is not."""
         seen = []
         for key, change in samples:

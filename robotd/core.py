@@ -23,25 +23,13 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-from casecoord.budget import Budget
 from casecoord.cases.library import Library
 from casecoord.cases.model import Dribble, GetBall, GoTo, Kick, Pass, Receive, Shoot, Wait
 from casecoord.config import CoordinationConfig, FieldConfig
-from casecoord.execution import (
-    PlannedAction,
-    Recent,
-    RolePlan,
-    Transition,
-    check_transition,
-    keep_newest,
-    plan_case,
-    walk_time,
-    within_scope,
-)
-from casecoord.gamecontroller import GameState
-from casecoord.messenger import Messenger, Outgoing
-from casecoord.percepts import Command, Perception
-from casecoord.protocol import (
+from casecoord.domain.gamecontroller import GameState
+from casecoord.domain.percepts import Command, Perception
+from casecoord.protocol.budget import Budget
+from casecoord.protocol.messages import (
     ABORT_REASONS,
     ENDED_PHASES,
     Abort,
@@ -54,14 +42,26 @@ from casecoord.protocol import (
     Status,
     TeamState,
 )
+from casecoord.protocol.messenger import Messenger, Outgoing
+from casecoord.retrieval.plan import (
+    PlannedAction,
+    Recent,
+    RolePlan,
+    Transition,
+    check_transition,
+    keep_newest,
+    plan_case,
+    walk_time,
+    within_scope,
+)
 from robotd import skills
-from robotd.game import GameMachine
+from robotd.gamestate import GameMachine
 from robotd.implicit import Implicit
 
 WAIT_INFO, ADAPT, WAIT_AT_POS, EXECUTE, WAIT_END = "WAIT_INFO", "ADAPT", "WAIT_AT_POS", "EXECUTE", "WAIT_END"
 STATES = (WAIT_INFO, ADAPT, WAIT_AT_POS, EXECUTE, WAIT_END)
 # The whole machine in one place, (from, to) -> when: the paper's Figure 2b. RobotBrain refuses any other change
-# of state, and the docs' figure is drawn from this table (lab.diagrams).
+# of state, and the docs' figure is drawn from this table (lab.watch.diagrams).
 TRANSITIONS: dict[tuple[str, str], str] = {
     (WAIT_INFO, ADAPT): "assignment",
     (ADAPT, WAIT_AT_POS): "at position: Ready",
@@ -120,7 +120,7 @@ class RobotBrain:
     messenger: Messenger
     coordinator: str
     behaviours: bool = True  # run the implicit behaviours in WAIT_INFO (False: stand still, as in the trials)
-    budget: Budget | None = None  # a message budget (casecoord.budget): team states only on significant change
+    budget: Budget | None = None  # a message budget (casecoord.protocol.budget): team states only on significant change
     state: str = WAIT_INFO
     execution: Execution | None = None
     outcomes: list[Outcome] = field(default_factory=list)
@@ -129,7 +129,7 @@ class RobotBrain:
     ignored: dict[str, int] = field(default_factory=dict)  # messages that did not concern us, by reason
     candidates: tuple[str, ...] = ()  # the robots that may coordinate, in order (the term's owner: term % n)
     refused_terms: dict[str, int] = field(default_factory=dict)  # coordinator messages of an older term, by type
-    on_event: Callable[[tuple[Any, ...]], None] | None = None  # terms, starts and ends, for lab.invariants
+    on_event: Callable[[tuple[Any, ...]], None] | None = None  # terms, starts and ends, for lab.verify.invariants
     keep: int | None = None  # the newest outcomes and transitions kept (None: all); ended counts all
     ended: int = 0  # executions this robot ended (outcomes ever recorded)
     # its kick-off poses (own kick-off, the other team's): x, y mm, theta rad; the GameController's READY
@@ -138,7 +138,7 @@ class RobotBrain:
     goalkeeper: str | None = None  # the team's goalkeeper ([team] goalkeeper): it keeps goal, never in a case
 
     def __post_init__(self) -> None:
-        # the outer machine (robotd.game): always PLAYING without a GameController
+        # the outer machine (robotd.gamestate): always PLAYING without a GameController
         self.game = GameMachine(self.me, *self.kickoff, state="INITIAL" if self.gamecontroller else "PLAYING")
         self.term = 0  # the highest term heard from a coordinator
         self.leader: str | None = None  # the robot whose coordinator leads it

@@ -4,7 +4,7 @@ Each perception on ``perception/<id>`` (from fieldsim, or a real robot's percept
 sans-IO :class:`~robotd.core.RobotBrain`: the messages to send go out on the bus, then the command on
 ``command/<id>`` (which also answers fieldsim's lockstep frame). Team and coordination messages are handled as
 they arrive (an assignment is answered without waiting for the next frame). Both run on Zenoh's callback thread
-(:meth:`casecoord.bus.Bus.handle`), under the bus's lock, which the event loop takes for control ops and the
+(:meth:`casecoord.net.bus.Bus.handle`), under the bus's lock, which the event loop takes for control ops and the
 coordinator's liveliness. The robot's clock is its perceptions' time.
 """
 
@@ -16,8 +16,12 @@ import sys
 import time
 from typing import Any
 
-from casecoord.args import HOST_PORT, output_file
-from casecoord.daemon import (
+from casecoord.cases.trialset import trial_library
+from casecoord.config.args import HOST_PORT, output_file
+from casecoord.domain.gamecontroller import GameState, ReturnData
+from casecoord.domain.percepts import ContractError, decode_perception, encode_command
+from casecoord.net.eventlog import EventLog
+from casecoord.net.node import (
     Log,
     Node,
     Reload,
@@ -29,14 +33,10 @@ from casecoord.daemon import (
     run,
     wake_on,
 )
-from casecoord.eventlog import EventLog
-from casecoord.gamecontroller import GameState, ReturnData
-from casecoord.messenger import Messenger
-from casecoord.percepts import ContractError, decode_perception, encode_command
-from casecoord.presence import Presence
-from casecoord.team import COORDINATOR, Team
-from casecoord.transport import Transport
-from casecoord.trials import trial_library
+from casecoord.net.team import COORDINATOR, Team
+from casecoord.net.transport import Transport
+from casecoord.protocol.messenger import Messenger
+from casecoord.protocol.presence import Presence
 from robotd.core import RobotBrain
 from robotd.gclink import GameLink
 

@@ -1,6 +1,6 @@
 """robotd's link to the SPL GameController (docs/gamecontroller.md): the packets it hears on UDP (``[gamecontroller]
 listen``), the game's state it publishes on ``game/<id>`` for the team, the teammates' states it follows when its
-own listener goes quiet (:class:`casecoord.gamecontroller.GameView`), and its return packets to the
+own listener goes quiet (:class:`casecoord.domain.gamecontroller.GameView`), and its return packets to the
 GameController (``RGrt`` version 4, every ``return_period`` seconds, to the sender's address at ``return_port``).
 
 Every robot binds the port with SO_REUSEADDR and SO_REUSEPORT, so several robotd on one host (a lockstep team, the
@@ -16,8 +16,7 @@ import socket
 import time
 from collections.abc import Callable
 
-from casecoord.auth import ControlAuth
-from casecoord.gamecontroller import (
+from casecoord.domain.gamecontroller import (
     GameState,
     GameView,
     Listener,
@@ -26,7 +25,8 @@ from casecoord.gamecontroller import (
     encode_shared,
     significant,
 )
-from casecoord.team import GameControllerSection
+from casecoord.net.team import GameControllerSection
+from casecoord.protocol.auth import ControlAuth
 
 PUBLISH_EVERY = 1.0  # s: a robot republishes the state it hears at least this often (and at once on a change)
 

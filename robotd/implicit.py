@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 
 from casecoord.config import FieldConfig
-from casecoord.motion import wrap
+from casecoord.domain.motion import wrap
 from robotd.skills import IDLE, Act, Body, GetBall, KickBall
 
 SHOOT_RANGE = 2300.0  # mm from the goal centre

@@ -11,11 +11,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from casecoord.ballmodel import BallModel, relative, rotate, to_frame
 from casecoord.cases.play import lane_clearance
 from casecoord.config import FieldConfig, RetrievalConfig
-from casecoord.motion import round_behind, walk_to, wrap
-from casecoord.percepts import Command, Perception
+from casecoord.domain.ballmodel import BallModel, relative, rotate, to_frame
+from casecoord.domain.motion import round_behind, walk_to, wrap
+from casecoord.domain.percepts import Command, Perception
 
 XY = tuple[float, float]
 

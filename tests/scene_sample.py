@@ -1,4 +1,4 @@
-"""A small scene to the format of lab/scene.py's scene_json, made by hand: two teams (one with cases, the implicit
+"""A small scene to the format of lab/watch/scene.py's scene_json, made by hand: two teams (one with cases, the implicit
 one without), opponents, a ball that is unknown for a while, every list of the format and a detail string that
 tries to close the page's script."""
 

@@ -19,7 +19,7 @@ import hashlib, json, sys
 from casecoord import accel
 from casecoord.cases import load_library
 from casecoord.config import FieldConfig
-from lab.game import play
+from lab.sim.game import play
 import robotd.core
 lib = load_library("cases")
 out = {"active": accel.active(), "core": robotd.core.__file__}
@@ -99,9 +99,9 @@ def test_a_build_for_another_python_or_a_missing_module_is_not_used(fake_build) 
     fresh, why = accel._check()
     assert not fresh and "built for another Python" in why
     accel.MANIFEST.write_text(json.dumps(manifest))
-    (accel.OUT / "pkgs" / f"lab/engine{accel._ext_suffix()}").unlink()
+    (accel.OUT / "pkgs" / f"lab/sim/engine{accel._ext_suffix()}").unlink()
     fresh, why = accel._check()
-    assert not fresh and "the build has no lab.engine" in why
+    assert not fresh and "the build has no lab.sim.engine" in why
 
 
 def test_a_build_of_other_modules_is_not_used(fake_build) -> None:

@@ -1,4 +1,4 @@
-"""Message authentication (casecoord.auth) and the transport's use of it: forgeries, replays, another team's
+"""Message authentication (casecoord.protocol.auth) and the transport's use of it: forgeries, replays, another team's
 key, a message moved under another key, a restarted sender, and the 128-byte limit."""
 
 from __future__ import annotations
@@ -7,12 +7,12 @@ from pathlib import Path
 
 import pytest
 
-from casecoord.auth import OVERHEAD, AuthKeyError, Signer, Verifier, epoch_at, load_key, parse_key
-from casecoord.bus import Keys
-from casecoord.channel import ChannelConfig
-from casecoord.messenger import Outgoing
-from casecoord.protocol import MAX_BYTES, Abort, Ack, Assign, Go, Status, TeamState, encode
-from casecoord.transport import Transport
+from casecoord.config import ChannelConfig
+from casecoord.net.bus import Keys
+from casecoord.net.transport import Transport
+from casecoord.protocol.auth import OVERHEAD, AuthKeyError, Signer, Verifier, epoch_at, load_key, parse_key
+from casecoord.protocol.messages import MAX_BYTES, Abort, Ack, Assign, Go, Status, TeamState, encode
+from casecoord.protocol.messenger import Outgoing
 
 KEY = bytes(range(32))
 OTHER = bytes(range(1, 33))

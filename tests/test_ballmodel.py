@@ -4,9 +4,9 @@ import math
 
 import msgpack
 
-from casecoord.ballmodel import BallModel, relative, to_frame
 from casecoord.config import FieldConfig, LocalisationConfig
-from casecoord.percepts import Perception, decode_perception, encode_perception
+from casecoord.domain.ballmodel import BallModel, relative, to_frame
+from casecoord.domain.percepts import Perception, decode_perception, encode_perception
 from fieldsim.sensing import Senses
 from fieldsim.world import RobotSpec, World
 from robotd.skills import Body

@@ -6,13 +6,13 @@ from collections import Counter
 import pytest
 
 from casecoord.config import FieldConfig
-from casecoord.daemon import Log
-from casecoord.execution import Recent, keep_newest
-from casecoord.team import load_team
+from casecoord.net.node import Log
+from casecoord.net.team import load_team
+from casecoord.retrieval.plan import Recent, keep_newest
 from fieldsim import daemon as fieldsim_daemon
-from fieldsim.sim import Simulation, paper_lineup
-from lab.engine import Engine
-from lab.processes import write_team
+from fieldsim.field import Simulation, paper_lineup
+from lab.launch.processes import write_team
+from lab.sim.engine import Engine
 from robotd import core as robot
 from robotd import daemon as robot_daemon
 

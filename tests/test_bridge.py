@@ -22,10 +22,18 @@ from pathlib import Path
 import msgpack
 import pytest
 
-from casecoord.bus import Bus, BusConfig, Inbox, Keys
-from casecoord.percepts import Command, ContractError, Perception, decode_command, decode_perception, encode_command
-from lab.processes import Processes, Router, daemon_commands, unix_endpoint, write_team
-from lab.security import init
+from casecoord.config import BusConfig
+from casecoord.domain.percepts import (
+    Command,
+    ContractError,
+    Perception,
+    decode_command,
+    decode_perception,
+    encode_command,
+)
+from casecoord.net.bus import Bus, Inbox, Keys
+from lab.launch.processes import Processes, Router, daemon_commands, unix_endpoint, write_team
+from lab.ops.security import init
 from tests.test_crashes import free_port, listening
 from tests.test_daemons import a_team, short_dir
 

@@ -1,5 +1,5 @@
-"""The SPL message budget (casecoord.budget): team states only on significant change, a token bucket per sender,
-and a 20-minute game within 1200 messages on the air that still plays cases."""
+"""The SPL message budget (casecoord.protocol.budget): team states only on significant change, a token bucket
+per sender, and a 20-minute game within 1200 messages on the air that still plays cases."""
 
 from __future__ import annotations
 
@@ -7,14 +7,13 @@ from pathlib import Path
 
 import pytest
 
-from casecoord.budget import SPL, Budget, BudgetConfig
 from casecoord.cases import load_library
-from casecoord.channel import ChannelConfig
-from casecoord.config import FieldConfig
-from casecoord.messenger import Outgoing
-from casecoord.protocol import Ack, TeamState
-from casecoord.team import protocol_settings
-from lab.game import play
+from casecoord.config import ChannelConfig, FieldConfig
+from casecoord.net.team import protocol_settings
+from casecoord.protocol.budget import SPL, Budget, BudgetConfig
+from casecoord.protocol.messages import Ack, TeamState
+from casecoord.protocol.messenger import Outgoing
+from lab.sim.game import play
 
 ROOT = Path(__file__).resolve().parent.parent
 

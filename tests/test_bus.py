@@ -1,4 +1,4 @@
-"""casecoord.bus on real Zenoh sessions in one process (a unix-socket link): delivery into inboxes, the send
+"""casecoord.net.bus on real Zenoh sessions in one process (a unix-socket link): delivery into inboxes, the send
 hook, bounded inboxes, liveliness, and a clean close."""
 
 from __future__ import annotations
@@ -10,7 +10,8 @@ from pathlib import Path
 
 import pytest
 
-from casecoord.bus import Bus, BusConfig, Keys
+from casecoord.config import BusConfig
+from casecoord.net.bus import Bus, Keys, zenoh_config
 
 pytestmark = pytest.mark.timeout(60)
 
@@ -62,7 +63,7 @@ async def test_a_stale_wake_up_does_not_end_the_wait_early() -> None:
     """A wake-up scheduled for samples that a drain already took must not make ``get`` return early, empty."""
     import time
 
-    from casecoord.bus import Inbox
+    from casecoord.net.bus import Inbox
 
     inbox = Inbox(8, asyncio.get_running_loop())
     inbox._push(("k", b"x"))  # schedules the wake-up ...
@@ -78,7 +79,7 @@ async def test_a_wake_ends_a_wait_at_once_and_a_passive_inbox_wakes_nobody() -> 
     import threading
     import time
 
-    from casecoord.bus import Inbox
+    from casecoord.net.bus import Inbox
 
     loop = asyncio.get_running_loop()
     inbox = Inbox(8, loop)
@@ -191,7 +192,7 @@ def test_wake_latency_request_is_held_while_open_and_refused_without_access(tmp_
     the daemon runs on and says why."""
     import sys
 
-    from casecoord.daemon import Log, WakeLatency
+    from casecoord.net.node import Log, WakeLatency
 
     target = tmp_path / "cpu_dma_latency"
     target.write_bytes(b"")
@@ -209,15 +210,15 @@ def test_wake_latency_request_is_held_while_open_and_refused_without_access(tmp_
 
 def test_the_zenoh_config_asks_for_the_low_latency_transport_and_one_way_gossip_dials() -> None:
     on, off = BusConfig(mode="peer"), BusConfig(mode="peer", transport="universal")
-    assert on.zenoh_config().get_json("transport/unicast/lowlatency") == "true"
-    assert on.zenoh_config().get_json("transport/unicast/qos/enabled") == "false"
-    assert off.zenoh_config().get_json("transport/unicast/lowlatency") == "false"
-    assert '"greater-zid"' in off.zenoh_config().get_json("scouting/gossip/autoconnect_strategy")
+    assert zenoh_config(on).get_json("transport/unicast/lowlatency") == "true"
+    assert zenoh_config(on).get_json("transport/unicast/qos/enabled") == "false"
+    assert zenoh_config(off).get_json("transport/unicast/lowlatency") == "false"
+    assert '"greater-zid"' in zenoh_config(off).get_json("scouting/gossip/autoconnect_strategy")
 
 
 PEER = """
 import asyncio, json, sys, time
-from casecoord.bus import Bus, BusConfig, Keys, leave_process
+from casecoord.net.bus import Bus, BusConfig, Keys, leave_process
 
 async def main(me, sock):
     keys = Keys("t")
@@ -257,7 +258,7 @@ async def test_peers_that_meet_through_gossip_all_hear_each_other() -> None:
     import subprocess
     import sys
 
-    from casecoord.bus import EXIT_WEDGED
+    from casecoord.net.bus import EXIT_WEDGED
 
     meshes, wedged = 0, 0
     while meshes < 3:
@@ -286,7 +287,7 @@ async def test_peers_that_meet_through_gossip_all_hear_each_other() -> None:
 
 LEAVER = """
 import asyncio, atexit, logging, sys
-from casecoord.bus import Bus, BusConfig, exit_code
+from casecoord.net.bus import Bus, BusConfig, exit_code
 
 print("no session yet:", exit_code(5))
 
@@ -308,7 +309,7 @@ print("after")
 def test_a_process_that_held_a_session_leaves_without_finalization_and_keeps_its_output() -> None:
     """Python 3.11 ends a thread that takes the GIL during finalization with pthread_exit; in Zenoh's callback
     threads that aborts the process ("FATAL: exception not rethrown", -6) now and then after a clean stop. So
-    once a session ran, :func:`~casecoord.bus.exit_code` leaves at once with the code, after flushing the streams
+    once a session ran, :func:`~casecoord.net.bus.exit_code` leaves at once with the code, after flushing the streams
     and the logs, and Python's finalization (here an atexit handler) never runs; before any session it just
     returns the code."""
     import subprocess
@@ -324,7 +325,7 @@ def test_a_process_that_held_a_session_leaves_without_finalization_and_keeps_its
 
 WEDGED = """
 import sys, threading, time
-from casecoord.bus import Bus, BusConfig
+from casecoord.net.bus import Bus, BusConfig
 
 class Session:  # a session whose declarations never return: Zenoh's deadlock
     def declare_publisher(self, key, express=True):
@@ -352,7 +353,7 @@ def test_a_declaration_that_never_returns_ends_the_daemon_with_its_stacks(key: s
     import subprocess
     import sys
 
-    from casecoord.bus import EXIT_WEDGED
+    from casecoord.net.bus import EXIT_WEDGED
 
     t0 = time.monotonic()
     p = subprocess.run([sys.executable, "-c", WEDGED, key], capture_output=True, text=True, timeout=30,

@@ -4,8 +4,8 @@ import json
 
 import pytest
 
-from lab.casestats import cases_by_id, reason, totals
 from lab.cli import main
+from lab.coach.stats import cases_by_id, reason, totals
 
 
 def last_json(capsys):
@@ -48,7 +48,7 @@ def test_game_cases_by_id_adds_up_and_stats_on_its_log_gives_the_same_table(tmp_
     rows_printed = [line.split()[0] for line in printed.splitlines() if line.split() and line.split()[0] in table]
     assert rows_printed == list(table)  # worst first, as in the JSON
 
-    from lab.logs import read_log
+    from lab.watch.logs import read_log
 
     rows = read_log(log)
     kinds = {r["event"] for r in rows}

@@ -5,11 +5,10 @@ import statistics
 
 import pytest
 
-from casecoord.channel import ChannelConfig
-from casecoord.links import Channel
-from casecoord.messaging import MessagingConfig
-from casecoord.messenger import Messenger
-from casecoord.protocol import Ack, Ready, TeamState
+from casecoord.config import ChannelConfig, MessagingConfig
+from casecoord.protocol.channel import Channel
+from casecoord.protocol.messages import Ack, Ready, TeamState
+from casecoord.protocol.messenger import Messenger
 
 
 def arrivals(config, n=20000, seed=1):

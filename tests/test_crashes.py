@@ -15,11 +15,12 @@ from pathlib import Path
 
 import pytest
 
-from casecoord.bus import Bus, BusConfig, Inbox, Keys
-from casecoord.protocol import Abort, Status, TeamState
-from casecoord.team import load_team
-from casecoord.transport import decode_signed
-from lab.processes import Processes, Router, daemon_commands, write_team
+from casecoord.config import BusConfig
+from casecoord.net.bus import Bus, Inbox, Keys
+from casecoord.net.team import load_team
+from casecoord.net.transport import decode_signed
+from casecoord.protocol.messages import Abort, Status, TeamState
+from lab.launch.processes import Processes, Router, daemon_commands, write_team
 from tests.test_daemons import a_team, next_message, short_dir
 
 KEYS = Keys("blue")

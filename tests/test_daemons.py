@@ -17,16 +17,16 @@ from pathlib import Path
 
 import pytest
 
-from casecoord.bus import Inbox, Keys
 from casecoord.cases import load_library
 from casecoord.config import FieldConfig
-from casecoord.daemon import WakeLatency
-from casecoord.protocol import Abort, Message, Rejected
-from casecoord.team import load_team, protocol_settings
-from casecoord.transport import decode_signed
-from lab.game import play
-from lab.logs import read_log
-from lab.processes import Processes, Router, daemon_commands, play_zenoh, unix_endpoint, write_team
+from casecoord.net.bus import Inbox, Keys
+from casecoord.net.node import WakeLatency
+from casecoord.net.team import load_team, protocol_settings
+from casecoord.net.transport import decode_signed
+from casecoord.protocol.messages import Abort, Message, Rejected
+from lab.launch.processes import Processes, Router, daemon_commands, play_zenoh, unix_endpoint, write_team
+from lab.sim.game import play
+from lab.watch.logs import read_log
 
 ROOT = Path(__file__).resolve().parent.parent
 KEYS = Keys("blue")
@@ -153,10 +153,10 @@ def test_daemons_refuse_a_bad_config_with_the_full_report(tmp_path: Path) -> Non
 def test_trials_over_the_daemons_agree_with_inproc(tmp_path: Path) -> None:
     """A couple of dozen trials of experiment 1 on the paper's lossy channel, on both engines: the same seeded
     situations, the same protocol, so close outcome counts."""
-    from casecoord.channel import ChannelConfig
-    from lab.experiments import PAPER_CHANNEL
-    from lab.processes import run_trials_zenoh
-    from lab.trials import run_trials
+    from casecoord.config import ChannelConfig
+    from lab.launch.processes import run_trials_zenoh
+    from lab.sim.presets import PAPER_CHANNEL
+    from lab.sim.trials import run_trials
 
     lib = load_library([ROOT / "cases"])
     messaging, coord = protocol_settings("simple")
@@ -176,9 +176,9 @@ def test_trials_over_the_daemons_agree_with_inproc(tmp_path: Path) -> None:
 def test_a_three_robot_teams_trials_over_the_daemons(tmp_path: Path) -> None:
     """Experiment 1 with a third robot standing elsewhere, over the daemons: the same seeded situations as in
     process, each case played by two of the three and judged on them, nobody left stuck."""
-    from casecoord.channel import ChannelConfig
-    from lab.processes import run_trials_zenoh
-    from lab.trials import run_trials
+    from casecoord.config import ChannelConfig
+    from lab.launch.processes import run_trials_zenoh
+    from lab.sim.trials import run_trials
 
     lib = load_library([ROOT / "cases"])
     messaging, coord = protocol_settings("reliable")

@@ -26,9 +26,10 @@ from typing import Any
 import pytest
 import yaml
 
-import casecoord.daemon
-from casecoord.bus import BusConfig
-from casecoord.team import Team, TeamError, TeamFile, load_team
+import casecoord.net.node
+from casecoord.config import BusConfig
+from casecoord.net.bus import zenoh_config
+from casecoord.net.team import Team, TeamError, TeamFile, load_team
 from lab.cli import build_parser
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -53,7 +54,7 @@ def check_endpoints(endpoints: tuple[str, ...] | list[str], mode: str, what: str
     for e in endpoints:
         assert ENDPOINT.match(e), f"{what}: {e!r} is not tcp/<host>:<port>"
     kind = "listen" if mode == "router" else "connect"
-    BusConfig(mode=mode, **{kind: tuple(endpoints)}).zenoh_config()  # Zenoh's own check of the endpoint syntax
+    zenoh_config(BusConfig(mode=mode, **{kind: tuple(endpoints)}))  # Zenoh's own check of the endpoint syntax
 
 
 _loaded: dict[tuple[Path, bytes], Team] = {}
@@ -107,7 +108,7 @@ def check_command(argv: list[str], config_map: ConfigMap, monkeypatch: pytest.Mo
         return 0
 
     monkeypatch.setattr(module, "run", fake_run)
-    monkeypatch.setattr(casecoord.daemon, "load_team", cached_load_team)
+    monkeypatch.setattr(casecoord.net.node, "load_team", cached_load_team)
     try:
         rc = module.main(args)
     except SystemExit as exc:
@@ -503,9 +504,9 @@ def test_checker_rejects_invalid_config(tmp_path: Path, monkeypatch: pytest.Monk
 
 
 def test_the_deploy_driver_refuses_a_wrong_command(capsys: pytest.CaptureFixture[str]) -> None:
-    """`python -m lab.deploy` (make wheelhouse, make deploy-test): a usage error is exit 2 with a message; the
+    """`python -m lab.ops.deploy` (make wheelhouse, make deploy-test): a usage error is exit 2 with a message; the
     real run is `make deploy-test`, which `.ci/run` calls after `make test`."""
-    from lab.deploy import main
+    from lab.ops.deploy import main
 
     with pytest.raises(SystemExit) as info:
         main(["deploy"])

@@ -7,11 +7,10 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from casecoord.channel import ChannelConfig
-from casecoord.config import CoordinationConfig, FieldConfig
-from casecoord.messaging import MessagingConfig
-from casecoord.protocol import Abort, Assign, Done, Go
-from lab.trials import TRIAL_LIMIT, build_trial, finished, run_trials, trial_library
+from casecoord.cases.trialset import TRIAL_LIMIT, trial_library
+from casecoord.config import ChannelConfig, CoordinationConfig, FieldConfig, MessagingConfig
+from casecoord.protocol.messages import Abort, Assign, Done, Go
+from lab.sim.trials import build_trial, finished, run_trials
 
 CFG = FieldConfig()
 

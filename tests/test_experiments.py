@@ -6,7 +6,7 @@ import pytest
 
 from casecoord.config import FieldConfig
 from lab.cli import main
-from lab.game import play
+from lab.sim.game import play
 
 
 def test_trials_cli_json_and_log(tmp_path, capsys):
@@ -30,9 +30,10 @@ def test_a_larger_teams_trials_keep_the_pairs_draw_and_retrieval_picks_who_plays
     of the ball and of each other; retrieval then gives the case to the cheapest pair, often another one."""
     import math
 
-    from casecoord.channel import ChannelConfig
-    from casecoord.team import protocol_settings
-    from lab.trials import OTHERS_CLEAR_BALL, OTHERS_CLEAR_ROBOT, run_trials, trial_library, trial_setup
+    from casecoord.cases.trialset import trial_library
+    from casecoord.config import ChannelConfig
+    from casecoord.net.team import protocol_settings
+    from lab.sim.trials import OTHERS_CLEAR_BALL, OTHERS_CLEAR_ROBOT, run_trials, trial_setup
 
     lib, config = trial_library(shipped), FieldConfig()
     geo = config.field
@@ -114,7 +115,7 @@ def test_analyze_recomputes_the_trials_table_from_an_mcap_log(tmp_path, capsys):
     expected = json.loads(out.read_text())
     assert analysed["trials"] == expected["trials"] == 10
     assert analysed["succeeded"] == expected["succeeded"] and analysed["failed"] == expected["failed"]
-    from lab.logs import read_log
+    from lab.watch.logs import read_log
 
     topics = {r["event"] for r in read_log(log)}
     assert {"sent", "received", "dropped", "transition", "trial"} <= topics
@@ -136,9 +137,9 @@ def test_an_end_whose_announcements_were_all_lost_is_announced_again(shipped):
     """Bursty 50 % loss, seed 942072964 (bench/reliability.py's cell): in trial 23 every end announcement to
     robot 2 within 2 s of the end was lost, and it waited 41 s for an end it never heard, then recorded `network`.
     The coordinator now announces the end on while a robot's team state says it is still in the execution."""
-    from casecoord.channel import ChannelConfig
-    from casecoord.team import protocol_settings
-    from lab.trials import run_trials
+    from casecoord.config import ChannelConfig
+    from casecoord.net.team import protocol_settings
+    from lab.sim.trials import run_trials
 
     messaging, coord = protocol_settings("reliable")
     report = run_trials(shipped, FieldConfig(), 24, messaging, ChannelConfig.with_loss(0.5, 4.0), 942072964, coord)

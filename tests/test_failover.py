@@ -13,11 +13,11 @@ from pathlib import Path
 
 import pytest
 
-from casecoord.bus import Keys
-from casecoord.protocol import Assign, Lead, TeamState
-from casecoord.transport import decode_signed
-from lab.invariants import check_logs
-from lab.processes import Router, daemon_commands
+from casecoord.net.bus import Keys
+from casecoord.net.transport import decode_signed
+from casecoord.protocol.messages import Assign, Lead, TeamState
+from lab.launch.processes import Router, daemon_commands
+from lab.verify.invariants import check_logs
 from tests.test_daemons import a_team, next_message, short_dir
 
 KEYS = Keys("blue")
@@ -96,8 +96,8 @@ def test_a_partition_elects_on_the_far_side_and_one_term_wins_on_heal(tmp_path: 
     """Each robot in a network namespace of its own; the active coordinator's robot is cut off the bridge for
     6 s (three of Zenoh's 2 s leases): the other side elects the standby, and when the cut heals the whole team
     follows its term."""
-    from lab.failover import Run
-    from lab.netns import Unavailable
+    from lab.ops.netns import Unavailable
+    from lab.verify.failover import Run
 
     async def scenario(base: Path) -> tuple[dict, dict, float]:
         try:
@@ -106,7 +106,7 @@ def test_a_partition_elects_on_the_far_side_and_one_term_wins_on_heal(tmp_path: 
                 assert await run.until(lambda: run.watch.leader is not None, 90)
                 mark = await run.fault("partition", hold=6.0, phase="execution")
                 # the router's link to the cut robot ends once its data has waited a lease for an
-                # acknowledgement (casecoord.tcp): it neither outlives the lease nor holds up the others' frames
+                # acknowledgement (casecoord.net.tcp): it neither outlives the lease nor holds up the others' frames
                 cut = await run.until(lambda: mark.host not in run.robots_alive, 6)
                 assert cut, f"the cut robot's token outlived three leases{events(base)}"
                 # healed after 6 s; then the links of its two daemons to the router come back, each on its own
@@ -156,7 +156,7 @@ async def collect(run) -> dict:
     """Every daemon's report, through the harness's bus (a client of the team's router)."""
     import json
 
-    from casecoord.auth import ControlAuth
+    from casecoord.protocol.auth import ControlAuth
 
     inbox = run.bus.subscribe(KEYS.report("*", "*"))
     want = REPORTERS
@@ -180,7 +180,7 @@ async def collect(run) -> dict:
 def test_a_flapping_candidate_never_takes_the_lead_back(tmp_path: Path) -> None:
     """The first candidate killed: the second leads. The first then restarts and dies five times in a row:
     the second keeps its term, and no term is claimed meanwhile."""
-    from lab.failover import Run
+    from lab.verify.failover import Run
 
     async def scenario() -> tuple[Run, int]:
         run = Run(short_dir(tmp_path))

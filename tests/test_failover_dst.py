@@ -1,16 +1,14 @@
 """Failover in the in-process engine: elections and takeovers of the real cores, the invariant checker, and
-deterministic simulation testing under a seeded fault scheduler (lab.dst; docs/failover.md)."""
+deterministic simulation testing under a seeded fault scheduler (lab.verify.dst; docs/failover.md)."""
 
 import os
 
 import pytest
 
-from casecoord.channel import ChannelConfig
-from casecoord.config import FieldConfig
-from casecoord.messaging import MessagingConfig
-from lab.dst import DST_COORD, describe, lineup, plan, run_seed, run_seeds
-from lab.engine import Engine
-from lab.invariants import Checker
+from casecoord.config import ChannelConfig, FieldConfig, MessagingConfig
+from lab.sim.engine import Engine
+from lab.verify.dst import DST_COORD, describe, lineup, plan, run_seed, run_seeds
+from lab.verify.invariants import Checker
 from retrieverd.core import STANDBY
 
 CONFIG = FieldConfig()
@@ -170,7 +168,7 @@ def test_casecoord_dst_replays_a_seed_as_the_sweep_ran_it(shipped, capsys):
 def frames(c, t0: float, seconds: float, inbox=()) -> None:
     """``seconds`` of 30 Hz frames of the coordinator ``c`` from ``t0``, its robot standing still; ``inbox`` comes
     with the first."""
-    from casecoord.percepts import Perception
+    from casecoord.domain.percepts import Perception
 
     for k in range(round(seconds * 30)):
         t = t0 + k / 30
@@ -183,9 +181,9 @@ def test_a_candidate_that_joins_a_game_under_way_waits_to_hear_the_team(shipped)
     before its links are up) claims no term; once a robot's team state says term 3 (candidate 2's), it stands by for
     that term's leader. At a game's start (its first frame at t=0) the first candidate still claims after a lease."""
     from casecoord.config import CoordinationConfig
-    from casecoord.messenger import Messenger
-    from casecoord.protocol import TeamState
-    from casecoord.team import COORDINATOR
+    from casecoord.net.team import COORDINATOR
+    from casecoord.protocol.messages import TeamState
+    from casecoord.protocol.messenger import Messenger
     from retrieverd.core import Coordinator
 
     def candidate() -> Coordinator:
@@ -212,9 +210,9 @@ def test_a_leader_restarted_before_the_standbys_next_frame_is_still_replaced(shi
     The new process leads nothing, so the standby claims at that frame, as it would had the token stayed gone;
     a standby that only saw the token there (no loss) keeps waiting for the leader's Leads."""
     from casecoord.config import CoordinationConfig
-    from casecoord.messenger import Messenger
-    from casecoord.protocol import TeamState
-    from casecoord.team import COORDINATOR
+    from casecoord.net.team import COORDINATOR
+    from casecoord.protocol.messages import TeamState
+    from casecoord.protocol.messenger import Messenger
     from retrieverd.core import Coordinator
 
     def standby() -> Coordinator:

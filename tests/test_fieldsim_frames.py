@@ -9,11 +9,11 @@ import threading
 import time
 from pathlib import Path
 
-from casecoord.daemon import Log
-from casecoord.percepts import Command, encode_command
-from casecoord.team import load_team
+from casecoord.domain.percepts import Command, encode_command
+from casecoord.net.node import Log
+from casecoord.net.team import load_team
 from fieldsim.daemon import FieldDaemon
-from lab.processes import write_team
+from lab.launch.processes import write_team
 
 
 class Bus:

@@ -1,5 +1,5 @@
-"""Foxglove scenes in MCAP logs (lab.foxglove, lab.logs): decoded with protobuf from the schemas the log carries,
-not with the encoder that wrote them."""
+"""Foxglove scenes in MCAP logs (lab.watch.foxglove, lab.watch.logs): decoded with protobuf from the schemas the
+log carries, not with the encoder that wrote them."""
 
 from __future__ import annotations
 
@@ -15,10 +15,10 @@ from mcap.reader import make_reader
 
 from casecoord.config import FieldConfig
 from lab.cli import main
-from lab.foxglove import field_segments
-from lab.game import play
-from lab.logs import TRIAL_SPAN, analyze, read_log, write_log
-from lab.scene import SceneRecorder, scene_json
+from lab.sim.game import play
+from lab.watch.foxglove import field_segments
+from lab.watch.logs import TRIAL_SPAN, analyze, read_log, write_log
+from lab.watch.scene import SceneRecorder, scene_json
 
 ROOT = Path(__file__).resolve().parent.parent
 WARNING = 3  # foxglove.LogLevel

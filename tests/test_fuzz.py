@@ -1,5 +1,5 @@
 """Bad input never crashes a decoder or a daemon's receive path, and every rejection is counted by reason and
-logged once per burst (lab.fuzz runs the real daemon objects on a stand-in bus; bench/fuzz.py runs more)."""
+logged once per burst (lab.verify.fuzz runs the real daemon objects on a stand-in bus; bench/fuzz.py runs more)."""
 
 from __future__ import annotations
 
@@ -11,14 +11,14 @@ from pathlib import Path
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from casecoord.auth import ControlAuth, Verifier
-from casecoord.bus import Keys
-from casecoord.daemon import control_op
-from casecoord.percepts import ContractError, decode_command, decode_perception
-from casecoord.protocol import Message, Rejected, decode
-from casecoord.team import load_team
-from lab.fuzz import TARGETS, Fuzzer
-from lab.processes import write_team
+from casecoord.domain.percepts import ContractError, decode_command, decode_perception
+from casecoord.net.bus import Keys
+from casecoord.net.node import control_op
+from casecoord.net.team import load_team
+from casecoord.protocol.auth import ControlAuth, Verifier
+from casecoord.protocol.messages import Message, Rejected, decode
+from lab.launch.processes import write_team
+from lab.verify.fuzz import TARGETS, Fuzzer
 
 KEYS = Keys("blue")
 ANY_KEY = st.sampled_from([KEYS.coord("c", "2"), KEYS.coord("c", "all"), KEYS.coord("1", "2"), KEYS.coord("9", "2"),

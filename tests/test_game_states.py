@@ -1,4 +1,4 @@
-"""The game's states around Figure 2b (robotd.game), sans-IO and in the in-process engine: the outer machine
+"""The game's states around Figure 2b (robotd.gamestate), sans-IO and in the in-process engine: the outer machine
 follows the GameController, a penalised robot leaves its case (``penalized``) and is never assigned, nobody plays
 outside PLAYING, and during our set play only the cases tagged for it are retrieved."""
 
@@ -9,10 +9,10 @@ import dataclasses
 import pytest
 
 from casecoord.config import FieldConfig
-from casecoord.gamecontroller import GameState, GameView
-from fieldsim.sim import paper_lineup
-from lab.engine import Engine
-from robotd import game as g
+from casecoord.domain.gamecontroller import GameState, GameView
+from fieldsim.field import paper_lineup
+from lab.sim.engine import Engine
+from robotd import gamestate as g
 from robotd.skills import Body
 
 
@@ -151,7 +151,7 @@ def test_a_fresh_state_with_equal_play_is_not_a_change():
 
 
 def test_the_gamecontroller_s_message_count_sets_the_budget_s_rate():
-    from casecoord.budget import SPL, Budget
+    from casecoord.protocol.budget import SPL, Budget
 
     b = Budget(SPL, 2)
     full = b.rate
@@ -168,9 +168,9 @@ def test_the_gamecontroller_s_message_count_sets_the_budget_s_rate():
 
 
 def spl_field():
-    from fieldsim.sim import Simulation
+    from fieldsim.field import Simulation
     from fieldsim.world import OPPONENT, OWN, RobotSpec
-    from lab.game import spl_rules
+    from lab.sim.game import spl_rules
 
     return Simulation(spl_rules(FieldConfig()), [RobotSpec("1", OWN, 0, 0), RobotSpec("g", OPPONENT, 2500, 0)])
 
@@ -210,7 +210,7 @@ def test_a_goal_gives_the_other_team_the_kick_off():
 
 def test_the_referee_s_gamecontroller_runs_kick_offs_set_plays_and_the_clock():
     from fieldsim.world import Event
-    from lab.gamecontroller import RefereeGameController
+    from lab.launch.scripted_gc import RefereeGameController
 
     ctrl = RefereeGameController({"1": "own", "g": "opponent"}, half_seconds=60)
     states = []
@@ -238,7 +238,7 @@ def test_the_referee_s_gamecontroller_runs_kick_offs_set_plays_and_the_clock():
 
 
 def test_a_game_by_the_spl_rules_follows_the_referee_s_gamecontroller(shipped):
-    from lab.game import play
+    from lab.sim.game import play
 
     result, eng = play(shipped, FieldConfig(), "cbr", 6, seed=2, gamecontroller=True)
     figures = result.cases["by_game_state"]

@@ -10,7 +10,7 @@ from collections import Counter
 
 import pytest
 
-from casecoord import gamecontroller as gc
+from casecoord.domain import gamecontroller as gc
 
 # RoboCupGameControlData: offsets of its fields
 HEADER, VERSION, PACKET_NUMBER, PLAYERS_PER_TEAM, COMPETITION_PHASE, COMPETITION_TYPE = 0, 4, 5, 6, 7, 8
@@ -191,7 +191,7 @@ state = "FINISHED"
 
 
 def test_the_scripted_game_follows_its_timeline(tmp_path):
-    from lab.gamecontroller import ScriptedGameController, load_timeline
+    from lab.launch.scripted_gc import ScriptedGameController, load_timeline
 
     path = tmp_path / "t.toml"
     path.write_text(TIMELINE)
@@ -231,7 +231,7 @@ def test_gc_sends_the_layout_over_udp_and_counts_return_packets(tmp_path):
     import asyncio
     import socket
 
-    from lab.gamecontroller import load_timeline, run
+    from lab.launch.scripted_gc import load_timeline, run
 
     path = tmp_path / "t.toml"
     path.write_text(TIMELINE)

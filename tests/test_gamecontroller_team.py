@@ -16,10 +16,10 @@ from pathlib import Path
 
 import pytest
 
-from casecoord.bus import Keys
-from casecoord.protocol import Assign
-from casecoord.transport import decode_signed
-from lab.processes import Router, daemon_commands
+from casecoord.net.bus import Keys
+from casecoord.net.transport import decode_signed
+from casecoord.protocol.messages import Assign
+from lab.launch.processes import Router, daemon_commands
 from tests.test_daemons import a_team
 from tests.test_gamecontroller import packet
 

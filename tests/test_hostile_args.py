@@ -2,7 +2,7 @@
 huge numbers, empty strings, words for numbers, missing, misplaced, unreadable and garbage files. Each must end in
 exit 1 (bad input) or 2 (usage) with a message, never a traceback. The values are generated from the parsers
 themselves, so a new option is covered without touching this file, and a numeric option that does not use the
-validation layer (:mod:`casecoord.args`) fails here."""
+validation layer (:mod:`casecoord.config.args`) fails here."""
 
 from __future__ import annotations
 
@@ -19,8 +19,8 @@ from pathlib import Path
 
 import pytest
 
-from casecoord import args as A
-from casecoord import daemon as casecoord_daemon
+from casecoord.config import args as A
+from casecoord.net import node as casecoord_daemon
 from fieldsim import daemon as fieldsim_daemon
 from lab import cli
 from retrieverd import daemon as retrieverd_daemon
@@ -92,7 +92,7 @@ def hostile(kind: object, f: dict[str, Path]) -> list[str]:
         return out
     if isinstance(kind, A.PathArg):
         return path_values(kind.kind, f)
-    assert kind is None, f"a {kind} option outside the validation layer (casecoord.args)"
+    assert kind is None, f"a {kind} option outside the validation layer (casecoord.config.args)"
     return WORDS
 
 

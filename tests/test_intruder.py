@@ -11,13 +11,13 @@ from pathlib import Path
 
 import pytest
 
-from casecoord.bus import Keys
 from casecoord.cases import load_library
 from casecoord.config import FieldConfig
-from casecoord.team import COORDINATOR, protocol_settings
-from lab.game import play
-from lab.intruder import FORGED_SEQ
-from lab.processes import play_zenoh
+from casecoord.net.bus import Keys
+from casecoord.net.team import COORDINATOR, protocol_settings
+from lab.launch.processes import play_zenoh
+from lab.sim.game import play
+from lab.verify.intruder import FORGED_SEQ
 from tests.test_daemons import short_dir
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -4,9 +4,9 @@ transitions a game takes are those of the table, and the docs' figure is drawn f
 import pytest
 
 from casecoord.config import FieldConfig
-from casecoord.execution import ProtocolError
-from lab.diagrams import draw_machines
-from lab.game import play
+from casecoord.retrieval.plan import ProtocolError
+from lab.sim.game import play
+from lab.watch.diagrams import draw_machines
 from retrieverd import core as coordinator
 from robotd import core as robot
 
@@ -39,7 +39,7 @@ def test_a_change_of_state_outside_the_table_is_refused(shipped):
 
 
 def test_the_docs_figure_is_drawn_from_the_tables(tmp_path):
-    """docs/images/state-machines.png is what `python -m lab.diagrams` draws today (redraw it when a table
+    """docs/images/state-machines.png is what `python -m lab.watch.diagrams` draws today (redraw it when a table
     changes)."""
     drawn = draw_machines(tmp_path / "m.png").read_bytes()
     assert drawn == (ROOT / "docs" / "images" / "state-machines.png").read_bytes()

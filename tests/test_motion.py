@@ -5,7 +5,7 @@ import math
 import pytest
 
 from casecoord.config import FieldConfig
-from casecoord.motion import walk_to, wrap
+from casecoord.domain.motion import walk_to, wrap
 from fieldsim.world import RobotSpec, World
 
 

@@ -17,12 +17,13 @@ from pathlib import Path
 
 import pytest
 
-from casecoord.bus import Bus, BusConfig, Inbox, Keys
-from casecoord.protocol import ENDED_PHASES, Abort, Rejected, Status
-from casecoord.team import load_team
-from casecoord.transport import decode_signed
-from lab.netns import PORT, Fabric, Unavailable, netns_of, wait_listening
-from lab.processes import Processes, daemon_commands, write_team
+from casecoord.config import BusConfig
+from casecoord.net.bus import Bus, Inbox, Keys
+from casecoord.net.team import load_team
+from casecoord.net.transport import decode_signed
+from casecoord.protocol.messages import ENDED_PHASES, Abort, Rejected, Status
+from lab.launch.processes import Processes, daemon_commands, write_team
+from lab.ops.netns import PORT, Fabric, Unavailable, netns_of, wait_listening
 
 KEYS = Keys("blue")
 pytestmark = pytest.mark.timeout(180)

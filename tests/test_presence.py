@@ -1,7 +1,7 @@
-"""casecoord.presence: a daemon that died is lost at once (after a short hold); a router that restarted is not
+"""casecoord.protocol.presence: a daemon that died is lost at once (after a short hold); a router that restarted is not
 a robot that died."""
 
-from casecoord.presence import Presence
+from casecoord.protocol.presence import Presence
 
 
 def test_a_loss_is_confirmed_after_the_hold_when_the_link_is_up() -> None:

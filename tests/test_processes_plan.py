@@ -1,5 +1,5 @@
-"""Where the lab puts a one-host team's daemons (lab.processes.cpu_plan) and how it schedules them (batched), and that
-it does; what it does with a daemon that will not stop."""
+"""Where the lab puts a one-host team's daemons (lab.launch.processes.cpu_plan) and how it schedules them (batched),
+and that it does; what it does with a daemon that will not stop."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from lab.processes import Processes, batched, cpu_plan, set_batch
+from lab.launch.processes import Processes, batched, cpu_plan, set_batch
 
 TEAM = ["fieldsim", "retrieverd", "robotd.1", "robotd.2"]
 
@@ -104,7 +104,7 @@ def test_the_robots_and_the_retriever_run_as_batch_and_their_threads_too(tmp_pat
 
 def test_a_child_that_does_not_stop_leaves_its_stacks_in_its_log(tmp_path: Path) -> None:
     procs = Processes(tmp_path)
-    stuck = [sys.executable, "-c", "import signal, time\nfrom casecoord.daemon import quit_on_signals\n"
+    stuck = [sys.executable, "-c", "import signal, time\nfrom casecoord.net.node import quit_on_signals\n"
              "quit_on_signals()\nsignal.signal(signal.SIGTERM, signal.SIG_IGN)\nprint('up', flush=True)\n"
              "def wedged():\n    time.sleep(60)\nwedged()"]
     procs.start({"robotd.1": stuck, "robotd.2": [sys.executable, "-c", "import time; time.sleep(60)"]})
@@ -123,7 +123,7 @@ def test_a_child_that_does_not_stop_leaves_its_stacks_in_its_log(tmp_path: Path)
 def test_a_daemon_whose_session_wedged_is_started_again_a_few_times(tmp_path: Path) -> None:
     """A child that exits EXIT_WEDGED (its watchdog found Zenoh's deadlock at its start) is started again, up to
     ``respawn`` times; any other failure, or one more wedge, is reported as it always was."""
-    from casecoord.bus import EXIT_WEDGED
+    from casecoord.net.bus import EXIT_WEDGED
 
     marker = tmp_path / "starts"
     once = [sys.executable, "-c", f"import pathlib, sys, time\np = pathlib.Path({str(marker)!r})\n"

@@ -5,8 +5,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from casecoord.percepts import MAX_TIME
-from casecoord.protocol import (
+from casecoord.domain.percepts import MAX_TIME
+from casecoord.protocol.messages import (
     MAX_BYTES,
     MAX_TERM,
     MAX_TIME_MS,
@@ -63,7 +63,7 @@ def test_positions_are_rounded_to_millimetres():
 
 
 def test_a_team_state_carries_the_perceptions_time_up_to_wall_clock_seconds():
-    """A perception's time may be wall-clock seconds (casecoord.percepts.MAX_TIME); the robot's team states carry
+    """A perception's time may be wall-clock seconds (casecoord.domain.percepts.MAX_TIME); the robot's team states carry
     it (a real robot's perception layer stamps its frames so)."""
     for t in (1_754_000_000.123, MAX_TIME):
         m = TeamState("robot6", 2**32 - 1, t, -2700.0, 1800.0, -3.141, (-2999.0, 2999.0), 65.535, "WAIT_AT_POS", 65535)
@@ -132,11 +132,10 @@ def test_a_robot_wraps_its_heading_for_the_team_state(shipped):
     the teammates do not reject it."""
     import math
 
-    from casecoord.config import CoordinationConfig, FieldConfig
-    from casecoord.messaging import MessagingConfig
-    from casecoord.messenger import Messenger
-    from casecoord.percepts import Perception
-    from casecoord.protocol import TeamState, decode, encode
+    from casecoord.config import CoordinationConfig, FieldConfig, MessagingConfig
+    from casecoord.domain.percepts import Perception
+    from casecoord.protocol.messages import TeamState, decode, encode
+    from casecoord.protocol.messenger import Messenger
     from robotd.core import RobotBrain
 
     brain = RobotBrain("1", shipped, FieldConfig(), CoordinationConfig(),

@@ -184,7 +184,7 @@ def test_same_seed_same_event_log(opponents):
 
 def test_a_scripted_hour_is_plausible(tmp_path):
     """The fieldsim 'done' run: 60 simulated minutes of two scripted robots, with counts and a replay."""
-    from lab.simrun import run_scripted_game, write_log
+    from lab.sim.demo import run_scripted_game, write_log
 
     result = run_scripted_game(CFG, minutes=60, robots=2, seed=5)
     own = result.referee.counts["own"]

@@ -12,10 +12,10 @@ from pathlib import Path
 
 import pytest
 
-from casecoord.bus import Keys
-from casecoord.protocol import Status
-from casecoord.team import load_team
-from lab.processes import Processes, Router, daemon_commands, unix_endpoint, write_team
+from casecoord.net.bus import Keys
+from casecoord.net.team import load_team
+from casecoord.protocol.messages import Status
+from lab.launch.processes import Processes, Router, daemon_commands, unix_endpoint, write_team
 from tests.test_daemons import next_message, short_dir
 
 ROOT = Path(__file__).resolve().parent.parent

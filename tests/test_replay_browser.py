@@ -1,4 +1,5 @@
-"""The HTML replay (lab/replay.py, lab/replay.html) in a real browser: Debian's chromium driven by Playwright.
+"""The HTML replay (lab/watch/replay.py, lab/watch/replay.html) in a real browser: Debian's chromium driven by
+Playwright.
 
 The page is opened from file:// as a person would open it, driven with its keys, buttons and fields, and checked
 through what it shows (the info panel's text, a screenshot), against the scene embedded in the same file. Any
@@ -21,8 +22,8 @@ from typing import Any
 import pytest
 
 from lab.cli import main
-from lab.replay import write_replay
-from lab.scene import Timeline
+from lab.watch.replay import write_replay
+from lab.watch.scene import Timeline
 
 from .scene_sample import HOSTILE, synthetic_scene
 
@@ -110,7 +111,7 @@ def state_at(team: dict[str, Any], robot: str, t: float) -> str:
 
 
 def counters_text(team: dict[str, Any], t: float) -> str:
-    """What the page's counters say at t, from lab.scene's Timeline (kicks by class once classified, cases)."""
+    """What the page's counters say at t, from lab.watch.scene's Timeline (kicks by class once classified, cases)."""
     c = Timeline(team).at(t).counters
     kicks = " · ".join(f"{name} {c.get(name, 0)}" for name in ("kick to pass", "kick to goal", "free ball"))
     return (f"{kicks}\ncases started {c.get('cases started', 0)} · succeeded {c.get('cases succeeded', 0)}"

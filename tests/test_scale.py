@@ -3,7 +3,7 @@
 import pytest
 
 from casecoord.config import FieldConfig
-from fieldsim.sim import LINEUP, paper_lineup
+from fieldsim.field import LINEUP, paper_lineup
 from fieldsim.world import OWN
 
 
@@ -20,7 +20,7 @@ def test_the_lineup_holds_up_to_seven_robots_on_our_half():
 
 
 def test_a_seven_robot_game_plays_cases_with_some_of_its_robots(shipped):
-    from lab.game import play
+    from lab.sim.game import play
 
     r, eng = play(shipped, FieldConfig(), "cbr", 3, seed=2, robots=7)
     assert sorted(eng.team) == [str(k) for k in range(1, 8)]
@@ -34,7 +34,7 @@ def test_a_seven_robot_game_plays_cases_with_some_of_its_robots(shipped):
 def test_a_team_has_at_most_seven_robots():
     from pydantic import ValidationError
 
-    from casecoord.team import TeamSection
+    from casecoord.net.team import TeamSection
 
     assert len(TeamSection(robots=tuple(str(k) for k in range(1, 8))).robots) == 7
     with pytest.raises(ValidationError, match="1 to 7 robots"):
@@ -45,7 +45,7 @@ def test_a_team_has_at_most_seven_robots():
 
 
 def test_the_goalkeeper_keeps_goal_and_plays_no_case(shipped):
-    from lab.game import play
+    from lab.sim.game import play
 
     _, eng = play(shipped, FieldConfig(), "cbr", 3, seed=1, robots=5, opponents=2, goalkeeper="5")
     recs = eng.coordinator.records
@@ -62,7 +62,7 @@ def test_the_goalkeeper_keeps_goal_and_plays_no_case(shipped):
 def test_seven_opponents_line_up_and_the_extra_defenders_mark_our_robots():
     import math
 
-    from fieldsim.sim import Simulation
+    from fieldsim.field import Simulation
     from fieldsim.world import OPPONENT
 
     config = FieldConfig()

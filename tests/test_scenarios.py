@@ -1,4 +1,4 @@
-"""The 2-vs-2 scenarios (lab.scenarios) and play against scripted opponents (fieldsim.scripted): the opponents
+"""The 2-vs-2 scenarios (lab.sim.scenarios) and play against scripted opponents (fieldsim.scripted): the opponents
 react late and see the ball off, every trial ends with one outcome from the field's events, both modes meet the
 same starts, and a seed repeats."""
 
@@ -11,9 +11,9 @@ import random
 import pytest
 
 from casecoord.config import FieldConfig
-from fieldsim.sim import Simulation, paper_lineup
+from fieldsim.field import Simulation, paper_lineup
 from fieldsim.world import Event
-from lab import scenarios as S
+from lab.sim import scenarios as S
 
 
 def opponents(config: FieldConfig, **kw: float) -> FieldConfig:
@@ -95,7 +95,7 @@ def test_the_scenarios_are_where_the_lineage_put_them():
 
 
 def test_a_game_against_opponents_counts_real_goals_both_ways(shipped):
-    from lab.game import play
+    from lab.sim.game import play
 
     r, eng = play(shipped, FieldConfig(), "implicit", 8, seed=3, opponents=2)
     goals = r.engine["goals"]

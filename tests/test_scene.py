@@ -1,4 +1,4 @@
-"""The scene of a run (lab/scene.py): what the replay, the Foxglove scenes and the live view draw is what the
+"""The scene of a run (lab/watch/scene.py): what the replay, the Foxglove scenes and the live view draw is what the
 engine did, and the Zenoh feed never dies of what it reads."""
 
 from __future__ import annotations
@@ -9,15 +9,15 @@ import math
 
 import pytest
 
-from casecoord.bus import Keys
 from casecoord.config import CoordinationConfig
-from casecoord.execution import plan_case
-from casecoord.percepts import Perception, encode_perception
-from casecoord.protocol import Abort, Assign, Done, Go, Ready, TeamState, encode
+from casecoord.domain.percepts import Perception, encode_perception
+from casecoord.net.bus import Keys
+from casecoord.protocol.messages import Abort, Assign, Done, Go, Ready, TeamState, encode
+from casecoord.retrieval.plan import plan_case
 from fieldsim.referee import CLASSES
-from lab.casestats import from_log, totals
-from lab.game import play
-from lab.scene import CLASS_NAMES, SceneRecorder, Timeline, ZenohFeed, scene_json, scene_rows
+from lab.coach.stats import from_log, totals
+from lab.sim.game import play
+from lab.watch.scene import CLASS_NAMES, SceneRecorder, Timeline, ZenohFeed, scene_json, scene_rows
 
 MINUTES = 3
 
@@ -185,7 +185,7 @@ def test_a_live_recorder_is_bounded(shipped) -> None:
 
 
 def test_a_game_over_the_daemons_is_recorded_from_zenoh(shipped) -> None:
-    from lab.processes import play_zenoh
+    from lab.launch.processes import play_zenoh
 
     rec = SceneRecorder("cbr", "cbr", [("1", "own"), ("2", "own")], shipped, shipped.config)
     result = play_zenoh(shipped.config, "cbr", 1.5, 1, scene=rec)
@@ -205,7 +205,7 @@ def test_a_game_over_the_daemons_is_recorded_from_zenoh(shipped) -> None:
 
 
 def test_a_missed_end_and_forged_reasons_stay_bounded(shipped) -> None:
-    from lab.scene import BAD_REASONS
+    from lab.watch.scene import BAD_REASONS
 
     rec, feed, keys = _feed(shipped)
     entry = next(e for e in shipped.entries if len(e.case.roles) == 2 and not e.mirrored)

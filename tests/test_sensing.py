@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from casecoord.config import FieldConfig
-from casecoord.percepts import (
+from casecoord.domain.percepts import (
     Command,
     ContractError,
     Perception,
@@ -19,11 +19,11 @@ from casecoord.percepts import (
     encode_command,
     encode_perception,
 )
-from fieldsim.replay import Recorder, render_state
+from fieldsim.field import Simulation, paper_lineup
 from fieldsim.sensing import Senses
-from fieldsim.sim import Simulation, paper_lineup
 from fieldsim.world import RobotSpec, World
 from lab.cli import main
+from lab.watch.fieldreplay import Recorder, render_state
 
 CFG = FieldConfig()
 
@@ -198,7 +198,7 @@ _GOOD = {0: ["1", 1.5, 3, 10.0, -20.0, 0.5, [100.0, 200.0], True, 0.0, False, [[
 def test_fast_decoders_agree_with_the_models(kind, changes, extra):
     """The per-frame fast paths of the decoders accept exactly what the models accept, with the same result:
     well-formed messages with up to three fields replaced by anything, or fields cut or added."""
-    from casecoord import percepts
+    from casecoord.domain import percepts
 
     values = list(_GOOD[kind])
     for i, v in changes:

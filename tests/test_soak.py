@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from lab.processes import Processes
+from lab.launch.processes import Processes
 
 from .conftest import ROOT
 

@@ -22,12 +22,13 @@ from pathlib import Path
 import pytest
 from pydantic import ValidationError
 
-from casecoord.args import endpoint_problem
-from casecoord.bus import Bus, BusConfig, Keys
-from casecoord.percepts import Perception, encode_perception
-from casecoord.team import load_team
-from lab.processes import Processes, Router, daemon_commands, unix_endpoint, write_team
-from lab.security import init
+from casecoord.config import BusConfig
+from casecoord.config.args import endpoint_problem
+from casecoord.domain.percepts import Perception, encode_perception
+from casecoord.net.bus import Bus, Keys
+from casecoord.net.team import load_team
+from lab.launch.processes import Processes, Router, daemon_commands, unix_endpoint, write_team
+from lab.ops.security import init
 from tests.test_crashes import free_port, listening
 from tests.test_daemons import short_dir
 

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from lab import sweep as S
+from lab.sim import sweep as S
 
 ROOT = Path(__file__).resolve().parent.parent
 GRID = {"loss": [0.0, 0.3], "protocol": ["simple", "reliable"]}

@@ -1,4 +1,4 @@
-"""casecoord.tcp: the bound on a link's unacknowledged data (TCP_USER_TIMEOUT) that keeps a router forwarding
+"""casecoord.net.tcp: the bound on a link's unacknowledged data (TCP_USER_TIMEOUT) that keeps a router forwarding
 when one of its clients stops reading; on plain sockets, on a router's Zenoh session, and with real processes."""
 
 from __future__ import annotations
@@ -16,8 +16,9 @@ from pathlib import Path
 
 import pytest
 
-from casecoord import tcp
-from casecoord.bus import Bus, BusConfig
+from casecoord.config import BusConfig
+from casecoord.net import tcp
+from casecoord.net.bus import Bus
 
 pytestmark = [pytest.mark.timeout(120),
               pytest.mark.skipif(not tcp.SUPPORTED, reason="TCP_USER_TIMEOUT and /proc/self/fd are Linux's")]
@@ -101,10 +102,11 @@ async def test_a_routers_listener_is_bounded_by_its_lease_and_has_its_send_buffe
 
 CLIENT = """
 import json, sys, time
-from casecoord.bus import BusConfig
+from casecoord.config import BusConfig
+from casecoord.net.bus import zenoh_config
 import zenoh
 name, endpoint = sys.argv[1:]
-session = zenoh.open(BusConfig(connect=(endpoint,)).zenoh_config())
+session = zenoh.open(zenoh_config(BusConfig(connect=(endpoint,))))
 token = session.liveliness().declare_token(f"cut/alive/{name}")
 if name == "pub":  # a heavy stream to b (who stops reading) and a light one to c
     to_b, to_c = session.declare_publisher("cut/x/b"), session.declare_publisher("cut/x/c")

@@ -14,11 +14,12 @@ import pytest
 from cryptography import x509
 from cryptography.hazmat.primitives.asymmetric import ec
 
-from casecoord.bus import Bus, BusConfig, Keys, Unreachable
-from casecoord.protocol import Status
-from casecoord.team import load_team
-from lab.processes import Processes, daemon_commands, write_team
-from lab.security import init
+from casecoord.config import BusConfig
+from casecoord.net.bus import Bus, Keys, Unreachable
+from casecoord.net.team import load_team
+from casecoord.protocol.messages import Status
+from lab.launch.processes import Processes, daemon_commands, write_team
+from lab.ops.security import init
 from tests.test_crashes import free_port, listening
 from tests.test_daemons import next_message, short_dir
 

@@ -21,12 +21,12 @@ import pytest
 import websockets
 from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 
-from casecoord.bus import Keys
 from casecoord.config import FieldConfig
-from casecoord.protocol import TeamState, encode
-from lab import foxglove as fx
-from lab.processes import Processes, daemon_commands, write_team
-from lab.scene import SceneRecorder, ZenohFeed
+from casecoord.net.bus import Keys
+from casecoord.protocol.messages import TeamState, encode
+from lab.launch.processes import Processes, daemon_commands, write_team
+from lab.watch import foxglove as fx
+from lab.watch.scene import SceneRecorder, ZenohFeed
 from tests.test_crashes import free_port, listening
 from tests.test_daemons import short_dir
 

@@ -23,10 +23,10 @@ from pydantic import (
 )
 from pydantic_core import PydanticCustomError
 
-from casecoord.gamecontroller import SET_PLAYS
+from casecoord.domain.gamecontroller import SET_PLAYS
 
 Role = Annotated[str, StringConstraints(pattern=r"^tm[1-4]$")]
-# at most 40 characters, so that a 4-robot assignment fits in one 128-byte team message (casecoord.protocol)
+# at most 40 characters, so that a 4-robot assignment fits in one 128-byte team message (casecoord.protocol.messages)
 CaseId = Annotated[str, StringConstraints(pattern=r"^[A-Za-z0-9][A-Za-z0-9_.\-]*$", max_length=40)]
 # numbers are strict: YAML's yes/no/on/off (booleans) and quoted numbers are refused, not read as 1.0 or 0.0
 Finite = Annotated[float, Field(allow_inf_nan=False, strict=True)]
@@ -273,7 +273,7 @@ class Scope(_Model):
 ActionList = Annotated[list[Action], Field(min_length=1)]
 
 
-# the GameController's set plays (casecoord.gamecontroller.SET_PLAYS, NONE aside), as a case names them; a str to
+# the GameController's set plays (casecoord.domain.gamecontroller.SET_PLAYS, NONE aside), as a case names them; a str to
 # type checkers and mypyc, which cannot read a Literal built at run time
 if TYPE_CHECKING:
     SetPlay = str

@@ -72,7 +72,7 @@ rm -rf /etc/casecoord/cases
 cp -rT "$src/cases" /etc/casecoord/cases
 chmod -R a+rX /etc/casecoord
 runuser -u casecoord -- /opt/casecoord/.venv/bin/python -c \
-    "from casecoord.team import load_team; t = load_team('/etc/casecoord/team.toml'); \
+    "from casecoord.net.team import load_team; t = load_team('/etc/casecoord/team.toml'); \
 print('  team', t.name, 'robots', ', '.join(t.file.team.robots), 'router', ', '.join(t.file.bus.connect))"
 
 echo "units /etc/systemd/system"

@@ -24,12 +24,12 @@ import sys
 import time
 from dataclasses import dataclass, field
 
-from casecoord.args import COORDINATE, DEGREES, ROBOT, ROBOTS, Fields, number, seconds
-from casecoord.ballmodel import relative, to_frame
 from casecoord.config import FieldConfig
-from casecoord.daemon import Log, Node, Throttle, base_parser, control_ops, load_or_exit, quit_on_signals, run
-from casecoord.motion import wrap
-from casecoord.percepts import Command, ContractError, Perception, decode_command, encode_perception
+from casecoord.config.args import COORDINATE, DEGREES, ROBOT, ROBOTS, Fields, number, seconds
+from casecoord.domain.ballmodel import relative, to_frame
+from casecoord.domain.motion import wrap
+from casecoord.domain.percepts import Command, ContractError, Perception, decode_command, encode_perception
+from casecoord.net.node import Log, Node, Throttle, base_parser, control_ops, load_or_exit, quit_on_signals, run
 
 IDENT = "bridge"  # alive/fieldsim/bridge, info/..., report/...
 

@@ -1,0 +1,2 @@
+"""The daemons' I/O layer over Eclipse Zenoh: the bus, the transport of messages, the daemon base and the
+team's configuration."""

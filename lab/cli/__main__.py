@@ -1,0 +1,7 @@
+"""``python -m lab.cli``: the ``casecoord`` command line."""
+
+import sys
+
+from lab.cli import main
+
+sys.exit(main())

@@ -1,0 +1,1 @@
+"""Operations: the deploy files run for real, certificates, network namespaces."""

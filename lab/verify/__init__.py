@@ -1,0 +1,2 @@
+"""Checking the team: deterministic simulation of the failover, invariants, fuzzing, intruders, failover
+over the real daemons."""
