@@ -70,14 +70,14 @@ $(BENCH_VENV)/.installed: pyproject.toml requirements-dev.lock
 
 bench: $(BENCH_VENV)/.installed
 	-$(BENCH_VENV)/bin/casecoord accel build
-	$(BENCH_VENV)/bin/python bench/retrieval.py
-	$(BENCH_VENV)/bin/python bench/fieldsim.py
-	$(BENCH_VENV)/bin/python bench/game.py
-	$(BENCH_VENV)/bin/python bench/daemons.py
-	$(BENCH_VENV)/bin/python bench/scale.py
-	$(BENCH_VENV)/bin/python bench/fuzz.py
-	$(BENCH_VENV)/bin/python bench/budget.py
-	$(BENCH_VENV)/bin/python bench/reliability.py
+	$(BENCH_VENV)/bin/python -m bench.retrieval
+	$(BENCH_VENV)/bin/python -m bench.fieldsim
+	$(BENCH_VENV)/bin/python -m bench.game
+	$(BENCH_VENV)/bin/python -m bench.daemons
+	$(BENCH_VENV)/bin/python -m bench.scale
+	$(BENCH_VENV)/bin/python -m bench.fuzz
+	$(BENCH_VENV)/bin/python -m bench.budget
+	$(BENCH_VENV)/bin/python -m bench.reliability
 
 # requirements.lock (run time) and requirements-dev.lock (with the dev tools) from pyproject.toml's ranges, with
 # pip-tools in a venv of its own; the versions already locked are kept while pyproject allows them. Upgrade one:

@@ -11,14 +11,12 @@ import json
 import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
+from casecoord.cases.library import load_library
+from casecoord.config.field import FieldConfig
+from casecoord.config.network import SPL, protocol_settings
+from lab.sim.game import play
 
-from casecoord.cases import load_library  # noqa: E402
-from casecoord.config import FieldConfig  # noqa: E402
-from casecoord.net.team import protocol_settings  # noqa: E402
-from casecoord.protocol.budget import SPL  # noqa: E402
-from lab.sim.game import play  # noqa: E402
+ROOT = Path(__file__).resolve().parent.parent
 
 
 def main(argv: list[str] | None = None) -> int:

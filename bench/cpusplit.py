@@ -31,17 +31,15 @@ import time
 from collections import Counter
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
-sys.path.insert(0, str(ROOT / "bench"))
+from casecoord.config.args import integer, number
 
-from casecoord.config.args import integer, number  # noqa: E402
+ROOT = Path(__file__).resolve().parent.parent
 
 HZ = 4000  # perf's samples per second of a busy CPU
 KINDS = ("python", "zenoh", "kernel", "other")
 DAEMON = re.compile(r"-m (fieldsim|retrieverd|robotd)\.daemon ")
 ROBOT = re.compile(r"--robot (\S+)")
-ROLE = re.compile(r"floor\.py --role (\S+)")
+ROLE = re.compile(r"bench\.floor --role (\S+)")
 
 
 class SplitError(RuntimeError):
@@ -114,12 +112,12 @@ def _samples(data: Path, names: dict[int, str]) -> dict[str, Counter]:
 def measure(run: str, seconds: float, minutes: float, frames: int, tmp: Path) -> dict:
     """One run (``daemons`` or ``floor``) sampled for ``seconds`` once all its processes are up."""
     want = 4
-    code = (f"import json, sys; sys.path[:0] = [{str(ROOT)!r}, {str(ROOT / 'bench')!r}]; "
-            + (f"from daemons import lockstep; r = lockstep({minutes})" if run == "daemons" else
-               f"from floor import floor; r = floor({frames})")
+    code = ("import json; "
+            + (f"from bench.daemons import lockstep; r = lockstep({minutes})" if run == "daemons" else
+               f"from bench.floor import floor; r = floor({frames})")
             + "; print(json.dumps(r))")
     proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
-                            text=True)
+                            text=True, cwd=ROOT)
     try:
         end = time.monotonic() + 60
         names: dict[int, str] = {}

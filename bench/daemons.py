@@ -35,22 +35,20 @@ import tempfile
 import time
 from pathlib import Path
 
+from bench.floor import floor
+from casecoord.cases.library import load_library
+from casecoord.cases.trialset import trial_library
+from casecoord.config.args import MINUTES, SEED, integer
+from casecoord.config.field import FieldConfig
+from casecoord.config.network import protocol_settings
+from casecoord.net.team import load_team
+from casecoord.net.transport import decode_signed
+from casecoord.protocol.messages import Assign, Ready, Rejected
+from casecoord.retrieval.common import adapted_positions
+from casecoord.retrieval.plan import plan_case
+from lab.launch.processes import Processes, Router, daemon_commands, play_zenoh, unix_endpoint, write_team
+
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
-sys.path.insert(0, str(ROOT / "bench"))  # its peer, bench/floor.py
-
-from floor import floor  # noqa: E402
-
-from casecoord.cases import load_library  # noqa: E402
-from casecoord.cases.trialset import trial_library  # noqa: E402
-from casecoord.config import FieldConfig  # noqa: E402
-from casecoord.config.args import MINUTES, SEED, integer  # noqa: E402
-from casecoord.net.team import load_team, protocol_settings  # noqa: E402
-from casecoord.net.transport import decode_signed  # noqa: E402
-from casecoord.protocol.messages import Assign, Ready, Rejected  # noqa: E402
-from casecoord.retrieval.common import adapted_positions  # noqa: E402
-from casecoord.retrieval.plan import plan_case  # noqa: E402
-from lab.launch.processes import Processes, Router, daemon_commands, play_zenoh, unix_endpoint, write_team  # noqa: E402
 
 
 def lockstep(minutes: float, low_latency: bool = True, robots: int = 2, seed: int = 1, batch: bool = True) -> dict:

@@ -33,13 +33,12 @@ import time
 from pathlib import Path
 from typing import Any
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
+from casecoord.cases.library import load_library
+from casecoord.config.field import FieldConfig
+from lab.verify.dst import run_seeds
+from lab.verify.failover import KINDS, measure, trials_with_kill
 
-from casecoord.cases import load_library  # noqa: E402
-from casecoord.config import FieldConfig  # noqa: E402
-from lab.verify.dst import run_seeds  # noqa: E402
-from lab.verify.failover import KINDS, measure, trials_with_kill  # noqa: E402
+ROOT = Path(__file__).resolve().parent.parent
 
 TAKEOVER_P99, NEXT_CASE_P50 = 1.0, 2.5
 

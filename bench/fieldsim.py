@@ -15,14 +15,13 @@ import time
 from pathlib import Path
 from typing import Any
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
+from casecoord.config.field import FieldConfig
+from fieldsim.field import paper_lineup
+from fieldsim.referee import Referee
+from fieldsim.scripted import ScriptedTeam, opponents_for
+from fieldsim.world import World
 
-from casecoord.config import FieldConfig  # noqa: E402
-from fieldsim.field import paper_lineup  # noqa: E402
-from fieldsim.referee import Referee  # noqa: E402
-from fieldsim.scripted import ScriptedTeam, opponents_for  # noqa: E402
-from fieldsim.world import World  # noqa: E402
+ROOT = Path(__file__).resolve().parent.parent
 
 
 def run(robots: int, opponents: int, minutes: float, seed: int) -> dict[str, Any]:

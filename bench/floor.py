@@ -24,14 +24,13 @@ import tempfile
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
+from casecoord.config.args import integer
+from casecoord.config.network import BusConfig
+from casecoord.net.bus import Bus, Keys, leave_process
+from casecoord.net.node import Log, WakeLatency
+from lab.launch.processes import batched, set_batch, unix_endpoint
 
-from casecoord.config import BusConfig  # noqa: E402
-from casecoord.config.args import integer  # noqa: E402
-from casecoord.net.bus import Bus, Keys, leave_process  # noqa: E402
-from casecoord.net.node import Log, WakeLatency  # noqa: E402
-from lab.launch.processes import batched, set_batch, unix_endpoint  # noqa: E402
+ROOT = Path(__file__).resolve().parent.parent
 
 PERCEPTION_BYTES = 120
 COMMAND_BYTES = 40
@@ -138,11 +137,11 @@ def floor(frames: int = 6000, low_latency: bool = True, warmup: int = 300, batch
         rendezvous = await Bus(BusConfig(mode="peer", listen=(endpoint,))).open()
         procs = []
         for role, name in PROCESS.items():
-            procs.append(subprocess.Popen([sys.executable, __file__, "--role", role, "--endpoint", endpoint,
+            procs.append(subprocess.Popen([sys.executable, "-m", "bench.floor", "--role", role, "--endpoint", endpoint,
                                            "--frames", str(frames), "--warmup", str(warmup),
                                            *(["--low-latency"] if low_latency else [])],
                                           stdout=subprocess.PIPE if role == "field" else subprocess.DEVNULL,
-                                          text=True))
+                                          text=True, cwd=ROOT))
             if batch and batched(name):  # before the child starts a thread, as lab.launch.processes does
                 set_batch(procs[-1].pid)
         try:

@@ -12,12 +12,11 @@ import tempfile
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
+from casecoord.net.team import load_team
+from lab.launch.processes import write_team
+from lab.verify.fuzz import TARGETS, Fuzzer
 
-from casecoord.net.team import load_team  # noqa: E402
-from lab.launch.processes import write_team  # noqa: E402
-from lab.verify.fuzz import TARGETS, Fuzzer  # noqa: E402
+ROOT = Path(__file__).resolve().parent.parent
 
 
 def table(title: str, counts: dict[str, int]) -> None:

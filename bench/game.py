@@ -14,13 +14,12 @@ import statistics
 import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
+from casecoord import accel
+from casecoord.cases.library import load_library
+from casecoord.config.field import FieldConfig
+from lab.sim.game import play
 
-from casecoord import accel  # noqa: E402
-from casecoord.cases import load_library  # noqa: E402
-from casecoord.config import FieldConfig  # noqa: E402
-from lab.sim.game import play  # noqa: E402
+ROOT = Path(__file__).resolve().parent.parent
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -21,13 +21,12 @@ import sys
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
+from casecoord.cases.library import load_library
+from casecoord.config.field import FieldConfig
+from casecoord.config.network import ChannelConfig, protocol_settings
+from lab.sim.trials import OUTCOMES
 
-from casecoord.cases import load_library  # noqa: E402
-from casecoord.config import ChannelConfig, FieldConfig  # noqa: E402
-from casecoord.net.team import protocol_settings  # noqa: E402
-from lab.sim.trials import OUTCOMES  # noqa: E402
+ROOT = Path(__file__).resolve().parent.parent
 
 RATES = (0.0, 0.05, 0.10, 0.20, 0.30, 0.50)
 # A robot that hears nothing more waits end_wait (8 s) after its last action; the coordinator re-announces the

@@ -24,12 +24,13 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
+from casecoord.cases.library import Library, load_library
+from casecoord.cases.synthetic import synthetic_library
+from casecoord.retrieval.common import Query
+from casecoord.retrieval.reference import retrieve as reference_retrieve
+from casecoord.retrieval.vector import Retriever
 
-from casecoord.cases import Library, load_library  # noqa: E402
-from casecoord.cases.synthetic import synthetic_library  # noqa: E402
-from casecoord.retrieval import Query, Retriever, reference_retrieve  # noqa: E402
+ROOT = Path(__file__).resolve().parent.parent
 
 try:
     import cbrkit  # type: ignore[import-not-found]

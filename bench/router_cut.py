@@ -27,7 +27,6 @@ from itertools import pairwise
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
 
 CUT_AFTER, CUT_FOR = 3.0, 8.0
 
@@ -39,7 +38,7 @@ SETUPS = (("lowlatency", 0, 0), ("lowlatency", None, 0), ("lowlatency", None, 1 
 
 def role(name: str, endpoint: str, transport: str, unacked_ms: int | None, send_buffer: int) -> None:
     """One process of the setup (run in its namespace by :func:`trial`): JSON lines on stdout."""
-    from casecoord.config import BusConfig
+    from casecoord.config.network import BusConfig
     from casecoord.net.bus import Bus, zenoh_config
 
     router = name == "router"
@@ -110,8 +109,9 @@ def trial(transport: str, unacked_ms: int | None, send_buffer: int) -> dict[str,
         ep = fabric.endpoint
 
         def command(ns: str, name: str) -> list[str]:
-            return ["ip", "netns", "exec", ns, sys.executable, __file__, "--role", name, "--endpoint", ep,
-                    "--transport", transport, "--unacked-ms", "lease" if unacked_ms is None else str(unacked_ms),
+            return ["ip", "netns", "exec", ns, sys.executable, "-m", "bench.router_cut", "--role", name,
+                    "--endpoint", ep, "--transport", transport,
+                    "--unacked-ms", "lease" if unacked_ms is None else str(unacked_ms),
                     "--send-buffer", str(send_buffer)]
 
         router = infra.spawn("router", command(fabric.router_ns, "router"))

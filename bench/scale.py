@@ -31,19 +31,16 @@ import time
 from pathlib import Path
 from typing import Any
 
+from bench.daemons import lockstep, median_run, middle
+from bench.retrieval import queries, stats, timed
+from casecoord import accel
+from casecoord.cases.library import load_library
+from casecoord.config.field import FieldConfig
+from casecoord.retrieval.vector import Retriever
+from fieldsim.field import LINEUP
+from lab.sim.game import play
+
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
-sys.path.insert(0, str(ROOT / "bench"))  # bench/retrieval.py's queries and timing, bench/daemons.py's games
-
-from daemons import lockstep, median_run, middle  # noqa: E402
-from retrieval import queries, stats, timed  # noqa: E402
-
-from casecoord import accel  # noqa: E402
-from casecoord.cases import load_library  # noqa: E402
-from casecoord.config import FieldConfig  # noqa: E402
-from casecoord.retrieval import Retriever  # noqa: E402
-from fieldsim.field import LINEUP  # noqa: E402
-from lab.sim.game import play  # noqa: E402
 
 SIZES = (2, 3, 4, 5, 7)
 TARGETS = {"retrieval_7_median_us": 200.0, "inproc_7_realtime": 200.0, "daemons_7_realtime": 20.0,

@@ -38,13 +38,13 @@ from collections import Counter
 from collections.abc import Callable
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
+from casecoord.config.args import MAX_MINUTES, integer
+from casecoord.config.network import protocol_settings
+from casecoord.net.bus import Keys
+from casecoord.net.team import load_team
+from lab.launch.processes import Processes, Router, daemon_commands, unix_endpoint, write_team
 
-from casecoord.config.args import MAX_MINUTES, integer  # noqa: E402
-from casecoord.net.bus import Keys  # noqa: E402
-from casecoord.net.team import load_team, protocol_settings  # noqa: E402
-from lab.launch.processes import Processes, Router, daemon_commands, unix_endpoint, write_team  # noqa: E402
+ROOT = Path(__file__).resolve().parent.parent
 
 HOUR = 3600.0
 FAULT_KINDS = ("robot_restart", "coordinator_restart")

@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
-from casecoord.config import FieldConfig
+from casecoord.config.field import FieldConfig
 from casecoord.domain.percepts import Command, Perception
 from fieldsim.referee import Referee
 from fieldsim.scripted import opponents_for

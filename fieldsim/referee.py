@@ -22,7 +22,7 @@ from __future__ import annotations
 
 from collections import Counter, deque
 
-from casecoord.config import RefereeConfig
+from casecoord.config.field import RefereeConfig
 from fieldsim.world import OPPONENT, OWN, Event, World
 
 CLASSES = ("pass", "to_goal", "free")

@@ -12,7 +12,7 @@ import random
 
 import numpy as np
 
-from casecoord.config import LocalisationConfig, PerceptionConfig
+from casecoord.config.field import LocalisationConfig, PerceptionConfig
 from casecoord.domain.percepts import Perception
 from fieldsim.world import World
 

@@ -17,7 +17,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-from casecoord.config import FieldConfig
+from casecoord.config.field import FieldConfig
 
 OWN, OPPONENT = 0, 1
 KICK_KINDS = ("forward", "left", "right", "pass", "shot", "dribble")

@@ -25,15 +25,18 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from casecoord.cases.library import Library
-from casecoord.config import CoordinationConfig, FieldConfig
+from casecoord.config.coordination import CoordinationConfig
+from casecoord.config.field import FieldConfig
 from casecoord.domain.ballmodel import BallModel, rotate
 from casecoord.domain.gamecontroller import GameState
+from casecoord.domain.machines import Transition, check_transition, keep_newest
 from casecoord.domain.percepts import Perception
 from casecoord.protocol.budget import Budget
 from casecoord.protocol.messages import ENDED_PHASES, Abort, Assign, Done, Go, Lead, Message, Ready, Status, TeamState
 from casecoord.protocol.messenger import Messenger, Outgoing
-from casecoord.retrieval import Query, Retriever, Robot
-from casecoord.retrieval.plan import Transition, check_transition, keep_newest, plan_case, walk_time, within_scope
+from casecoord.retrieval.common import Query, Robot
+from casecoord.retrieval.plan import plan_case, walk_time, within_scope
+from casecoord.retrieval.vector import Retriever
 
 INIT, SEARCH, RETRIEVE, SEND_INFO = "INIT", "SEARCH", "RETRIEVE", "SEND_INFO"
 WAIT_SYNC, EXECUTE, STANDBY = "WAIT_SYNC", "EXECUTE", "STANDBY"

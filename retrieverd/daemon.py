@@ -18,6 +18,7 @@ from typing import Any
 
 from casecoord.cases.trialset import trial_library
 from casecoord.config.args import HOST_PORT, ROBOT, output_file
+from casecoord.config.teamfile import COORDINATOR
 from casecoord.domain.gamecontroller import GameView, SharedStates
 from casecoord.domain.percepts import ContractError, decode_perception
 from casecoord.net.bus import Inbox
@@ -34,7 +35,7 @@ from casecoord.net.node import (
     run,
     wake_on,
 )
-from casecoord.net.team import COORDINATOR, Team
+from casecoord.net.team import Team
 from casecoord.net.transport import Transport
 from casecoord.protocol.messenger import Messenger
 from casecoord.protocol.presence import Presence

@@ -25,8 +25,10 @@ from typing import Any
 
 from casecoord.cases.library import Library
 from casecoord.cases.model import Dribble, GetBall, GoTo, Kick, Pass, Receive, Shoot, Wait
-from casecoord.config import CoordinationConfig, FieldConfig
+from casecoord.config.coordination import CoordinationConfig
+from casecoord.config.field import FieldConfig
 from casecoord.domain.gamecontroller import GameState
+from casecoord.domain.machines import Recent, Transition, check_transition, keep_newest
 from casecoord.domain.percepts import Command, Perception
 from casecoord.protocol.budget import Budget
 from casecoord.protocol.messages import (
@@ -43,17 +45,7 @@ from casecoord.protocol.messages import (
     TeamState,
 )
 from casecoord.protocol.messenger import Messenger, Outgoing
-from casecoord.retrieval.plan import (
-    PlannedAction,
-    Recent,
-    RolePlan,
-    Transition,
-    check_transition,
-    keep_newest,
-    plan_case,
-    walk_time,
-    within_scope,
-)
+from casecoord.retrieval.plan import PlannedAction, RolePlan, plan_case, walk_time, within_scope
 from robotd import skills
 from robotd.gamestate import GameMachine
 from robotd.implicit import Implicit

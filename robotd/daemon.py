@@ -18,6 +18,7 @@ from typing import Any
 
 from casecoord.cases.trialset import trial_library
 from casecoord.config.args import HOST_PORT, output_file
+from casecoord.config.teamfile import COORDINATOR
 from casecoord.domain.gamecontroller import GameState, ReturnData
 from casecoord.domain.percepts import ContractError, decode_perception, encode_command
 from casecoord.net.eventlog import EventLog
@@ -33,7 +34,7 @@ from casecoord.net.node import (
     run,
     wake_on,
 )
-from casecoord.net.team import COORDINATOR, Team
+from casecoord.net.team import Team
 from casecoord.net.transport import Transport
 from casecoord.protocol.messenger import Messenger
 from casecoord.protocol.presence import Presence

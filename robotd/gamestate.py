@@ -18,7 +18,7 @@ import math
 from dataclasses import dataclass, field
 
 from casecoord.domain.gamecontroller import GameState
-from casecoord.retrieval.plan import Transition, keep_newest
+from casecoord.domain.machines import Transition, keep_newest
 from robotd import skills
 
 INITIAL, STANDBY, READY, SET, PLAYING, FINISHED, PENALIZED = (

@@ -16,6 +16,7 @@ import socket
 import time
 from collections.abc import Callable
 
+from casecoord.config.teamfile import GameControllerSection
 from casecoord.domain.gamecontroller import (
     GameState,
     GameView,
@@ -25,7 +26,6 @@ from casecoord.domain.gamecontroller import (
     encode_shared,
     significant,
 )
-from casecoord.net.team import GameControllerSection
 from casecoord.protocol.auth import ControlAuth
 
 PUBLISH_EVERY = 1.0  # s: a robot republishes the state it hears at least this often (and at once on a change)

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import math
 
-from casecoord.config import FieldConfig
+from casecoord.config.field import FieldConfig
 from casecoord.domain.motion import wrap
 from robotd.skills import IDLE, Act, Body, GetBall, KickBall
 

@@ -12,7 +12,8 @@ import math
 from dataclasses import dataclass
 
 from casecoord.cases.play import lane_clearance
-from casecoord.config import FieldConfig, RetrievalConfig
+from casecoord.config.field import FieldConfig
+from casecoord.config.retrieval import RetrievalConfig
 from casecoord.domain.ballmodel import BallModel, relative, rotate, to_frame
 from casecoord.domain.motion import round_behind, walk_to, wrap
 from casecoord.domain.percepts import Command, Perception

@@ -5,7 +5,7 @@ from pathlib import Path
 
 import pytest
 
-from casecoord.cases import Library, load_library
+from casecoord.cases.library import Library, load_library
 
 ROOT = Path(__file__).resolve().parent.parent
 CASES = ROOT / "cases"

@@ -7,7 +7,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from casecoord.config import FieldGeometry
+from casecoord.config.field import FieldGeometry
 
 HOSTILE = "robot lost the ball </script><script>window.hacked=1</script><!-- & \u2028"
 

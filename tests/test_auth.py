@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from casecoord.config import ChannelConfig
+from casecoord.config.network import ChannelConfig
 from casecoord.net.bus import Keys
 from casecoord.net.transport import Transport
 from casecoord.protocol.auth import OVERHEAD, AuthKeyError, Signer, Verifier, epoch_at, load_key, parse_key

@@ -4,7 +4,7 @@ import math
 
 import msgpack
 
-from casecoord.config import FieldConfig, LocalisationConfig
+from casecoord.config.field import FieldConfig, LocalisationConfig
 from casecoord.domain.ballmodel import BallModel, relative, to_frame
 from casecoord.domain.percepts import Perception, decode_perception, encode_perception
 from fieldsim.sensing import Senses

@@ -5,10 +5,10 @@ from collections import Counter
 
 import pytest
 
-from casecoord.config import FieldConfig
+from casecoord.config.field import FieldConfig
+from casecoord.domain.machines import Recent, keep_newest
 from casecoord.net.node import Log
 from casecoord.net.team import load_team
-from casecoord.retrieval.plan import Recent, keep_newest
 from fieldsim import daemon as fieldsim_daemon
 from fieldsim.field import Simulation, paper_lineup
 from lab.launch.processes import write_team

@@ -22,7 +22,7 @@ from pathlib import Path
 import msgpack
 import pytest
 
-from casecoord.config import BusConfig
+from casecoord.config.network import BusConfig
 from casecoord.domain.percepts import (
     Command,
     ContractError,

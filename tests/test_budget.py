@@ -7,10 +7,10 @@ from pathlib import Path
 
 import pytest
 
-from casecoord.cases import load_library
-from casecoord.config import ChannelConfig, FieldConfig
-from casecoord.net.team import protocol_settings
-from casecoord.protocol.budget import SPL, Budget, BudgetConfig
+from casecoord.cases.library import load_library
+from casecoord.config.field import FieldConfig
+from casecoord.config.network import SPL, BudgetConfig, ChannelConfig, protocol_settings
+from casecoord.protocol.budget import Budget
 from casecoord.protocol.messages import Ack, TeamState
 from casecoord.protocol.messenger import Outgoing
 from lab.sim.game import play

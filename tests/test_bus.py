@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from casecoord.config import BusConfig
+from casecoord.config.network import BusConfig
 from casecoord.net.bus import Bus, Keys, zenoh_config
 
 pytestmark = pytest.mark.timeout(60)

@@ -9,9 +9,9 @@ import jsonschema
 import pytest
 import yaml
 
-from casecoord.cases import LibraryError, load_library
+from casecoord.cases.library import LibraryError, load_library
 from casecoord.cases.schema import file_schema
-from casecoord.config import FieldConfig, LibraryLimits, PlayLimits
+from casecoord.config.field import FieldConfig, LibraryLimits, PlayLimits
 
 from .conftest import GOOD_CASE
 
@@ -231,7 +231,8 @@ def test_the_holding_rule_says_the_rule_it_enforces(write):
 
 
 def test_hold_wait_max_must_leave_time_before_the_holding_limit(tmp_path):
-    from casecoord.config import ConfigError, load_field_config
+    from casecoord.config.field import load_field_config
+    from casecoord.config.loading import ConfigError
 
     path = tmp_path / "field.toml"
     path.write_text("[plays]\nhold_wait_max = 3.0\n")
@@ -275,7 +276,7 @@ def test_values_are_counted_while_parsing(write):
 
 
 def test_the_shipped_config_states_the_limits():
-    from casecoord.config import load_field_config
+    from casecoord.config.field import load_field_config
 
     from .conftest import CONFIG
 

@@ -5,7 +5,7 @@ import statistics
 
 import pytest
 
-from casecoord.config import ChannelConfig, MessagingConfig
+from casecoord.config.network import ChannelConfig, MessagingConfig
 from casecoord.protocol.channel import Channel
 from casecoord.protocol.messages import Ack, Ready, TeamState
 from casecoord.protocol.messenger import Messenger

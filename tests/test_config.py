@@ -1,12 +1,8 @@
 import pytest
 
-from casecoord.config import (
-    ConfigError,
-    FieldConfig,
-    RetrievalConfig,
-    load_field_config,
-    load_retrieval_config,
-)
+from casecoord.config.field import FieldConfig, load_field_config
+from casecoord.config.loading import ConfigError
+from casecoord.config.retrieval import RetrievalConfig, load_retrieval_config
 
 from .conftest import CONFIG
 

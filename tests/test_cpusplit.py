@@ -1,17 +1,12 @@
 """bench/cpusplit.py's pieces: which process a sample belongs to, and which library it fell in."""
 
-import importlib.util
 import subprocess
 import sys
 import time
 
 import pytest
 
-from .conftest import ROOT
-
-spec = importlib.util.spec_from_file_location("cpusplit", ROOT / "bench" / "cpusplit.py")
-cpusplit = importlib.util.module_from_spec(spec)
-spec.loader.exec_module(cpusplit)
+from bench import cpusplit
 
 
 def test_a_samples_library_is_classed_by_its_path():
@@ -29,7 +24,7 @@ def test_the_daemons_and_the_floors_roles_are_named_from_their_command_lines():
     assert name("/v/bin/python -m retrieverd.daemon --config /tmp/a/team.toml") == "retrieverd"
     assert name("/v/bin/python -m retrieverd.daemon --config t.toml --robot c") == "retrieverd.c"
     assert name("/v/bin/python -m fieldsim.daemon --config /tmp/a/team.toml") == "fieldsim"
-    assert name("/v/bin/python /r/bench/floor.py --role robot1 --endpoint unix/x --frames 9") == "robot1"
+    assert name("/v/bin/python -m bench.floor --role robot1 --endpoint unix/x --frames 9") == "robot1"
     assert name("/v/bin/python -c import robotd.daemon") is None
 
 

@@ -17,11 +17,12 @@ from pathlib import Path
 
 import pytest
 
-from casecoord.cases import load_library
-from casecoord.config import FieldConfig
+from casecoord.cases.library import load_library
+from casecoord.config.field import FieldConfig
+from casecoord.config.network import protocol_settings
 from casecoord.net.bus import Inbox, Keys
 from casecoord.net.node import WakeLatency
-from casecoord.net.team import load_team, protocol_settings
+from casecoord.net.team import load_team
 from casecoord.net.transport import decode_signed
 from casecoord.protocol.messages import Abort, Message, Rejected
 from lab.launch.processes import Processes, Router, daemon_commands, play_zenoh, unix_endpoint, write_team
@@ -153,7 +154,7 @@ def test_daemons_refuse_a_bad_config_with_the_full_report(tmp_path: Path) -> Non
 def test_trials_over_the_daemons_agree_with_inproc(tmp_path: Path) -> None:
     """A couple of dozen trials of experiment 1 on the paper's lossy channel, on both engines: the same seeded
     situations, the same protocol, so close outcome counts."""
-    from casecoord.config import ChannelConfig
+    from casecoord.config.network import ChannelConfig
     from lab.launch.processes import run_trials_zenoh
     from lab.sim.presets import PAPER_CHANNEL
     from lab.sim.trials import run_trials
@@ -176,7 +177,7 @@ def test_trials_over_the_daemons_agree_with_inproc(tmp_path: Path) -> None:
 def test_a_three_robot_teams_trials_over_the_daemons(tmp_path: Path) -> None:
     """Experiment 1 with a third robot standing elsewhere, over the daemons: the same seeded situations as in
     process, each case played by two of the three and judged on them, nobody left stuck."""
-    from casecoord.config import ChannelConfig
+    from casecoord.config.network import ChannelConfig
     from lab.launch.processes import run_trials_zenoh
     from lab.sim.trials import run_trials
 

@@ -27,9 +27,10 @@ import pytest
 import yaml
 
 import casecoord.net.node
-from casecoord.config import BusConfig
+from casecoord.config.network import BusConfig
+from casecoord.config.teamfile import TeamFile
 from casecoord.net.bus import zenoh_config
-from casecoord.net.team import Team, TeamError, TeamFile, load_team
+from casecoord.net.team import Team, TeamError, load_team
 from lab.cli import build_parser
 
 ROOT = Path(__file__).resolve().parent.parent

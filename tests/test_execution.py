@@ -8,7 +8,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from casecoord.cases.trialset import TRIAL_LIMIT, trial_library
-from casecoord.config import ChannelConfig, CoordinationConfig, FieldConfig, MessagingConfig
+from casecoord.config.coordination import CoordinationConfig
+from casecoord.config.field import FieldConfig
+from casecoord.config.network import ChannelConfig, MessagingConfig
 from casecoord.protocol.messages import Abort, Assign, Done, Go
 from lab.sim.trials import build_trial, finished, run_trials
 

@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from casecoord.config import FieldConfig
+from casecoord.config.field import FieldConfig
 from lab.cli import main
 from lab.sim.game import play
 
@@ -31,8 +31,7 @@ def test_a_larger_teams_trials_keep_the_pairs_draw_and_retrieval_picks_who_plays
     import math
 
     from casecoord.cases.trialset import trial_library
-    from casecoord.config import ChannelConfig
-    from casecoord.net.team import protocol_settings
+    from casecoord.config.network import ChannelConfig, protocol_settings
     from lab.sim.trials import OTHERS_CLEAR_BALL, OTHERS_CLEAR_ROBOT, run_trials, trial_setup
 
     lib, config = trial_library(shipped), FieldConfig()
@@ -137,8 +136,7 @@ def test_an_end_whose_announcements_were_all_lost_is_announced_again(shipped):
     """Bursty 50 % loss, seed 942072964 (bench/reliability.py's cell): in trial 23 every end announcement to
     robot 2 within 2 s of the end was lost, and it waited 41 s for an end it never heard, then recorded `network`.
     The coordinator now announces the end on while a robot's team state says it is still in the execution."""
-    from casecoord.config import ChannelConfig
-    from casecoord.net.team import protocol_settings
+    from casecoord.config.network import ChannelConfig, protocol_settings
     from lab.sim.trials import run_trials
 
     messaging, coord = protocol_settings("reliable")

@@ -5,7 +5,8 @@ import os
 
 import pytest
 
-from casecoord.config import ChannelConfig, FieldConfig, MessagingConfig
+from casecoord.config.field import FieldConfig
+from casecoord.config.network import ChannelConfig, MessagingConfig
 from lab.sim.engine import Engine
 from lab.verify.dst import DST_COORD, describe, lineup, plan, run_seed, run_seeds
 from lab.verify.invariants import Checker
@@ -180,8 +181,8 @@ def test_a_candidate_that_joins_a_game_under_way_waits_to_hear_the_team(shipped)
     """A candidate restarted mid-game that has heard nobody yet (in lockstep the team's clock can run a lease
     before its links are up) claims no term; once a robot's team state says term 3 (candidate 2's), it stands by for
     that term's leader. At a game's start (its first frame at t=0) the first candidate still claims after a lease."""
-    from casecoord.config import CoordinationConfig
-    from casecoord.net.team import COORDINATOR
+    from casecoord.config.coordination import CoordinationConfig
+    from casecoord.config.teamfile import COORDINATOR
     from casecoord.protocol.messages import TeamState
     from casecoord.protocol.messenger import Messenger
     from retrieverd.core import Coordinator
@@ -209,8 +210,8 @@ def test_a_leader_restarted_before_the_standbys_next_frame_is_still_replaced(shi
     takes under half a second, less than fieldsim's lockstep ``leave_pause``) before the standby's next frame.
     The new process leads nothing, so the standby claims at that frame, as it would had the token stayed gone;
     a standby that only saw the token there (no loss) keeps waiting for the leader's Leads."""
-    from casecoord.config import CoordinationConfig
-    from casecoord.net.team import COORDINATOR
+    from casecoord.config.coordination import CoordinationConfig
+    from casecoord.config.teamfile import COORDINATOR
     from casecoord.protocol.messages import TeamState
     from casecoord.protocol.messenger import Messenger
     from retrieverd.core import Coordinator

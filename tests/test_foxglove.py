@@ -13,7 +13,7 @@ import pytest
 from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 from mcap.reader import make_reader
 
-from casecoord.config import FieldConfig
+from casecoord.config.field import FieldConfig
 from lab.cli import main
 from lab.sim.game import play
 from lab.watch.foxglove import field_segments

@@ -8,7 +8,7 @@ import dataclasses
 
 import pytest
 
-from casecoord.config import FieldConfig
+from casecoord.config.field import FieldConfig
 from casecoord.domain.gamecontroller import GameState, GameView
 from fieldsim.field import paper_lineup
 from lab.sim.engine import Engine
@@ -69,7 +69,7 @@ def test_the_view_follows_its_own_listener_then_a_teammate_s():
 
 
 def engine(**kw) -> Engine:
-    from casecoord.cases import load_library
+    from casecoord.cases.library import load_library
 
     from .conftest import CASES
 
@@ -151,7 +151,8 @@ def test_a_fresh_state_with_equal_play_is_not_a_change():
 
 
 def test_the_gamecontroller_s_message_count_sets_the_budget_s_rate():
-    from casecoord.protocol.budget import SPL, Budget
+    from casecoord.config.network import SPL
+    from casecoord.protocol.budget import Budget
 
     b = Budget(SPL, 2)
     full = b.rate

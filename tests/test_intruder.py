@@ -11,10 +11,11 @@ from pathlib import Path
 
 import pytest
 
-from casecoord.cases import load_library
-from casecoord.config import FieldConfig
+from casecoord.cases.library import load_library
+from casecoord.config.field import FieldConfig
+from casecoord.config.network import protocol_settings
+from casecoord.config.teamfile import COORDINATOR
 from casecoord.net.bus import Keys
-from casecoord.net.team import COORDINATOR, protocol_settings
 from lab.launch.processes import play_zenoh
 from lab.sim.game import play
 from lab.verify.intruder import FORGED_SEQ

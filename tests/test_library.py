@@ -4,9 +4,9 @@ import json
 import shutil
 from collections import Counter
 
-from casecoord.cases import Case, library_digest, load_library
-from casecoord.cases.model import Kick, Shoot, mirrored, normalised
-from casecoord.config import FieldConfig
+from casecoord.cases.library import library_digest, load_library
+from casecoord.cases.model import Case, Kick, Shoot, mirrored, normalised
+from casecoord.config.field import FieldConfig
 from lab.cli import main
 
 from .conftest import CASES, GOOD_CASE

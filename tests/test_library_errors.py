@@ -5,7 +5,7 @@ import re
 
 import pytest
 
-from casecoord.cases import LibraryError, load_library
+from casecoord.cases.library import LibraryError, load_library
 
 from .conftest import GOOD_CASE
 

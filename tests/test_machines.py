@@ -3,8 +3,8 @@ transitions a game takes are those of the table, and the docs' figure is drawn f
 
 import pytest
 
-from casecoord.config import FieldConfig
-from casecoord.retrieval.plan import ProtocolError
+from casecoord.config.field import FieldConfig
+from casecoord.domain.machines import ProtocolError
 from lab.sim.game import play
 from lab.watch.diagrams import draw_machines
 from retrieverd import core as coordinator

@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from casecoord.config import FieldConfig
+from casecoord.config.field import FieldConfig
 from casecoord.domain.motion import walk_to, wrap
 from fieldsim.world import RobotSpec, World
 

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import pytest
 
-from casecoord.config import BusConfig
+from casecoord.config.network import BusConfig
 from casecoord.net.bus import Bus, Inbox, Keys
 from casecoord.net.team import load_team
 from casecoord.net.transport import decode_signed

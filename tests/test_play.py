@@ -2,9 +2,10 @@
 
 import yaml
 
-from casecoord.cases import Case
+from casecoord.cases.model import Case
 from casecoord.cases.play import lane_clearance, plan
-from casecoord.config import FieldConfig, RetrievalConfig
+from casecoord.config.field import FieldConfig
+from casecoord.config.retrieval import RetrievalConfig
 
 from .conftest import GOOD_CASE
 

@@ -132,7 +132,9 @@ def test_a_robot_wraps_its_heading_for_the_team_state(shipped):
     the teammates do not reject it."""
     import math
 
-    from casecoord.config import CoordinationConfig, FieldConfig, MessagingConfig
+    from casecoord.config.coordination import CoordinationConfig
+    from casecoord.config.field import FieldConfig
+    from casecoord.config.network import MessagingConfig
     from casecoord.domain.percepts import Perception
     from casecoord.protocol.messages import TeamState, decode, encode
     from casecoord.protocol.messenger import Messenger

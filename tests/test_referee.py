@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from casecoord.config import FieldConfig
+from casecoord.config.field import FieldConfig
 from fieldsim.referee import Referee
 from fieldsim.scripted import ScriptedTeam, opponents_for
 from fieldsim.world import OPPONENT, RobotSpec, World

@@ -5,8 +5,11 @@ import math
 import pytest
 
 from casecoord.cases.library import library_from_cases
-from casecoord.config import RetrievalConfig
-from casecoord.retrieval import Query, Retriever, adapted_actions, adapted_positions, evaluate, reference_retrieve
+from casecoord.config.retrieval import RetrievalConfig
+from casecoord.retrieval.common import Query, adapted_actions, adapted_positions
+from casecoord.retrieval.reference import evaluate
+from casecoord.retrieval.reference import retrieve as reference_retrieve
+from casecoord.retrieval.vector import Retriever
 
 
 def case(cid, ball, roles, solution, tau=(500, 400), opponents=(), opp_tau=(), mirror=False):
@@ -190,7 +193,7 @@ def test_mathematically_equal_costs_compare_equal_and_fall_to_the_id():
 
 
 def test_the_robot_shoots_past_a_goalkeeper_and_holds_fire_at_an_opponent_in_the_way():
-    from casecoord.config import FieldConfig
+    from casecoord.config.field import FieldConfig
     from robotd.skills import Body, KickBall
 
     def shot(opponent):

@@ -5,8 +5,10 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from casecoord.cases.synthetic import synthetic_library
-from casecoord.config import RetrievalConfig
-from casecoord.retrieval import Query, Retriever, reference_retrieve
+from casecoord.config.retrieval import RetrievalConfig
+from casecoord.retrieval.common import Query
+from casecoord.retrieval.reference import retrieve as reference_retrieve
+from casecoord.retrieval.vector import Retriever
 
 LIBRARIES = {}
 

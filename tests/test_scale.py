@@ -2,7 +2,7 @@
 
 import pytest
 
-from casecoord.config import FieldConfig
+from casecoord.config.field import FieldConfig
 from fieldsim.field import LINEUP, paper_lineup
 from fieldsim.world import OWN
 
@@ -34,7 +34,7 @@ def test_a_seven_robot_game_plays_cases_with_some_of_its_robots(shipped):
 def test_a_team_has_at_most_seven_robots():
     from pydantic import ValidationError
 
-    from casecoord.net.team import TeamSection
+    from casecoord.config.teamfile import TeamSection
 
     assert len(TeamSection(robots=tuple(str(k) for k in range(1, 8))).robots) == 7
     with pytest.raises(ValidationError, match="1 to 7 robots"):

@@ -10,7 +10,7 @@ import random
 
 import pytest
 
-from casecoord.config import FieldConfig
+from casecoord.config.field import FieldConfig
 from fieldsim.field import Simulation, paper_lineup
 from fieldsim.world import Event
 from lab.sim import scenarios as S

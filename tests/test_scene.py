@@ -9,7 +9,7 @@ import math
 
 import pytest
 
-from casecoord.config import CoordinationConfig
+from casecoord.config.coordination import CoordinationConfig
 from casecoord.domain.percepts import Perception, encode_perception
 from casecoord.net.bus import Keys
 from casecoord.protocol.messages import Abort, Assign, Done, Go, Ready, TeamState, encode

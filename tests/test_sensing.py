@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from casecoord.config import FieldConfig
+from casecoord.config.field import FieldConfig
 from casecoord.domain.percepts import (
     Command,
     ContractError,

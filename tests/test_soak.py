@@ -1,6 +1,5 @@
 """bench/soak.py's pieces that decide what a day of play does and how it is judged."""
 
-import importlib.util
 import random
 import subprocess
 import sys
@@ -9,13 +8,10 @@ from pathlib import Path
 
 import pytest
 
+from bench import soak
 from lab.launch.processes import Processes
 
 from .conftest import ROOT
-
-spec = importlib.util.spec_from_file_location("soak", ROOT / "bench" / "soak.py")
-soak = importlib.util.module_from_spec(spec)
-spec.loader.exec_module(soak)
 
 
 def test_the_fault_schedule_is_seeded_sorted_and_spread_over_every_hour():
@@ -78,6 +74,6 @@ def test_growth_is_judged_after_the_first_hour():
 
 
 def test_soak_refuses_bad_hours():
-    out = subprocess.run([sys.executable, str(ROOT / "bench" / "soak.py"), "--hours", "25"], capture_output=True,
+    out = subprocess.run([sys.executable, "-m", "bench.soak", "--hours", "25"], capture_output=True, cwd=ROOT,
                          text=True)
     assert out.returncode == 2 and "simulated hours" in out.stderr and "Traceback" not in out.stderr

@@ -22,8 +22,8 @@ from pathlib import Path
 import pytest
 from pydantic import ValidationError
 
-from casecoord.config import BusConfig
 from casecoord.config.args import endpoint_problem
+from casecoord.config.network import BusConfig
 from casecoord.domain.percepts import Perception, encode_perception
 from casecoord.net.bus import Bus, Keys
 from casecoord.net.team import load_team

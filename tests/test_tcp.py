@@ -3,7 +3,6 @@ when one of its clients stops reading; on plain sockets, on a router's Zenoh ses
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import os
 import signal
@@ -16,16 +15,14 @@ from pathlib import Path
 
 import pytest
 
-from casecoord.config import BusConfig
+from bench import router_cut
+from casecoord.config.network import BusConfig
 from casecoord.net import tcp
 from casecoord.net.bus import Bus
 
 pytestmark = [pytest.mark.timeout(120),
               pytest.mark.skipif(not tcp.SUPPORTED, reason="TCP_USER_TIMEOUT and /proc/self/fd are Linux's")]
 ROOT = Path(__file__).resolve().parents[1]
-spec = importlib.util.spec_from_file_location("router_cut", ROOT / "bench" / "router_cut.py")
-router_cut = importlib.util.module_from_spec(spec)
-spec.loader.exec_module(router_cut)  # its measure of a silence, shared
 
 
 def free_port() -> int:

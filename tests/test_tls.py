@@ -14,7 +14,7 @@ import pytest
 from cryptography import x509
 from cryptography.hazmat.primitives.asymmetric import ec
 
-from casecoord.config import BusConfig
+from casecoord.config.network import BusConfig
 from casecoord.net.bus import Bus, Keys, Unreachable
 from casecoord.net.team import load_team
 from casecoord.protocol.messages import Status

@@ -21,7 +21,7 @@ import pytest
 import websockets
 from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 
-from casecoord.config import FieldConfig
+from casecoord.config.field import FieldConfig
 from casecoord.net.bus import Keys
 from casecoord.protocol.messages import TeamState, encode
 from lab.launch.processes import Processes, daemon_commands, write_team

@@ -5,7 +5,7 @@ import statistics
 
 import pytest
 
-from casecoord.config import FieldConfig
+from casecoord.config.field import FieldConfig
 from fieldsim.world import OPPONENT, RobotSpec, World
 
 CFG = FieldConfig()

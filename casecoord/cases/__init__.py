@@ -1,6 +1,3 @@
-"""The case library: file format, loading and checking, canonical plays."""
-
-from casecoord.cases.library import CaseEntry, CaseError, Library, LibraryError, library_digest, load_library
-from casecoord.cases.model import Case, CaseFile
-
-__all__ = ["Case", "CaseEntry", "CaseError", "CaseFile", "Library", "LibraryError", "library_digest", "load_library"]
+"""The case library: the file format (``model``), loading and checking (``library``), the symbolic execution of a
+play (``play``), coach-worded errors (``messages``), the JSON Schema (``schema``), synthetic libraries
+(``synthetic``) and experiment 1's case selection (``trialset``)."""

@@ -17,7 +17,8 @@ from casecoord.cases.model import MIRROR_SUFFIX, Case, mirrored, normalised
 from casecoord.cases.parts import CaseParts
 from casecoord.cases.play import Play, check_joint_actions, check_structure, plan
 from casecoord.cases.yamlio import Mark, YamlLimitError, YamlSyntaxError, format_path, load_yaml, locate
-from casecoord.config import FieldConfig, LibraryLimits, RetrievalConfig
+from casecoord.config.field import FieldConfig, LibraryLimits
+from casecoord.config.retrieval import RetrievalConfig
 
 CASE_SUFFIXES = (".yaml", ".yml")
 

@@ -36,7 +36,8 @@ from casecoord.cases.model import (
     wrap_degrees,
 )
 from casecoord.cases.parts import CaseParts
-from casecoord.config import FieldGeometry, PlayLimits, RetrievalConfig
+from casecoord.config.field import FieldGeometry, PlayLimits
+from casecoord.config.retrieval import RetrievalConfig
 
 XY = tuple[float, float]
 Problem_ = tuple[tuple[Any, ...], str]  # (path into the case, message)

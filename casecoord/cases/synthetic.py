@@ -7,7 +7,8 @@ import random
 from typing import Any
 
 from casecoord.cases.library import CaseEntry, Library, LibraryError, library_from_cases
-from casecoord.config import FieldConfig, RetrievalConfig
+from casecoord.config.field import FieldConfig
+from casecoord.config.retrieval import RetrievalConfig
 
 
 def synthetic_case(rng: random.Random, index: int, roles: int, opponents: int, config: FieldConfig) -> dict[str, Any]:

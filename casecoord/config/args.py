@@ -28,8 +28,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from casecoord.protocol.messages import MAX_ROBOT_ID
-
 # what ``argparse`` should read as a negative number rather than an option: -1, -1.5, -.5, -1e3, -inf, -nan
 _NEGATIVE = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^-(inf|infinity|nan)$", re.IGNORECASE)
 
@@ -184,6 +182,7 @@ def endpoint_problem(endpoint: str, listen: bool = False) -> str | None:
     return None
 
 
+MAX_ROBOT_ID = 6  # with case ids of at most 40 characters, every message fits in 128 bytes
 ROBOT = Word(f"a robot id (1 to {MAX_ROBOT_ID} letters or digits)", rf"[A-Za-z0-9]{{1,{MAX_ROBOT_ID}}}")
 ROBOTS = Words(ROBOT, 1, 16)
 TEAM = Word("a team name (1 to 32 letters, digits, '_' or '-')", r"[A-Za-z0-9_-]{1,32}")

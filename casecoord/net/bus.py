@@ -40,7 +40,7 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from typing import Any, NoReturn
 
-from casecoord.config import BusConfig, BusConfigError
+from casecoord.config.network import BusConfig, BusConfigError
 from casecoord.net import tcp
 
 try:  # zenoh is a pinned dependency; the import is guarded only so that the error names what is missing

@@ -18,10 +18,11 @@ from collections import Counter
 from collections.abc import Awaitable, Callable
 from typing import Any
 
-from casecoord.config import BusConfigError
 from casecoord.config.args import Parser, input_file
+from casecoord.config.network import BusConfigError
+from casecoord.config.teamfile import COORDINATOR
 from casecoord.net.bus import Bus, Interrupted, Keys, Unreachable, exit_code
-from casecoord.net.team import COORDINATOR, Team, TeamError, load_team
+from casecoord.net.team import Team, TeamError, load_team
 from casecoord.net.transport import Transport
 from casecoord.protocol.auth import ControlAuth
 

@@ -24,7 +24,7 @@ import time
 from collections import Counter
 from collections.abc import Callable, Iterable
 
-from casecoord.config import ChannelConfig
+from casecoord.config.network import ChannelConfig
 from casecoord.net.bus import Bus, Keys
 from casecoord.protocol.auth import OVERHEAD, Signer, Verifier, epoch_at
 from casecoord.protocol.channel import Channel

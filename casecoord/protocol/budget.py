@@ -19,44 +19,10 @@ import math
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 
-from pydantic import BaseModel, ConfigDict, Field
-
-from casecoord.config import CoordinationConfig, MessagingConfig
+from casecoord.config.network import BudgetConfig
 from casecoord.domain.gamecontroller import GameState
 from casecoord.protocol.messages import TeamState
 from casecoord.protocol.messenger import Outgoing
-
-
-class BudgetConfig(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
-
-    messages: int = Field(1200, gt=0)  # per game, for the whole team
-    minutes: float = Field(20.0, gt=0)  # the game's length those are for
-    margin: float = Field(0.85, gt=0, le=1)  # plan for this share of the budget: losses, retransmissions, extra time
-    burst: float = Field(25.0, gt=0)  # tokens a bucket holds (and starts with)
-    min_interval: float = Field(0.5, gt=0)  # s between two team states of a robot, at least
-    max_interval: float = Field(10.0, gt=0)  # s between two team states of a robot, at most
-    move: float = Field(400.0, gt=0)  # mm: a significant change of position ...
-    turn: float = Field(0.8, gt=0)  # rad: ... of heading ...
-    ball: float = Field(700.0, gt=0)  # mm: ... of where the ball is seen
-    # a case costs the team about 12 messages: the coordinator's (assignment, go, done, statuses, acks) are paid
-    # as they go, the robots' (ready, done, acks) are charged to the coordinator when it starts the case, so that
-    # it starts only as many cases as the team can pay for
-    case_cost: float = Field(12.0, gt=0)  # tokens a coordinator needs before it starts a case
-    case_reserve: float = Field(5.0, ge=0)  # tokens it is charged then, for the robots' messages
-    coordinator_share: float = Field(0.4, gt=0, lt=1)  # of the team's budget; the robots share the rest evenly
-    status_period: float = Field(5.0, gt=0)  # s between the coordinator's status re-announcements
-
-
-SPL = BudgetConfig()
-
-
-def budget_settings(messaging: MessagingConfig, coord: CoordinationConfig, config: BudgetConfig = SPL
-                    ) -> tuple[MessagingConfig, CoordinationConfig]:
-    """The protocol's settings under a budget: fewer status re-announcements, and teammates' team states taken as
-    true for longer than the longest interval between two of them."""
-    return (messaging.model_copy(update={"status_period": max(messaging.status_period, config.status_period)}),
-            coord.model_copy(update={"teammate_timeout": max(coord.teammate_timeout, config.max_interval + 2.0)}))
 
 
 @dataclass

@@ -6,7 +6,7 @@ from __future__ import annotations
 import random
 from dataclasses import dataclass, field
 
-from casecoord.config import ChannelConfig
+from casecoord.config.network import ChannelConfig
 
 
 @dataclass(slots=True)

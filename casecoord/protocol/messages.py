@@ -26,6 +26,7 @@ from typing import Any
 
 import msgpack
 
+from casecoord.config.args import MAX_ROBOT_ID
 from casecoord.domain.percepts import MAX_TIME
 
 VERSION = 2  # 2: the term in every message, and Lead
@@ -242,7 +243,6 @@ def encode(m: Message) -> bytes:
     return data
 
 
-MAX_ROBOT_ID = 6  # with case ids of at most 40 characters, every message fits in 128 bytes
 
 
 def _robot_id(v: Any) -> str:

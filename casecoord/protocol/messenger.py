@@ -7,7 +7,7 @@ from collections import deque
 from dataclasses import dataclass
 from typing import Any
 
-from casecoord.config import MessagingConfig
+from casecoord.config.network import MessagingConfig
 from casecoord.protocol.messages import Ack, Lead, Message, Status, TeamState
 
 _UNACKED = (TeamState, Ack, Status, Lead)

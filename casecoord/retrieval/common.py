@@ -27,13 +27,14 @@ from typing import TYPE_CHECKING, NamedTuple
 
 from casecoord.cases.library import CaseEntry
 from casecoord.cases.model import Dribble, GoTo
-from casecoord.config import FieldGeometry
+from casecoord.config.field import FieldGeometry
+from casecoord.config.teamfile import MAX_TEAM
 
 if TYPE_CHECKING:
     import numpy as np
 
 XY = tuple[float, float]
-MAX_ROBOTS = 7  # a query's robots: an SPL team
+MAX_ROBOTS = MAX_TEAM  # a query's robots: an SPL team
 MAX_ROLES = 4  # a case's roles (casecoord.cases.model)
 
 

@@ -10,62 +10,12 @@ from typing import Any
 
 from casecoord.cases.library import CaseEntry
 from casecoord.cases.model import Dribble, GetBall, GoTo, Kick, Pass, Receive, Shoot, Wait
-from casecoord.config import CoordinationConfig, FieldConfig
+from casecoord.config.coordination import CoordinationConfig
+from casecoord.config.field import FieldConfig
 from casecoord.retrieval.common import adapt_point, adapted_actions, adapted_positions
 
 XY = tuple[float, float]
 STAND_OFF = 380.0  # mm: no initial position is closer to the ball than this (a robot is 300 mm long)
-
-
-class ProtocolError(RuntimeError):
-    """A state machine asked for a change of state that its table of transitions does not have: a bug."""
-
-
-def check_transition(table: dict[tuple[str, str], str], machine: str, old: str, new: str) -> None:
-    if (old, new) not in table:
-        raise ProtocolError(f"{old} -> {new} is not a transition of the {machine}'s state machine")
-
-
-@dataclass(frozen=True, slots=True)
-class Transition:
-    """A state machine transition (robots and the coordinator record them for logs and tests)."""
-
-    t: float
-    robot: str
-    old: str
-    new: str
-    why: str
-
-
-class Recent:
-    """A set of the newest ``keep`` items added (the oldest forgotten first): the executions a robot ended, whose
-    late messages it ignores, stay bounded over a long game."""
-
-    def __init__(self, keep: int) -> None:
-        self.keep = keep
-        self._items: dict[Any, None] = {}
-
-    def add(self, item: Any) -> None:
-        self._items.pop(item, None)
-        self._items[item] = None
-        if len(self._items) > self.keep:
-            del self._items[next(iter(self._items))]
-
-    def clear(self) -> None:
-        self._items.clear()
-
-    def __contains__(self, item: object) -> bool:
-        return item in self._items
-
-    def __len__(self) -> int:
-        return len(self._items)
-
-
-def keep_newest(items: list, keep: int | None) -> None:
-    """Drop the oldest of ``items`` beyond the newest ``keep`` (None: keep all); a long-running daemon's lists of
-    records and transitions stay bounded."""
-    if keep is not None and len(items) > keep:
-        del items[:len(items) - keep]
 
 
 @dataclass(frozen=True, slots=True)

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 from casecoord.cases.library import CaseEntry, Library
 from casecoord.cases.play import lane_clearance
-from casecoord.config import RetrievalConfig
+from casecoord.config.retrieval import RetrievalConfig
 from casecoord.retrieval.common import Candidate, Query, adapt_point, permutations, similarity
 
 

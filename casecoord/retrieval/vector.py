@@ -17,7 +17,7 @@ from functools import cache
 import numpy as np
 
 from casecoord.cases.library import Library
-from casecoord.config import RetrievalConfig
+from casecoord.config.retrieval import RetrievalConfig
 from casecoord.retrieval.common import (
     MAX_ROBOTS,
     MAX_ROLES,

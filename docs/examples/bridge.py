@@ -24,8 +24,8 @@ import sys
 import time
 from dataclasses import dataclass, field
 
-from casecoord.config import FieldConfig
 from casecoord.config.args import COORDINATE, DEGREES, ROBOT, ROBOTS, Fields, number, seconds
+from casecoord.config.field import FieldConfig
 from casecoord.domain.ballmodel import relative, to_frame
 from casecoord.domain.motion import wrap
 from casecoord.domain.percepts import Command, ContractError, Perception, decode_command, encode_perception

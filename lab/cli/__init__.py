@@ -12,14 +12,18 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-from casecoord.cases import Library, LibraryError, load_library
+from casecoord.cases.library import Library, LibraryError, load_library
 from casecoord.cases.model import action_to_file, describe_action
 from casecoord.cases.schema import file_schema
-from casecoord.config import ConfigError, config_dir, load_field_config, load_retrieval_config
 from casecoord.config import args as A
 from casecoord.config.args import UsageError
-from casecoord.net.team import MAX_OPPONENTS, MAX_TEAM
-from casecoord.retrieval import Query, Retriever, Robot, adapted_actions, adapted_positions, evaluate
+from casecoord.config.field import load_field_config
+from casecoord.config.loading import ConfigError, config_dir
+from casecoord.config.retrieval import load_retrieval_config
+from casecoord.config.teamfile import MAX_OPPONENTS, MAX_TEAM
+from casecoord.retrieval.common import Query, Robot, adapted_actions, adapted_positions
+from casecoord.retrieval.reference import evaluate
+from casecoord.retrieval.vector import Retriever
 
 DEFAULT_LIBRARY = "cases"
 IMAGE = (".png", ".svg", ".pdf")
@@ -249,7 +253,7 @@ def cmd_stats(args: argparse.Namespace) -> int:
 
 
 def cmd_try(args: argparse.Namespace) -> int:
-    from casecoord.net.team import protocol_settings
+    from casecoord.config.network import protocol_settings
     from lab.coach.tryplay import print_try, run_try
 
     lib, config, channel = _setting(args)
@@ -414,7 +418,7 @@ def _setting(args: argparse.Namespace) -> tuple[Library, Any, Any]:
 
 
 def cmd_trials(args: argparse.Namespace) -> int:
-    from casecoord.net.team import protocol_settings
+    from casecoord.config.network import protocol_settings
     from lab.sim.presets import print_trials
     from lab.sim.trials import OUTCOMES, run_trials
     from lab.watch.progress import TrialsProgress, wanted
@@ -455,8 +459,7 @@ def cmd_trials(args: argparse.Namespace) -> int:
 
 
 def cmd_game(args: argparse.Namespace) -> int:
-    from casecoord.net.team import protocol_settings
-    from casecoord.protocol.budget import SPL
+    from casecoord.config.network import SPL, protocol_settings
     from lab.sim.game import MODE_LABELS, game_json, play, plot_game, print_game
     from lab.watch.progress import GameProgress, wanted
 
@@ -657,7 +660,7 @@ def cmd_router(args: argparse.Namespace) -> int:
 def cmd_security(args: argparse.Namespace) -> int:
     from pydantic import ValidationError
 
-    from casecoord.net.team import TeamSection
+    from casecoord.config.teamfile import TeamSection
     from lab.ops.security import Exists, init, written_by
 
     robots = list(args.robots)

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from casecoord.cases.library import CaseEntry, Library
-from casecoord.config import FieldGeometry
+from casecoord.config.field import FieldGeometry
 
 DEFAULT_STEP = 50.0
 STEP_RANGE = (10.0, 1000.0)

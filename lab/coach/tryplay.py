@@ -20,7 +20,9 @@ from typing import Any
 
 from casecoord.cases.library import CaseEntry, Library
 from casecoord.cases.trialset import TRIAL_LIMIT
-from casecoord.config import ChannelConfig, CoordinationConfig, FieldConfig, FieldGeometry, MessagingConfig
+from casecoord.config.coordination import CoordinationConfig
+from casecoord.config.field import FieldConfig, FieldGeometry
+from casecoord.config.network import ChannelConfig, MessagingConfig
 from casecoord.retrieval.common import adapt_point
 from fieldsim.scripted import Defender, Eyes, Goalie
 from fieldsim.world import OPPONENT, RobotSpec

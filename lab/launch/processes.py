@@ -28,16 +28,11 @@ from typing import Any
 
 from pydantic import ValidationError
 
-from casecoord.cases import load_library
-from casecoord.config import (
-    BusConfig,
-    BusConfigError,
-    ChannelConfig,
-    CoordinationConfig,
-    FieldConfig,
-    MessagingConfig,
-    RetrievalConfig,
-)
+from casecoord.cases.library import load_library
+from casecoord.config.coordination import CoordinationConfig
+from casecoord.config.field import FieldConfig
+from casecoord.config.network import BusConfig, BusConfigError, ChannelConfig, MessagingConfig
+from casecoord.config.retrieval import RetrievalConfig
 from casecoord.net.bus import EXIT_WEDGED, Bus, Interrupted, Keys, Unreachable
 from casecoord.net.team import load_team
 from casecoord.net.transport import decode_signed

@@ -41,7 +41,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from casecoord.config import load_model
+from casecoord.config.loading import load_model
 from casecoord.domain import gamecontroller as gc
 
 State = gc.State

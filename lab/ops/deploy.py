@@ -199,7 +199,7 @@ class Team:
     def __init__(self, team: str = "blue") -> None:
         import asyncio
 
-        from casecoord.config import BusConfig
+        from casecoord.config.network import BusConfig
         from casecoord.net.bus import Bus, Keys
 
         self.keys = Keys(team)

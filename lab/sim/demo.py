@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from casecoord.config import FieldConfig
+from casecoord.config.field import FieldConfig
 from fieldsim.field import Simulation, paper_lineup
 from fieldsim.referee import CLASS_NAMES, CLASSES, Referee
 from fieldsim.scripted import ScriptedTeam

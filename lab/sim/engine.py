@@ -21,11 +21,13 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from casecoord.cases.library import Library
-from casecoord.config import ChannelConfig, CoordinationConfig, FieldConfig, MessagingConfig
+from casecoord.config.coordination import CoordinationConfig
+from casecoord.config.field import FieldConfig
+from casecoord.config.network import BudgetConfig, ChannelConfig, MessagingConfig
+from casecoord.config.teamfile import COORDINATOR, kickoff_poses
 from casecoord.domain.gamecontroller import GameState
 from casecoord.domain.percepts import Command
-from casecoord.net.team import COORDINATOR, kickoff_poses
-from casecoord.protocol.budget import Budget, BudgetConfig
+from casecoord.protocol.budget import Budget
 from casecoord.protocol.channel import Channel
 from casecoord.protocol.messages import Message, encode
 from casecoord.protocol.messenger import Messenger, Outgoing

@@ -17,8 +17,9 @@ from typing import Any
 
 from casecoord import accel
 from casecoord.cases.library import Library
-from casecoord.config import ChannelConfig, CoordinationConfig, FieldConfig, MessagingConfig
-from casecoord.protocol.budget import BudgetConfig, budget_settings
+from casecoord.config.coordination import CoordinationConfig
+from casecoord.config.field import FieldConfig
+from casecoord.config.network import BudgetConfig, ChannelConfig, MessagingConfig, budget_settings
 from fieldsim.field import paper_lineup
 from fieldsim.referee import CLASS_NAMES, CLASSES
 from fieldsim.scripted import goalie_of

@@ -5,7 +5,8 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from casecoord.config import ChannelConfig, FieldConfig
+from casecoord.config.field import FieldConfig
+from casecoord.config.network import ChannelConfig
 
 # Calibrated against the paper's experiment 1 (simple protocol: 61.9 % success, 10.5 % timeouts, 27.6 % lost
 # messages, 210 trials); docs/experiments.md: 7.5 % of frames lost on every link, 20 ms latency, and robots whose

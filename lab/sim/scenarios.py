@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from casecoord.cases.library import Library
-from casecoord.config import FieldConfig
+from casecoord.config.field import FieldConfig
 from fieldsim.referee import CLASSES
 from fieldsim.world import OPPONENT, OWN, RobotSpec
 from lab.sim.engine import Engine
@@ -88,7 +88,7 @@ def outcome(events: list[Any]) -> str | None:
 def run_trial(library: Library, config: FieldConfig, s: Scenario, mode: str, seed: int,
               protocol: str = "reliable") -> dict[str, Any]:
     """One trial: its outcome, when, and the team's passes (the referee's kick classes)."""
-    from casecoord.net.team import protocol_settings
+    from casecoord.config.network import protocol_settings
 
     messaging, coord = protocol_settings(protocol)
     specs, ball = lineup(s, random.Random(seed))

@@ -21,7 +21,7 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
-from casecoord.net.team import MAX_TEAM
+from casecoord.config.teamfile import MAX_TEAM
 
 SETTINGS = ("loss", "burst", "latency", "jitter", "duplicate", "reorder", "protocol", "deadlines", "library", "paper",
             "robots")
@@ -127,9 +127,10 @@ def cell_seed(seed: int, settings: dict[str, Any]) -> int:
 def run_cell(experiment: str, settings: dict[str, Any], n: int, seed: int, minutes: float,
              config_dir: str | None) -> dict[str, Any]:
     """One cell, start to end (in whichever process runs it): its settings and figures as a JSON row."""
-    from casecoord.cases import load_library
-    from casecoord.config import ChannelConfig, load_field_config, load_retrieval_config
-    from casecoord.net.team import protocol_settings
+    from casecoord.cases.library import load_library
+    from casecoord.config.field import load_field_config
+    from casecoord.config.network import ChannelConfig, protocol_settings
+    from casecoord.config.retrieval import load_retrieval_config
     from lab.sim.presets import paper_preset
 
     t0 = time.perf_counter()

@@ -21,7 +21,9 @@ from typing import Any
 
 from casecoord.cases.library import CaseEntry, Library
 from casecoord.cases.trialset import TRIAL_LIMIT, trial_cases, trial_library  # noqa: F401 (re-exported)
-from casecoord.config import ChannelConfig, CoordinationConfig, FieldConfig, MessagingConfig
+from casecoord.config.coordination import CoordinationConfig
+from casecoord.config.field import FieldConfig
+from casecoord.config.network import ChannelConfig, MessagingConfig
 from casecoord.retrieval.common import adapted_positions
 from fieldsim.world import RobotSpec
 from lab.coach.stats import engine_rows, transition_rows

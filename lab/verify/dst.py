@@ -20,7 +20,9 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from casecoord.cases.library import Library
-from casecoord.config import ChannelConfig, CoordinationConfig, FieldConfig, MessagingConfig
+from casecoord.config.coordination import CoordinationConfig
+from casecoord.config.field import FieldConfig
+from casecoord.config.network import ChannelConfig, MessagingConfig
 from fieldsim.world import OWN, RobotSpec
 from lab.sim.engine import Engine
 from lab.verify.invariants import Checker, Violation

@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from casecoord.config import BusConfig
+from casecoord.config.network import BusConfig
 from casecoord.domain.percepts import ContractError, decode_perception
 from casecoord.net.bus import Bus, Keys
 from casecoord.net.eventlog import read_events
@@ -319,7 +319,8 @@ def trials_with_kill(library: Any, config: Any, n: int, seed: int, candidates: i
     seeded trials whatever their number. A trial succeeds when a case of it ends in success within the trial's
     limit after the kill. A single coordinator never comes back here: the robots play on without cases."""
     from casecoord.cases.trialset import TRIAL_LIMIT, trial_library
-    from casecoord.config import ChannelConfig, CoordinationConfig, MessagingConfig
+    from casecoord.config.coordination import CoordinationConfig
+    from casecoord.config.network import ChannelConfig, MessagingConfig
     from fieldsim.world import OWN, RobotSpec
     from lab.sim.engine import Engine
     from lab.sim.trials import trial_setup

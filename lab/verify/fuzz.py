@@ -22,6 +22,7 @@ from typing import Any
 
 import msgpack
 
+from casecoord.config.teamfile import COORDINATOR
 from casecoord.domain.percepts import (
     Command,
     Perception,
@@ -31,7 +32,7 @@ from casecoord.domain.percepts import (
     encode_perception,
 )
 from casecoord.net.node import Log, control_op
-from casecoord.net.team import COORDINATOR, Team
+from casecoord.net.team import Team
 from casecoord.protocol.auth import ControlAuth, Signer, Verifier, epoch_at
 from casecoord.protocol.messages import (
     MAX_BYTES,

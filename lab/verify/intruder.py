@@ -31,10 +31,11 @@ from typing import Any
 import zenoh
 from pydantic import ValidationError
 
-from casecoord.config import BusConfig, ConfigError, read_toml
 from casecoord.config import args as A
+from casecoord.config.loading import ConfigError, read_toml
+from casecoord.config.network import BusConfig
+from casecoord.config.teamfile import COORDINATOR
 from casecoord.net.bus import Bus, Keys
-from casecoord.net.team import COORDINATOR
 from casecoord.protocol.auth import Signer
 from casecoord.protocol.messages import Abort, Assign, Done, Go, Status, TeamState, encode
 from lab.launch.processes import join, one_line

@@ -14,7 +14,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from casecoord.config import FieldGeometry
+from casecoord.config.field import FieldGeometry
 from fieldsim.world import Event, World
 from lab.watch.render import BALL, GRASS, OPPONENT, TEAM, draw_field, draw_robot
 

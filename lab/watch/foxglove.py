@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING, Any
 
 import foxglove.messages as fm
 
-from casecoord.config import FieldGeometry
+from casecoord.config.field import FieldGeometry
 from lab.watch.render import BALL, OPPONENT, STYLE, TEAM
 
 if TYPE_CHECKING:

@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from casecoord.cases.model import Dribble, GetBall, GoTo, Kick, Pass, Shoot
-from casecoord.config import FieldGeometry
+from casecoord.config.field import FieldGeometry
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes

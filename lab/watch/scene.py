@@ -22,8 +22,9 @@ from typing import Any
 
 from casecoord.cases.library import Library
 from casecoord.cases.model import MIRROR_SUFFIX
-from casecoord.config import CoordinationConfig, FieldConfig, FieldGeometry
-from casecoord.net.team import COORDINATOR
+from casecoord.config.coordination import CoordinationConfig
+from casecoord.config.field import FieldConfig, FieldGeometry
+from casecoord.config.teamfile import COORDINATOR
 from casecoord.protocol.messages import (
     ENDED_PHASES,
     Abort,

@@ -12,8 +12,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from casecoord.cases import load_library
-from casecoord.config import FieldConfig
+from casecoord.cases.library import load_library
+from casecoord.config.field import FieldConfig
 from lab.watch import foxglove as fx
 
 ROOT = Path(__file__).resolve().parents[2]

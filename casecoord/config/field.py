@@ -1,21 +1,14 @@
-"""Configuration files (TOML) as validated models.
-
-The shipped files live in ``config/``; the defaults below are the same values, so that the library also works
-without them (tests check that the two agree).
-"""
+"""``field.toml``: the field, the robots, the ball, kicks, localisation, perception, the referee, the scripted
+opponents and the simulation step, as validated models."""
 
 from __future__ import annotations
 
-import os
-import tomllib
 from pathlib import Path
-from typing import Any, Literal
+from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import Field, model_validator
 
-
-class Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+from casecoord.config.loading import Strict, config_dir, load_model
 
 
 class FieldGeometry(Strict):
@@ -188,108 +181,6 @@ class FieldConfig(Strict):
         return self
 
 
-class RetrievalConfig(Strict):
-    cost: Literal["total", "max"] = "total"
-    max_cost: float = Field(2500.0, gt=0)
-    lane_half_width: float = Field(120.0, ge=0)
-    lane_widening: float = Field(0.12, ge=0)
-    # a shot's lane ignores opponents this close to its end (mm along it): the goalkeeper, whom the aim must beat,
-    # not avoid (0: every opponent blocks)
-    keeper_depth: float = Field(400.0, ge=0)
-
-    def keeper(self, kind: str) -> float:
-        """How much of a lane's end ignores opponents: ``keeper_depth`` for a shot, none for a pass."""
-        return self.keeper_depth if kind == "shot" else 0.0
-
-
-class CoordinationConfig(Strict):
-    """Timeouts and tolerances of the case execution (robotd, retrieverd)."""
-
-    speed_share: float = Field(0.6, gt=0, le=1)  # average walking speed, as a share of the maximum, for deadlines
-    adapt_margin: float = Field(4.0, ge=0)  # s added to the estimated time to reach the initial position
-    action_margin: float = Field(4.0, ge=0)  # s added to each action's estimated duration
-    sync_wait: float = Field(20.0, gt=0)  # s a robot at its position waits for the go (the coordinator decides first)
-    end_wait: float = Field(8.0, gt=0)  # s a robot that finished waits for the end of the execution
-    coordinator_margin: float = Field(2.0, ge=0)  # the coordinator's deadlines are the robots' plus this
-    # the coordinator retrieves no case while an opponent within contest_radius of the ball is no farther from it
-    # than our nearest robot plus contest_margin (mm; 0: always retrieve, as the paper's laboratory had none)
-    contest_radius: float = Field(900.0, ge=0)
-    contest_margin: float = Field(200.0)
-    # a case starts only when its robots reach their positions before the nearest opponent could reach the ball,
-    # walking at opponent_speed (mm/s; 0: no race), plus race_margin seconds
-    opponent_speed: float = Field(200.0, ge=0)
-    race_margin: float = Field(1.0, ge=0)
-    position_tolerance: float = Field(150.0, gt=0)  # mm: at the initial position
-    heading_tolerance: float = Field(0.4, gt=0)  # rad
-    scope_margin: float = Field(2.5, ge=1)  # the case is lost when the ball is this many scope radii away ...
-    lost_after: float = Field(0.5, ge=0)  # ... (or moves faster than kicked_speed) for this long
-    kicked_speed: float = Field(600.0, gt=0)  # mm/s
-    retrieve_period: float = Field(0.5, gt=0)  # s between retrieval attempts
-    ball_still: float = Field(300.0, gt=0)  # mm/s: a case starts only when the ball is slower
-    teammate_timeout: float = Field(1.5, gt=0)  # s: older team states mean the teammate is not available
-    # "fixed": a deadline is a deadline (the paper). "progress": past its deadline, a robot still getting closer
-    # to its goal (it came stall_after-s closer by progress_step mm) carries on, up to max_extension s more
-    deadlines: Literal["fixed", "progress"] = "fixed"
-    stall_after: float = Field(2.5, gt=0)
-    progress_step: float = Field(100.0, gt=0)
-    max_extension: float = Field(8.0, ge=0)
-    # failover (docs/failover.md), in the team's clock: the active coordinator's Lead every heartbeat s; a
-    # standby claims the next term once no Lead came for lease s (at once when the leader's token vanished),
-    # stagger s later for each live candidate ahead of it in the list; a new coordinator settles this long
-    heartbeat: float = Field(0.1, gt=0, le=1.0)
-    lease: float = Field(0.5, gt=0, le=10.0)
-    stagger: float = Field(0.2, ge=0, le=5.0)
-    # ... and, in a daemon, for lease_wall s of the host's clock too: in lockstep the team's clock runs 30-60x
-    # faster, and a Lead a router held for 15 ms would look like a dead leader
-    lease_wall: float = Field(0.3, ge=0, le=10.0)
-    takeover_settle: float = Field(0.3, ge=0, le=5.0)
-
-
-class _RetrievalFile(Strict):
-    retrieval: RetrievalConfig = RetrievalConfig()
-
-
-class ConfigError(Exception):
-    """A configuration file that cannot be used; the message names the file and the key."""
-
-
-def config_dir() -> Path:
-    """``$CASECOORD_CONFIG`` if set, else ``./config``."""
-    return Path(os.environ.get("CASECOORD_CONFIG", "config"))
-
-
-def _config_problem(path: Path, err: Any) -> str:
-    where = ".".join(str(p) for p in err["loc"])
-    message = err["msg"].removeprefix("Value error, ")
-    return f"{path}: {where}: {message}" if where else f"{path}: {message}"
-
-
-def read_toml(path: Path) -> dict[str, Any]:
-    """A TOML file as a dict; every way it can be unusable is a :class:`ConfigError` that names the file."""
-    try:
-        if path.is_dir():
-            raise ConfigError(f"{path}: a folder, not a TOML file")
-        with path.open("rb") as fh:
-            return tomllib.load(fh)
-    except FileNotFoundError:
-        raise ConfigError(f"{path}: no such file") from None
-    except OSError as exc:
-        raise ConfigError(f"{path}: cannot read it ({exc.strerror or exc})") from None
-    except UnicodeDecodeError as exc:
-        raise ConfigError(f"{path}: not a text file (TOML is UTF-8; byte {exc.start} is not)") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: not valid TOML: {exc}") from None
-
-
-def load_model(path: Path, model: type[BaseModel]) -> BaseModel:
-    """A TOML file validated as ``model``; every problem a :class:`ConfigError` line naming the file and field."""
-    raw = read_toml(path)
-    try:
-        return model.model_validate(raw)
-    except ValidationError as exc:
-        raise ConfigError("\n".join(_config_problem(path, err) for err in exc.errors())) from None
-
-
 def load_field_config(path: Path | None = None) -> FieldConfig:
     """Load ``field.toml``; without a path, ``config_dir()/field.toml`` or the defaults if it is absent."""
     if path is None:
@@ -297,12 +188,3 @@ def load_field_config(path: Path | None = None) -> FieldConfig:
         if not path.exists():
             return FieldConfig()
     return load_model(Path(path), FieldConfig)  # type: ignore[return-value]
-
-
-def load_retrieval_config(path: Path | None = None) -> RetrievalConfig:
-    """Load ``retrieval.toml``; without a path, ``config_dir()/retrieval.toml`` or the defaults."""
-    if path is None:
-        path = config_dir() / "retrieval.toml"
-        if not path.exists():
-            return RetrievalConfig()
-    return load_model(Path(path), _RetrievalFile).retrieval  # type: ignore[attr-defined]
