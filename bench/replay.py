@@ -23,7 +23,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from lab.cli import main as casecoord
+from lab.cli.main import main as casecoord
 from lab.watch.replay import write_replay
 
 ROOT = Path(__file__).resolve().parent.parent

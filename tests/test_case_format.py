@@ -9,7 +9,8 @@ import jsonschema
 import pytest
 import yaml
 
-from casecoord.cases.library import LibraryError, load_library
+from casecoord.cases.errors import LibraryError
+from casecoord.cases.library import load_library
 from casecoord.cases.schema import file_schema
 from casecoord.config.field import FieldConfig, LibraryLimits, PlayLimits
 
@@ -231,8 +232,8 @@ def test_the_holding_rule_says_the_rule_it_enforces(write):
 
 
 def test_hold_wait_max_must_leave_time_before_the_holding_limit(tmp_path):
+    from casecoord.config.base import ConfigError
     from casecoord.config.field import load_field_config
-    from casecoord.config.loading import ConfigError
 
     path = tmp_path / "field.toml"
     path.write_text("[plays]\nhold_wait_max = 3.0\n")
@@ -357,7 +358,7 @@ def test_the_schema_refuses_what_the_loader_refuses_for_its_type():
 
 
 def test_the_documented_report_is_what_the_loader_says(capsys, monkeypatch):
-    from lab.cli import main
+    from lab.cli.main import main
 
     doc = (ROOT / "docs" / "case-format.md").read_text()
     block = doc.split("$ casecoord cases validate docs/examples/mistakes.yaml\n", 1)[1].split("```", 1)[0]

@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from lab.cli import main
+from lab.cli.main import main
 from lab.coach.stats import cases_by_id, reason, totals
 
 

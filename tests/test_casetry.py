@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from lab.cli import main
+from lab.cli.main import main
 
 from .conftest import CASES, ROOT
 

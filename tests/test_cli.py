@@ -9,7 +9,7 @@ import jsonschema
 import pytest
 import yaml
 
-from lab.cli import main
+from lab.cli.main import main
 
 from .conftest import CASES, GOOD_CASE, ROOT
 

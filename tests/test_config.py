@@ -1,7 +1,7 @@
 import pytest
 
+from casecoord.config.base import ConfigError
 from casecoord.config.field import FieldConfig, load_field_config
-from casecoord.config.loading import ConfigError
 from casecoord.config.retrieval import RetrievalConfig, load_retrieval_config
 
 from .conftest import CONFIG

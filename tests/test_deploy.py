@@ -31,7 +31,7 @@ from casecoord.config.network import BusConfig
 from casecoord.config.teamfile import TeamFile
 from casecoord.net.bus import zenoh_config
 from casecoord.net.team import Team, TeamError, load_team
-from lab.cli import build_parser
+from lab.cli.main import build_parser
 
 ROOT = Path(__file__).resolve().parent.parent
 SYSTEMD = ROOT / "deploy" / "systemd"

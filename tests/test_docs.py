@@ -120,7 +120,7 @@ def commands_of(block: Block) -> list[tuple[str, list[str]]]:
 def parse_check(command: str) -> list[str]:
     """Problems of a parse-only command: unknown options or values the real parsers refuse."""
     from fieldsim.daemon import build_parser as fieldsim_parser
-    from lab.cli import build_parser as casecoord_parser
+    from lab.cli.main import build_parser as casecoord_parser
     from retrieverd.daemon import build_parser as retrieverd_parser
     from robotd.daemon import build_parser as robotd_parser
 

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from lab.cli import build_parser
+from lab.cli.main import build_parser
 
 ROOT = Path(__file__).resolve().parent.parent
 DOCS = ROOT / "docs"

@@ -5,7 +5,7 @@ import json
 import pytest
 
 from casecoord.config.field import FieldConfig
-from lab.cli import main
+from lab.cli.main import main
 from lab.sim.game import play
 
 

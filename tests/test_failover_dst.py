@@ -156,7 +156,7 @@ def test_seeded_faults_never_break_the_invariants(shipped):
 
 
 def test_casecoord_dst_replays_a_seed_as_the_sweep_ran_it(shipped, capsys):
-    from lab.cli import main
+    from lab.cli.main import main
 
     assert main(["dst", "--seed", "11", "--seconds", "10"]) == 0
     out = capsys.readouterr().out

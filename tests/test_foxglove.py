@@ -14,7 +14,7 @@ from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 from mcap.reader import make_reader
 
 from casecoord.config.field import FieldConfig
-from lab.cli import main
+from lab.cli.main import main
 from lab.sim.game import play
 from lab.watch.foxglove import field_segments
 from lab.watch.logs import TRIAL_SPAN, analyze, read_log, write_log

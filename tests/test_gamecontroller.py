@@ -217,7 +217,7 @@ def test_the_scripted_game_follows_its_timeline(tmp_path):
     ("[[events]\n", "not valid TOML"),
 ])
 def test_a_bad_timeline_names_its_file_and_field(tmp_path, capsys, text, problem):
-    from lab.cli import main
+    from lab.cli.main import main
 
     path = tmp_path / "bad.toml"
     path.write_text(text)

@@ -19,10 +19,10 @@ from pathlib import Path
 
 import pytest
 
+import lab.cli.main as cli
 from casecoord.config import args as A
 from casecoord.net import node as casecoord_daemon
 from fieldsim import daemon as fieldsim_daemon
-from lab import cli
 from retrieverd import daemon as retrieverd_daemon
 from robotd import daemon as robotd_daemon
 

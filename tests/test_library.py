@@ -7,7 +7,7 @@ from collections import Counter
 from casecoord.cases.library import library_digest, load_library
 from casecoord.cases.model import Case, Kick, Shoot, mirrored, normalised
 from casecoord.config.field import FieldConfig
-from lab.cli import main
+from lab.cli.main import main
 
 from .conftest import CASES, GOOD_CASE
 

@@ -5,7 +5,8 @@ import re
 
 import pytest
 
-from casecoord.cases.library import LibraryError, load_library
+from casecoord.cases.errors import LibraryError
+from casecoord.cases.library import load_library
 
 from .conftest import GOOD_CASE
 

@@ -21,7 +21,7 @@ from typing import Any
 
 import pytest
 
-from lab.cli import main
+from lab.cli.main import main
 from lab.watch.replay import write_replay
 from lab.watch.scene import Timeline
 

@@ -22,7 +22,7 @@ from casecoord.domain.percepts import (
 from fieldsim.field import Simulation, paper_lineup
 from fieldsim.sensing import Senses
 from fieldsim.world import RobotSpec, World
-from lab.cli import main
+from lab.cli.main import main
 from lab.watch.fieldreplay import Recorder, render_state
 
 CFG = FieldConfig()

@@ -12,6 +12,7 @@ from typing import Any, NamedTuple
 
 from pydantic import ValidationError
 
+from casecoord.cases.errors import CaseError, LibraryError
 from casecoord.cases.messages import explain, shown
 from casecoord.cases.model import MIRROR_SUFFIX, Case, mirrored, normalised
 from casecoord.cases.parts import CaseParts
@@ -21,33 +22,6 @@ from casecoord.config.field import FieldConfig, LibraryLimits
 from casecoord.config.retrieval import RetrievalConfig
 
 CASE_SUFFIXES = (".yaml", ".yml")
-
-
-@dataclass(frozen=True, slots=True)
-class CaseError:
-    file: str
-    line: int
-    column: int
-    path: str
-    message: str
-
-    def __str__(self) -> str:
-        return f"{self.file}:{self.line}:{self.column}: {self.path}: {self.message}"
-
-
-class LibraryError(Exception):
-    """An invalid case library; ``errors`` holds every problem found, in file order."""
-
-    def __init__(self, errors: Sequence[CaseError]) -> None:
-        self.errors = list(errors)
-        files = len({e.file for e in self.errors})
-        super().__init__(
-            f"invalid case library: {len(self.errors)} error(s) in {files} file(s)\n"
-            + "\n".join(str(e) for e in self.errors)
-        )
-
-    def report(self) -> str:
-        return str(self)
 
 
 @dataclass(frozen=True, slots=True)

@@ -6,7 +6,8 @@ import math
 import random
 from typing import Any
 
-from casecoord.cases.library import CaseEntry, Library, LibraryError, library_from_cases
+from casecoord.cases.errors import LibraryError
+from casecoord.cases.library import CaseEntry, Library, library_from_cases
 from casecoord.config.field import FieldConfig
 from casecoord.config.retrieval import RetrievalConfig
 

@@ -8,7 +8,8 @@ from typing import Literal
 
 from pydantic import Field, model_validator
 
-from casecoord.config.loading import Strict, config_dir, load_model
+from casecoord.config.base import config_dir
+from casecoord.config.loading import Strict, load_model
 
 
 class FieldGeometry(Strict):

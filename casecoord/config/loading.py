@@ -7,25 +7,17 @@ without them (tests check that the two agree).
 
 from __future__ import annotations
 
-import os
 import tomllib
 from pathlib import Path
 from typing import Any
 
 from pydantic import BaseModel, ConfigDict, ValidationError
 
+from casecoord.config.base import ConfigError
+
 
 class Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
-
-
-class ConfigError(Exception):
-    """A configuration file that cannot be used; the message names the file and the key."""
-
-
-def config_dir() -> Path:
-    """``$CASECOORD_CONFIG`` if set, else ``./config``."""
-    return Path(os.environ.get("CASECOORD_CONFIG", "config"))
 
 
 def _config_problem(path: Path, err: Any) -> str:

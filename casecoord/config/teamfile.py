@@ -11,6 +11,7 @@ from typing import Any, Literal
 from pydantic import Field, model_validator
 
 from casecoord.config.args import HOST_PORT, MAX_ROBOT_ID, ROBOT, TEAM
+from casecoord.config.base import MAX_TEAM
 from casecoord.config.field import FieldGeometry
 from casecoord.config.loading import Strict
 from casecoord.config.network import BusConfig, ChannelConfig
@@ -18,8 +19,6 @@ from casecoord.config.network import BusConfig, ChannelConfig
 COORDINATOR = "c"  # the coordinator's message endpoint (it runs on the retriever robot)
 ROBOT_ID = re.compile(ROBOT.pattern)
 RESERVED = frozenset((COORDINATOR, "all", "team", "retriever", "field"))
-MAX_TEAM = 7  # robots in a team: an SPL team (retrieval takes as many)
-MAX_OPPONENTS = MAX_TEAM  # opponents the simulated field plays against: a whole SPL team
 
 
 class TeamSection(Strict):

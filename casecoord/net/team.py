@@ -14,10 +14,12 @@ from pathlib import Path
 
 from pydantic import ValidationError
 
-from casecoord.cases.library import Library, LibraryError, load_library
+from casecoord.cases.errors import LibraryError
+from casecoord.cases.library import Library, load_library
+from casecoord.config.base import ConfigError
 from casecoord.config.coordination import CoordinationConfig
 from casecoord.config.field import FieldConfig, load_field_config
-from casecoord.config.loading import ConfigError, read_toml
+from casecoord.config.loading import read_toml
 from casecoord.config.network import SPL, MessagingConfig, budget_settings, protocol_settings
 from casecoord.config.retrieval import RetrievalConfig, load_retrieval_config
 from casecoord.config.teamfile import GameControllerSection, TeamFile, kickoff_poses

@@ -27,8 +27,8 @@ from typing import TYPE_CHECKING, NamedTuple
 
 from casecoord.cases.library import CaseEntry
 from casecoord.cases.model import Dribble, GoTo
+from casecoord.config.base import MAX_TEAM
 from casecoord.config.field import FieldGeometry
-from casecoord.config.teamfile import MAX_TEAM
 
 if TYPE_CHECKING:
     import numpy as np

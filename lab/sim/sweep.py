@@ -21,7 +21,7 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
-from casecoord.config.teamfile import MAX_TEAM
+from casecoord.config.base import MAX_TEAM
 
 SETTINGS = ("loss", "burst", "latency", "jitter", "duplicate", "reorder", "protocol", "deadlines", "library", "paper",
             "robots")

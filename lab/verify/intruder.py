@@ -32,7 +32,8 @@ import zenoh
 from pydantic import ValidationError
 
 from casecoord.config import args as A
-from casecoord.config.loading import ConfigError, read_toml
+from casecoord.config.base import ConfigError
+from casecoord.config.loading import read_toml
 from casecoord.config.network import BusConfig
 from casecoord.config.teamfile import COORDINATOR
 from casecoord.net.bus import Bus, Keys
@@ -124,27 +125,6 @@ async def intrude(bus: Bus, cfg: dict[str, Any], start: float, until: float, rep
             "by_kind": dict(kinds)}
 
 
-def add_arguments(p: argparse.ArgumentParser) -> None:
-    day = A.MAX_MINUTES * 60
-    p.add_argument("--config", required=True, type=A.input_file(),
-                   help="the team config ([team] and [bus] are read, nothing else)")
-    p.add_argument("--from", dest="start", type=A.seconds(0.0, day), default=5.0,
-                   help="simulated s to start at (default 5)")
-    p.add_argument("--until", type=A.seconds(0.0, day, lo_open=True), default=60.0,
-                   help="simulated s to stop at (default 60)")
-    p.add_argument("--replay-delay", type=A.seconds(0.0, 600.0), default=8.0,
-                   help="simulated s between a message and its replay (default 8)")
-    p.add_argument("--period", type=A.seconds(0.01, 600.0), default=0.5,
-                   help="simulated s between two volleys of forgeries (default 0.5)")
-    p.add_argument("--seed", type=A.SEED, default=7)
-    p.add_argument("--idle", type=A.seconds(0.0, 3600.0, lo_open=True), default=30.0,
-                   help="wall s without a clock tick before giving up (default 30)")
-    p.add_argument("--json", metavar="FILE", type=A.output_file())
-    p.add_argument("--identity", metavar="NAME", type=A.IDENTITY,
-                   help="a TLS team: the certificate to join with (e.g. robot-2, to try what the router's access "
-                        "control lets a stolen robot certificate do)")
-
-
 def bus_config(path: str, cfg: dict[str, Any]) -> BusConfig | str:
     """The ``[bus]`` table of a team config (``tls`` relative to the file, as the daemons read it), or what is
     wrong with it."""
@@ -191,19 +171,3 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         Path(args.json).write_text(json.dumps(summary))
     return 0
-
-
-def main(argv: list[str] | None = None) -> int:
-    p = A.Parser(prog="casecoord intrude", description=__doc__.split("\n")[0])
-    add_arguments(p)
-    args = p.parse_args(argv)
-    try:
-        return run(args)
-    except A.UsageError as exc:
-        p.error(str(exc))
-
-
-if __name__ == "__main__":
-    from casecoord.net.bus import exit_code
-
-    sys.exit(exit_code(main()))
