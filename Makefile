@@ -30,8 +30,10 @@ run: $(STAMP) accel
 	$(BIN)/casecoord game --minutes 60 --mode both --engine zenoh --plot game.png --json out/game.json \
 		--replay out/game.html
 
+# ruff, and the layers of docs/architecture.md as import-linter contracts (pyproject.toml's [tool.importlinter])
 lint: $(STAMP)
 	$(BIN)/ruff check .
+	$(BIN)/lint-imports --no-cache
 
 test: $(STAMP) lint chromium accel
 	$(BIN)/python -m pytest -q

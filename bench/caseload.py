@@ -32,8 +32,9 @@ ROOT = Path(__file__).resolve().parent.parent
 # since Linux counts the parent's resident set at the fork in a child's peak RSS
 CHILD = """
 import json, resource, sys, time
-from casecoord.cases import LibraryError, load_library
-from casecoord.config import load_field_config
+from casecoord.cases.errors import LibraryError
+from casecoord.cases.library import load_library
+from casecoord.config.field import load_field_config
 config = load_field_config()
 imported = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
 start, cpu = time.perf_counter(), time.process_time()

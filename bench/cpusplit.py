@@ -37,7 +37,7 @@ ROOT = Path(__file__).resolve().parent.parent
 
 HZ = 4000  # perf's samples per second of a busy CPU
 KINDS = ("python", "zenoh", "kernel", "other")
-DAEMON = re.compile(r"-m (fieldsim|retrieverd|robotd)\.daemon ")
+DAEMON = re.compile(r"-m (fieldsim|retrieverd|robotd) ")
 ROBOT = re.compile(r"--robot (\S+)")
 ROLE = re.compile(r"bench\.floor --role (\S+)")
 

@@ -4,17 +4,23 @@ match their sources.
 A game in process spends its time in a few modules: the robots' perception and the field's physics, the robots'
 skills, implicit behaviours and state machine, the coordinator, and the engine's routing (:data:`MODULES`).
 ``casecoord accel build`` (``make accel``, which ``make test`` and ``make run`` call) compiles them, unchanged,
-with mypyc into ``build/accel/`` of the repository, with a manifest of their sources' SHA-256. Each package that has
-compiled modules puts them first on its ``__path__`` (:func:`extend`, in its ``__init__``) only when every listed
-source still hashes as it did when it was compiled, for this Python; otherwise (a source edited since, another
-Python, no build, ``CASECOORD_PURE=1``) the pure Python modules run. Both compute the same games bit for bit
-(tests/test_accel.py plays them both ways). An installed casecoord (a wheel, the deploy images) has no build and
-runs pure Python. Imports nothing of casecoord: it runs while the packages are being imported.
+with mypyc into ``build/accel/`` of the repository, with a manifest of their sources' SHA-256.
+
+Nothing happens on import. A program asks for them, first thing, with :func:`enable` (the ``casecoord`` command
+line, the daemons' programs ``python -m robotd`` and the like, the benchmarks, the tests): it puts a finder for
+the compiled modules first on ``sys.meta_path`` only when every listed source still hashes as it did when it was
+compiled, for this Python; otherwise (a source edited since, another Python, no build, ``CASECOORD_PURE=1``) the
+pure Python modules run. Both compute the same games bit for bit (tests/test_accel.py plays them both ways).
+``casecoord accel status`` says which modules run compiled and why the others do not. An installed casecoord (a
+wheel, the deploy images) has no build and runs pure Python. Imports nothing of casecoord.
 """
 
 from __future__ import annotations
 
 import hashlib
+import importlib.abc
+import importlib.machinery
+import importlib.util
 import json
 import os
 import shutil
@@ -28,14 +34,17 @@ OUT = ROOT / "build" / "accel"
 MANIFEST = OUT / "manifest.json"
 GROUP = "casecoord_accel"  # the shared library of the compiled modules, build/accel/lib/casecoord_accel__mypyc
 PURE_ENV = "CASECOORD_PURE"
-# The modules compiled, each unchanged. Not a module with a pydantic model (mypyc would make it a native class), nor
-# fieldsim.scripted, whose players' methods a test replaces (a native class's methods cannot be)
+# The modules compiled, each unchanged: a game's hot loop (a profile of a game in process). The rest runs pure
+# Python: a module with a pydantic model cannot be compiled (mypyc would make the model a native class), and the
+# others (loading, the network, the lab's reports) spend their time in libraries or waiting
 MODULES = (
     "casecoord.domain.motion", "casecoord.domain.ballmodel", "casecoord.protocol.channel",
     "casecoord.protocol.messenger", "fieldsim.sensing", "fieldsim.world", "fieldsim.field", "fieldsim.referee",
-    "robotd.skills", "robotd.implicit", "robotd.gamestate", "robotd.core",
+    "fieldsim.scripted", "robotd.skills", "robotd.implicit", "robotd.gamestate", "robotd.core",
     "retrieverd.core", "lab.sim.engine",
 )
+WHY_PURE = ("every other module runs pure Python: the list is a game's hot loop, and a module with a pydantic "
+            "model cannot be compiled")
 
 # mypy's checks for the build: the other modules are read for their types only, and an attribute of an Optional
 # (``self.execution`` in a state that always has one) compiles to the same attribute access Python makes
@@ -86,26 +95,61 @@ def _check() -> tuple[bool, str]:
 
 
 def status() -> tuple[bool, str]:
-    """Whether the compiled modules are in use, and why (or why not); worked out once per process."""
+    """Whether the build matches the sources (so :func:`enable` would use it), and why or why not; worked out once
+    per process."""
     global _state
     if _state is None:
         _state = _check()
     return _state
 
 
+class _Finder(importlib.abc.MetaPathFinder):
+    """Finds the compiled module of each name in :data:`MODULES`; every other import goes on as usual."""
+
+    def find_spec(self, name: str, path: object = None, target: object = None
+                  ) -> importlib.machinery.ModuleSpec | None:
+        if name not in MODULES:
+            return None
+        return importlib.util.spec_from_file_location(name, OUT / "pkgs" / (name.replace(".", "/") + _ext_suffix()))
+
+
+_finder: _Finder | None = None
+
+
+def enable() -> bool:
+    """The compiled modules for the imports to come, when the build matches their sources; True when they are in
+    use. A program calls it before it imports anything of :data:`MODULES` (a module imported already stays as it
+    is: :func:`modules` says so)."""
+    global _finder
+    if _finder is None and status()[0]:
+        lib = str(OUT / "lib")
+        if lib not in sys.path:
+            sys.path.append(lib)  # a directory that holds the shared library alone (no package can be found there)
+        _finder = _Finder()
+        sys.meta_path.insert(0, _finder)
+    return _finder is not None
+
+
 def active() -> bool:
-    return status()[0]
+    """The compiled modules are in use in this process (:func:`enable` found a build that matches)."""
+    return _finder is not None
 
 
-def extend(path: list[str], package: str) -> list[str]:
-    """A package's ``__path__`` with its compiled modules first, when they match their sources."""
-    if not any(m.startswith(package + ".") for m in MODULES) or not active():
-        return path
-    lib = str(OUT / "lib")
-    if lib not in sys.path:
-        sys.path.append(lib)  # a directory that holds the shared library alone (no package can be found there)
-    first = str(OUT / "pkgs" / package.replace(".", "/"))
-    return path if first in path else [first, *path]
+def modules() -> list[tuple[str, str]]:
+    """Each module of :data:`MODULES` with how it runs in this process: compiled, pure Python (and why), or not
+    imported yet (and how it will be)."""
+    fresh = status()[0]
+    out = []
+    for name in MODULES:
+        m = sys.modules.get(name)
+        if m is not None:
+            compiled = str(getattr(m, "__file__", "")).endswith(_ext_suffix())
+            out.append((name, "compiled" if compiled else
+                        "pure Python: imported before casecoord.accel.enable()" if active() else "pure Python"))
+        else:
+            out.append((name, "compiled when imported" if active() else
+                        "compiled once a program enables it" if fresh else "pure Python"))
+    return out
 
 
 def build(force: bool = False) -> int:

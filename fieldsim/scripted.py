@@ -185,7 +185,14 @@ class Defender(_Player):
         if w.holder < 0 and d_me < d_own:
             self._fetch(-w.hl, 0.0)
             return
-        # mark the ball (its holder), or, when a defender nearer the ball does, one of our robots
+        self._go(*self.marking())
+
+    def marking(self) -> tuple[float, float, float]:
+        """Where it marks, and facing where: the ball (its holder), or, when a defender nearer the ball does, one
+        of our robots, goal side."""
+        w, i = self.world, self.i
+        bx, by, _, _ = self.ball()
+        own = [j for j, t in enumerate(w.team) if t == OWN]
         mx, my, mark = bx, by, 450.0
         order = sorted(self.mates or [i], key=lambda j: math.hypot(bx - w.x[j], by - w.y[j]))
         rank = order.index(i)
@@ -199,7 +206,7 @@ class Defender(_Player):
         d = math.hypot(gx - mx, gy - my) or 1.0
         mark = min(mark, d - 200)
         tx, ty = mx + (gx - mx) / d * mark, my + (gy - my) / d * mark
-        self._go(tx, ty, math.atan2(by - ty, bx - tx))
+        return tx, ty, math.atan2(by - ty, bx - tx)
 
 
 def goalie_of(world: World) -> int | None:

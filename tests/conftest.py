@@ -5,7 +5,11 @@ from pathlib import Path
 
 import pytest
 
-from casecoord.cases.library import Library, load_library
+from casecoord import accel
+
+accel.enable()  # the tests run what make test built (make accel), before any test imports a hot module
+
+from casecoord.cases.library import Library, load_library  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 CASES = ROOT / "cases"

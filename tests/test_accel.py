@@ -17,8 +17,9 @@ from .conftest import ROOT
 GAMES = """
 import hashlib, json, sys
 from casecoord import accel
-from casecoord.cases import load_library
-from casecoord.config import FieldConfig
+accel.enable()
+from casecoord.cases.library import load_library
+from casecoord.config.field import FieldConfig
 from lab.sim.game import play
 import robotd.core
 lib = load_library("cases")
@@ -107,7 +108,7 @@ def test_a_build_for_another_python_or_a_missing_module_is_not_used(fake_build) 
 def test_a_build_of_other_modules_is_not_used(fake_build) -> None:
     """Modules compiled together call each other natively: a build with one more (or one fewer) is stale."""
     manifest = json.loads(accel.MANIFEST.read_text())
-    accel.MANIFEST.write_text(json.dumps({**manifest, "modules": {**manifest["modules"], "fieldsim.scripted": "0"}}))
+    accel.MANIFEST.write_text(json.dumps({**manifest, "modules": {**manifest["modules"], "fieldsim.daemon": "0"}}))
     assert accel._check() == (False, "built from another list of modules (make accel): pure Python")
 
 
@@ -121,21 +122,50 @@ def test_no_build_a_corrupt_manifest_or_the_environment_means_pure_python(fake_b
     assert accel._check() == (False, f"{accel.PURE_ENV} is set: pure Python")
 
 
-def test_a_package_path_gets_the_compiled_modules_first_only_when_they_are_used(fake_build, monkeypatch) -> None:
-    monkeypatch.setattr(accel, "_state", (True, "compiled"))
+def test_enable_finds_the_compiled_modules_only_when_they_are_used(fake_build, monkeypatch) -> None:
     monkeypatch.setattr(sys, "path", list(sys.path))
-    assert accel.extend(["/src/robotd"], "robotd") == [str(accel.OUT / "pkgs" / "robotd"), "/src/robotd"]
-    assert str(accel.OUT / "lib") in sys.path
-    assert accel.extend(["/src/casecoord/cases"], "casecoord.cases") == ["/src/casecoord/cases"]  # none compiled
+    monkeypatch.setattr(sys, "meta_path", [f for f in sys.meta_path if not isinstance(f, accel._Finder)])
+    monkeypatch.setattr(accel, "_finder", None)
     monkeypatch.setattr(accel, "_state", (False, "not built"))
-    assert accel.extend(["/src/robotd"], "robotd") == ["/src/robotd"]
+    assert accel.enable() is False and not accel.active()
+    assert not any(isinstance(f, accel._Finder) for f in sys.meta_path)
+    monkeypatch.setattr(accel, "_state", (True, "compiled"))
+    assert accel.enable() is True and accel.active() and isinstance(sys.meta_path[0], accel._Finder)
+    assert accel.enable() is True and sum(isinstance(f, accel._Finder) for f in sys.meta_path) == 1  # once
+    assert str(accel.OUT / "lib") in sys.path
+    spec = sys.meta_path[0].find_spec("robotd.core")
+    assert spec is not None and spec.origin == str(accel.OUT / "pkgs" / f"robotd/core{accel._ext_suffix()}")
+    assert sys.meta_path[0].find_spec("casecoord.cases.model") is None  # not compiled: the usual finders
+
+
+def test_importing_every_module_changes_nothing_but_names() -> None:
+    """``import casecoord`` and any of its modules (and the daemons' and the lab's) define names: no finder, no
+    module marked absent, no path added. Only a program's own first lines do that (robotd/__main__.py)."""
+    script = """
+import importlib, json, pkgutil, sys
+before = (list(sys.meta_path), list(sys.path), {m for m, v in sys.modules.items() if v is None})
+for pkg in ("casecoord", "robotd", "retrieverd", "fieldsim", "lab"):
+    for info in pkgutil.walk_packages(importlib.import_module(pkg).__path__, pkg + "."):
+        if not info.name.endswith("__main__"):
+            importlib.import_module(info.name)
+after = (list(sys.meta_path), list(sys.path), {m for m, v in sys.modules.items() if v is None})
+print(json.dumps({"meta_path": before[0] == after[0], "path": before[1] == after[1],
+                  "absent": sorted(after[2] - before[2]), "ssl": sys.modules.get("ssl") is not None}))
+"""
+    run = subprocess.run([sys.executable, "-c", script], cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0, run.stderr[-2000:]
+    got = json.loads(run.stdout.strip().splitlines()[-1])
+    assert got == {"meta_path": True, "path": True, "absent": [], "ssl": True}
 
 
 def test_status_command_says_whether_and_why() -> None:
     env = {**os.environ, accel.PURE_ENV: "1"}
     run = subprocess.run([sys.executable, "-m", "lab.cli", "accel", "status"], cwd=ROOT, env=env,
                          capture_output=True, text=True, timeout=60)
-    assert run.returncode == 1 and run.stdout.strip() == f"{accel.PURE_ENV} is set: pure Python"
+    lines = run.stdout.strip().splitlines()
+    assert run.returncode == 1 and lines[0] == f"{accel.PURE_ENV} is set: pure Python"
+    assert [ln.split()[0] for ln in lines[1:-1]] == list(accel.MODULES)
+    assert all(ln.endswith("pure Python") for ln in lines[1:-1]) and lines[-1] == accel.WHY_PURE
     bad = subprocess.run([sys.executable, "-m", "lab.cli", "accel", "make"], cwd=ROOT, capture_output=True,
                          text=True, timeout=60)
     assert bad.returncode == 2 and "invalid choice: 'make'" in bad.stderr

@@ -5,7 +5,7 @@ import json
 import pytest
 
 from lab.cli.main import main
-from lab.coach.stats import cases_by_id, reason, totals
+from lab.sim.casetable import cases_by_id, reason, totals
 
 
 def last_json(capsys):

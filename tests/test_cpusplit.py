@@ -20,10 +20,10 @@ def test_a_samples_library_is_classed_by_its_path():
 
 def test_the_daemons_and_the_floors_roles_are_named_from_their_command_lines():
     name = cpusplit._name
-    assert name("/v/bin/python -m robotd.daemon --config /tmp/a/team.toml --robot 2") == "robotd.2"
-    assert name("/v/bin/python -m retrieverd.daemon --config /tmp/a/team.toml") == "retrieverd"
-    assert name("/v/bin/python -m retrieverd.daemon --config t.toml --robot c") == "retrieverd.c"
-    assert name("/v/bin/python -m fieldsim.daemon --config /tmp/a/team.toml") == "fieldsim"
+    assert name("/v/bin/python -m robotd --config /tmp/a/team.toml --robot 2") == "robotd.2"
+    assert name("/v/bin/python -m retrieverd --config /tmp/a/team.toml") == "retrieverd"
+    assert name("/v/bin/python -m retrieverd --config t.toml --robot c") == "retrieverd.c"
+    assert name("/v/bin/python -m fieldsim --config /tmp/a/team.toml") == "fieldsim"
     assert name("/v/bin/python -m bench.floor --role robot1 --endpoint unix/x --frames 9") == "robot1"
     assert name("/v/bin/python -c import robotd.daemon") is None
 

@@ -146,7 +146,7 @@ def test_daemons_refuse_a_bad_config_with_the_full_report(tmp_path: Path) -> Non
         assert r.returncode == 2, (cmd, r.stderr)
         assert "bad.yaml" in r.stderr and "refusing to start" in r.stderr
     (tmp_path / "team" / "team.toml").write_text('[team]\nrobots = ["1", "2"]\nretriever = "3"\n')
-    r = subprocess.run([sys.executable, "-m", "robotd.daemon", "--config", str(path), "--robot", "1"],
+    r = subprocess.run([sys.executable, "-m", "robotd", "--config", str(path), "--robot", "1"],
                        capture_output=True, text=True, timeout=60, cwd=ROOT)
     assert r.returncode == 2 and "retriever '3' is not one of the robots" in r.stderr
 

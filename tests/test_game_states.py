@@ -211,7 +211,7 @@ def test_a_goal_gives_the_other_team_the_kick_off():
 
 def test_the_referee_s_gamecontroller_runs_kick_offs_set_plays_and_the_clock():
     from fieldsim.world import Event
-    from lab.launch.scripted_gc import RefereeGameController
+    from lab.sim.gcscript import RefereeGameController
 
     ctrl = RefereeGameController({"1": "own", "g": "opponent"}, half_seconds=60)
     states = []

@@ -191,7 +191,7 @@ state = "FINISHED"
 
 
 def test_the_scripted_game_follows_its_timeline(tmp_path):
-    from lab.launch.scripted_gc import ScriptedGameController, load_timeline
+    from lab.sim.gcscript import ScriptedGameController, load_timeline
 
     path = tmp_path / "t.toml"
     path.write_text(TIMELINE)
@@ -231,7 +231,8 @@ def test_gc_sends_the_layout_over_udp_and_counts_return_packets(tmp_path):
     import asyncio
     import socket
 
-    from lab.launch.scripted_gc import load_timeline, run
+    from lab.launch.scripted_gc import run
+    from lab.sim.gcscript import load_timeline
 
     path = tmp_path / "t.toml"
     path.write_text(TIMELINE)

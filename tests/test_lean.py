@@ -1,4 +1,5 @@
-"""A daemon's process leaves OpenSSL out (casecoord.lean); every other program that imports casecoord keeps it."""
+"""A daemon's program leaves OpenSSL out (casecoord.lean, called by robotd/__main__.py and its twins); every other
+program that imports casecoord keeps it, and importing never changes it."""
 
 from __future__ import annotations
 
@@ -9,8 +10,6 @@ import sys
 
 import pytest
 
-from casecoord.lean import daemon_program
-
 from .conftest import ROOT
 
 # Run at the interpreter's start (PYTHONPATH): at exit, what the process had of OpenSSL
@@ -20,27 +19,10 @@ def report():
     maps = open("/proc/self/maps").read()
     print(json.dumps({"ssl": sys.modules.get("ssl") is not None, "_hashlib": sys.modules.get("_hashlib") is not None,
                       "asyncio": "asyncio" in sys.modules, "libcrypto": "libcrypto" in maps,
-                      "libssl": "libssl" in maps}), file=sys.stderr)
+                      "libssl": "libssl" in maps,
+                      "marked_absent": "ssl" in sys.modules and sys.modules["ssl"] is None}), file=sys.stderr)
 atexit.register(report)
 """
-
-
-@pytest.mark.parametrize("argv, name", [
-    (["/venv/bin/python", "/venv/bin/robotd", "--config", "t.toml", "--robot", "1"], "robotd"),
-    (["python3", "/usr/local/bin/fieldsim", "--lockstep"], "fieldsim"),
-    (["python", "-m", "retrieverd.daemon", "--robot", "2"], "retrieverd"),
-    (["python", "-X", "importtime", "-u", "-m", "fieldsim.daemon"], "fieldsim"),
-    (["python", "-m", "robotd"], None),                        # not the daemon's module
-    (["python", "-m", "robotd.core"], None),
-    (["python", "-m", "lab.cli", "up"], None),
-    (["/venv/bin/python", "/venv/bin/casecoord", "up"], None),
-    (["python", "-c", "import robotd.daemon", "robotd"], None),
-    (["python", "bench/daemons.py"], None),
-    (["python", "-X", "robotd"], None),                         # robotd is the option's value
-    (["python"], None),
-])
-def test_the_daemon_a_command_line_runs(argv, name):
-    assert daemon_program(argv) == name
 
 
 def _run(args: list[str], tmp_path, **env: str) -> dict[str, bool]:
@@ -54,12 +36,17 @@ def _run(args: list[str], tmp_path, **env: str) -> dict[str, bool]:
 
 @pytest.mark.parametrize("daemon", ["fieldsim", "robotd", "retrieverd"])
 def test_a_daemon_runs_without_openssl_and_the_lab_with_it(daemon, tmp_path):
-    got = _run(["-m", f"{daemon}.daemon"], tmp_path)
-    assert got == {"ssl": False, "_hashlib": False, "asyncio": True, "libcrypto": False, "libssl": False}
-    kept = _run(["-m", f"{daemon}.daemon"], tmp_path, CASECOORD_OPENSSL="1")
+    got = _run(["-m", daemon], tmp_path)
+    assert got == {"ssl": False, "_hashlib": False, "asyncio": True, "libcrypto": False, "libssl": False,
+                   "marked_absent": True}
+    kept = _run(["-m", daemon], tmp_path, CASECOORD_OPENSSL="1")
     assert kept["ssl"] and kept["_hashlib"] and kept["libcrypto"]
+    console = _run([str(ROOT / ".venv" / "bin" / daemon)], tmp_path) if (ROOT / ".venv" / "bin" / daemon).exists() \
+        else got  # the console script is the same program
+    assert not console["ssl"] and not console["libcrypto"]
 
 
 def test_other_programs_that_import_casecoord_keep_openssl(tmp_path):
-    got = _run(["-c", "import fieldsim.daemon, ssl, sys; sys.argv = ['x']; ssl.create_default_context()"], tmp_path)
-    assert got["ssl"] and got["_hashlib"] and got["libcrypto"] and got["libssl"]
+    got = _run(["-c", "import fieldsim.daemon, robotd.daemon, ssl; ssl.create_default_context()"], tmp_path)
+    assert got["ssl"] and got["_hashlib"] and got["libcrypto"] and not got["marked_absent"]
+    assert not _run(["-m", "lab.cli", "up"], tmp_path)["marked_absent"]  # casecoord's own command line

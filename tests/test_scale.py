@@ -79,10 +79,7 @@ def test_seven_opponents_line_up_and_the_extra_defenders_mark_our_robots():
     for _ in range(round(5 / config.sim.dt)):
         w.place_ball(*spot)
         sim.step()
-    targets = {}
-    for p in sim.opponents[1:]:  # where each defender is walking to (robots block each other's way)
-        p._go = lambda tx, ty, th, speed=250.0, rid=w.ids[p.i]: targets.__setitem__(rid, (tx, ty))
-        p.act()
+    targets = {w.ids[p.i]: p.marking()[:2] for p in sim.opponents[1:]}  # where each defender walks to
     near_ball = min(targets, key=lambda r: math.hypot(w.x[w.ids.index(r)] - w.bx, w.y[w.ids.index(r)] - w.by))
     assert math.hypot(targets[near_ball][0] - w.bx, targets[near_ball][1] - w.by) < 600  # one marks the ball (450 mm)
     marked = {}

@@ -15,7 +15,7 @@ from casecoord.net.bus import Keys
 from casecoord.protocol.messages import Abort, Assign, Done, Go, Ready, TeamState, encode
 from casecoord.retrieval.plan import plan_case
 from fieldsim.referee import CLASSES
-from lab.coach.stats import from_log, totals
+from lab.sim.casetable import from_log, totals
 from lab.sim.game import play
 from lab.watch.scene import CLASS_NAMES, SceneRecorder, Timeline, ZenohFeed, scene_json, scene_rows
 

@@ -99,7 +99,7 @@ async def test_a_routers_listener_is_bounded_by_its_lease_and_has_its_send_buffe
 
 CLIENT = """
 import json, sys, time
-from casecoord.config import BusConfig
+from casecoord.config.network import BusConfig
 from casecoord.net.bus import zenoh_config
 import zenoh
 name, endpoint = sys.argv[1:]

@@ -50,3 +50,9 @@ def load_model(path: Path, model: type[BaseModel]) -> BaseModel:
         return model.model_validate(raw)
     except ValidationError as exc:
         raise ConfigError("\n".join(_config_problem(path, err) for err in exc.errors())) from None
+
+
+def one_line(exc: ValidationError) -> str:
+    """A pydantic error on one line: field: problem; ..."""
+    return "; ".join(f"{'.'.join(str(p) for p in e['loc'])}: {e['msg'].removeprefix('Value error, ')}"
+                     for e in exc.errors())

@@ -406,3 +406,30 @@ def run(main: Callable[[asyncio.Event], Awaitable[int | None]],
             print(exc.code, file=sys.stderr)
         code = exc.code if isinstance(exc.code, int) else 0 if exc.code is None else 1
     return exit_code(code or 0)
+
+
+async def join_bus(bus: Bus, stop: asyncio.Event | None, who: str) -> int | None:
+    """Open a client's bus (a lab command, a tool of the team's) as the daemons do (:meth:`Bus.open`: waits for
+    the router up to ``connect_timeout``, a line on stderr every few seconds); None once joined, else the exit
+    code, having said why in one line (2: a config that cannot work, 3: no router, 0: stopped while waiting)."""
+    try:
+        await bus.open(stop, lambda line: print(f"{who}: {line}", file=sys.stderr, flush=True))
+    except Interrupted as exc:
+        print(f"{who}: {exc}", file=sys.stderr)
+        return 0
+    except BusConfigError as exc:
+        print(f"{who}: refusing to start: {exc}", file=sys.stderr)
+        return 2
+    except Unreachable as exc:
+        print(f"{who}: cannot join the Zenoh network: {exc}", file=sys.stderr)
+        return 3
+    return None
+
+
+def team_or_say(path: str | os.PathLike[str], who: str) -> Team | None:
+    """The team config at ``path``, or None after saying on stderr why it is invalid (the command exits 2)."""
+    try:
+        return load_team(path)
+    except TeamError as exc:
+        print(f"{who}: invalid configuration\n{exc}", file=sys.stderr)
+        return None

@@ -7,6 +7,7 @@ import argparse
 import sys
 from collections.abc import Sequence
 
+from casecoord import accel
 from casecoord.cases.errors import LibraryError
 from casecoord.config import args as A
 from casecoord.config.args import UsageError
@@ -76,6 +77,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def _run(argv: Sequence[str] | None) -> int:
     args = build_parser().parse_args(argv)
+    accel.enable()  # the compiled hot modules for the command's imports, when they are built from these sources
     try:
         return args.func(args)
     except LibraryError as exc:

@@ -137,7 +137,7 @@ def cmd_coverage(args: argparse.Namespace) -> int:
 
 
 def cmd_stats(args: argparse.Namespace) -> int:
-    from lab.coach.stats import from_log, near_resets, print_table, totals
+    from lab.sim.casetable import from_log, near_resets, print_table, totals
     from lab.watch.logs import read_log
 
     try:

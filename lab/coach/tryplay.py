@@ -26,7 +26,7 @@ from casecoord.config.network import ChannelConfig, MessagingConfig
 from casecoord.retrieval.common import adapt_point
 from fieldsim.scripted import Defender, Eyes, Goalie
 from fieldsim.world import OPPONENT, RobotSpec
-from lab.coach.stats import ABORTS, engine_rows, reason
+from lab.sim.casetable import ABORTS, engine_rows, reason
 from lab.sim.engine import Engine, long_run
 from lab.sim.trials import finished, place, trial_engine
 from lab.watch.fieldreplay import Recorder, concatenate
@@ -40,7 +40,7 @@ OPPONENT_MODES = ("scripted", "still")
 class Run:
     index: int
     outcome: str  # one of OUTCOMES
-    reason: str | None  # why it failed (lab.coach.stats.reason), None for a success
+    reason: str | None  # why it failed (lab.sim.casetable.reason), None for a success
     seconds: float  # simulated
     ball: tuple[float, float]
 

@@ -31,14 +31,17 @@ from pydantic import ValidationError
 from casecoord.cases.library import load_library
 from casecoord.config.coordination import CoordinationConfig
 from casecoord.config.field import FieldConfig
+from casecoord.config.loading import one_line
 from casecoord.config.network import BusConfig, BusConfigError, ChannelConfig, MessagingConfig
 from casecoord.config.retrieval import RetrievalConfig
 from casecoord.net.bus import EXIT_WEDGED, Bus, Interrupted, Keys, Unreachable
+from casecoord.net.node import join_bus, team_or_say
 from casecoord.net.team import load_team
 from casecoord.net.transport import decode_signed
 from casecoord.protocol.auth import ControlAuth
 from casecoord.protocol.messages import Rejected, Status, TeamState
-from lab.coach.stats import cases_by_id, execution_rows, outcome_rows
+from lab.sim.casetable import cases_by_id, execution_rows, outcome_rows
+from lab.watch.scene import drain_scene, reconcile_scene, watch_scene
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -137,15 +140,15 @@ def daemon_commands(config: Path, robots: tuple[str, ...], fieldsim: bool = True
         return ["--events", str(events / f"{name}.mcap")] if events is not None else []
 
     if fieldsim:
-        out["fieldsim"] = [py, "-m", "fieldsim.daemon", "--config", str(config), *fieldsim_args, *extra]
+        out["fieldsim"] = [py, "-m", "fieldsim", "--config", str(config), *fieldsim_args, *extra]
     if len(coordinators) > 1:
         for c in coordinators:
-            out[f"retrieverd.{c}"] = [py, "-m", "retrieverd.daemon", "--config", str(config), "--robot", c,
+            out[f"retrieverd.{c}"] = [py, "-m", "retrieverd", "--config", str(config), "--robot", c,
                                       *record(f"retrieverd.{c}"), *extra, *gc]
     else:
-        out["retrieverd"] = [py, "-m", "retrieverd.daemon", "--config", str(config), *record("retrieverd"), *extra, *gc]
+        out["retrieverd"] = [py, "-m", "retrieverd", "--config", str(config), *record("retrieverd"), *extra, *gc]
     for rid in robots:
-        out[f"robotd.{rid}"] = [py, "-m", "robotd.daemon", "--config", str(config), "--robot", rid,
+        out[f"robotd.{rid}"] = [py, "-m", "robotd", "--config", str(config), "--robot", rid,
                                 *record(f"robotd.{rid}"), *extra, *gc]
     return out
 
@@ -538,7 +541,7 @@ def play_zenoh(config: FieldConfig, mode: str, minutes: float, seed: int, messag
                         if task is not None:
                             task.cancel()
                 if scene_feed is not None:
-                    _drain_scene(scene_feed)
+                    drain_scene(scene_feed)
                 total = time.perf_counter() - t0
                 want = {f"robot/{r}" for r in robots} | {f"retriever/{team.file.team.retriever}"}
                 reports = await router.collect(want, 30.0, procs)
@@ -591,53 +594,6 @@ def play_zenoh(config: FieldConfig, mode: str, minutes: float, seed: int, messag
                                          if f"robot/{r}" in reports})
         scene.summary = mode_summary(result)
     return result
-
-
-def subscribe_scene(bus: Bus, feed: Any, perceptions: bool = False, maxlen: int = 4096) -> Any:
-    """Subscribe the keys a :class:`lab.watch.scene.ZenohFeed` takes into one bounded inbox (kept as ``feed.inbox``;
-    its overflow counts the samples dropped); ``perceptions``: also every robot's perception, for a field
-    without fieldsim (a few hundred samples a second)."""
-    from lab.watch.scene import keys_to_subscribe
-
-    inbox = None
-    for key in keys_to_subscribe(feed.keys):
-        if perceptions or "/perception/" not in key:
-            inbox = bus.subscribe(key, maxlen=maxlen, inbox=inbox)
-    feed.inbox = inbox
-    return inbox
-
-
-async def watch_scene(bus: Bus, feed: Any, perceptions: bool = False) -> None:
-    """Feed a :class:`lab.watch.scene.ZenohFeed` from the team's keys (:func:`subscribe_scene`) until cancelled."""
-    inbox = subscribe_scene(bus, feed, perceptions)
-    while True:
-        for key_expr, data in await inbox.get(timeout=0.5):
-            feed.take(key_expr, data)
-
-
-def _drain_scene(feed: Any) -> None:
-    inbox = getattr(feed, "inbox", None)
-    if inbox is not None:
-        for key_expr, data in inbox.drain():
-            feed.take(key_expr, data)
-
-
-def reconcile_scene(scene: Any, records: list[Any], outcomes: dict[str, list[Any]] | None = None,
-                    offset: float = 0.0) -> None:
-    """The coordinator's own records and the robots' outcomes (their final reports) complete what the messages
-    said of each execution and abort: the outcome, who decided it and why (an Abort carries only its reason)."""
-    detail = {(rid, o[0], o[1]): o[5] for rid, os_ in (outcomes or {}).items() for o in os_}
-    for a in scene.aborts:
-        a["detail"] = detail.get((a["robot"], a["exec"], a["case"])) or a["detail"]
-    by_id: dict[int, list[Any]] = {}
-    for r in records:
-        by_id.setdefault(r[0], []).append(r)
-    for ex in scene.executions:
-        for r in by_id.get(ex["exec"], []):
-            if r[1] == ex["case"] and abs(r[3] + offset - ex["t"]) < 2.0:
-                ex.update(outcome=r[4] or ex["outcome"], origin=r[5] or ex["origin"], detail=r[6] or ex["detail"],
-                          ended=round(r[7] + offset, 3) if r[4] else ex["ended"])
-                break
 
 
 async def _cpu_once_alive(router: Router, procs: Processes, want: set[str], into: dict[str, float]) -> None:
@@ -792,41 +748,6 @@ def router(listen: tuple[str, ...], tls: Path | None = None) -> int:
     return run(main)
 
 
-def one_line(exc: ValidationError) -> str:
-    """A pydantic error on one line: field: problem; ..."""
-    return "; ".join(f"{'.'.join(str(p) for p in e['loc'])}: {e['msg'].removeprefix('Value error, ')}"
-                     for e in exc.errors())
-
-
-async def join(bus: Bus, stop: asyncio.Event | None, who: str) -> int | None:
-    """Open a lab client's bus the way the daemons do (:meth:`Bus.open`: waits for the router up to
-    ``connect_timeout``, a line on stderr every few seconds); None once joined, else the exit code, having said
-    why in one line (2: a config that cannot work, 3: no router, 0: stopped while waiting)."""
-    try:
-        await bus.open(stop, lambda line: print(f"{who}: {line}", file=sys.stderr, flush=True))
-    except Interrupted as exc:
-        print(f"{who}: {exc}", file=sys.stderr)
-        return 0
-    except BusConfigError as exc:
-        print(f"{who}: refusing to start: {exc}", file=sys.stderr)
-        return 2
-    except Unreachable as exc:
-        print(f"{who}: cannot join the Zenoh network: {exc}", file=sys.stderr)
-        return 3
-    return None
-
-
-def team_or_say(path: str | Path, who: str) -> Any:
-    """The team config at ``path``, or None after saying on stderr why it is invalid (the command exits 2)."""
-    from casecoord.net.team import TeamError
-
-    try:
-        return load_team(path)
-    except TeamError as exc:
-        print(f"{who}: invalid configuration\n{exc}", file=sys.stderr)
-        return None
-
-
 def up(args: Any) -> int:
     """``casecoord up``: the team's daemons as children, a live status line, and a clean stop on Ctrl-C. It runs
     the team's router itself (over TLS too, as ``router`` with the team's access control), or with
@@ -877,7 +798,7 @@ def up(args: Any) -> int:
                 print(f"{who}: refusing to start: {exc if isinstance(exc, AclError) else one_line(exc)}",
                       file=sys.stderr)
                 return 2
-        failed = await join(bus, stop, who)
+        failed = await join_bus(bus, stop, who)
         if failed is not None:
             return failed
         reports = bus.subscribe(keys.report("*", "*"))
@@ -932,7 +853,7 @@ def up(args: Any) -> int:
             watcher.cancel()
             scenes.cancel()
             codes = procs.stop()
-            _drain_scene(feed)
+            drain_scene(feed)
             await bus.close()  # one that times out leaves its thread: the command ends with leave_process
         print(("\n" if tty and code == 0 else "") + "stopped: " + ", ".join(f"{n} {c}" for n, c in codes.items())
               + (" (-15: ended by the stop while still starting)" if -signal.SIGTERM in codes.values() else ""))
@@ -1004,7 +925,7 @@ def run_trials_zenoh(library: Any, config: FieldConfig, n: int, messaging: Messa
             entry, ball, specs, run_seed = trial_setup(lib, config, k, seed, robots)
             tid = f"t{k}"
             if scene_feed is not None:
-                _drain_scene(scene_feed)
+                drain_scene(scene_feed)
                 scene.close_open(scene.t, "the trial ended")
                 start = scene.t + 2.0 if k else 0.0
                 scene_feed.offset, scene_feed.last = start, start
@@ -1038,7 +959,7 @@ def run_trials_zenoh(library: Any, config: FieldConfig, n: int, messaging: Messa
             rec = ret["records"][0] if ret["records"] else None
             outcomes = {r: [(o[2], o[5]) for o in got[f"robot/{r}"]["outcomes"]] for r in ids}
             if scene_feed is not None:
-                _drain_scene(scene_feed)
+                drain_scene(scene_feed)
                 reconcile_scene(scene, ret["records"], {r: got[f"robot/{r}"]["outcomes"] for r in ids},
                                 scene_feed.offset)
             for name in (f"robot/{r}" for r in ids):

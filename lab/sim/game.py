@@ -24,7 +24,7 @@ from fieldsim.field import paper_lineup
 from fieldsim.referee import CLASS_NAMES, CLASSES
 from fieldsim.scripted import goalie_of
 from fieldsim.world import OPPONENT, OWN
-from lab.coach.stats import cases_by_id, engine_rows, transition_rows, worst
+from lab.sim.casetable import cases_by_id, engine_rows, transition_rows, worst
 from lab.sim.engine import Engine, long_run
 from lab.watch.scene import EngineFeed, SceneRecorder
 
@@ -44,7 +44,7 @@ class ModeResult:
     # in process: whether the hot modules ran compiled (casecoord.accel); over Zenoh: frames, CPU, memory (the
     # mode's JSON holds these keys)
     engine: dict[str, Any] = field(default_factory=lambda: {"engine": "inproc", "compiled": accel.active()})
-    cases_by_id: dict[str, Any] = field(default_factory=dict)  # lab.coach.stats.cases_by_id
+    cases_by_id: dict[str, Any] = field(default_factory=dict)  # lab.sim.casetable.cases_by_id
 
     @property
     def kicks_to_goal(self) -> int:
@@ -190,7 +190,7 @@ class RefereeFeed:
     def __init__(self, eng: Engine, half_seconds: int) -> None:
         from casecoord.domain.gamecontroller import game_state, significant
         from fieldsim.world import OWN
-        from lab.launch.scripted_gc import RefereeGameController
+        from lab.sim.gcscript import RefereeGameController
 
         self.eng = eng
         self._state, self._significant = game_state, significant

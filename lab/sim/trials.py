@@ -26,7 +26,7 @@ from casecoord.config.field import FieldConfig
 from casecoord.config.network import ChannelConfig, MessagingConfig
 from casecoord.retrieval.common import adapted_positions
 from fieldsim.world import RobotSpec
-from lab.coach.stats import engine_rows, transition_rows
+from lab.sim.casetable import engine_rows, transition_rows
 from lab.sim.engine import Engine, long_run
 
 OUTCOMES = ("success", "timeout", "network", "lost_case")

@@ -33,13 +33,13 @@ from pydantic import ValidationError
 
 from casecoord.config import args as A
 from casecoord.config.base import ConfigError
-from casecoord.config.loading import read_toml
+from casecoord.config.loading import one_line, read_toml
 from casecoord.config.network import BusConfig
 from casecoord.config.teamfile import COORDINATOR
 from casecoord.net.bus import Bus, Keys
+from casecoord.net.node import join_bus
 from casecoord.protocol.auth import Signer
 from casecoord.protocol.messages import Abort, Assign, Done, Go, Status, TeamState, encode
-from lab.launch.processes import join, one_line
 
 OWN_KEY = b"the other team's key, not ours!!"
 FORGED_SEQ = 2**30
@@ -158,7 +158,7 @@ def run(args: argparse.Namespace) -> int:
 
     async def main() -> dict[str, Any] | int:
         bus = Bus(config, identity=args.identity)
-        failed = await join(bus, None, who)
+        failed = await join_bus(bus, None, who)
         if failed is not None:
             return failed
         return await intrude(bus, cfg, args.start, args.until, args.replay_delay, args.period, args.seed, args.idle)

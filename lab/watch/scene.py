@@ -25,6 +25,7 @@ from casecoord.cases.model import MIRROR_SUFFIX
 from casecoord.config.coordination import CoordinationConfig
 from casecoord.config.field import FieldConfig, FieldGeometry
 from casecoord.config.teamfile import COORDINATOR
+from casecoord.net.bus import Bus
 from casecoord.protocol.messages import (
     ENDED_PHASES,
     Abort,
@@ -631,3 +632,49 @@ def scene_rows(data: dict[str, Any], tag: bool = False) -> list[dict[str, Any]]:
                              "class": k["class"], "kicked_at": k["t"], "ball": k["to"], **tag})
         rows += [{**e, "event": "field", **tag} for e in team["events"]]
     return sorted(rows, key=lambda r: r["t"])
+
+
+def subscribe_scene(bus: Bus, feed: Any, perceptions: bool = False, maxlen: int = 4096) -> Any:
+    """Subscribe the keys a :class:`lab.watch.scene.ZenohFeed` takes into one bounded inbox (kept as ``feed.inbox``;
+    its overflow counts the samples dropped); ``perceptions``: also every robot's perception, for a field
+    without fieldsim (a few hundred samples a second)."""
+    inbox = None
+    for key in keys_to_subscribe(feed.keys):
+        if perceptions or "/perception/" not in key:
+            inbox = bus.subscribe(key, maxlen=maxlen, inbox=inbox)
+    feed.inbox = inbox
+    return inbox
+
+
+async def watch_scene(bus: Bus, feed: Any, perceptions: bool = False) -> None:
+    """Feed a :class:`lab.watch.scene.ZenohFeed` from the team's keys (:func:`subscribe_scene`) until cancelled."""
+    inbox = subscribe_scene(bus, feed, perceptions)
+    while True:
+        for key_expr, data in await inbox.get(timeout=0.5):
+            feed.take(key_expr, data)
+
+
+def drain_scene(feed: Any) -> None:
+    """What a feed's inbox holds now, into the feed."""
+    inbox = getattr(feed, "inbox", None)
+    if inbox is not None:
+        for key_expr, data in inbox.drain():
+            feed.take(key_expr, data)
+
+
+def reconcile_scene(scene: Any, records: list[Any], outcomes: dict[str, list[Any]] | None = None,
+                    offset: float = 0.0) -> None:
+    """The coordinator's own records and the robots' outcomes (their final reports) complete what the messages
+    said of each execution and abort: the outcome, who decided it and why (an Abort carries only its reason)."""
+    detail = {(rid, o[0], o[1]): o[5] for rid, os_ in (outcomes or {}).items() for o in os_}
+    for a in scene.aborts:
+        a["detail"] = detail.get((a["robot"], a["exec"], a["case"])) or a["detail"]
+    by_id: dict[int, list[Any]] = {}
+    for r in records:
+        by_id.setdefault(r[0], []).append(r)
+    for ex in scene.executions:
+        for r in by_id.get(ex["exec"], []):
+            if r[1] == ex["case"] and abs(r[3] + offset - ex["t"]) < 2.0:
+                ex.update(outcome=r[4] or ex["outcome"], origin=r[5] or ex["origin"], detail=r[6] or ex["detail"],
+                          ended=round(r[7] + offset, 3) if r[4] else ex["ended"])
+                break

@@ -2,26 +2,28 @@
 encoded as the logs and the live view encode it, decoded again with protobuf from the sdk's schema, and its
 primitives drawn top-down with matplotlib. It is a rendering of the scene messages, not a screenshot of Foxglove.
 
-``python -m lab.watch.scenepicture docs/images/scene.png`` redraws it (protobuf is a development dependency).
+``python -m lab.sim.showcase docs/images/scene.png`` plays the game and redraws it (protobuf, which reads the
+messages back, is a development dependency).
 """
 
 from __future__ import annotations
 
 import math
-import sys
 from pathlib import Path
 from typing import Any
 
-from casecoord.cases.library import load_library
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from matplotlib.patches import Circle, FancyArrow, Polygon
+
 from casecoord.config.field import FieldConfig
 from lab.watch import foxglove as fx
-
-ROOT = Path(__file__).resolve().parents[2]
+from lab.watch.scene import Timeline
 
 
 def decode(update: Any) -> Any:
     """A ``foxglove.messages.SceneUpdate`` read back with protobuf, as Foxglove reads it."""
-    from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
+    from google.protobuf import descriptor_pb2, descriptor_pool, message_factory  # optional: a dev dependency
 
     schema = update.get_schema()
     pool = descriptor_pool.DescriptorPool()
@@ -41,8 +43,6 @@ def _yaw(q: Any) -> float:
 
 def draw(ax: Any, updates: list[Any]) -> None:
     """The primitives of decoded scene updates, seen from above (z orders them)."""
-    from matplotlib.patches import Circle, FancyArrow, Polygon
-
     for update in updates:
         for e in update.entities:
             for c in e.cubes:
@@ -78,20 +78,9 @@ def draw(ax: Any, updates: list[Any]) -> None:
                         ha="center", va="bottom", zorder=6)
 
 
-def picture(path: str | Path, seed: int = 1, minutes: float = 1.5) -> Path:
-    """Play ``minutes`` of a seeded cbr game, take the scene in the middle of its longest case with lanes, draw
-    it to ``path``."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    from lab.sim.game import play
-    from lab.watch.scene import SceneRecorder, Timeline
-
-    lib = load_library([ROOT / "cases"])
-    config = FieldConfig()
-    rec = SceneRecorder("cbr", "cbr", [("1", "own"), ("2", "own")], lib, config)
-    play(lib, config, "cbr", minutes, seed, scene=rec)
-    team = rec.data()
+def picture(path: str | Path, team: dict[str, Any], config: FieldConfig, seed: int) -> Path:
+    """The scene in the middle of the longest case with lanes of a recorded team (``SceneRecorder.data()``),
+    drawn to ``path``."""
     ex = max((e for e in team["executions"] if e["lanes"] and e["ended"] is not None),
              key=lambda e: e["ended"] - e["t"])
     t = ex["go"] + 0.4 if ex["go"] is not None else (ex["t"] + ex["ended"]) / 2
@@ -115,11 +104,3 @@ def picture(path: str | Path, seed: int = 1, minutes: float = 1.5) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110, facecolor=fig.get_facecolor())
     return path
-
-
-if __name__ == "__main__":
-    try:
-        import google.protobuf  # noqa: F401
-    except ImportError:
-        sys.exit("lab.watch.scenepicture: needs protobuf (pip install -r requirements-dev.lock)")
-    print(picture(sys.argv[1] if len(sys.argv) > 1 else ROOT / "docs/images/scene.png"))

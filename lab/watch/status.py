@@ -67,11 +67,11 @@ async def gather(team: Any, wait: float, who: str) -> tuple[int | None, dict[str
     """Join the team's bus, ask every robot for its report and listen to the game states for ``wait`` seconds
     (less once every robot answered and a game state came, or none is expected)."""
     from casecoord.domain.gamecontroller import GameView, SharedStates
-    from lab.launch.processes import join
+    from casecoord.net.node import join_bus
 
     keys = Keys(team.name)
     bus = Bus(team.file.bus, identity="lab")
-    failed = await join(bus, None, who)
+    failed = await join_bus(bus, None, who)
     if failed is not None:
         return failed, {}, None
     try:
@@ -118,7 +118,7 @@ async def gather(team: Any, wait: float, who: str) -> tuple[int | None, dict[str
 def status(args: Any) -> int:
     """Exit 0 when every robot answered, 1 when some did not, 2 for a config that cannot work, 3 without a
     network to join."""
-    from lab.launch.processes import team_or_say
+    from casecoord.net.node import team_or_say
 
     who = "casecoord status"
     team = team_or_say(args.config, who)

@@ -133,7 +133,8 @@ def bind_problem(host: str, port: int) -> tuple[int, str] | None:
 def view(args: Any) -> int:
     """``casecoord view``; exit 0 on Ctrl-C or SIGTERM, 2 for a config that cannot work, 3 when the network
     cannot be joined or the port cannot be listened on."""
-    from lab.launch.processes import join, subscribe_scene, team_or_say
+    from casecoord.net.node import join_bus, team_or_say
+    from lab.watch.scene import subscribe_scene
 
     who = "casecoord view"
     team = team_or_say(args.config, who)
@@ -160,7 +161,7 @@ def view(args: Any) -> int:
                             team.library, team.field, team.coord, limit=LIMIT)
         feed = ZenohFeed(rec, keys, team.key, team.file.team.retriever)
         bus = Bus(team.file.bus, identity="lab")
-        failed = await join(bus, stop, who)
+        failed = await join_bus(bus, stop, who)
         if failed is not None:
             return failed
         sdk = _sdk_log()
