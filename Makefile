@@ -8,12 +8,14 @@ STAMP  := $(VENV)/.installed
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install -qq --upgrade pip
 
-# The exact, hashed versions of requirements-dev.lock, then casecoord itself (editable) on top of them.
+# The exact, hashed versions of requirements-dev.lock, then casecoord itself (editable) on top of them. Quiet: pip's
+# errors only (-qq), and not setuptools' notice that an editable install follows the working tree (PYTHONWARNINGS).
+PIP := PYTHONWARNINGS=ignore $(BIN)/python -m pip install -qq
 $(STAMP): pyproject.toml requirements-dev.lock | $(BIN)/python
-	$(BIN)/python -m pip install --quiet -r requirements-dev.lock
-	$(BIN)/python -m pip install --quiet --no-deps -e .
+	$(PIP) -r requirements-dev.lock
+	$(PIP) --no-deps -e .
 	touch $(STAMP)
 
 # The lab's hot modules (perception, physics, the robots' skills and state machine, the engine) compiled with
@@ -64,10 +66,10 @@ deploy-test: $(STAMP)
 BENCH_VENV := .venv-bench
 $(BENCH_VENV)/.installed: pyproject.toml requirements-dev.lock
 	$(PYTHON) -m venv $(BENCH_VENV)
-	$(BENCH_VENV)/bin/python -m pip install --quiet --upgrade pip
-	$(BENCH_VENV)/bin/python -m pip install --quiet -r requirements-dev.lock
-	$(BENCH_VENV)/bin/python -m pip install --quiet --no-deps -e .
-	$(BENCH_VENV)/bin/python -m pip install --quiet cbrkit==0.14.2
+	PYTHONWARNINGS=ignore $(BENCH_VENV)/bin/python -m pip install -qq --upgrade pip
+	PYTHONWARNINGS=ignore $(BENCH_VENV)/bin/python -m pip install -qq -r requirements-dev.lock
+	PYTHONWARNINGS=ignore $(BENCH_VENV)/bin/python -m pip install -qq --no-deps -e .
+	PYTHONWARNINGS=ignore $(BENCH_VENV)/bin/python -m pip install -qq cbrkit==0.14.2
 	touch $@
 
 bench: $(BENCH_VENV)/.installed

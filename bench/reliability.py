@@ -24,6 +24,8 @@ from pathlib import Path
 from casecoord.cases.library import load_library
 from casecoord.config.field import FieldConfig
 from casecoord.config.network import ChannelConfig, protocol_settings
+from lab.launch.processes import run_trials_zenoh
+from lab.sim import sweep as S
 from lab.sim.trials import OUTCOMES
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -57,8 +59,6 @@ def inproc_rows(args: argparse.Namespace, rates: list[float], kinds: list[str], 
                 ) -> list[dict]:
     """The in-process rows as one casecoord sweep (lab.sim.sweep) on ``--workers`` processes, then again on one to
     state both wall times; the rows must be the same."""
-    from lab.sim import sweep as S
-
     grids = [(kind, {"loss": [p for p in rates if kind == "independent" or p > 0],
                      "burst": [0.0 if kind == "independent" else args.burst_length], "protocol": ["reliable"]})
              for kind in kinds]
@@ -117,7 +117,6 @@ def main(argv: list[str] | None = None) -> int:
                     continue  # the same as independent 0 %
                 ch = channel(kind, p, args.burst_length)
                 t0 = time.perf_counter()
-                from lab.launch.processes import run_trials_zenoh
 
                 report = run_trials_zenoh(lib, config, args.zenoh_n, messaging, ch, args.seed, coord)
                 rows.append(row(engine, kind, p, report.as_json(), time.perf_counter() - t0))

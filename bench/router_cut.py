@@ -26,6 +26,13 @@ import time
 from itertools import pairwise
 from pathlib import Path
 
+import zenoh
+
+from casecoord.config.network import BusConfig
+from casecoord.net.bus import Bus, zenoh_config
+from lab.launch.processes import Processes
+from lab.ops.netns import PORT, Fabric, Unavailable, wait_listening
+
 ROOT = Path(__file__).resolve().parents[1]
 
 CUT_AFTER, CUT_FOR = 3.0, 8.0
@@ -38,9 +45,6 @@ SETUPS = (("lowlatency", 0, 0), ("lowlatency", None, 0), ("lowlatency", None, 1 
 
 def role(name: str, endpoint: str, transport: str, unacked_ms: int | None, send_buffer: int) -> None:
     """One process of the setup (run in its namespace by :func:`trial`): JSON lines on stdout."""
-    from casecoord.config.network import BusConfig
-    from casecoord.net.bus import Bus, zenoh_config
-
     router = name == "router"
     cfg = BusConfig(mode="router" if router else "client", listen=(endpoint,) if router else (),
                     connect=() if router else (endpoint,), transport=transport if router else "lowlatency",
@@ -56,7 +60,6 @@ def role(name: str, endpoint: str, transport: str, unacked_ms: int | None, send_
     runtime = cfg.runtime()
     if runtime:
         os.environ.setdefault("ZENOH_RUNTIME", runtime)
-    import zenoh
 
     session = zenoh.open(zenoh_config(cfg))
     token = session.liveliness().declare_token(f"alive/{name}")  # noqa: F841  (kept: the token lives with it)
@@ -98,9 +101,6 @@ def trial(transport: str, unacked_ms: int | None, send_buffer: int) -> dict[str,
     """The cut with the router on ``transport``, ``unacked_ms`` and ``send_buffer``: c's samples/s before and
     during it, the longest time c got nothing, and when b's and b2's tokens vanished (s after the cut; None: not
     while it lasted)."""
-    from lab.launch.processes import Processes
-    from lab.ops.netns import PORT, Fabric, wait_listening
-
     fabric = Fabric(("a", "b", "c"))
     infra = Processes(Path(tempfile.mkdtemp(prefix="router-cut-")))  # the router, its log kept there
     procs: dict[str, subprocess.Popen[str]] = {}
@@ -175,7 +175,6 @@ def main(argv: list[str] | None = None) -> int:
         except ValueError as exc:  # a bad endpoint or transport (pydantic's ValidationError is one)
             parser.error(str(exc).splitlines()[0] if str(exc) else type(exc).__name__)
         return 0
-    from lab.ops.netns import Unavailable
 
     if os.geteuid() != 0:
         print("router_cut: network namespaces need root", file=sys.stderr)

@@ -3,8 +3,13 @@
 ``INIT`` (localise) -> ``SEARCH`` (while the ball is not seen) -> ``RETRIEVE`` (from its own perception and the
 teammates' reported positions) -> ``SEND_INFO`` (the assignment to the robots) -> ``WAIT_SYNC`` (until every
 robot of the case is ready at its initial position, itself included) -> ``EXECUTE`` (until every robot has
-finished) -> ``INIT``. When a robot aborts, or a barrier is not reached in time, it tells every robot to abort;
-the outcome of every execution is recorded. In reliable mode it re-announces the execution's state
+finished) -> ``INIT``. The machine is one table, :data:`RULES`: (state, event) -> the handler and the states it
+goes to. Every frame is a ``FRAME`` event for the state it is in (CABSL's "transitions, then action" of each
+state); the robots' messages, a robot gone, the GameController and a higher term are events of their own.
+``SEND_INFO`` acts in the frame it is entered (:data:`AT_ONCE`): the assignment leaves with its retrieval.
+
+When a robot aborts, or a barrier is not reached in time, it tells every robot to abort; the outcome of every
+execution is recorded. In reliable mode it re-announces the execution's state
 periodically (``Status``) so that a robot that missed a message catches up.
 
 Failover (docs/failover.md): every robot listed in ``[team] coordinators`` runs a coordinator; one is active per
@@ -22,6 +27,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from enum import StrEnum
 from typing import Any
 
 from casecoord.cases.library import Library
@@ -29,37 +35,72 @@ from casecoord.config.coordination import CoordinationConfig
 from casecoord.config.field import FieldConfig
 from casecoord.domain.ballmodel import BallModel, rotate
 from casecoord.domain.gamecontroller import GameState
-from casecoord.domain.machines import Transition, check_transition, keep_newest
+from casecoord.domain.machines import (
+    CoordinatorState,
+    GamePhase,
+    ProtocolError,
+    RobotState,
+    Rule,
+    Transition,
+    check_transition,
+    edges,
+    keep_newest,
+)
 from casecoord.domain.percepts import Perception
 from casecoord.protocol.budget import Budget
 from casecoord.protocol.messages import ENDED_PHASES, Abort, Assign, Done, Go, Lead, Message, Ready, Status, TeamState
 from casecoord.protocol.messenger import Messenger, Outgoing
-from casecoord.retrieval.common import Query, Robot
+from casecoord.retrieval.common import Candidate, Query, Robot
 from casecoord.retrieval.plan import plan_case, walk_time, within_scope
 from casecoord.retrieval.vector import Retriever
 
-INIT, SEARCH, RETRIEVE, SEND_INFO = "INIT", "SEARCH", "RETRIEVE", "SEND_INFO"
-WAIT_SYNC, EXECUTE, STANDBY = "WAIT_SYNC", "EXECUTE", "STANDBY"
-STATES = (STANDBY, INIT, SEARCH, RETRIEVE, SEND_INFO, WAIT_SYNC, EXECUTE)
+STANDBY, INIT, SEARCH, RETRIEVE, SEND_INFO, WAIT_SYNC, EXECUTE = CoordinatorState
+STATES = tuple(CoordinatorState)
+LEADING = (INIT, SEARCH, RETRIEVE)  # leading, no execution
+RUNNING = (WAIT_SYNC, EXECUTE)  # an execution under way
 RACE_CANDIDATES = 8  # with opponents near, the best cases tried in turn for one its robots can set up in time
 END_ANNOUNCE_MAX = 10.0  # s after an end that it is announced on to a robot that still says it is in the execution
 STEADY = 5  # Leads in a row (each within 3 heartbeats of the last) before their silence is trusted
-# The whole machine in one place, (from, to) -> when: the paper's Figure 2a, and the failover's STANDBY. The
-# Coordinator refuses any other change of state, and the docs' figure is drawn from this table (lab.watch.diagrams).
-TRANSITIONS: dict[tuple[str, str], str] = {
-    (STANDBY, INIT): "elected: claims a term",
-    (INIT, SEARCH): "localised, no ball",
-    (INIT, RETRIEVE): "localised, ball seen",
-    (SEARCH, RETRIEVE): "ball seen",
-    (RETRIEVE, SEARCH): "ball lost",
-    (RETRIEVE, SEND_INFO): "a case retrieved",
-    (SEND_INFO, WAIT_SYNC): "Assign sent",
-    (WAIT_SYNC, EXECUTE): "all Ready: Go",
-    (WAIT_SYNC, INIT): "abort",
-    (EXECUTE, INIT): "all Done, or abort",
+
+
+class CoordinatorEvent(StrEnum):
+    """What happens to the coordinator: each frame, the robots' messages of its execution, a robot gone, the
+    GameController, a higher term."""
+
+    FRAME = "FRAME"  # a frame: the state's own checks (the ball, deadlines, a case to start)
+    READY = "READY"  # a robot of the execution is at its initial position
+    DONE = "DONE"  # a robot of the execution finished its actions
+    ABORTED = "ABORTED"  # a robot of the execution aborted it
+    ROBOT_LOST = "ROBOT_LOST"  # a robot of the execution is gone (its liveliness token vanished)
+    STOPPED = "STOPPED"  # the game left PLAYING, a robot of the case was penalised, or a set play began
+    HIGHER_TERM = "HIGHER_TERM"  # another coordinator leads a higher term: it steps down
+
+
+C = CoordinatorEvent
+# The whole machine in one place: (state, event) -> the handler and the states it goes to from there, each with
+# its label in the docs' figure (the paper's Figure 2a, and the failover's STANDBY).
+RULES: dict[tuple[CoordinatorState, CoordinatorEvent], Rule] = {
+    (STANDBY, C.FRAME): Rule("_elect", {INIT: "elected: claims a term"}),
+    (INIT, C.FRAME): Rule("_localise", {SEARCH: "localised, no ball", RETRIEVE: "localised, ball seen"}),
+    (SEARCH, C.FRAME): Rule("_search", {RETRIEVE: "ball seen"}),
+    (RETRIEVE, C.FRAME): Rule("_look_up", {SEARCH: "ball lost", SEND_INFO: "a case retrieved"}),
+    (SEND_INFO, C.FRAME): Rule("_send_info", {WAIT_SYNC: "Assign sent"}),
+    (WAIT_SYNC, C.FRAME): Rule("_wait_sync", {INIT: "abort"}),
+    (WAIT_SYNC, C.READY): Rule("_ready", {EXECUTE: "all Ready: Go"}),
+    (WAIT_SYNC, C.DONE): Rule(None),
+    (EXECUTE, C.FRAME): Rule("_wait_end", {INIT: "all Done, or abort"}),
+    (EXECUTE, C.READY): Rule(None),
+    (EXECUTE, C.DONE): Rule("_done", {INIT: "all Done, or abort"}),
+    **{(s, C.ABORTED): Rule("_robot_aborted", {INIT: "abort"}) for s in RUNNING},
+    **{(s, C.ROBOT_LOST): Rule("_robot_gone", {INIT: "abort"}) for s in RUNNING},
+    **{(s, C.STOPPED): Rule("_game_stopped", {INIT: "abort"}) for s in RUNNING},
     # a higher term: it steps down (during an execution, it aborts it first: to INIT, then STANDBY)
-    **{(s, STANDBY): "higher term" for s in (INIT, SEARCH, RETRIEVE)},
+    **{(s, C.HIGHER_TERM): Rule("_step_down", {STANDBY: "higher term"}) for s in LEADING},
+    **{(s, C.HIGHER_TERM): Rule("_step_down", {INIT: "abort"}) for s in RUNNING},
 }
+# (from, to) -> when: the edges of RULES, for the figure and for the check of every change of state
+TRANSITIONS: dict[tuple[str, str], str] = edges(RULES, STATES)
+AT_ONCE = (SEND_INFO,)  # a state that acts in the frame it is entered
 
 
 @dataclass
@@ -147,6 +188,7 @@ class Coordinator:
         self.execute_eta = 0.0
         self.actions = 1
         self.case_ball_odo: tuple[float, float] | None = None
+        self.chosen: tuple[Candidate, tuple[float, float], dict[str, Robot]] | None = None  # SEND_INFO's case
 
     def _send(self, now: float, kind: type, dst: str | None, **fields: object) -> None:
         self._out += self.messenger.send(now, kind, dst, **fields)
@@ -174,10 +216,12 @@ class Coordinator:
             self._out += acks
             if msg is not None:
                 self._on_message(t, msg)
-        if self.state == STANDBY:
-            self._elect(t)
-        else:
-            self._run(t, p)
+        standby = self.state == STANDBY
+        state = self.state
+        self._fire(t, C.FRAME, p)
+        if self.state != state and self.state in AT_ONCE:
+            self._fire(t, C.FRAME, p)
+        if not standby:
             self._lead(t)
         self._announce(t)
         self._out += self.messenger.tick(t)
@@ -185,6 +229,14 @@ class Coordinator:
             self.budget.spend(t, self._out)
         return self._out
 
+    def _fire(self, t: float, event: CoordinatorEvent, *args: Any) -> None:
+        """Run the handler of (the current state, ``event``) in :data:`RULES`; an event the state does not list
+        is a bug (:class:`ProtocolError`)."""
+        rule = RULES.get((self.state, event))
+        if rule is None:
+            raise ProtocolError(f"{event} is not an event of the coordinator's state {self.state}")
+        if rule.handler is not None:
+            getattr(self, rule.handler)(t, *args)
 
     # --- terms ----------------------------------------------------------------------------------------
 
@@ -198,7 +250,7 @@ class Coordinator:
         from_coordinator = m.sender == self.messenger.me
         if m.term > self.term:
             if self.leading:
-                self._step_down(t, m.term)
+                self._fire(t, C.HIGHER_TERM, m.term)
             self.term = m.term
             self.leader = m.host if isinstance(m, Lead) else self._host_of(m.term)
             self.leader_gone_at = None if self.leader not in self.down else t
@@ -240,7 +292,7 @@ class Coordinator:
         if robot == self.leader and robot != self.me:
             self.leader_gone_at = t
 
-    def _elect(self, t: float) -> None:
+    def _elect(self, t: float, p: Perception | None = None) -> None:
         """A standby: claim the next term of its own once the leader is silent for a lease (or gone), after
         the live candidates ahead of it had their turn."""
         c, first = self.coord, self.first_t
@@ -333,13 +385,14 @@ class Coordinator:
                 game is not None:
             penalised = [r for r in rec.robots if game.penalized(r)]
             began = game.set_play != "NONE" and (old is None or old.set_play == "NONE")
-            if game.state != "PLAYING":
-                self._fail(t, "game_stopped", f"the game is {game.state}")
+            if game.state != GamePhase.PLAYING:
+                self._fire(t, C.STOPPED, "game_stopped", f"the game is {game.state}")
             elif penalised:
-                self._fail(t, "penalized", f"robot {penalised[0]} was penalised ({game.penalties[penalised[0]][0]})")
+                self._fire(t, C.STOPPED, "penalized",
+                           f"robot {penalised[0]} was penalised ({game.penalties[penalised[0]][0]})")
             elif began:
-                self._fail(t, "game_stopped", f"a set play began: {game.set_play.lower()} for the "
-                                              f"{'other team' if game.kicking == 'opponent' else 'team'}")
+                self._fire(t, C.STOPPED, "game_stopped", f"a set play began: {game.set_play.lower()} for the "
+                                                         f"{'other team' if game.kicking == 'opponent' else 'team'}")
         if self.budget is not None:
             self.budget.spend(t, self._out)
         return self._out
@@ -353,7 +406,7 @@ class Coordinator:
         g = self.game
         if g is None:
             return not self.gamecontroller
-        return g.state == "PLAYING" and (g.set_play == "NONE" or g.kicking == "own")
+        return g.state == GamePhase.PLAYING and (g.set_play == "NONE" or g.kicking == "own")
 
     def _retriever_for(self, set_play: str | None) -> Retriever | None:
         """The retriever over the cases for ``set_play`` (None: the open-play cases); None when there are none."""
@@ -376,8 +429,8 @@ class Coordinator:
         if not self.leading:
             return self._out
         rec = self.record
-        if rec is not None and not rec.outcome and robot in rec.robots and self.state in (WAIT_SYNC, EXECUTE):
-            self._fail(t, "network", f"robot {robot} is gone (its liveliness token vanished)")
+        if rec is not None and not rec.outcome and robot in rec.robots and self.state in RUNNING:
+            self._fire(t, C.ROBOT_LOST, robot)
         if self.budget is not None:
             self.budget.spend(t, self._out)
         return self._out
@@ -393,34 +446,40 @@ class Coordinator:
                 best, age = s.ball, (t - s.t) + s.ball_age
         return best if age < 1.0 else None
 
-    def _run(self, t: float, p: Perception) -> None:
-        if self.state == INIT:
-            if t >= self.settle_until and self.active and not self._exhausted():
-                self._goto(t, SEARCH if self._ball(t, p) is None else RETRIEVE, "localised")
-        elif self.state == SEARCH:
-            if self._ball(t, p) is not None:
-                self._goto(t, RETRIEVE, "ball seen")
-        elif self.state == RETRIEVE:
-            ball = self._ball(t, p)
-            if ball is None:
-                self._goto(t, SEARCH, "ball lost")
-            elif t >= self.next_retrieve and self._may_play():
-                self.next_retrieve = t + self.coord.retrieve_period
-                self._retrieve(t, p, ball)
-        elif self.state == WAIT_SYNC:
-            if t > self.deadline and not self._working(t, "ADAPT", 1):
-                self._fail(t, self._diagnose("ADAPT", "WAIT_AT_POS"), "the robots were not ready in time")
-            elif self.case_ball_odo is not None and self._contested(p, self._ball(t, p) or self.case_ball):
-                self._fail(t, "lost_case", "an opponent reached the ball before the robots were ready")
-            else:
-                if not self._outside_scope(p):
-                    self.outside_since = None
-                elif self.outside_since is None:
-                    self.outside_since = t
-                elif t - self.outside_since >= self.coord.lost_after:
-                    self._fail(t, "lost_case", "the ball left the case's scope")
-        elif self.state == EXECUTE and t > self.deadline and not self._working(t, "EXECUTE", self.actions):
-            self._fail(t, self._diagnose("EXECUTE", "WAIT_END"), "the robots did not finish in time")
+    # --- each state's frame (RULES' FRAME handlers) -------------------------------------------------------
+
+    def _localise(self, t: float, p: Perception) -> None:
+        if t >= self.settle_until and self.active and not self._exhausted():
+            self._goto(t, SEARCH if self._ball(t, p) is None else RETRIEVE, "localised")
+
+    def _search(self, t: float, p: Perception) -> None:
+        if self._ball(t, p) is not None:
+            self._goto(t, RETRIEVE, "ball seen")
+
+    def _look_up(self, t: float, p: Perception) -> None:
+        ball = self._ball(t, p)
+        if ball is None:
+            self._goto(t, SEARCH, "ball lost")
+        elif t >= self.next_retrieve and self._may_play():
+            self.next_retrieve = t + self.coord.retrieve_period
+            self._retrieve(t, p, ball)
+
+    def _wait_sync(self, t: float, p: Perception) -> None:
+        if t > self.deadline and not self._working(t, RobotState.ADAPT, 1):
+            self._fail(t, self._diagnose(RobotState.ADAPT, RobotState.WAIT_AT_POS), "the robots were not ready in time")
+        elif self.case_ball_odo is not None and self._contested(p, self._ball(t, p) or self.case_ball):
+            self._fail(t, "lost_case", "an opponent reached the ball before the robots were ready")
+        else:
+            if not self._outside_scope(p):
+                self.outside_since = None
+            elif self.outside_since is None:
+                self.outside_since = t
+            elif t - self.outside_since >= self.coord.lost_after:
+                self._fail(t, "lost_case", "the ball left the case's scope")
+
+    def _wait_end(self, t: float, p: Perception) -> None:
+        if t > self.deadline and not self._working(t, RobotState.EXECUTE, self.actions):
+            self._fail(t, self._diagnose(RobotState.EXECUTE, RobotState.WAIT_END), "the robots did not finish in time")
 
     def _working(self, t: float, state: str, extensions: int) -> bool:
         """With progress-aware deadlines, a barrier's deadline waits for the robots still working on it (their
@@ -446,7 +505,7 @@ class Coordinator:
         robots = [Robot(self.me, p.x, p.y, math.degrees(p.theta))] \
             if (g is None or not g.penalized(self.me)) and self.me != keeper else []
         for rid, s in self.mates.items():
-            if rid != self.me and t - s.t <= self.coord.teammate_timeout and s.state == "WAIT_INFO" and \
+            if rid != self.me and t - s.t <= self.coord.teammate_timeout and s.state == RobotState.WAIT_INFO and \
                     s.term <= self.term and (g is None or not g.penalized(rid)) and rid != keeper:
                 robots.append(Robot(rid, s.x, s.y, math.degrees(s.theta)))
         return robots
@@ -475,8 +534,15 @@ class Coordinator:
                 break
         if c is None:
             return
-        entry = self.library.get(c.case_id)
+        self.chosen = (c, ball, poses)
         self._goto(t, SEND_INFO, f"retrieved {c.case_id} (cost {c.cost:.0f} mm)")
+
+    def _send_info(self, t: float, p: Perception) -> None:
+        """The case retrieved (:attr:`chosen`) to its robots: the execution's record, the Assign, the deadline of
+        the first barrier from the walks, the case's scope; then it waits for the robots."""
+        c, ball, poses = self.chosen
+        self.chosen = None
+        entry = self.library.get(c.case_id)
         if self.budget is not None:
             self.budget.charge(t, self.budget.config.case_reserve)
         self.exec_id = self.exec_id % 65535 + 1
@@ -551,6 +617,7 @@ class Coordinator:
     # --- messages ---------------------------------------------------------------------------------------
 
     def _on_message(self, t: float, m: Message) -> None:
+        """A robot's message, checked (its execution, one of its robots), as the event it is."""
         if isinstance(m, TeamState):
             self.mates[m.sender] = m
             return
@@ -563,20 +630,39 @@ class Coordinator:
             self.ignored["not a robot of the execution"] = self.ignored.get("not a robot of the execution", 0) + 1
             return
         if isinstance(m, Abort):
-            self._fail(t, m.reason, f"robot {m.origin} aborted", origin=m.origin)
-        elif isinstance(m, Ready) and self.state == WAIT_SYNC and m.sender in rec.robots:
-            self.ready.add(m.sender)
-            if self.ready >= set(rec.robots):
-                rec.ready_at = t
-                self._send(t, Go, None, exec_id=rec.exec_id)
-                self.deadline = t + self.execute_eta + self.coord.coordinator_margin
-                self._status(t, "executing")
-                self._goto(t, EXECUTE, "every robot is ready")
-        elif isinstance(m, Done) and not m.all_done and m.sender in rec.robots and self.state == EXECUTE:
-            self.done.add(m.sender)
-            if self.done >= set(rec.robots):
-                self._send(t, Done, None, exec_id=rec.exec_id, all_done=True)
-                self._finish(t, "success", self.me, "every robot finished its actions")
+            self._fire(t, C.ABORTED, m)
+        elif isinstance(m, Ready):
+            self._fire(t, C.READY, m.sender)
+        elif isinstance(m, Done) and not m.all_done:
+            self._fire(t, C.DONE, m.sender)
+
+    # --- the handlers of the events ---------------------------------------------------------------------
+
+    def _ready(self, t: float, robot: str) -> None:
+        rec = self.record
+        self.ready.add(robot)
+        if self.ready >= set(rec.robots):
+            rec.ready_at = t
+            self._send(t, Go, None, exec_id=rec.exec_id)
+            self.deadline = t + self.execute_eta + self.coord.coordinator_margin
+            self._status(t, "executing")
+            self._goto(t, EXECUTE, "every robot is ready")
+
+    def _done(self, t: float, robot: str) -> None:
+        rec = self.record
+        self.done.add(robot)
+        if self.done >= set(rec.robots):
+            self._send(t, Done, None, exec_id=rec.exec_id, all_done=True)
+            self._finish(t, "success", self.me, "every robot finished its actions")
+
+    def _robot_aborted(self, t: float, m: Abort) -> None:
+        self._fail(t, m.reason, f"robot {m.origin} aborted", origin=m.origin)
+
+    def _robot_gone(self, t: float, robot: str) -> None:
+        self._fail(t, "network", f"robot {robot} is gone (its liveliness token vanished)")
+
+    def _game_stopped(self, t: float, reason: str, why: str) -> None:
+        self._fail(t, reason, why)
 
     # --- endings --------------------------------------------------------------------------------------
 
@@ -637,7 +723,7 @@ class Coordinator:
         rec = self.record
         if rec is None or rec.exec_id != s.exec_id or t > rec.ended + END_ANNOUNCE_MAX:
             return False
-        return any((m := self.mates.get(r)) is not None and m.exec_id == s.exec_id and m.state != "WAIT_INFO"
+        return any((m := self.mates.get(r)) is not None and m.exec_id == s.exec_id and m.state != RobotState.WAIT_INFO
                    and t - m.t < 1.0 for r in s.robots if r != self.me)
 
     def _goto(self, t: float, state: str, why: str) -> None:

@@ -7,8 +7,17 @@ margin), a lost message (no go, no end in time) or a lost case (the ball left th
 opponent in the lane); an abort from the coordinator ends the execution at once. The detail of an abort names
 the action (numbered from 1 in the role's list, as in the case file) that timed out or lost the case.
 
-:meth:`RobotBrain.step` takes the frame's perception and received messages and returns the command for the
-body and the messages to send.
+The machine is data: :data:`RULES` maps each (state, event) to the one handler that runs it and the states it
+may lead to (h11's protocol tables); an event a state does not list is a :class:`ProtocolError`, and the docs'
+figure is drawn from the same table (:data:`TRANSITIONS`, lab.watch.diagrams). Getting ready has sub-states
+(:class:`~casecoord.domain.machines.Approach`, :data:`APPROACH`): walking, or taking the ball first when an
+opponent closes in, each with or without the go already given. The game's states around it are
+:mod:`robotd.gamestate` (CABSL's nesting: the game outside, Figure 2b inside, the approach inside ADAPT).
+
+A frame (:meth:`RobotBrain.step`) reads top to bottom as CABSL's states do: the messages' events, the
+frame's events (deadlines, the ball, an opponent closing in), the command for the body (which changes no
+state), then the events of the skill's progress (at its position, an action done or failed). It returns the
+command for the body and the messages to send.
 
 Terms (docs/failover.md): the robot obeys only the highest term it has heard from a coordinator. A message of
 an older term is refused and counted (:attr:`RobotBrain.refused_terms`); a higher term ends the execution it
@@ -21,6 +30,7 @@ import math
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from enum import StrEnum
 from typing import Any
 
 from casecoord.cases.library import Library
@@ -28,7 +38,18 @@ from casecoord.cases.model import Dribble, GetBall, GoTo, Kick, Pass, Receive, S
 from casecoord.config.coordination import CoordinationConfig
 from casecoord.config.field import FieldConfig
 from casecoord.domain.gamecontroller import GameState
-from casecoord.domain.machines import Recent, Transition, check_transition, keep_newest
+from casecoord.domain.machines import (
+    Approach,
+    GamePhase,
+    ProtocolError,
+    Recent,
+    RobotState,
+    Rule,
+    Transition,
+    check_transition,
+    edges,
+    keep_newest,
+)
 from casecoord.domain.percepts import Command, Perception
 from casecoord.protocol.budget import Budget
 from casecoord.protocol.messages import (
@@ -50,18 +71,79 @@ from robotd import skills
 from robotd.gamestate import GameMachine
 from robotd.implicit import Implicit
 
-WAIT_INFO, ADAPT, WAIT_AT_POS, EXECUTE, WAIT_END = "WAIT_INFO", "ADAPT", "WAIT_AT_POS", "EXECUTE", "WAIT_END"
-STATES = (WAIT_INFO, ADAPT, WAIT_AT_POS, EXECUTE, WAIT_END)
-# The whole machine in one place, (from, to) -> when: the paper's Figure 2b. RobotBrain refuses any other change
-# of state, and the docs' figure is drawn from this table (lab.watch.diagrams).
-TRANSITIONS: dict[tuple[str, str], str] = {
-    (WAIT_INFO, ADAPT): "assignment",
-    (ADAPT, WAIT_AT_POS): "at position: Ready",
-    (WAIT_AT_POS, EXECUTE): "Go",
-    (EXECUTE, WAIT_END): "actions done: Done",
-    (WAIT_END, WAIT_INFO): "end (Done for all)",
-    **{(s, WAIT_INFO): "abort" for s in (ADAPT, WAIT_AT_POS, EXECUTE)},
+WAIT_INFO, ADAPT, WAIT_AT_POS, EXECUTE, WAIT_END = RobotState
+STATES = tuple(RobotState)
+WALK, WALK_GO, SECURE, SECURE_GO = Approach
+READY_STATES = (ADAPT, WAIT_AT_POS)  # getting ready: the approach's states apply
+IN_CASE = (ADAPT, WAIT_AT_POS, EXECUTE, WAIT_END)
+
+
+class RobotEvent(StrEnum):
+    """What happens to a robot: its messages (after the terms and the execution are checked), its frame's
+    checks, its skill's progress, and what ends an execution from outside it."""
+
+    ASSIGN = "ASSIGN"  # an assignment for this robot (an Assign, or the status of one it missed)
+    GO = "GO"  # the coordinator's go (a Go, or the status of an executing case)
+    ALL_DONE = "ALL_DONE"  # the coordinator's Done for all
+    ENDED = "ENDED"  # the status of the execution says it ended (a robot that missed the end catches up)
+    ABORTED = "ABORTED"  # an Abort from the coordinator
+    LEFT = "LEFT"  # the execution ends from outside: a higher term, the coordinator gone
+    STOPPED = "STOPPED"  # the GameController stopped the game or penalised the robot
+    TIMEOUT = "TIMEOUT"  # past the state's deadline, and no progress
+    MATES_EXECUTING = "MATES_EXECUTING"  # waiting for the go while the teammates of the case execute
+    NO_END = "NO_END"  # finished, and no end of the execution in time
+    BALL_GONE = "BALL_GONE"  # the ball left the case's scope (or was kicked away) while getting ready
+    PRESSURE = "PRESSURE"  # an opponent closes in on the ball the robot is to take first
+    BALL_LOST = "BALL_LOST"  # securing, it lost the ball it held
+    AT_POSITION = "AT_POSITION"  # at its initial position (securing: holding the ball)
+    SKILL_FAILED = "SKILL_FAILED"  # the action it executes failed (possession lost, an opponent in the lane)
+    ACTIONS_DONE = "ACTIONS_DONE"  # its last action is done
+
+
+E = RobotEvent
+ENDINGS = (E.ABORTED, E.ENDED, E.LEFT, E.STOPPED)
+# The whole machine in one place: (state, event) -> the handler and the states it goes to from there, each with its
+# label in the docs' figure (the paper's Figure 2b). ``Rule(None)``: the event changes nothing in that state.
+RULES: dict[tuple[RobotState, RobotEvent], Rule] = {
+    (WAIT_INFO, E.ASSIGN): Rule("_assigned", {ADAPT: "assignment"}),
+    (WAIT_INFO, E.LEFT): Rule(None),
+    (ADAPT, E.GO): Rule("_go_early"),
+    (ADAPT, E.PRESSURE): Rule("_secure"),
+    (ADAPT, E.BALL_LOST): Rule("_take_ball_again"),
+    (ADAPT, E.AT_POSITION): Rule("_reached", {WAIT_AT_POS: "at position: Ready"}),  # then the go, if given
+    (ADAPT, E.TIMEOUT): Rule("_adapt_timeout", {WAIT_INFO: "abort"}),
+    (ADAPT, E.BALL_GONE): Rule("_ball_gone", {WAIT_INFO: "abort"}),
+    (WAIT_AT_POS, E.GO): Rule("_start_execute", {EXECUTE: "Go"}),
+    (WAIT_AT_POS, E.PRESSURE): Rule("_secure"),
+    (WAIT_AT_POS, E.BALL_LOST): Rule("_take_ball_again"),
+    (WAIT_AT_POS, E.MATES_EXECUTING): Rule("_catch_up", {EXECUTE: "Go", WAIT_INFO: "abort"}),
+    (WAIT_AT_POS, E.TIMEOUT): Rule("_sync_timeout", {WAIT_INFO: "abort"}),
+    (WAIT_AT_POS, E.BALL_GONE): Rule("_ball_gone", {WAIT_INFO: "abort"}),
+    (EXECUTE, E.GO): Rule(None),
+    (EXECUTE, E.SKILL_FAILED): Rule("_action_failed", {WAIT_INFO: "abort"}),
+    (EXECUTE, E.ACTIONS_DONE): Rule("_finished", {WAIT_END: "actions done: Done"}),
+    (EXECUTE, E.TIMEOUT): Rule("_action_timeout", {WAIT_INFO: "abort"}),
+    (WAIT_END, E.GO): Rule(None),
+    (WAIT_END, E.ALL_DONE): Rule("_success", {WAIT_INFO: "end (Done for all)"}),
+    (WAIT_END, E.NO_END): Rule("_no_end", {WAIT_INFO: "end (Done for all)"}),
+    **{(s, E.ALL_DONE): Rule("_ended_without_it", {WAIT_INFO: "abort"}) for s in (ADAPT, WAIT_AT_POS, EXECUTE)},
+    **{(s, e): Rule("_ended", {WAIT_INFO: "abort"}) for s in IN_CASE for e in ENDINGS},
+    # a newer assignment ends the one it plays (to WAIT_INFO), then starts as in WAIT_INFO
+    **{(s, E.ASSIGN): Rule("_assigned", {WAIT_INFO: "abort"}) for s in IN_CASE},
 }
+# (from, to) -> when: the edges of RULES, for the figure and for the check of every change of state
+TRANSITIONS: dict[tuple[str, str], str] = edges(RULES, STATES)
+# The approach (the sub-states of ADAPT and WAIT_AT_POS): (sub-state, event) -> sub-state. Walking to its place,
+# or, an opponent closing in on the ball it takes first, securing it; a go that comes first is remembered
+# (executed once at the position). Events it does not list leave the sub-state as it is.
+APPROACH: dict[tuple[Approach, RobotEvent], Approach] = {
+    (WALK, E.GO): WALK_GO,
+    (SECURE, E.GO): SECURE_GO,
+    (WALK, E.PRESSURE): SECURE,
+    (WALK_GO, E.PRESSURE): SECURE_GO,
+}
+APPROACH_TRANSITIONS: dict[tuple[str, str], str] = {  # the approach's edges, for the docs' figure
+    (a, b): {E.GO: "Go (before it is there)", E.PRESSURE: "an opponent closes in"}[e] for (a, e), b in APPROACH.items()}
 FINISHED_KEPT = 256  # ended executions remembered (their late messages are ignored; ids come in order)
 
 
@@ -75,7 +157,7 @@ class Execution:
     tau: tuple[float, float]
     started: float
     ball_ref: tuple[float, float] = (0.0, 0.0)  # where this robot saw the ball when assigned (odometry frame)
-    go_seen: bool = False
+    approach: Approach = WALK  # how it gets ready (ADAPT, WAIT_AT_POS): APPROACH
     robots: dict[str, str] = field(default_factory=dict)  # role -> robot id
     execute_eta: float = 0.0  # the longest role's estimated action time
     actions: int = 1  # the most actions of any role
@@ -89,7 +171,14 @@ class Execution:
     progress_t: float = 0.0  # when it was last progress_step closer than earlier in that window
     adapt_frames: int = 0  # frames it was not yet at the initial position (0: ready when the assignment came)
     term: int = 0  # the coordinator's term that assigned it
-    secured: bool = False  # it took the ball before the go, an opponent closing in (RobotBrain._secure)
+
+    @property
+    def go_given(self) -> bool:
+        return self.approach in (WALK_GO, SECURE_GO)
+
+    @property
+    def securing(self) -> bool:
+        return self.approach in (SECURE, SECURE_GO)
 
 
 @dataclass
@@ -113,7 +202,7 @@ class RobotBrain:
     coordinator: str
     behaviours: bool = True  # run the implicit behaviours in WAIT_INFO (False: stand still, as in the trials)
     budget: Budget | None = None  # a message budget (casecoord.protocol.budget): team states only on significant change
-    state: str = WAIT_INFO
+    state: RobotState = WAIT_INFO
     execution: Execution | None = None
     outcomes: list[Outcome] = field(default_factory=list)
     transitions: list[Transition] = field(default_factory=list)
@@ -131,7 +220,8 @@ class RobotBrain:
 
     def __post_init__(self) -> None:
         # the outer machine (robotd.gamestate): always PLAYING without a GameController
-        self.game = GameMachine(self.me, *self.kickoff, state="INITIAL" if self.gamecontroller else "PLAYING")
+        self.game = GameMachine(self.me, *self.kickoff, state=GamePhase.INITIAL if self.gamecontroller else
+                                GamePhase.PLAYING)
         self.term = 0  # the highest term heard from a coordinator
         self.leader: str | None = None  # the robot whose coordinator leads it
         self.terms: deque[tuple[float, int, str | None]] = deque(maxlen=256)  # (when, term, leader) adopted
@@ -143,7 +233,6 @@ class RobotBrain:
         self.digest = bytes.fromhex(self.library.digest[:16])
         self.finished = Recent(FINISHED_KEPT)  # executions this robot already ended (late messages are ignored)
         self._out: list[Outgoing] = []
-        self._failed: tuple[str, str] | None = None
 
     def _send(self, now: float, kind: type, dst: str | None, **fields: object) -> None:
         self._out += self.messenger.send(now, kind, dst, **fields)
@@ -157,9 +246,10 @@ class RobotBrain:
         self._take(t, inbox)
         if self.game.playing:
             self._check(t)
-            act = self._act(t)
-            if self.state == EXECUTE:
-                self._advance(t)
+            holding = self.body.holding  # before the command: a securing robot stands once it holds the ball
+            act = self._command(t)
+            if self._follow(t, holding):
+                act = skills.IDLE  # the frame it gets to its position, it stands
         else:
             act = self.game.act(self.body)
         if t >= self.next_team_state:
@@ -175,6 +265,15 @@ class RobotBrain:
         if self.budget is not None:
             self.budget.spend(t, self._out)
         return act.command(self.me, p.frame), self._out
+
+    def _fire(self, t: float, event: RobotEvent, *args: Any) -> None:
+        """Run the handler of (the current state, ``event``) in :data:`RULES`; an event the state does not list
+        is a bug (:class:`ProtocolError`)."""
+        rule = RULES.get((self.state, event))
+        if rule is None:
+            raise ProtocolError(f"{event} is not an event of the robot's state {self.state}")
+        if rule.handler is not None:
+            getattr(self, rule.handler)(t, *args)
 
     def _take(self, t: float, inbox: list[Message]) -> None:
         """Received messages through the messenger (acks out, duplicates dropped) into the state machine."""
@@ -194,7 +293,7 @@ class RobotBrain:
         if self.state == ADAPT and ex is not None and isinstance(ex.skill, skills.GoTo) and not ex.adapt_frames:
             x, y, th = ex.plan.start
             if self.body.at(x, y, th, self.coord.position_tolerance, self.coord.heading_tolerance):
-                self._reached(t)
+                self._fire(t, E.AT_POSITION)
             else:
                 ex.adapt_frames = 1  # not ready on arrival: it waits for the next frame at least
         if self.budget is not None:
@@ -218,7 +317,7 @@ class RobotBrain:
             why = (f"penalised by the GameController ({game.penalties[self.me][0]})" if reason == "penalized" else
                    f"the other team's {game.set_play.lower()}" if self.game.playing else
                    f"the game is {self.game.state}")
-            self._abort(t, reason, why)
+            self._fire(t, E.STOPPED, reason, self.me, why, True)
         if self.budget is not None:
             self.budget.spend(t, self._out)
         return self._out
@@ -236,7 +335,7 @@ class RobotBrain:
         ends at once (``network``) and the robot is back to its implicit behaviours in WAIT_INFO. A coordinator
         that comes back starts afresh (its sequence and execution ids from 1): nothing of the old one is kept."""
         self._out = []
-        self._end(t, "network", self.coordinator, "the coordinator is gone (its liveliness token vanished)")
+        self._fire(t, E.LEFT, "network", self.coordinator, "the coordinator is gone (its liveliness token vanished)")
         self.messenger.forget(self.coordinator)
         self.messenger.cancel()
         self.finished.clear()
@@ -257,7 +356,7 @@ class RobotBrain:
         if self.on_event is not None:
             self.on_event(("term", t, self.me, m.term))
         on = f" (the coordinator on robot {self.leader})" if self.leader else ""
-        self._end(t, "network", self.coordinator, f"failover: term {m.term}{on} took over from term {old}")
+        self._fire(t, E.LEFT, "network", self.coordinator, f"failover: term {m.term}{on} took over from term {old}")
         self.messenger.forget(self.coordinator)  # the new coordinator numbers its messages anew
         self.messenger.cancel()
         self.finished.clear()
@@ -265,6 +364,7 @@ class RobotBrain:
             self.next_team_state = t  # the new coordinator learns at once that this robot follows it
 
     def _on_message(self, t: float, m: Message) -> None:
+        """A message, checked (the sender, the term, the execution it concerns), as the event it is."""
         if isinstance(m, TeamState):
             self.mates[m.sender] = m
             return
@@ -287,40 +387,44 @@ class RobotBrain:
                     self.leader = m.host
                 return
         if isinstance(m, Assign):
-            self._assigned(t, m, executing=False)
+            if self._for_me(m):
+                self._fire(t, E.ASSIGN, m, False)
             return
         if isinstance(m, Status):
             if m.exec_id in self.finished:
                 return
             if ex is None or ex.exec_id != m.exec_id:
-                if m.phase in ("assigned", "executing") and self.state == WAIT_INFO:
-                    self._assigned(t, m.assignment(), executing=m.phase == "executing")
+                if m.phase in ("assigned", "executing") and self.state == WAIT_INFO and self._for_me(m.assignment()):
+                    self._fire(t, E.ASSIGN, m.assignment(), m.phase == "executing")
                 return
             if m.phase == "executing" and self.state in (ADAPT, WAIT_AT_POS):
-                ex.go_seen = True
-                if self.state == WAIT_AT_POS:
-                    self._start_execute(t, "go (from the status)")
+                self._fire(t, E.GO, "go (from the status)")
             elif m.phase in ENDED_PHASES:
                 outcome = "success" if m.phase == "ended" else m.phase if m.phase in ABORT_REASONS else "network"
-                self._end(t, outcome, self.coordinator,
-                          "caught up: the execution ended" if outcome == "success" else
-                          f"caught up: the execution aborted ({outcome})")
+                self._fire(t, E.ENDED, outcome, self.coordinator,
+                           "caught up: the execution ended" if outcome == "success" else
+                           f"caught up: the execution aborted ({outcome})")
             return
         if ex is None or getattr(m, "exec_id", None) != ex.exec_id:
             if getattr(m, "exec_id", None) not in self.finished:  # a late message of an ended one is expected
                 self._ignore("another execution")
             return
         if isinstance(m, Go):
-            ex.go_seen = True
-            if self.state == WAIT_AT_POS:
-                self._start_execute(t, "go")
+            self._fire(t, E.GO, "go")
         elif isinstance(m, Done) and m.all_done:
-            if self.state == WAIT_END:
-                self._end(t, "success", m.sender, "all robots finished")
-            elif self.state in (EXECUTE, WAIT_AT_POS, ADAPT):
-                self._end(t, "network", m.sender, "the execution ended without this robot")
+            self._fire(t, E.ALL_DONE, m.sender)
         elif isinstance(m, Abort):
-            self._end(t, m.reason, m.origin, f"aborted by {m.origin}")
+            self._fire(t, E.ABORTED, m.reason, m.origin, f"aborted by {m.origin}")
+
+    def _for_me(self, m: Assign) -> bool:
+        """An assignment this robot takes up: one of its robots, of an execution it has not ended already (one
+        it plays already is no news)."""
+        if self.me not in m.robots:
+            return False  # a case for the others
+        if m.exec_id in self.finished:
+            self._ignore("an assignment of an ended execution")
+            return False
+        return self.execution is None or self.execution.exec_id != m.exec_id
 
     def _refuse(self, t: float, m: Assign, why: str) -> None:
         self.rejected[why] = self.rejected.get(why, 0) + 1
@@ -328,14 +432,7 @@ class RobotBrain:
         self._send(t, Abort, self.coordinator, exec_id=m.exec_id, reason="refused", origin=self.me)
 
     def _assigned(self, t: float, m: Assign, executing: bool) -> None:
-        if self.me not in m.robots:
-            return  # a case for the others
-        if m.exec_id in self.finished:
-            self._ignore("an assignment of an ended execution")
-            return
         if self.execution is not None:
-            if self.execution.exec_id == m.exec_id:
-                return
             self._end(t, "network", self.me, "superseded by a newer assignment")
         if m.digest != self.digest:
             self._refuse(t, m, "digest")
@@ -361,8 +458,8 @@ class RobotBrain:
             fx, fy = b.field_point(*own)
             if within_scope(fx - m.ball[0], fy - m.ball[1], tau, self.coord.scope_margin):
                 ref = own
-        ex = Execution(m.exec_id, m.case_id, role, plan, m.ball, tau, t, ref, go_seen=executing, term=m.term,
-                       execute_eta=max(pl.eta(self.coord.action_margin) for pl in plans.values()),
+        ex = Execution(m.exec_id, m.case_id, role, plan, m.ball, tau, t, ref, WALK_GO if executing else WALK,
+                       term=m.term, execute_eta=max(pl.eta(self.coord.action_margin) for pl in plans.values()),
                        actions=max(len(pl.actions) for pl in plans.values()),
                        robots=dict(zip(entry.case.roles, m.robots, strict=False)))
         x, y, th = plan.start
@@ -413,25 +510,22 @@ class RobotBrain:
         ex.history.clear()
 
     def _check(self, t: float) -> None:
+        """The frame's events, before the command: a deadline passed, the teammates executing, the ball gone;
+        then, still getting ready, an opponent closing in or the ball it secured lost."""
         ex = self.execution
         if ex is None:
             return
         if self.state in (ADAPT, EXECUTE):
             self._track_progress(t)
         if self.state in (ADAPT, WAIT_AT_POS, EXECUTE) and t > ex.deadline and not self._progressing(t):
-            why = {ADAPT: "too long to reach the initial position", WAIT_AT_POS: "no go from the coordinator",
-                   EXECUTE: f"{self._action_name(ex.index)} took too long"}[self.state]
-            self._abort(t, "network" if self.state == WAIT_AT_POS else "timeout", why)
+            self._fire(t, E.TIMEOUT)
         elif self.state == WAIT_AT_POS and any(
             s.exec_id == ex.exec_id and s.state in (EXECUTE, WAIT_END) and t - s.t < 1.0 for s in self.mates.values()
         ):
-            if self.messenger.reliable:  # catch up: the go was missed, the others started
-                self._start_execute(t, "teammates are executing (the go was missed)")
-            else:
-                self._abort(t, "network", "teammates are executing: the go was lost")
+            self._fire(t, E.MATES_EXECUTING)
         elif self.state == WAIT_END and t > ex.deadline and not self._others_working(t):
-            self._end(t, "network", self.me, "no end of the execution from the coordinator")
-        elif self.state in (ADAPT, WAIT_AT_POS) and self.body.ball_odo is not None and self.body.ball_age < 1.0:
+            self._fire(t, E.NO_END)
+        elif self.state in READY_STATES and self.body.ball_odo is not None and self.body.ball_age < 1.0:
             # the ball is gone when it was kicked away or when it is well outside the scope for a while (both
             # judged in the odometry frame, which localisation errors do not disturb)
             b = self.body
@@ -443,11 +537,20 @@ class RobotBrain:
             elif ex.outside_since is None:
                 ex.outside_since = t
             elif t - ex.outside_since >= self.coord.lost_after:  # not one noisy estimate: it stays out
-                how = "the ball moves fast (kicked away)" if kicked else "the ball left the case's scope"
-                when = "walking to its initial position" if self.state == ADAPT else "waiting for the go"
-                self._abort(t, "lost_case", f"{how} while {when}")
+                self._fire(t, E.BALL_GONE, "the ball moves fast (kicked away)" if kicked else
+                           "the ball left the case's scope")
+        ex = self.execution
+        if ex is None or self.state not in READY_STATES or not self._takes_ball_first(ex):
+            return
+        if not ex.securing:
+            if self._pressed():
+                self._fire(t, E.PRESSURE)
+        elif not self.body.holding and not isinstance(ex.skill, skills.GetBall):
+            self._fire(t, E.BALL_LOST)
 
-    def _act(self, t: float) -> skills.Act:
+    def _command(self, t: float) -> skills.Act:
+        """What the body does this frame, in the state it is in: the implicit behaviours, the skill of its
+        approach or its action, or standing; it changes no state (a skill steps its own controller)."""
         ex = self.execution
         if self.state == WAIT_INFO or ex is None:
             if not self.behaviours:  # stand and watch the ball
@@ -460,52 +563,55 @@ class RobotBrain:
             mates = {rid: (s.x, s.y, s.theta) for rid, s in self.mates.items()
                      if t - s.t <= self.coord.teammate_timeout and s.state == WAIT_INFO}
             return self.implicit.act(self.body, mates)
-        if self.state in (ADAPT, WAIT_AT_POS) and self._secure(ex):
-            if self.body.holding:
-                if self.state == ADAPT:
-                    self._reached(t)
+        if self.state in READY_STATES:
+            if ex.securing and self.body.holding:
                 return skills.IDLE
-            if not isinstance(ex.skill, skills.GetBall):  # it lost the ball it held: take it again
-                ex.skill = self._get_ball(ex.plan.actions[0])
-            return ex.skill.step(self.body)
-        if self.state == ADAPT:
-            act = ex.skill.step(self.body)
-            if ex.skill.status == "done":
-                self._reached(t)
-                return skills.IDLE
-            ex.adapt_frames += 1
-            return act
-        if self.state == WAIT_AT_POS:
             return ex.skill.step(self.body)
         if self.state == EXECUTE:
             pa = ex.plan.actions[ex.index] if ex.index < len(ex.plan.actions) else None
             if pa is not None and pa.kind == "pass" and isinstance(ex.skill, skills.KickBall):
                 ex.skill.target = self._lead(t, pa)
-            act = ex.skill.step(self.body)
-            if ex.skill.status == "failed":
-                self._failed = ("lost_case", f"{self._action_name(ex.index)}: {ex.skill.reason}")
-            return act
+            return ex.skill.step(self.body)
         return skills.IDLE  # WAIT_END
+
+    def _follow(self, t: float, holding: bool) -> bool:
+        """The events of the skill's progress, after the command: at its position (securing: holding the ball),
+        an action done or failed, the last one done. True when it got to its position this frame."""
+        ex = self.execution
+        reached = False
+        if self.state == ADAPT:
+            if ex.securing:
+                reached = holding
+            elif ex.skill.status == "done":
+                reached = True
+            else:
+                ex.adapt_frames += 1
+            if reached:
+                self._fire(t, E.AT_POSITION)
+        elif self.state == EXECUTE and ex.skill is not None and ex.skill.status == "failed":
+            self._fire(t, E.SKILL_FAILED)
+            return reached
+        if self.state == EXECUTE:
+            ex = self.execution
+            while ex.skill is not None and ex.skill.status == "done":
+                self._next_action(t)
+            if ex.skill is None:
+                self._fire(t, E.ACTIONS_DONE)
+        return reached
 
     def _get_ball(self, pa: PlannedAction) -> skills.GetBall:
         """The skill of a ``get_ball``: take the ball facing where the next action plays it (else the goal)."""
         return skills.GetBall(pa.aim or (self.config.field.half_length, 0.0))
 
-    def _secure(self, ex: Execution) -> bool:
-        """The robot whose first action takes the ball, with an opponent closing in on it while the team gets
-        into position: it takes the ball now (and turns with it at the go) rather than leave it to the opponent."""
+    def _takes_ball_first(self, ex: Execution) -> bool:
         acts = ex.plan.actions
-        if not acts or acts[0].kind != "get_ball":
-            return False
-        if ex.secured:
-            return True
+        return bool(acts) and acts[0].kind == "get_ball"
+
+    def _pressed(self) -> bool:
+        """An opponent closes in on the ball (the robot sees both, and does not hold it yet)."""
         b = self.body
-        if b.holding or b.ball is None or b.ball_age > 0.5 or not any(
-                math.hypot(ox - b.ball[0], oy - b.ball[1]) < skills.PRESSURE for ox, oy in b.opponents):
-            return False
-        ex.skill = self._get_ball(acts[0])
-        ex.secured = True
-        return True
+        return not (b.holding or b.ball is None or b.ball_age > 0.5 or not any(
+            math.hypot(ox - b.ball[0], oy - b.ball[1]) < skills.PRESSURE for ox, oy in b.opponents))
 
     def _action_name(self, index: int) -> str:
         """An action of this robot's role as a coach counts them in the case file: ``action 2 (pass)``."""
@@ -531,6 +637,28 @@ class RobotBrain:
             return spot
         return lead
 
+    # --- the handlers of RULES ----------------------------------------------------------------------------
+
+    def _approach(self, event: RobotEvent) -> None:
+        ex = self.execution
+        ex.approach = APPROACH.get((ex.approach, event), ex.approach)
+
+    def _go_early(self, t: float, why: str) -> None:
+        """The go before the robot is at its position: it executes once there."""
+        self._approach(E.GO)
+
+    def _secure(self, t: float) -> None:
+        """The robot whose first action takes the ball, an opponent closing in on it while the team gets into
+        position: it takes the ball now (and turns with it at the go) rather than leave it to the opponent."""
+        ex = self.execution
+        ex.skill = self._get_ball(ex.plan.actions[0])
+        self._approach(E.PRESSURE)
+
+    def _take_ball_again(self, t: float) -> None:
+        """Securing, it lost the ball it held: it takes it again."""
+        ex = self.execution
+        ex.skill = self._get_ball(ex.plan.actions[0])
+
     def _reached(self, t: float) -> None:
         ex = self.execution
         self.ready_frames.append((ex.exec_id, ex.adapt_frames))
@@ -539,8 +667,55 @@ class RobotBrain:
         self._send(t, Ready, self.coordinator, exec_id=ex.exec_id)
         ex.deadline = t + self.coord.sync_wait
         self._goto(t, WAIT_AT_POS, "at the initial position")
-        if ex.go_seen:
+        if ex.go_given:
             self._start_execute(t, "go already given")
+
+    def _catch_up(self, t: float) -> None:
+        if self.messenger.reliable:  # catch up: the go was missed, the others started
+            self._start_execute(t, "teammates are executing (the go was missed)")
+        else:
+            self._abort(t, "network", "teammates are executing: the go was lost")
+
+    def _adapt_timeout(self, t: float) -> None:
+        self._abort(t, "timeout", "too long to reach the initial position")
+
+    def _sync_timeout(self, t: float) -> None:
+        self._abort(t, "network", "no go from the coordinator")
+
+    def _action_timeout(self, t: float) -> None:
+        self._abort(t, "timeout", f"{self._action_name(self.execution.index)} took too long")
+
+    def _ball_gone(self, t: float, how: str) -> None:
+        when = "walking to its initial position" if self.state == ADAPT else "waiting for the go"
+        self._abort(t, "lost_case", f"{how} while {when}")
+
+    def _action_failed(self, t: float) -> None:
+        ex = self.execution
+        self._abort(t, "lost_case", f"{self._action_name(ex.index)}: {ex.skill.reason}")
+
+    def _finished(self, t: float) -> None:
+        ex = self.execution
+        self._send(t, Done, self.coordinator, exec_id=ex.exec_id, all_done=False)
+        # wait for the others: up to the longest role's estimate, then a margin
+        ex.deadline = max(t, ex.go_t + ex.execute_eta) + self.coord.end_wait
+        self._goto(t, WAIT_END, "finished its actions")
+
+    def _success(self, t: float, sender: str) -> None:
+        self._end(t, "success", sender, "all robots finished")
+
+    def _ended_without_it(self, t: float, sender: str) -> None:
+        self._end(t, "network", sender, "the execution ended without this robot")
+
+    def _no_end(self, t: float) -> None:
+        self._end(t, "network", self.me, "no end of the execution from the coordinator")
+
+    def _ended(self, t: float, outcome: str, origin: str, why: str, tell: bool = False) -> None:
+        """The execution ends from elsewhere (the coordinator, a higher term, the GameController); ``tell``: the
+        robot tells the coordinator (an abort of its own)."""
+        if tell:
+            self._abort(t, outcome, why)
+        else:
+            self._end(t, outcome, origin, why)
 
     def _start_execute(self, t: float, why: str) -> None:
         ex = self.execution
@@ -593,21 +768,6 @@ class RobotBrain:
                 return skills.Wait(s, u == "ball_moving", t, b.ball)
         raise TypeError(a)
 
-    def _advance(self, t: float) -> None:
-        ex = self.execution
-        if self._failed:
-            reason, why = self._failed
-            self._failed = None
-            self._abort(t, reason, why)
-            return
-        while ex.skill is not None and ex.skill.status == "done":
-            self._next_action(t)
-        if ex.skill is None:
-            self._send(t, Done, self.coordinator, exec_id=ex.exec_id, all_done=False)
-            # wait for the others: up to the longest role's estimate, then a margin
-            ex.deadline = max(t, ex.go_t + ex.execute_eta) + self.coord.end_wait
-            self._goto(t, WAIT_END, "finished its actions")
-
     # --- endings --------------------------------------------------------------------------------------
 
     def _abort(self, t: float, reason: str, why: str) -> None:
@@ -626,7 +786,6 @@ class RobotBrain:
             self.on_event(("end", t, self.me, ex.term, ex.exec_id, outcome))
         self.finished.add(ex.exec_id)
         self.execution = None
-        self._failed = None
         self._goto(t, WAIT_INFO, f"{outcome}: {why}")
 
     def _goto(self, t: float, state: str, why: str) -> None:

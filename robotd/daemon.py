@@ -20,6 +20,7 @@ from casecoord.cases.trialset import trial_library
 from casecoord.config.args import HOST_PORT, output_file
 from casecoord.config.teamfile import COORDINATOR
 from casecoord.domain.gamecontroller import GameState, ReturnData
+from casecoord.domain.machines import GamePhase
 from casecoord.domain.percepts import ContractError, decode_perception, encode_command
 from casecoord.net.eventlog import EventLog
 from casecoord.net.node import (
@@ -126,7 +127,7 @@ class RobotDaemon:
                 "ignored": dict(b.ignored), "term": b.term, "leader": b.leader,
                 "older_terms": dict(b.refused_terms),
                 "rejected_perceptions": self.rejected_perceptions, "step_failures": self.step_failures,
-                "game_state": b.game.state, "penalized": b.game.state == "PENALIZED",
+                "game_state": b.game.state, "penalized": b.game.state == GamePhase.PENALIZED,
                 "execution": b.execution.case_id if b.execution else None,
                 "game_unexpected": dict(b.game.unexpected),
                 "gamecontroller": self.gc.report() if self.gc else None,

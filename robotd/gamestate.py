@@ -7,9 +7,10 @@ implicit behaviours and the cases) -> ``READY`` after a goal, or ``FINISHED`` (s
 back to the game's state when it is unpenalised. In PLAYING, while the other team takes a set play, a robot
 keeps :data:`SET_PLAY_DISTANCE` from the ball.
 
-Without a GameController the game is always PLAYING, as in the paper's laboratory. The GameController's word is
-final: a change outside :data:`TRANSITIONS` (an operator's correction) is still followed, and counted in
-:attr:`GameMachine.unexpected`.
+The machine is one table, :data:`RULES`: (state, the GameController's word for this robot) -> the handler that
+enters the new state (READY's also sets the walk to the kick-off spot afresh). Without a GameController the game
+is always PLAYING, as in the paper's laboratory. The GameController's word is final: a change the table does not
+list (an operator's correction) is still followed, and counted in :attr:`GameMachine.unexpected`.
 """
 
 from __future__ import annotations
@@ -18,36 +19,43 @@ import math
 from dataclasses import dataclass, field
 
 from casecoord.domain.gamecontroller import GameState
-from casecoord.domain.machines import Transition, keep_newest
+from casecoord.domain.machines import GamePhase, Rule, Transition, edges, keep_newest
 from robotd import skills
 
-INITIAL, STANDBY, READY, SET, PLAYING, FINISHED, PENALIZED = (
-    "INITIAL", "STANDBY", "READY", "SET", "PLAYING", "FINISHED", "PENALIZED")
-STATES = (INITIAL, STANDBY, READY, SET, PLAYING, FINISHED, PENALIZED)
-# The whole machine in one place, (from, to) -> when; the docs' figure is drawn from this table (lab.watch.diagrams)
-TRANSITIONS: dict[tuple[str, str], str] = {
-    (INITIAL, STANDBY): "STANDBY",
-    (INITIAL, READY): "READY",
-    (STANDBY, READY): "READY",
-    (READY, SET): "SET",
-    (SET, PLAYING): "PLAYING: kick-off",
-    (PLAYING, READY): "goal: READY",
-    (PLAYING, FINISHED): "half over",
-    (FINISHED, INITIAL): "next half",
-    (INITIAL, SET): "penalty shoot-out",
-    **{(s, INITIAL): "timeout" for s in (READY, SET, PLAYING)},
-    **{(s, PENALIZED): "penalised" for s in (INITIAL, STANDBY, READY, SET, PLAYING)},
-    **{(PENALIZED, s): "unpenalised" for s in (INITIAL, STANDBY, READY, SET, PLAYING, FINISHED)},
+INITIAL, STANDBY, READY, SET, PLAYING, FINISHED, PENALIZED = GamePhase
+STATES = tuple(GamePhase)
+
+
+def _enter(to: GamePhase, label: str) -> Rule:
+    return Rule("_enter_ready" if to == READY else "_enter", {to: label})
+
+
+# The whole machine in one place: (state, the GameController's word) -> the handler that enters the new state,
+# with the edge's label in the docs' figure (drawn from TRANSITIONS, lab.watch.diagrams)
+RULES: dict[tuple[GamePhase, GamePhase], Rule] = {
+    (INITIAL, STANDBY): _enter(STANDBY, "STANDBY"),
+    (INITIAL, READY): _enter(READY, "READY"),
+    (STANDBY, READY): _enter(READY, "READY"),
+    (READY, SET): _enter(SET, "SET"),
+    (SET, PLAYING): _enter(PLAYING, "PLAYING: kick-off"),
+    (PLAYING, READY): _enter(READY, "goal: READY"),
+    (PLAYING, FINISHED): _enter(FINISHED, "half over"),
+    (FINISHED, INITIAL): _enter(INITIAL, "next half"),
+    (INITIAL, SET): _enter(SET, "penalty shoot-out"),
+    **{(s, INITIAL): _enter(INITIAL, "timeout") for s in (READY, SET, PLAYING)},
+    **{(s, PENALIZED): _enter(PENALIZED, "penalised") for s in (INITIAL, STANDBY, READY, SET, PLAYING)},
+    **{(PENALIZED, s): _enter(s, "unpenalised") for s in (INITIAL, STANDBY, READY, SET, PLAYING, FINISHED)},
 }
+TRANSITIONS: dict[tuple[str, str], str] = edges(RULES, STATES)
 SET_PLAY_DISTANCE = 750.0  # mm from the ball while the other team takes a set play (SPL rules)
 KEPT = 256  # transitions remembered
 
 
-def game_label(game: GameState | None, me: str) -> str:
+def game_label(game: GameState | None, me: str) -> GamePhase:
     """The state the GameController puts this robot in: PENALIZED, or the game's state (PLAYING without one)."""
     if game is None:
         return PLAYING
-    return PENALIZED if game.penalized(me) else game.state
+    return PENALIZED if game.penalized(me) else GamePhase(game.state)
 
 
 @dataclass
@@ -58,7 +66,7 @@ class GameMachine:
     me: str
     kickoff_own: tuple[float, float, float]  # x, y (mm), theta (rad): where it stands for our kick-off
     kickoff_opponent: tuple[float, float, float]
-    state: str = PLAYING
+    state: GamePhase = PLAYING
     game: GameState | None = None
     transitions: list[Transition] = field(default_factory=list)
     unexpected: dict[str, int] = field(default_factory=dict)  # changes outside TRANSITIONS, "A -> B": count
@@ -83,24 +91,31 @@ class GameMachine:
         new = game_label(game, self.me)
         old = self.state
         if new != old:
-            if (old, new) in TRANSITIONS:
-                why = TRANSITIONS[(old, new)]
-            else:
+            rule = RULES.get((old, new))
+            if rule is None:  # the GameController's word is final: followed, and counted
                 edge = f"{old} -> {new}"
                 self.unexpected[edge] = self.unexpected.get(edge, 0) + 1
-                why = "the GameController's correction"
+                rule, why = _enter(new, ""), "the GameController's correction"
+            else:
+                why = rule.to[new]
             if game is not None and new == PENALIZED:
                 why = f"penalised: {game.penalties[self.me][0]}"
-            self.transitions.append(Transition(t, self.me, old, new, why))
-            keep_newest(self.transitions, KEPT)
-            self.state = new
-            if new == READY:
-                self._walk = None
+            getattr(self, rule.handler)(t, new, why)
         if old == PLAYING and new != PLAYING:
             return "penalized" if new == PENALIZED else "game_stopped"
         if self.their_set_play and not was_theirs:
             return "game_stopped"
         return None
+
+    def _enter(self, t: float, new: GamePhase, why: str) -> None:
+        self.transitions.append(Transition(t, self.me, self.state, new, why))
+        keep_newest(self.transitions, KEPT)
+        self.state = new
+
+    def _enter_ready(self, t: float, new: GamePhase, why: str) -> None:
+        """READY: it walks to its kick-off spot, chosen afresh for this kick-off."""
+        self._enter(t, new, why)
+        self._walk = None
 
     def kickoff_pose(self) -> tuple[float, float, float]:
         g = self.game

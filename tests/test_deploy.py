@@ -101,7 +101,11 @@ def check_command(argv: list[str], config_map: ConfigMap, monkeypatch: pytest.Mo
     for i, a in enumerate(args[:-1]):
         if a == "--config":
             args[i + 1] = str(config_map(args[i + 1]))
-    module = importlib.import_module(SCRIPTS[prog].split(":")[0])
+    # a daemon's console script is its program (robotd/__main__.py: OpenSSL left out, then the daemon's main), which
+    # must not run in the tests' own process
+    entry = SCRIPTS[prog].split(":")[0]
+    module = importlib.import_module(entry.removesuffix(".__main__") + ".daemon" if entry.endswith(".__main__")
+                                     else entry)
     started: list[Any] = []
 
     def fake_run(main: Callable[..., Any], reload: Any = None) -> int:

@@ -30,6 +30,7 @@ import asyncio
 import contextlib
 import faulthandler
 import json
+import logging
 import os
 import re
 import sys
@@ -63,8 +64,6 @@ def leave_process(code: int) -> NoReturn:
     Zenoh's callback threads that unwinds into Rust, which catches it, and glibc aborts the whole process ("FATAL:
     exception not rethrown", status -6): now and then, after a clean stop whose sessions had all closed. Logs and
     the standard streams are flushed first; every file a daemon writes is closed by its own ``finally``."""
-    import logging
-
     with contextlib.suppress(Exception):
         logging.shutdown()
     for stream in (sys.stdout, sys.stderr):

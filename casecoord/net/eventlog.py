@@ -13,6 +13,9 @@ import json
 from pathlib import Path
 from typing import IO, Any
 
+from mcap import records
+from mcap.exceptions import McapError
+from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 
 
@@ -54,10 +57,6 @@ class EventLog:
 
 def read_events(path: str | Path) -> list[list[Any]]:
     """The events of one file, in order; a file cut short (its daemon was killed) up to its last whole one."""
-    from mcap import records
-    from mcap.exceptions import McapError
-    from mcap.stream_reader import StreamReader
-
     out: list[list[Any]] = []
     with Path(path).open("rb") as fh:
         try:

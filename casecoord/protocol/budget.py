@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 
 from casecoord.config.network import BudgetConfig
 from casecoord.domain.gamecontroller import GameState
+from casecoord.domain.machines import RobotState
 from casecoord.protocol.messages import TeamState
 from casecoord.protocol.messenger import Outgoing
 
@@ -88,7 +89,8 @@ class Budget:
             age = t - last.t
             if age < c.min_interval:
                 return False
-            changed = ((last.state == "WAIT_INFO") != (s.state == "WAIT_INFO")  # available for a case, or not
+            free = RobotState.WAIT_INFO  # available for a case, or not
+            changed = ((last.state == free) != (s.state == free)
                        or math.hypot(s.x - last.x, s.y - last.y) > c.move
                        or abs((s.theta - last.theta + math.pi) % (2 * math.pi) - math.pi) > c.turn
                        or (last.ball is None) != (s.ball is None)

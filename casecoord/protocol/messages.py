@@ -27,6 +27,7 @@ from typing import Any
 import msgpack
 
 from casecoord.config.args import MAX_ROBOT_ID
+from casecoord.domain.machines import CoordinatorState, GamePhase, RobotState
 from casecoord.domain.percepts import MAX_TIME
 
 VERSION = 2  # 2: the term in every message, and Lead
@@ -34,12 +35,15 @@ MAX_TERM = 2**32 - 1
 MAX_BYTES = 128
 MAX_TIME_MS = round(MAX_TIME * 1000)  # a team state's time: the perceptions' (wall-clock seconds are allowed)
 
-# robot state machine states (robotd) and coordinator states (retrieverd), as sent in team states
-ROBOT_STATES = ("WAIT_INFO", "ADAPT", "WAIT_AT_POS", "EXECUTE", "WAIT_END")
-COORDINATOR_STATES = ("INIT", "SEARCH", "RETRIEVE", "SEND_INFO", "WAIT_SYNC", "EXECUTE", "STANDBY")
+# robot state machine states (robotd) and coordinator states (retrieverd), as sent in team states: a state's
+# code is its place here (the coordinator's from 10, the game's from GAME_STATE_CODE)
+ROBOT_STATES = tuple(RobotState)
+_C = CoordinatorState
+COORDINATOR_STATES = (_C.INIT, _C.SEARCH, _C.RETRIEVE, _C.SEND_INFO, _C.WAIT_SYNC, _C.EXECUTE, _C.STANDBY)
 # a robot that does not play (the GameController's state is not PLAYING, or it is penalised) says its game state
 # (robotd.gamestate) in its team states instead of Figure 2b's; STANDBY here is the GameController's
-GAME_STATES = ("INITIAL", "READY", "SET", "FINISHED", "STANDBY", "PENALIZED")
+_G = GamePhase
+GAME_STATES = (_G.INITIAL, _G.READY, _G.SET, _G.FINISHED, _G.STANDBY, _G.PENALIZED)
 # penalized: the GameController penalised a robot of the case; game_stopped: the game left PLAYING (a goal, a
 # half's end, a timeout)
 ABORT_REASONS = ("timeout", "network", "lost_case", "refused", "penalized", "game_stopped")

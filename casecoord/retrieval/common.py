@@ -18,20 +18,15 @@ Rules (docs/retrieval.md):
 
 from __future__ import annotations
 
-import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from functools import cache
-from typing import TYPE_CHECKING, NamedTuple
+from typing import NamedTuple
 
 from casecoord.cases.library import CaseEntry
 from casecoord.cases.model import Dribble, GoTo
 from casecoord.config.base import MAX_TEAM
 from casecoord.config.field import FieldGeometry
-
-if TYPE_CHECKING:
-    import numpy as np
 
 XY = tuple[float, float]
 MAX_ROBOTS = MAX_TEAM  # a query's robots: an SPL team
@@ -88,25 +83,6 @@ class Candidate(NamedTuple):
 
     def sort_key(self) -> tuple[int, float, float, str]:
         return (-self.n_roles, self.cost, self.q, self.case_id)
-
-
-@cache
-def permutations(n_items: int, k: int) -> np.ndarray:
-    """All ordered selections of k of n items, in ``itertools.permutations`` order, as a read-only (P, k) int
-    array (made once per size)."""
-    import numpy as np  # here: the robots' daemons import this module without needing numpy
-
-    perms = list(itertools.permutations(range(n_items), k))
-    out = np.array(perms, dtype=np.intp).reshape(len(perms), k)
-    out.flags.writeable = False
-    return out
-
-
-@cache
-def permutation_lists(n_items: int) -> list[list[int]]:
-    """The assignments of n robots to a case's role slots as Python lists (for building results): every
-    ordered selection of ``min(n, MAX_ROLES)`` of them."""
-    return permutations(n_items, min(n_items, MAX_ROLES)).tolist()
 
 
 def clamp(x: float, y: float, geometry: FieldGeometry) -> XY:

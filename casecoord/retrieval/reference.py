@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 
 from casecoord.cases.library import CaseEntry, Library
 from casecoord.cases.play import lane_clearance
 from casecoord.config.retrieval import RetrievalConfig
-from casecoord.retrieval.common import Candidate, Query, adapt_point, permutations, similarity
+from casecoord.retrieval.common import Candidate, Query, adapt_point, similarity
 
 
 @dataclass(frozen=True, slots=True)
@@ -64,7 +65,7 @@ def evaluate(entry: CaseEntry, query: Query, library: Library, config: Retrieval
                 row.append(u * u + v * v)
             qo.append(row)
         best = math.inf
-        for perm in permutations(len(query.opponents), k).tolist():
+        for perm in itertools.permutations(range(len(query.opponents)), k):
             total = 0.0
             for term in sorted(qo[j][p] if qo[j][p] < 1.0 else math.inf for j, p in enumerate(perm)):
                 total = total + term
@@ -89,7 +90,7 @@ def evaluate(entry: CaseEntry, query: Query, library: Library, config: Retrieval
         for rx, ry in roles
     ]
     best_cost, best_perm = math.inf, None
-    for perm in permutations(len(query.robots), n).tolist():
+    for perm in itertools.permutations(range(len(query.robots)), n):
         cost = 0.0
         for d in sorted(dist[j][p] for j, p in enumerate(perm)):  # ascending: equal terms give equal sums
             cost = cost + d if config.cost == "total" else max(cost, d)

@@ -11,6 +11,7 @@ and its mirrored twin whose roles are symmetric, say) get bit-equal costs and fa
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 from functools import cache
 
@@ -23,12 +24,27 @@ from casecoord.retrieval.common import (
     MAX_ROLES,
     Candidate,
     Query,
-    permutation_lists,
-    permutations,
     similarity,
 )
 
 _DENSE = 256  # groups up to this size are evaluated whole: cheaper than gathering their candidates
+
+
+@cache
+def permutations(n_items: int, k: int) -> np.ndarray:
+    """All ordered selections of k of n items, in ``itertools.permutations`` order, as a read-only (P, k) int
+    array (made once per size)."""
+    perms = list(itertools.permutations(range(n_items), k))
+    out = np.array(perms, dtype=np.intp).reshape(len(perms), k)
+    out.flags.writeable = False
+    return out
+
+
+@cache
+def permutation_lists(n_items: int) -> list[list[int]]:
+    """The assignments of n robots to a case's role slots as Python lists (for building results): every
+    ordered selection of ``min(n, MAX_ROLES)`` of them."""
+    return permutations(n_items, min(n_items, MAX_ROLES)).tolist()
 
 
 @dataclass(slots=True)

@@ -19,9 +19,13 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from matplotlib.patches import Rectangle
 
 from casecoord.cases.library import CaseEntry, Library
 from casecoord.config.field import FieldGeometry
+from lab.watch.render import draw_ellipse, draw_field
 
 DEFAULT_STEP = 50.0
 STEP_RANGE = (10.0, 1000.0)
@@ -216,12 +220,6 @@ def print_coverage(cov: Coverage, shown: int = 8) -> None:
 
 def draw_coverage(cov: Coverage, library: Library, path: str | Path, dpi: int = 100) -> Path:
     """One field per team size: the covered positions shaded, the scope ellipses, the gaps in red and numbered."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-    from matplotlib.patches import Rectangle
-
-    from lab.watch.render import draw_ellipse, draw_field
-
     geometry = library.config.field
     n = len(cov.sizes)
     cols = 1 if n == 1 else 2

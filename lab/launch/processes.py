@@ -29,19 +29,35 @@ from typing import Any
 from pydantic import ValidationError
 
 from casecoord.cases.library import load_library
+from casecoord.cases.trialset import TRIAL_LIMIT, trial_library
 from casecoord.config.coordination import CoordinationConfig
 from casecoord.config.field import FieldConfig
 from casecoord.config.loading import one_line
 from casecoord.config.network import BusConfig, BusConfigError, ChannelConfig, MessagingConfig
 from casecoord.config.retrieval import RetrievalConfig
+from casecoord.domain.machines import RobotState
+from casecoord.domain.percepts import ContractError, decode_perception
 from casecoord.net.bus import EXIT_WEDGED, Bus, Interrupted, Keys, Unreachable
-from casecoord.net.node import join_bus, team_or_say
+from casecoord.net.node import Log, join_bus, join_failure, run, team_or_say
 from casecoord.net.team import load_team
 from casecoord.net.transport import decode_signed
 from casecoord.protocol.auth import ControlAuth
 from casecoord.protocol.messages import Rejected, Status, TeamState
 from lab.sim.casetable import cases_by_id, execution_rows, outcome_rows
-from lab.watch.scene import drain_scene, reconcile_scene, watch_scene
+from lab.sim.game import ModeResult, case_counts, mode_summary
+from lab.sim.trials import TrialsReport, judge, trial_setup
+from lab.watch.logs import write_log
+from lab.watch.replay import write_replay
+from lab.watch.scene import (
+    SceneRecorder,
+    ZenohFeed,
+    drain_scene,
+    reconcile_scene,
+    scene_json,
+    scene_rows,
+    size_text,
+    watch_scene,
+)
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -501,8 +517,6 @@ def play_zenoh(config: FieldConfig, mode: str, minutes: float, seed: int, messag
     kicks)``: called twice a second (wall) from fieldsim's clock and the coordinator's announcements. ``scene``: a
     :class:`lab.watch.scene.SceneRecorder` that records the game from what the daemons put on Zenoh (fieldsim's true
     states, team states, coordination messages)."""
-    from lab.sim.game import ModeResult, case_counts, mode_summary
-
     with tempfile.TemporaryDirectory(prefix="casecoord-") as tmp:
         base = Path(workdir or tmp)
         endpoint = unix_endpoint(Path(tmp))
@@ -516,8 +530,6 @@ def play_zenoh(config: FieldConfig, mode: str, minutes: float, seed: int, messag
         procs.finite.add("fieldsim")  # it exits 0 once its final report is out
         scene_feed = None
         if scene is not None:
-            from lab.watch.scene import ZenohFeed
-
             scene_feed = ZenohFeed(scene, Keys(team.name), team.key, team.file.team.retriever)
 
         async def run() -> tuple[dict[str, Any], dict[str, dict[str, Any]], float]:
@@ -629,8 +641,6 @@ class Arrivals:
 
     def take(self, key: str, data: bytes, now: float) -> str | None:
         """One sample of ``perception/<id>``; the robot id when it is that robot's first perception."""
-        from casecoord.domain.percepts import ContractError, decode_perception
-
         rid = key.rsplit("/", 1)[-1]
         try:
             p = decode_perception(data)
@@ -717,8 +727,6 @@ def router(listen: tuple[str, ...], tls: Path | None = None) -> int:
     """Run a Zenoh router until SIGTERM/SIGINT; with ``tls`` (a ``casecoord security init`` directory) over
     mutual TLS, enforcing the access control of ``tls/acl.json5``. Exit 2 for a bad endpoint, certificate or
     access control, 3 when it cannot listen (the address is taken or not this host's)."""
-    from casecoord.net.node import Log, join_failure, run
-
     log = Log("router")
     try:
         acl = load_acl(tls) if tls is not None else None
@@ -808,7 +816,6 @@ def up(args: Any) -> int:
             say(f"{who}: the first perception from robot {rid} came (field time {arrivals.t:.1f} s)")
 
         watcher = asyncio.create_task(watch_status(bus, keys, state, team.key, arrivals, first))
-        from lab.watch.scene import SceneRecorder, ZenohFeed
 
         scene = SceneRecorder(team.name, f"team {team.name} ({tf.play.mode})", [(r, "own") for r in tf.team.robots],
                               team.library, team.field, team.coord, limit=UP_SCENE_LIMIT)
@@ -874,10 +881,6 @@ UP_SCENE_LIMIT = 500_000  # items kept per list of the scene (frames: 5 a second
 def write_up_scene(scene: Any, logs: Path, title: str, geometry: Any) -> list[str]:
     """``casecoord up``'s record of what it ran, in its logs folder: ``replay.html`` and ``game.mcap``; the
     lines to print (a failure to write is one line, not a traceback)."""
-    from lab.watch.logs import write_log
-    from lab.watch.replay import write_replay
-    from lab.watch.scene import scene_json, scene_rows, size_text
-
     data = scene_json(title, geometry, [scene.data()])
     out = []
     for name, write in (("replay.html", lambda p: write_replay(data, p)),
@@ -900,9 +903,6 @@ def run_trials_zenoh(library: Any, config: FieldConfig, n: int, messaging: Messa
     coordinator's execution ended and every robot is back in WAIT_INFO (or the trial limit), and judged the same
     way. ``scene``: a :class:`lab.watch.scene.SceneRecorder` that records them one after the other, from what the
     daemons put on Zenoh."""
-    from casecoord.cases.trialset import TRIAL_LIMIT, trial_library
-    from lab.sim.trials import TrialsReport, judge, trial_setup
-
     lib = trial_library(library)
     with tempfile.TemporaryDirectory(prefix="casecoord-") as tmp:
         base = Path(workdir or tmp)
@@ -917,8 +917,6 @@ def run_trials_zenoh(library: Any, config: FieldConfig, n: int, messaging: Messa
         results, traffic = [], Counter()
         scene_feed = None
         if scene is not None:
-            from lab.watch.scene import ZenohFeed
-
             scene_feed = ZenohFeed(scene, Keys(team.name), team.key, me)
 
         async def one(router: Router, k: int) -> Any:
@@ -954,7 +952,8 @@ def run_trials_zenoh(library: Any, config: FieldConfig, n: int, messaging: Messa
                 states = {r: got[f"robot/{r}"]["state"] for r in ids}
                 ret, fs = got[f"retriever/{me}"], got["fieldsim/field"]
                 ended = bool(ret["records"]) and bool(ret["records"][0][4])
-                if fs["t"] >= TRIAL_LIMIT - 1e-6 or (ended and all(st == "WAIT_INFO" for st in states.values())):
+                back = all(st == RobotState.WAIT_INFO for st in states.values())
+                if fs["t"] >= TRIAL_LIMIT - 1e-6 or (ended and back):
                     break
             rec = ret["records"][0] if ret["records"] else None
             outcomes = {r: [(o[2], o[5]) for o in got[f"robot/{r}"]["outcomes"]] for r in ids}

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import asyncio
 import json
+import signal
 import socket
 import sys
 import time
@@ -14,6 +15,8 @@ from collections.abc import Callable
 from typing import Any
 
 from casecoord.domain import gamecontroller as gc
+from casecoord.net.bus import Bus, Keys
+from casecoord.net.node import join_bus, team_or_say
 from lab.sim.gcscript import RefereeGameController, ScriptedGameController, Timeline, describe, load_timeline
 
 
@@ -91,10 +94,6 @@ async def run(timeline: Timeline, to: tuple[str, int], returns: tuple[str, int] 
 def main_referee(args: Any) -> int:
     """``casecoord gc --referee``: exit 0 when stopped or the field's game ended, 2 for a config that cannot work,
     3 without a network to join or an address to send to."""
-    import signal
-
-    from casecoord.net.node import team_or_say
-
     team = team_or_say(args.config, "casecoord gc")
     if team is None:
         return 2
@@ -175,9 +174,6 @@ async def run_referee(team: Any, to: tuple[str, int], say: Callable[[str], None]
     fieldsim's true states and events (``field``: goals, kick-offs, set plays, kicks; in the field's clock), runs
     a :class:`RefereeGameController` on them, and sends its packets to ``to``: at once on every change, and twice
     a second of wall time. Ends when ``stop`` is set or the field's game is over."""
-    from casecoord.net.bus import Bus, Keys
-    from casecoord.net.node import join_bus
-
     keys = Keys(team.name)
     bus = Bus(team.file.bus, identity="lab")
     failed = await join_bus(bus, stop, "casecoord gc")

@@ -26,6 +26,7 @@ Every command's output is in ``out/deploy/``. Exit status: 0 every check passed,
 
 from __future__ import annotations
 
+import asyncio
 import contextlib
 import hashlib
 import json
@@ -39,6 +40,10 @@ import time
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
+
+from casecoord.config.args import Parser
+from casecoord.config.network import BusConfig
+from casecoord.net.bus import Bus, Keys
 
 ROOT = Path(__file__).resolve().parents[2]
 OUT = ROOT / "out" / "deploy"
@@ -197,11 +202,6 @@ class Team:
     reports on request."""
 
     def __init__(self, team: str = "blue") -> None:
-        import asyncio
-
-        from casecoord.config.network import BusConfig
-        from casecoord.net.bus import Bus, Keys
-
         self.keys = Keys(team)
         self.loop = asyncio.new_event_loop()
         cfg = BusConfig(mode="client", connect=(f"tcp/{ROUTER[0]}:{ROUTER[1]}",), connect_timeout=60)
@@ -578,8 +578,6 @@ def test() -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    from casecoord.config.args import Parser
-
     p = Parser(prog="python -m lab.ops.deploy", description=__doc__.split("\n")[0])
     p.add_argument("what", choices=["wheelhouse", "test"], help="the offline wheelhouse, or the whole deploy test")
     args = p.parse_args(argv)

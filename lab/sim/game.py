@@ -15,17 +15,24 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.patches import Patch
+
 from casecoord import accel
 from casecoord.cases.library import Library
 from casecoord.config.coordination import CoordinationConfig
 from casecoord.config.field import FieldConfig
 from casecoord.config.network import BudgetConfig, ChannelConfig, MessagingConfig, budget_settings
+from casecoord.domain.gamecontroller import game_state, significant
 from fieldsim.field import paper_lineup
 from fieldsim.referee import CLASS_NAMES, CLASSES
 from fieldsim.scripted import goalie_of
 from fieldsim.world import OPPONENT, OWN
 from lab.sim.casetable import cases_by_id, engine_rows, transition_rows, worst
 from lab.sim.engine import Engine, long_run
+from lab.sim.gcscript import RefereeGameController
 from lab.watch.scene import EngineFeed, SceneRecorder
 
 PAPER_PERCENT = {"cbr": {"pass": 43.0, "to_goal": 31.0, "free": 26.0},
@@ -188,10 +195,6 @@ class RefereeFeed:
     to a :class:`lab.launch.scripted_gc.RefereeGameController`, and every change of its state to the whole team."""
 
     def __init__(self, eng: Engine, half_seconds: int) -> None:
-        from casecoord.domain.gamecontroller import game_state, significant
-        from fieldsim.world import OWN
-        from lab.sim.gcscript import RefereeGameController
-
         self.eng = eng
         self._state, self._significant = game_state, significant
         self.ctrl = RefereeGameController({r.id: "own" if r.team == OWN else "opponent" for r in eng.robots},
@@ -291,11 +294,6 @@ def print_game(results: list[ModeResult]) -> None:
 def plot_game(results: list[ModeResult], path: str | Path, seed: int | None = None, engine: str = "inproc",
               digest: str | None = None) -> Path:
     """The comparison of the paper's Figure 3: the share of each kick class per approach, beside the paper's."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-    from matplotlib.lines import Line2D
-    from matplotlib.patches import Patch
-
     fig = Figure(figsize=(8.0, 4.8))
     FigureCanvasAgg(fig)
     ax = fig.add_subplot(1, 1, 1)

@@ -18,8 +18,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
 from casecoord.cases.library import Library
 from casecoord.config.field import FieldConfig
+from casecoord.config.network import protocol_settings
 from fieldsim.referee import CLASSES
 from fieldsim.world import OPPONENT, OWN, RobotSpec
 from lab.sim.engine import Engine
@@ -88,8 +92,6 @@ def outcome(events: list[Any]) -> str | None:
 def run_trial(library: Library, config: FieldConfig, s: Scenario, mode: str, seed: int,
               protocol: str = "reliable") -> dict[str, Any]:
     """One trial: its outcome, when, and the team's passes (the referee's kick classes)."""
-    from casecoord.config.network import protocol_settings
-
     messaging, coord = protocol_settings(protocol)
     specs, ball = lineup(s, random.Random(seed))
     eng = Engine(config, library, specs, coord, messaging, seed=seed, cbr=mode == "cbr")
@@ -151,9 +153,6 @@ def table(result: dict[str, Any]) -> str:
 
 def plot(result: dict[str, Any], path: str | Path) -> Path:
     """The share of each outcome per mode, all scenarios together, and per scenario the goal share."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
     fig = Figure(figsize=(10.0, 4.2))
     FigureCanvasAgg(fig)
     colours = {"cbr": "#1e88e5", "implicit": "#fb8c00"}

@@ -17,11 +17,19 @@ import itertools
 import json
 import math
 import time
+import tomllib
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
+from casecoord.cases.library import load_library
 from casecoord.config.base import MAX_TEAM
+from casecoord.config.field import load_field_config
+from casecoord.config.network import ChannelConfig, protocol_settings
+from casecoord.config.retrieval import load_retrieval_config
+from lab.sim.game import play
+from lab.sim.presets import paper_preset
+from lab.sim.trials import run_trials
 
 SETTINGS = ("loss", "burst", "latency", "jitter", "duplicate", "reorder", "protocol", "deadlines", "library", "paper",
             "robots")
@@ -84,8 +92,6 @@ def _value(name: str, raw: Any, where: str) -> Any:
 
 def grid_file(path: Path) -> dict[str, list[Any]]:
     """A TOML grid: each setting a list of values (``loss = [0, 0.1]``)."""
-    import tomllib
-
     try:
         raw = tomllib.loads(path.read_text())
     except OSError as exc:
@@ -127,12 +133,6 @@ def cell_seed(seed: int, settings: dict[str, Any]) -> int:
 def run_cell(experiment: str, settings: dict[str, Any], n: int, seed: int, minutes: float,
              config_dir: str | None) -> dict[str, Any]:
     """One cell, start to end (in whichever process runs it): its settings and figures as a JSON row."""
-    from casecoord.cases.library import load_library
-    from casecoord.config.field import load_field_config
-    from casecoord.config.network import ChannelConfig, protocol_settings
-    from casecoord.config.retrieval import load_retrieval_config
-    from lab.sim.presets import paper_preset
-
     t0 = time.perf_counter()
     base = Path(config_dir) if config_dir else Path(__file__).resolve().parents[2] / "config"
     config = load_field_config(base / "field.toml")
@@ -146,16 +146,12 @@ def run_cell(experiment: str, settings: dict[str, Any], n: int, seed: int, minut
     own = cell_seed(seed, settings)
     row: dict[str, Any] = {**settings, "seed": own}
     if experiment == "trials":
-        from lab.sim.trials import run_trials
-
         report = run_trials(library, config, n, messaging, channel, own, coord,
                             robots=settings.get("robots", 2)).as_json()
         row |= {"trials": report["trials"], "succeeded": report["succeeded"], "failed": report["failed"],
                 "agreement": report["agreement"], "stuck": report["stuck"], "timing": report["timing"],
                 "messages": report["messages"]}
     else:
-        from lab.sim.game import play
-
         result, _ = play(library, config, "cbr", minutes, own, messaging, channel, coord,
                          robots=settings.get("robots", 2))
         j = result.as_json()
@@ -190,6 +186,8 @@ def _execute(experiment: str, todo: list[dict[str, Any]], n: int, seed: int, min
         for k, settings in enumerate(todo):
             yield k, run_cell(experiment, settings, n, seed, minutes, config_dir)
         return
+
+    # optional: Dask is casecoord[sweep]'s (and the dev lock's); one process needs none
     from dask.distributed import Client, LocalCluster, as_completed
 
     cluster = None

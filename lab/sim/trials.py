@@ -24,10 +24,12 @@ from casecoord.cases.trialset import TRIAL_LIMIT, trial_cases, trial_library  # 
 from casecoord.config.coordination import CoordinationConfig
 from casecoord.config.field import FieldConfig
 from casecoord.config.network import ChannelConfig, MessagingConfig
+from casecoord.domain.machines import RobotState
 from casecoord.retrieval.common import adapted_positions
 from fieldsim.world import RobotSpec
 from lab.sim.casetable import engine_rows, transition_rows
 from lab.sim.engine import Engine, long_run
+from lab.watch.scene import EngineFeed
 
 OUTCOMES = ("success", "timeout", "network", "lost_case")
 
@@ -187,7 +189,7 @@ def trial_engine(
 def finished(e: Engine) -> bool:
     """The trial's one execution has an outcome and every robot is back in WAIT_INFO."""
     recs = e.coordinator.records
-    return bool(recs) and bool(recs[0].outcome) and all(b.state == "WAIT_INFO" for b in e.brains.values())
+    return bool(recs) and bool(recs[0].outcome) and all(b.state == RobotState.WAIT_INFO for b in e.brains.values())
 
 
 def judge(k: int, placed: str, record: tuple[str, str, str] | None, t: float,
@@ -204,7 +206,7 @@ def judge(k: int, placed: str, record: tuple[str, str, str] | None, t: float,
     case_id, rec_outcome, detail = record
     outcome = "network" if rec_outcome == "refused" else (rec_outcome or "timeout")
     finals = {o[-1] if o else None for rid, o in robot_outcomes.items() if players is None or rid in players}
-    stuck = not rec_outcome or any(s != "WAIT_INFO" for s in states.values())
+    stuck = not rec_outcome or any(s != RobotState.WAIT_INFO for s in states.values())
     return TrialResult(k, case_id, placed, outcome, detail or "did not end", t, robot_outcomes,
                        agreed=finals == {rec_outcome}, stuck=stuck, details=details,
                        ended=ended if rec_outcome else None, players=tuple(players or ()))
@@ -218,8 +220,6 @@ def run_trials(
     """``n`` seeded trials of a team of ``robots``; the same seed gives the same results. ``scene``: a
     :class:`lab.watch.scene.SceneRecorder` that records them one after the other (each starts 2 s after the last one's
     end, with a ``run`` event)."""
-    from lab.watch.scene import EngineFeed
-
     offset = 0.0
     lib = trial_library(library)
     results = []

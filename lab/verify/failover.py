@@ -22,14 +22,21 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from casecoord.config.network import BusConfig
+from casecoord.cases.trialset import TRIAL_LIMIT, trial_library
+from casecoord.config.coordination import CoordinationConfig
+from casecoord.config.network import BusConfig, ChannelConfig, MessagingConfig
+from casecoord.domain.machines import CoordinatorState, RobotState
 from casecoord.domain.percepts import ContractError, decode_perception
 from casecoord.net.bus import Bus, Keys
 from casecoord.net.eventlog import read_events
 from casecoord.net.team import load_team
 from casecoord.net.transport import decode_signed
 from casecoord.protocol.messages import Lead, Rejected, TeamState
+from fieldsim.world import OWN, RobotSpec
 from lab.launch.processes import Processes, Router, daemon_commands, unix_endpoint, write_team
+from lab.ops.netns import PORT, Fabric, wait_listening
+from lab.sim.engine import Engine
+from lab.sim.trials import trial_setup
 from lab.verify.invariants import check_logs
 
 KINDS = ("kill", "stop", "partition")
@@ -75,9 +82,9 @@ class Watch:
     @property
     def phase(self) -> str:
         s = set(self.states.values())
-        if s & {"EXECUTE", "WAIT_END"}:
+        if s & {RobotState.EXECUTE, RobotState.WAIT_END}:
             return "execution"
-        if s & {"ADAPT", "WAIT_AT_POS"}:
+        if s & {RobotState.ADAPT, RobotState.WAIT_AT_POS}:
             return "barriers"
         return "search"
 
@@ -111,8 +118,6 @@ class Run:
 
     async def __aenter__(self) -> Run:
         if self.netns:
-            from lab.ops.netns import PORT, Fabric, wait_listening
-
             self.fabric = Fabric((*self.robots, "fs"))
             self.fabric.up()
             endpoint = self.fabric.endpoint
@@ -318,13 +323,6 @@ def trials_with_kill(library: Any, config: Any, n: int, seed: int, candidates: i
     in the in-process engine: ``candidates`` coordinator candidates (1: today's single coordinator), the same
     seeded trials whatever their number. A trial succeeds when a case of it ends in success within the trial's
     limit after the kill. A single coordinator never comes back here: the robots play on without cases."""
-    from casecoord.cases.trialset import TRIAL_LIMIT, trial_library
-    from casecoord.config.coordination import CoordinationConfig
-    from casecoord.config.network import ChannelConfig, MessagingConfig
-    from fieldsim.world import OWN, RobotSpec
-    from lab.sim.engine import Engine
-    from lab.sim.trials import trial_setup
-
     lib = trial_library(library)
     out = {"trials": 0, "killed": 0, "succeeded_after": 0, "lost": 0, "recovery_s": []}
     for k in range(n):
@@ -345,7 +343,8 @@ def trials_with_kill(library: Any, config: Any, n: int, seed: int, candidates: i
         while eng.t < TRIAL_LIMIT:
             eng.step()
             host = eng.leader()
-            if killed_at is None and host is not None and eng.coords[host].state in ("WAIT_SYNC", "EXECUTE"):
+            running = (CoordinatorState.WAIT_SYNC, CoordinatorState.EXECUTE)
+            if killed_at is None and host is not None and eng.coords[host].state in running:
                 eng.crash(eng.coordinator_node(host))
                 killed_at = eng.t
                 out["killed"] += 1

@@ -23,6 +23,7 @@ from typing import Any
 import msgpack
 
 from casecoord.config.teamfile import COORDINATOR
+from casecoord.domain.machines import RobotState
 from casecoord.domain.percepts import (
     Command,
     Perception,
@@ -159,7 +160,7 @@ class Fuzzer:
                    robots, ball, term),
             Go(sender, seq, ex, term), Ready(sender, seq, ex, term), Done(sender, seq, ex, r.random() < 0.5, term),
             Abort(sender, seq, ex, r.choice(["timeout", "network", "lost_case", "refused"]), sender, term),
-            TeamState(sender, seq, self.t, ball[0], ball[1], 0.0, ball, 0.1, "WAIT_INFO", ex, term),
+            TeamState(sender, seq, self.t, ball[0], ball[1], 0.0, ball, 0.1, RobotState.WAIT_INFO, ex, term),
             Lead(sender, seq, r.choice([sender, "1", "9"]), term),
         ])
 

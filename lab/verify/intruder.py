@@ -36,6 +36,7 @@ from casecoord.config.base import ConfigError
 from casecoord.config.loading import one_line, read_toml
 from casecoord.config.network import BusConfig
 from casecoord.config.teamfile import COORDINATOR
+from casecoord.domain.machines import RobotState
 from casecoord.net.bus import Bus, Keys
 from casecoord.net.node import join_bus
 from casecoord.protocol.auth import Signer
@@ -56,7 +57,7 @@ def forgeries(rng: random.Random, robots: list[str], exec_id: int) -> list[tuple
         (c, Go(c, seq + 2, exec_id)),
         (c, Status(c, seq + 3, exec_id, "aborted", "att-wing-cross", False, bytes(8), tuple(robots[:2]), (0.0, 0.0))),
         (r, Done(r, seq + 4, exec_id, True)),
-        (r, TeamState(r, seq + 5, 1.0, 4000.0, 0.0, 0.0, (4200.0, 0.0), 0.0, "WAIT_INFO", 0)),
+        (r, TeamState(r, seq + 5, 1.0, 4000.0, 0.0, 0.0, (4200.0, 0.0), 0.0, RobotState.WAIT_INFO, 0)),
     ]
 
 

@@ -26,6 +26,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from casecoord.net.eventlog import read_events
+
 
 @dataclass
 class Violation:
@@ -104,8 +106,6 @@ class Checker:
 def check_logs(paths: Iterable[str | Path], grace: float = 60.0) -> Checker:
     """The invariants over the event logs of every daemon of a run (``robotd --events``, ``retrieverd
     --events``; casecoord.net.eventlog): all events in the team's clock, each file in its own order."""
-    from casecoord.net.eventlog import read_events
-
     events = []
     for n, path in enumerate(sorted(Path(p) for p in paths)):
         events += [(float(e[1]), n, k, tuple(e)) for k, e in enumerate(read_events(path))]

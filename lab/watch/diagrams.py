@@ -1,5 +1,6 @@
-"""The state machines drawn from their own tables (``retrieverd.core.TRANSITIONS``, ``robotd.core.TRANSITIONS``
-and the game's states around it, ``robotd.gamestate.TRANSITIONS``), so the docs' picture cannot drift from the code.
+"""The state machines drawn from their own tables (``retrieverd.core.TRANSITIONS``, ``robotd.core.TRANSITIONS``, the
+approach inside it, ``robotd.core.APPROACH``, and the game's states around it, ``robotd.gamestate.TRANSITIONS``; each
+derived from the machine's (state, event) rules), so the docs' picture cannot drift from the code.
 
 ``python -m lab.watch.diagrams docs/images/state-machines.png`` redraws the README's figure.
 """
@@ -9,6 +10,10 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from matplotlib.patches import FancyArrowPatch
+
 from retrieverd import core as coordinator
 from robotd import core as robot
 from robotd import gamestate as game
@@ -16,6 +21,8 @@ from robotd import gamestate as game
 # (title, states in drawing order, transitions, states drawn below the row joined to the others by straight lines)
 MACHINES = (("the retriever / coordinator (Figure 2a)", coordinator.STATES, coordinator.TRANSITIONS, ()),
             ("every robot (Figure 2b)", robot.STATES, robot.TRANSITIONS, ()),
+            ("how a robot gets ready: the approach, the sub-states of ADAPT and WAIT_AT_POS",
+             (robot.WALK, robot.SECURE, robot.SECURE_GO, robot.WALK_GO), robot.APPROACH_TRANSITIONS, ()),
             ("every robot's game states, around Figure 2b (PLAYING runs it; the GameController decides)",
              game.STATES, game.TRANSITIONS, (game.PENALIZED,)))
 
@@ -24,10 +31,6 @@ def draw_machines(path: str | Path) -> Path:
     """The machines, one above the other: the states in a row in the order of their ``STATES``, a transition
     to the next state a straight arrow, any other an arc (forward above the row, back below), each labelled with
     its event."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-    from matplotlib.patches import FancyArrowPatch
-
     fig = Figure(figsize=(11.0, 3.5 * len(MACHINES)))
     FigureCanvasAgg(fig)
     for k, (title, states, table, below) in enumerate(MACHINES):

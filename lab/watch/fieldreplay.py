@@ -14,6 +14,10 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from matplotlib.animation import FuncAnimation, PillowWriter
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
 from casecoord.config.field import FieldGeometry
 from fieldsim.world import Event, World
 from lab.watch.render import BALL, GRASS, OPPONENT, TEAM, draw_field, draw_robot
@@ -80,10 +84,6 @@ class Recorder:
 
     def write_gif(self, path: str | Path, start: float = 0.0, seconds: float = 30.0, fps: int = 5) -> Path:
         """An animated GIF of a window of the run (matplotlib + Pillow)."""
-        from matplotlib.animation import FuncAnimation, PillowWriter
-        from matplotlib.backends.backend_agg import FigureCanvasAgg
-        from matplotlib.figure import Figure
-
         rows = [r for r in self.frames if start <= r[0] <= start + seconds]
         geo = self.world.config.field
         fig = Figure(figsize=(7.2, 5.0))
@@ -137,9 +137,6 @@ def _draw_row(ax: Any, row: list[float], world: World, geo: FieldGeometry, trail
 
 def render_state(world: World, path: str | Path, title: str | None = None, dpi: int = 110) -> Path:
     """The world's current state as a PNG."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
     fig = Figure(figsize=(8.4, 6.0))
     FigureCanvasAgg(fig)
     ax = fig.add_subplot(1, 1, 1)

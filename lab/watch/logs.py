@@ -18,10 +18,20 @@ from __future__ import annotations
 import bisect
 import heapq
 import json
+import struct
 from collections import Counter
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
+
+import foxglove.messages as fm
+from mcap.exceptions import McapError
+from mcap.reader import make_reader
+from mcap.writer import Writer
+
+from casecoord.domain.machines import CoordinatorState
+from lab.watch import foxglove as fx
+from lab.watch.scene import Timeline
 
 TOPICS = {"sent": "/messages", "received": "/messages", "dropped": "/messages", "transition": "/transitions",
           "trial": "/trials", "execution": "/executions", "outcome": "/outcomes", "field": "/field"}
@@ -64,7 +74,6 @@ def write_log(path: str | Path, rows: list[dict[str, Any]], scene: dict[str, Any
             for row in rows:
                 fh.write(json.dumps(row) + "\n")
         return path
-    from mcap.writer import Writer
 
     with path.open("wb") as fh:
         writer = Writer(fh)
@@ -90,11 +99,6 @@ SCENE_EVERY = 0.2  # seconds between two scene messages in a log (5 Hz)
 
 def _scene_streams(writer: Any, scene: dict[str, Any]) -> list[Iterator[tuple[int, int, bytes]]]:
     """The Foxglove topics of a scene, each a stream of (log time in ns, channel, data) in time order."""
-    import foxglove.messages as fm
-
-    from lab.watch import foxglove as fx
-    from lab.watch.scene import Timeline
-
     def channel(topic: str, message: Any) -> int:
         schema = message.get_schema()
         sid = writer.register_schema(schema.name, schema.encoding, schema.data)
@@ -122,8 +126,6 @@ def _scene_streams(writer: Any, scene: dict[str, Any]) -> list[Iterator[tuple[in
 
 def _team_scenes(timeline: Any, team: dict[str, Any], field: dict[str, Any], channel: int,
                  clock: Callable[[float], float]) -> Iterator[tuple[int, int, bytes]]:
-    from lab.watch import foxglove as fx
-
     last = None
     for frame in team.get("frames", []):
         t = frame[0]
@@ -157,10 +159,6 @@ def read_log(path: str | Path) -> list[dict[str, Any]]:
             if line.strip():
                 rows.append(_record(line, f"line {n}"))
         return rows
-    import struct
-
-    from mcap.exceptions import McapError
-    from mcap.reader import make_reader
 
     with path.open("rb") as fh:
         try:
@@ -191,8 +189,8 @@ def analyze(rows: list[dict[str, Any]]) -> dict[str, Any]:
     for r in rows:
         k = r.get("trial", 0)
         trials.setdefault(k, None)
-        if r.get("event") == "transition" and r.get("robot") == "c" and r.get("to") == "INIT" \
-                and r.get("from") in ("WAIT_SYNC", "EXECUTE") and trials[k] is None:
+        if r.get("event") == "transition" and r.get("robot") == "c" and r.get("to") == CoordinatorState.INIT \
+                and r.get("from") in (CoordinatorState.WAIT_SYNC, CoordinatorState.EXECUTE) and trials[k] is None:
             reason = r.get("why", "").split(":", 1)[0]
             trials[k] = "network" if reason == "refused" else reason
         elif r.get("event") in ("sent", "dropped"):

@@ -7,6 +7,11 @@ import textwrap
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.patches import Circle, Ellipse, Polygon, Rectangle
+
 from casecoord.cases.model import Dribble, GetBall, GoTo, Kick, Pass, Shoot
 from casecoord.config.field import FieldGeometry
 
@@ -31,8 +36,6 @@ STYLE = {  # arrow colour, line style, width, label
 
 def draw_field(ax: Axes, geometry: FieldGeometry, margin: float = 250.0) -> None:
     """Lines, goals (ours blue at -x, theirs yellow at +x), penalty areas and the centre circle."""
-    from matplotlib.patches import Circle, Rectangle
-
     hl, hw = geometry.half_length, geometry.half_width
     ax.set_facecolor(GRASS)
     ax.set_xlim(-hl - margin - geometry.goal_depth, hl + margin + geometry.goal_depth)
@@ -54,8 +57,6 @@ def draw_field(ax: Axes, geometry: FieldGeometry, margin: float = 250.0) -> None
 
 def draw_robot(ax: Axes, x: float, y: float, theta_deg: float, label: str, color: str) -> None:
     """A robot body (300 x 180 mm) turned to its heading, with a heading tick and a label."""
-    from matplotlib.patches import Polygon
-
     th = math.radians(theta_deg)
     c, s = math.cos(th), math.sin(th)
     corners = [(-150, -90), (150, -90), (190, 0), (150, 90), (-150, 90)]
@@ -66,8 +67,6 @@ def draw_robot(ax: Axes, x: float, y: float, theta_deg: float, label: str, color
 
 
 def draw_ellipse(ax: Axes, x: float, y: float, tau_x: float, tau_y: float, color: str) -> None:
-    from matplotlib.patches import Ellipse
-
     ax.add_patch(Ellipse((x, y), 2 * tau_x, 2 * tau_y, fill=False, edgecolor=color, linestyle="--",
                          linewidth=1.3, zorder=3))
 
@@ -84,8 +83,6 @@ def _arrow(ax: Axes, start: tuple[float, float], end: tuple[float, float], kind:
 
 def draw_case(ax: Axes, entry: CaseEntry, geometry: FieldGeometry) -> None:
     """The case on the field: ball and scope, roles, opponents and scopes, and the numbered play."""
-    from matplotlib.lines import Line2D
-
     case = entry.case
     draw_field(ax, geometry)
     b, tau = case.problem.ball, case.scope.ball
@@ -120,9 +117,6 @@ def draw_case(ax: Axes, entry: CaseEntry, geometry: FieldGeometry) -> None:
 
 def render_case(entry: CaseEntry, geometry: FieldGeometry, path: str | Path, dpi: int = 110) -> Path:
     """Write one case as a PNG; returns the path."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
     fig = Figure(figsize=(8.4, 6.0))
     FigureCanvasAgg(fig)
     ax = fig.add_subplot(1, 1, 1)

@@ -25,7 +25,10 @@ from casecoord.cases.model import MIRROR_SUFFIX
 from casecoord.config.coordination import CoordinationConfig
 from casecoord.config.field import FieldConfig, FieldGeometry
 from casecoord.config.teamfile import COORDINATOR
+from casecoord.domain.machines import CoordinatorState
+from casecoord.domain.percepts import ContractError, decode_perception
 from casecoord.net.bus import Bus
+from casecoord.net.transport import decode_signed
 from casecoord.protocol.messages import (
     ENDED_PHASES,
     Abort,
@@ -456,8 +459,6 @@ class ZenohFeed:
 
     def __init__(self, recorder: SceneRecorder, keys: Any, key: bytes | None = None,
                  retriever: str | None = None, on_time: Callable[[float], None] | None = None) -> None:
-        from casecoord.net.transport import decode_signed
-
         self.rec, self.keys, self.key, self.retriever = recorder, keys, key, retriever
         self._decode = decode_signed
         self.root = keys.root + "/"
@@ -534,8 +535,6 @@ class ZenohFeed:
         rec.sample(t)
 
     def _perception(self, rid: str, payload: bytes) -> None:
-        from casecoord.domain.percepts import ContractError, decode_perception
-
         try:
             p = decode_perception(payload)
         except ContractError:
@@ -573,12 +572,12 @@ class ZenohFeed:
                 rec.transition(t, m.sender, old or "", m.state, "team state")
         elif isinstance(m, Assign):
             if rec.assign(t, m.exec_id, m.case + (MIRROR_SUFFIX if m.mirror else ""), m.robots, m.ball):
-                self._coordinator(t, "WAIT_SYNC", "Assign sent")
+                self._coordinator(t, CoordinatorState.WAIT_SYNC, "Assign sent")
         elif isinstance(m, Ready):
             rec.barrier(t, m.exec_id, "READY", m.sender)
         elif isinstance(m, Go):
             rec.barrier(t, m.exec_id, "GO", COORDINATOR)
-            self._coordinator(t, "EXECUTE", "all Ready: Go")
+            self._coordinator(t, CoordinatorState.EXECUTE, "all Ready: Go")
         elif isinstance(m, Abort):
             rec.abort(t, m.sender, m.exec_id, m.reason, f"decided by {m.origin}")
             if m.sender == COORDINATOR:
@@ -591,7 +590,7 @@ class ZenohFeed:
     def _ended(self, t: float, exec_id: int, outcome: str, origin: str, detail: str) -> None:
         if exec_id in self.rec._open:
             self.rec.end(t, exec_id, outcome, origin, detail)
-            self._coordinator(t, "INIT", "abort" if outcome != "success" else "all Done")
+            self._coordinator(t, CoordinatorState.INIT, "abort" if outcome != "success" else "all Done")
 
     def _coordinator(self, t: float, state: str, why: str) -> None:
         """The coordinator's state as its messages show it (it sends no team state): WAIT_SYNC after an Assign,

@@ -11,7 +11,9 @@ import sys
 import time
 from typing import Any
 
+from casecoord.domain.gamecontroller import GameView, SharedStates
 from casecoord.net.bus import Bus, Keys
+from casecoord.net.node import join_bus, team_or_say
 from casecoord.protocol.auth import ControlAuth
 
 
@@ -66,9 +68,6 @@ def table(s: dict[str, Any]) -> str:
 async def gather(team: Any, wait: float, who: str) -> tuple[int | None, dict[str, dict], dict | None]:
     """Join the team's bus, ask every robot for its report and listen to the game states for ``wait`` seconds
     (less once every robot answered and a game state came, or none is expected)."""
-    from casecoord.domain.gamecontroller import GameView, SharedStates
-    from casecoord.net.node import join_bus
-
     keys = Keys(team.name)
     bus = Bus(team.file.bus, identity="lab")
     failed = await join_bus(bus, None, who)
@@ -118,8 +117,6 @@ async def gather(team: Any, wait: float, who: str) -> tuple[int | None, dict[str
 def status(args: Any) -> int:
     """Exit 0 when every robot answered, 1 when some did not, 2 for a config that cannot work, 3 without a
     network to join."""
-    from casecoord.net.node import team_or_say
-
     who = "casecoord status"
     team = team_or_say(args.config, who)
     if team is None:

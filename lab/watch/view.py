@@ -22,12 +22,19 @@ import asyncio
 import contextlib
 import logging
 import signal
+import socket
 import sys
 import time
 from collections.abc import Mapping
 from typing import Any
 
+import foxglove
+from foxglove.channels import FrameTransformChannel, LogChannel, SceneUpdateChannel
+
 from casecoord.net.bus import Bus, Keys, leave_process
+from casecoord.net.node import join_bus, team_or_say
+from lab.watch import foxglove as fx
+from lab.watch.scene import SceneRecorder, ZenohFeed, execution_record, subscribe_scene
 
 SCENE_HZ = 10.0
 STATUS_EVERY = 1.0  # s between two /status messages
@@ -61,8 +68,6 @@ class SdkLog(logging.Handler):
 
 
 def _sdk_log() -> SdkLog:
-    import foxglove
-
     handler = SdkLog()
     logger = logging.getLogger("foxglove")
     logger.addHandler(handler)
@@ -106,16 +111,12 @@ def status_line(s: Mapping[str, Any]) -> str:
 
 def execution_row(ex: Mapping[str, Any]) -> dict[str, Any]:
     """An execution as ``/executions`` shows it: the logs' record, and when its barriers passed."""
-    from lab.watch.scene import execution_record
-
     return {**execution_record(ex), "ready": ex.get("ready"), "go": ex.get("go")}
 
 
 def bind_problem(host: str, port: int) -> tuple[int, str] | None:
     """Why the server could not listen on ``host:port``, with the exit code (None: it can): 2 for a name that
     does not resolve, 3 (as the router) for an address this host does not have or a port taken."""
-    import socket
-
     try:
         infos = socket.getaddrinfo(host, port, type=socket.SOCK_STREAM, flags=socket.AI_PASSIVE)
     except (socket.gaierror, UnicodeError, OverflowError) as exc:
@@ -133,9 +134,6 @@ def bind_problem(host: str, port: int) -> tuple[int, str] | None:
 def view(args: Any) -> int:
     """``casecoord view``; exit 0 on Ctrl-C or SIGTERM, 2 for a config that cannot work, 3 when the network
     cannot be joined or the port cannot be listened on."""
-    from casecoord.net.node import join_bus, team_or_say
-    from lab.watch.scene import subscribe_scene
-
     who = "casecoord view"
     team = team_or_say(args.config, who)
     if team is None:
@@ -146,12 +144,6 @@ def view(args: Any) -> int:
         return problem[0]
 
     async def main() -> int:
-        import foxglove
-        from foxglove.channels import FrameTransformChannel, LogChannel, SceneUpdateChannel
-
-        from lab.watch import foxglove as fx
-        from lab.watch.scene import SceneRecorder, ZenohFeed
-
         stop = asyncio.Event()
         loop = asyncio.get_running_loop()
         for sig in (signal.SIGTERM, signal.SIGINT):
