@@ -46,7 +46,10 @@ from casecoord.net.transport import decode_signed
 from casecoord.protocol.messages import Assign, Ready, Rejected
 from casecoord.retrieval.common import adapted_positions
 from casecoord.retrieval.plan import plan_case
-from lab.launch.processes import Processes, Router, daemon_commands, play_zenoh, unix_endpoint, write_team
+from lab.launch.daemon_runs import play_zenoh
+from lab.launch.processes import Processes, unix_endpoint
+from lab.launch.router import Router
+from lab.launch.teamfile import LabTeam, daemon_commands, write_team
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -100,8 +103,8 @@ def ready_latency(samples: int, seed: int) -> dict:
     other = 0
     with tempfile.TemporaryDirectory(prefix="cc-bench-") as tmp:
         endpoint = unix_endpoint(Path(tmp))
-        path = write_team(Path(tmp) / "team", endpoint, lockstep=False, speed=1.0, coord=coordination, peer=True,
-                          config=config)
+        team = LabTeam(endpoint, lockstep=False, speed=1.0, coord=coordination, peer=True, config=config)
+        path = write_team(Path(tmp) / "team", team)
         team = load_team(path)
         procs = Processes(Path(tmp) / "logs")  # real time: not pinned (the robots would take turns on one CPU)
         everyone = {"robot/1", "robot/2", "retriever/1", "fieldsim/field"}

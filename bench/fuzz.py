@@ -13,7 +13,7 @@ import time
 from pathlib import Path
 
 from casecoord.net.team import load_team
-from lab.launch.processes import write_team
+from lab.launch.teamfile import LabTeam, write_team
 from lab.verify.fuzz import TARGETS, Fuzzer
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -32,7 +32,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args(argv)
     with tempfile.TemporaryDirectory(prefix="cc-fuzz-") as tmp:
-        f = Fuzzer(load_team(write_team(Path(tmp) / "team", f"unixsock-stream/{tmp}/none.sock")), seed=args.seed)
+        team = load_team(write_team(Path(tmp) / "team", LabTeam(f"unixsock-stream/{tmp}/none.sock")))
+        f = Fuzzer(team, seed=args.seed)
         t0 = time.perf_counter()
         f.run(args.n)
         wall = time.perf_counter() - t0

@@ -24,7 +24,7 @@ from pathlib import Path
 from casecoord.cases.library import load_library
 from casecoord.config.field import FieldConfig
 from casecoord.config.network import ChannelConfig, protocol_settings
-from lab.launch.processes import run_trials_zenoh
+from lab.launch.daemon_runs import run_trials_zenoh
 from lab.sim import sweep as S
 from lab.sim.trials import OUTCOMES
 

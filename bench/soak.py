@@ -42,7 +42,9 @@ from casecoord.config.args import MAX_MINUTES, integer
 from casecoord.config.network import protocol_settings
 from casecoord.net.bus import Keys
 from casecoord.net.team import load_team
-from lab.launch.processes import Processes, Router, daemon_commands, unix_endpoint, write_team
+from lab.launch.processes import Processes, unix_endpoint
+from lab.launch.router import Router
+from lab.launch.teamfile import LabTeam, daemon_commands, write_team
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -130,8 +132,8 @@ def soak(hours: int, seed: int, per_hour: int, logs: Path | None = None,
         coordinators = robots[:candidates] if candidates > 1 else ()
         # clients of a router in this process, as the deploy files run a team: in Zenoh's peer mesh a restarted
         # peer could wedge the session of another (docs/benchmarks.md, "A day of play")
-        path = write_team(base / "team", endpoint, peer=False, messaging=messaging, coord=coord, seed=seed,
-                          minutes=hours * 60, robots=robots, coordinators=coordinators)
+        path = write_team(base / "team", LabTeam(endpoint, peer=False, messaging=messaging, coord=coord, seed=seed,
+                          minutes=hours * 60, robots=robots, coordinators=coordinators))
         team = load_team(path)
         cands = team.file.team.candidates
         procs = Processes(base / "logs", pin=team.file.sim.pin, batch=team.file.sim.batch)

@@ -50,6 +50,7 @@ from casecoord.domain.percepts import Perception
 from casecoord.protocol.budget import Budget
 from casecoord.protocol.messages import ENDED_PHASES, Abort, Assign, Done, Go, Lead, Message, Ready, Status, TeamState
 from casecoord.protocol.messenger import Messenger, Outgoing
+from casecoord.protocol.setup import TeamSetup
 from casecoord.retrieval.common import Candidate, Query, Robot
 from casecoord.retrieval.plan import plan_case, walk_time, within_scope
 from casecoord.retrieval.vector import Retriever
@@ -732,3 +733,14 @@ class Coordinator:
             self.transitions.append(Transition(t, self.messenger.me, self.state, state, why))
             keep_newest(self.transitions, self.keep)
             self.state = state
+
+
+def new_coordinator(setup: TeamSetup, me: str, messenger: Messenger, *, active: bool = True,
+                    max_executions: int | None = None, on_event: Callable[[tuple[Any, ...]], None] | None = None,
+                    tokens_known: bool = True, keep: int | None = None) -> Coordinator:
+    """The coordinator on robot ``me`` in ``setup``'s team, the one way the engine and retrieverd build it:
+    ``active`` False for the implicit-only team, ``max_executions`` 1 for a trial."""
+    return Coordinator(me, list(setup.robots), setup.library, setup.config, setup.coord, messenger, active=active,
+                       max_executions=max_executions, budget=setup.budget_for(me, coordinator=True),
+                       candidates=setup.candidates, on_event=on_event, tokens_known=tokens_known, keep=keep,
+                       gamecontroller=setup.gamecontroller, goalkeeper=setup.goalkeeper)

@@ -39,7 +39,7 @@ from casecoord.net.team import Team
 from casecoord.net.transport import Transport
 from casecoord.protocol.messenger import Messenger
 from casecoord.protocol.presence import Presence
-from retrieverd.core import Coordinator
+from retrieverd.core import Coordinator, new_coordinator
 
 RECORDS_KEPT = 1000  # the newest executions' records (and transitions) kept and reported; totals count all
 
@@ -84,13 +84,10 @@ class RetrieverDaemon:
         """A fresh coordinator: for play, or for one trial of experiment 1 (the trial library, one execution)."""
         t, tf = self.team, self.team.file
         self._claims_logged = 0
-        c = Coordinator(self.me, list(tf.team.robots), trial_library(t.library) if trial else t.library, t.field,
-                        t.coord, Messenger(COORDINATOR, self.endpoints, t.messaging),
-                        active=tf.play.mode == "cbr", max_executions=1 if trial else None,
-                        budget=t.budget(self.me, coordinator=True), candidates=tf.team.candidates,
-                        on_event=self.events.write if self.events else None,
-                        tokens_known=self.tokens_known, keep=RECORDS_KEPT,
-                        gamecontroller=tf.gamecontroller.enabled, goalkeeper=tf.team.goalkeeper or None)
+        c = new_coordinator(t.setup(trial_library(t.library) if trial else None), self.me,
+                            Messenger(COORDINATOR, self.endpoints, t.messaging), active=tf.play.mode == "cbr",
+                            max_executions=1 if trial else None, on_event=self.events.write if self.events else None,
+                            tokens_known=self.tokens_known, keep=RECORDS_KEPT)
         if self.games.view.current is not None:  # a fresh coordinator in the game's state
             c.game_update(0.0, self.games.view.current)
         return c

@@ -66,6 +66,7 @@ from casecoord.protocol.messages import (
     TeamState,
 )
 from casecoord.protocol.messenger import Messenger, Outgoing
+from casecoord.protocol.setup import TeamSetup
 from casecoord.retrieval.plan import PlannedAction, RolePlan, plan_case, walk_time, within_scope
 from robotd import skills
 from robotd.gamestate import GameMachine
@@ -794,3 +795,14 @@ class RobotBrain:
             self.transitions.append(Transition(t, self.me, self.state, state, why))
             keep_newest(self.transitions, self.keep)
             self.state = state
+
+
+def new_brain(setup: TeamSetup, me: str, messenger: Messenger, coordinator: str, *, behaviours: bool = True,
+              on_event: Callable[[tuple[Any, ...]], None] | None = None, keep: int | None = None) -> RobotBrain:
+    """Robot ``me``'s brain in ``setup``'s team, the one way the engine and robotd build it: ``coordinator`` is
+    the coordinator's endpoint, ``behaviours`` False for the trials (it stands and watches outside its case)."""
+    multi = len(setup.candidates) > 1
+    return RobotBrain(me, setup.library, setup.config, setup.coord, messenger, coordinator, behaviours=behaviours,
+                      budget=setup.budget_for(coordinator if me in setup.candidates else None),
+                      candidates=setup.candidates if multi else (), on_event=on_event, keep=keep,
+                      kickoff=setup.kickoffs[me], gamecontroller=setup.gamecontroller, goalkeeper=setup.goalkeeper)

@@ -39,7 +39,7 @@ from casecoord.net.team import Team
 from casecoord.net.transport import Transport
 from casecoord.protocol.messenger import Messenger
 from casecoord.protocol.presence import Presence
-from robotd.core import RobotBrain
+from robotd.core import RobotBrain, new_brain
 from robotd.gclink import GameLink
 
 OUTCOMES_KEPT = 1000  # the newest executions' outcomes (and transitions) kept and reported; outcomes_total counts all
@@ -77,15 +77,9 @@ class RobotDaemon:
         """A fresh brain: for play (implicit behaviours, the whole library), or for one trial of experiment 1
         (standing and watching outside the case, the trial library)."""
         t = self.team
-        library = trial_library(t.library) if trial else t.library
-        candidates = t.file.team.candidates
-        local = COORDINATOR if self.rid in candidates else None
-        brain = RobotBrain(self.rid, library, t.field, t.coord, Messenger(self.rid, self.endpoints, t.messaging),
-                           COORDINATOR, behaviours=not trial, budget=t.budget(local),
-                           candidates=candidates if len(candidates) > 1 else (),
-                           on_event=self.events.write if self.events else None, keep=OUTCOMES_KEPT,
-                           kickoff=t.kickoff(self.rid), gamecontroller=t.file.gamecontroller.enabled,
-                           goalkeeper=t.file.team.goalkeeper or None)
+        setup = t.setup(trial_library(t.library) if trial else None)
+        brain = new_brain(setup, self.rid, Messenger(self.rid, self.endpoints, t.messaging), COORDINATOR,
+                          behaviours=not trial, on_event=self.events.write if self.events else None, keep=OUTCOMES_KEPT)
         if self.gc is not None and self.gc.view.current is not None:  # a fresh brain in the game's state
             brain.game_update(0.0, self.gc.view.current)
         return brain

@@ -11,7 +11,7 @@ from casecoord.net.node import Log
 from casecoord.net.team import load_team
 from fieldsim import daemon as fieldsim_daemon
 from fieldsim.field import Simulation, paper_lineup
-from lab.launch.processes import write_team
+from lab.launch.teamfile import LabTeam, write_team
 from lab.sim.engine import Engine
 from robotd import core as robot
 from robotd import daemon as robot_daemon
@@ -90,7 +90,7 @@ def test_the_referee_keeps_the_newest_events_and_counts_the_whole_game():
 
 
 def test_fieldsim_bounds_its_event_log(tmp_path):
-    team = load_team(write_team(tmp_path, "tcp/127.0.0.1:7447", sign=False))
+    team = load_team(write_team(tmp_path, LabTeam("tcp/127.0.0.1:7447", sign=False)))
     field = fieldsim_daemon.FieldDaemon(team, Log("fieldsim"), True, 1.0, None)
     assert field.sim.referee.log.maxlen == fieldsim_daemon.EVENTS_KEPT
 
@@ -105,7 +105,7 @@ class Lines(Log):
 
 
 def test_robotd_logs_every_outcome_once_though_it_keeps_only_the_newest(tmp_path):
-    team = load_team(write_team(tmp_path, "tcp/127.0.0.1:7447", sign=False))
+    team = load_team(write_team(tmp_path, LabTeam("tcp/127.0.0.1:7447", sign=False)))
     log = Lines()
     robotd = robot_daemon.RobotDaemon(team, "2", log)
     brain = robotd.brain

@@ -16,11 +16,13 @@ import signal
 import subprocess
 import sys
 import time
+import tomllib
 from itertools import pairwise
 from pathlib import Path
 
 import msgpack
 import pytest
+import tomli_w
 
 from casecoord.config.network import BusConfig
 from casecoord.domain.percepts import (
@@ -32,7 +34,9 @@ from casecoord.domain.percepts import (
     encode_command,
 )
 from casecoord.net.bus import Bus, Inbox, Keys
-from lab.launch.processes import Processes, Router, daemon_commands, unix_endpoint, write_team
+from lab.launch.processes import Processes, unix_endpoint
+from lab.launch.router import Router
+from lab.launch.teamfile import LabTeam, daemon_commands, write_team
 from lab.ops.security import init
 from tests.test_crashes import free_port, listening
 from tests.test_daemons import a_team, short_dir
@@ -163,14 +167,16 @@ def test_the_bridge_and_robotd_close_the_loop(tmp_path: Path) -> None:
     (("--pose", "1", "0", "0"), "argument --pose: expected 4 arguments"),
 ])
 def test_a_bad_command_line_exits_2(tmp_path: Path, args: tuple[str, ...], says: str) -> None:
-    path = write_team(tmp_path / "team", "tcp/127.0.0.1:7447")
+    path = write_team(tmp_path / "team", LabTeam("tcp/127.0.0.1:7447"))
     r = subprocess.run(bridge(path, *args), capture_output=True, text=True, timeout=60)
     assert r.returncode == 2 and says in r.stderr and "Traceback" not in r.stderr, r.stderr
 
 
 def test_a_bad_config_exits_2_with_the_report(tmp_path: Path) -> None:
-    path = write_team(tmp_path / "team", "tcp/127.0.0.1:7447")
-    path.write_text(path.read_text().replace('robots = ["1", "2"]', 'robots = ["1", "all"]'))
+    path = write_team(tmp_path / "team", LabTeam("tcp/127.0.0.1:7447"))
+    table = tomllib.loads(path.read_text())
+    table["team"]["robots"] = ["1", "all"]
+    path.write_text(tomli_w.dumps(table))
     r = subprocess.run(bridge(path), capture_output=True, text=True, timeout=60)
     assert r.returncode == 2 and "refusing to start: invalid configuration" in r.stderr, r.stderr
     assert "robot id 'all'" in r.stderr and "Traceback" not in r.stderr, r.stderr
@@ -179,7 +185,7 @@ def test_a_bad_config_exits_2_with_the_report(tmp_path: Path) -> None:
 def test_without_the_network_it_exits_3(tmp_path: Path) -> None:
     base = short_dir(tmp_path)
     endpoint = unix_endpoint(base)  # nobody listens there
-    path = write_team(base / "team", endpoint, connect_timeout=1.0)
+    path = write_team(base / "team", LabTeam(endpoint, connect_timeout=1.0))
     r = subprocess.run(bridge(path, "--robot", "1"), capture_output=True, text=True, timeout=60)
     assert r.returncode == 3, r.stderr
     assert f"cannot join the Zenoh network: no answer from the router at {endpoint}" in r.stderr, r.stderr
@@ -194,7 +200,7 @@ def test_over_mutual_tls_the_router_lets_the_bridge_put_perceptions(tmp_path: Pa
     init(sec)
     port = free_port()
     endpoint = f"tls/127.0.0.1:{port}"
-    path = write_team(base / "team", endpoint, tls=sec, lockstep=False)
+    path = write_team(base / "team", LabTeam(endpoint, tls=sec, lockstep=False))
     procs = Processes(base / "logs")
 
     async def scenario() -> Watch:

@@ -20,7 +20,9 @@ from casecoord.net.bus import Bus, Inbox, Keys
 from casecoord.net.team import load_team
 from casecoord.net.transport import decode_signed
 from casecoord.protocol.messages import Abort, Status, TeamState
-from lab.launch.processes import Processes, Router, daemon_commands, write_team
+from lab.launch.processes import Processes
+from lab.launch.router import Router
+from lab.launch.teamfile import LabTeam, daemon_commands, write_team
 from tests.test_daemons import a_team, next_message, short_dir
 
 KEYS = Keys("blue")
@@ -157,7 +159,7 @@ def test_a_router_restart_is_not_a_robot_loss(tmp_path: Path) -> None:
     base = short_dir(tmp_path)
     port = free_port()
     endpoint = f"tcp/127.0.0.1:{port}"
-    path = write_team(base / "team", endpoint)
+    path = write_team(base / "team", LabTeam(endpoint))
     key = load_team(path).key
     infra, procs = Processes(base / "logs"), Processes(base / "logs")
     router_cmd = [sys.executable, "-m", "lab.cli", "router", "--listen", endpoint]

@@ -25,7 +25,10 @@ from casecoord.net.node import WakeLatency
 from casecoord.net.team import load_team
 from casecoord.net.transport import decode_signed
 from casecoord.protocol.messages import Abort, Message, Rejected
-from lab.launch.processes import Processes, Router, daemon_commands, play_zenoh, unix_endpoint, write_team
+from lab.launch.daemon_runs import play_zenoh
+from lab.launch.processes import Processes, unix_endpoint
+from lab.launch.router import Router
+from lab.launch.teamfile import LabTeam, daemon_commands, write_team
 from lab.sim.game import play
 from lab.watch.logs import read_log
 
@@ -51,7 +54,7 @@ def a_team(tmp_path: Path, **team: object) -> tuple[Path, str, Path, bytes | Non
     """A team config on a unix-socket endpoint in a short directory: (dir, endpoint, config, key, processes)."""
     base = short_dir(tmp_path)
     endpoint = unix_endpoint(base)
-    path = write_team(base / "team", endpoint, **team)
+    path = write_team(base / "team", LabTeam(endpoint, **team))
     return base, endpoint, path, load_team(path).key, Processes(base / "logs")
 
 
@@ -140,7 +143,7 @@ def test_daemons_refuse_a_bad_config_with_the_full_report(tmp_path: Path) -> Non
     cases = tmp_path / "cases"
     cases.mkdir()
     (cases / "bad.yaml").write_text("- id: broken\n  roles: [tm1]\n")
-    path = write_team(tmp_path / "team", "unixsock-stream//tmp/nowhere.sock", cases=(str(cases),))
+    path = write_team(tmp_path / "team", LabTeam("unixsock-stream//tmp/nowhere.sock", cases=(str(cases),)))
     for cmd in daemon_commands(path, ("1",)).values():
         r = subprocess.run(cmd, capture_output=True, text=True, timeout=60, cwd=ROOT)
         assert r.returncode == 2, (cmd, r.stderr)
@@ -155,7 +158,7 @@ def test_trials_over_the_daemons_agree_with_inproc(tmp_path: Path) -> None:
     """A couple of dozen trials of experiment 1 on the paper's lossy channel, on both engines: the same seeded
     situations, the same protocol, so close outcome counts."""
     from casecoord.config.network import ChannelConfig
-    from lab.launch.processes import run_trials_zenoh
+    from lab.launch.daemon_runs import run_trials_zenoh
     from lab.sim.presets import PAPER_CHANNEL
     from lab.sim.trials import run_trials
 
@@ -178,7 +181,7 @@ def test_a_three_robot_teams_trials_over_the_daemons(tmp_path: Path) -> None:
     """Experiment 1 with a third robot standing elsewhere, over the daemons: the same seeded situations as in
     process, each case played by two of the three and judged on them, nobody left stuck."""
     from casecoord.config.network import ChannelConfig
-    from lab.launch.processes import run_trials_zenoh
+    from lab.launch.daemon_runs import run_trials_zenoh
     from lab.sim.trials import run_trials
 
     lib = load_library([ROOT / "cases"])
@@ -206,8 +209,8 @@ def test_a_robot_refuses_a_coordinator_with_another_library(tmp_path: Path) -> N
     other = base / "cases-2"
     shutil.copytree(ROOT / "cases", other)
     (other / "single.yaml").unlink()
-    path = write_team(base / "team", endpoint)
-    path2 = write_team(base / "team-2", endpoint, cases=(str(other),))
+    path = write_team(base / "team", LabTeam(endpoint))
+    path2 = write_team(base / "team-2", LabTeam(endpoint, cases=(str(other),)))
     key = load_team(path).key
     (base / "team-2" / "team.key").write_bytes((base / "team" / "team.key").read_bytes())  # one team, one key
     procs = Processes(base / "logs")
@@ -232,7 +235,7 @@ def test_a_robot_refuses_a_coordinator_with_another_library(tmp_path: Path) -> N
 
 def test_casecoord_up_runs_the_team_and_stops_it(tmp_path: Path) -> None:
     base = short_dir(tmp_path)
-    path = write_team(base / "team", unix_endpoint(base))
+    path = write_team(base / "team", LabTeam(unix_endpoint(base)))
     r = subprocess.run([sys.executable, "-m", "lab.cli", "up", "--config", str(path), "--lockstep", "--minutes", "0.5",
                         "--logs", str(base / "logs")], capture_output=True, text=True, timeout=120, cwd=ROOT)
     assert r.returncode == 0, r.stdout + r.stderr
@@ -259,7 +262,7 @@ def test_casecoord_up_stopped_while_starting_is_a_clean_stop(tmp_path: Path) -> 
     import signal
 
     base = short_dir(tmp_path)
-    path = write_team(base / "team", unix_endpoint(base))
+    path = write_team(base / "team", LabTeam(unix_endpoint(base)))
     p = subprocess.Popen([sys.executable, "-m", "lab.cli", "up", "--config", str(path), "--lockstep",
                           "--logs", str(base / "logs")], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                          cwd=ROOT)

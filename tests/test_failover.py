@@ -16,7 +16,8 @@ import pytest
 from casecoord.net.bus import Keys
 from casecoord.net.transport import decode_signed
 from casecoord.protocol.messages import Assign, Lead, TeamState
-from lab.launch.processes import Router, daemon_commands
+from lab.launch.router import Router
+from lab.launch.teamfile import daemon_commands
 from lab.verify.invariants import check_logs
 from tests.test_daemons import a_team, next_message, short_dir
 

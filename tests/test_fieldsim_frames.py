@@ -13,7 +13,7 @@ from casecoord.domain.percepts import Command, encode_command
 from casecoord.net.node import Log
 from casecoord.net.team import load_team
 from fieldsim.daemon import FieldDaemon
-from lab.launch.processes import write_team
+from lab.launch.teamfile import LabTeam, write_team
 
 
 class Bus:
@@ -36,7 +36,7 @@ class Events:
 
 
 def field(tmp_path: Path, minutes: float | None = None) -> tuple[FieldDaemon, Bus, Events]:
-    team = load_team(write_team(tmp_path / "team", f"unixsock-stream/{tmp_path / 'r.sock'}"))
+    team = load_team(write_team(tmp_path / "team", LabTeam(f"unixsock-stream/{tmp_path / 'r.sock'}")))
     d = FieldDaemon(team, Log("test-fieldsim", "text", "error"), lockstep=True, speed=1.0, minutes=minutes)
     d.node.bus = bus = Bus()
     d._events = events = Events()

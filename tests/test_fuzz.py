@@ -17,7 +17,7 @@ from casecoord.net.node import control_op
 from casecoord.net.team import load_team
 from casecoord.protocol.auth import ControlAuth, Verifier
 from casecoord.protocol.messages import Message, Rejected, decode
-from lab.launch.processes import write_team
+from lab.launch.teamfile import LabTeam, write_team
 from lab.verify.fuzz import TARGETS, Fuzzer
 
 KEYS = Keys("blue")
@@ -27,7 +27,7 @@ ANY_KEY = st.sampled_from([KEYS.coord("c", "2"), KEYS.coord("c", "all"), KEYS.co
 
 @functools.cache
 def fuzzer(tmp: str = "/tmp/casecoord-fuzz-team") -> Fuzzer:
-    return Fuzzer(load_team(write_team(Path(tmp), "unixsock-stream//tmp/casecoord-fuzz.sock")))
+    return Fuzzer(load_team(write_team(Path(tmp), LabTeam("unixsock-stream//tmp/casecoord-fuzz.sock"))))
 
 
 @settings(max_examples=400, deadline=None)
@@ -56,7 +56,7 @@ def test_robotd_receive_path_takes_any_batch(batch: list[tuple[str, bytes]]) -> 
 
 
 def test_a_seeded_fuzz_run_crashes_nothing_and_counts_every_reason(tmp_path: Path) -> None:
-    f = Fuzzer(load_team(write_team(tmp_path / "team", "unixsock-stream//tmp/casecoord-fuzz.sock")), seed=3)
+    f = Fuzzer(load_team(write_team(tmp_path / "team", LabTeam("unixsock-stream//tmp/casecoord-fuzz.sock"))), seed=3)
     f.run(4000)
     r = f.report()
     assert r["crashes"] == 0, f.crashes[:3]

@@ -19,7 +19,8 @@ import pytest
 from casecoord.net.bus import Keys
 from casecoord.net.transport import decode_signed
 from casecoord.protocol.messages import Assign
-from lab.launch.processes import Router, daemon_commands
+from lab.launch.router import Router
+from lab.launch.teamfile import daemon_commands
 from tests.test_daemons import a_team
 from tests.test_gamecontroller import packet
 

@@ -16,7 +16,7 @@ from casecoord.config.field import FieldConfig
 from casecoord.config.network import protocol_settings
 from casecoord.config.teamfile import COORDINATOR
 from casecoord.net.bus import Keys
-from lab.launch.processes import play_zenoh
+from lab.launch.daemon_runs import play_zenoh
 from lab.sim.game import play
 from lab.verify.intruder import FORGED_SEQ
 from tests.test_daemons import short_dir

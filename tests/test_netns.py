@@ -22,7 +22,8 @@ from casecoord.net.bus import Bus, Inbox, Keys
 from casecoord.net.team import load_team
 from casecoord.net.transport import decode_signed
 from casecoord.protocol.messages import ENDED_PHASES, Abort, Rejected, Status
-from lab.launch.processes import Processes, daemon_commands, write_team
+from lab.launch.processes import Processes
+from lab.launch.teamfile import LabTeam, daemon_commands, write_team
 from lab.ops.netns import PORT, Fabric, Unavailable, netns_of, wait_listening
 
 KEYS = Keys("blue")
@@ -69,7 +70,7 @@ def test_a_team_over_network_namespaces_executes_a_case(tmp_path: Path) -> None:
             fabric.up()
         except Unavailable as exc:
             pytest.skip(str(exc))
-        path = write_team(tmp_path / "team", fabric.endpoint)
+        path = write_team(tmp_path / "team", LabTeam(fabric.endpoint))
         router = infra.spawn("router", ["ip", "netns", "exec", fabric.router_ns, sys.executable, "-m", "lab.cli",
                                         "router", "--listen", fabric.endpoint])
         wait_listening(fabric.addr(1), PORT, 30, router, infra)

@@ -15,7 +15,9 @@ import pytest
 from casecoord.net.bus import Keys
 from casecoord.net.team import load_team
 from casecoord.protocol.messages import Status
-from lab.launch.processes import Processes, Router, daemon_commands, unix_endpoint, write_team
+from lab.launch.processes import Processes, unix_endpoint
+from lab.launch.router import Router
+from lab.launch.teamfile import LabTeam, daemon_commands, write_team
 from tests.test_daemons import next_message, short_dir
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -43,7 +45,7 @@ def test_sighup_reloads_the_library_and_refuses_a_broken_one(tmp_path: Path) -> 
     cases = base / "cases"
     shutil.copytree(ROOT / "cases", cases)
     endpoint = unix_endpoint(base)
-    path = write_team(base / "team", endpoint, cases=(str(cases),))
+    path = write_team(base / "team", LabTeam(endpoint, cases=(str(cases),)))
     key = load_team(path).key
     procs = Processes(base / "logs")
 

@@ -185,7 +185,7 @@ def test_a_live_recorder_is_bounded(shipped) -> None:
 
 
 def test_a_game_over_the_daemons_is_recorded_from_zenoh(shipped) -> None:
-    from lab.launch.processes import play_zenoh
+    from lab.launch.daemon_runs import play_zenoh
 
     rec = SceneRecorder("cbr", "cbr", [("1", "own"), ("2", "own")], shipped, shipped.config)
     result = play_zenoh(shipped.config, "cbr", 1.5, 1, scene=rec)

@@ -17,9 +17,11 @@ import socket
 import subprocess
 import sys
 import time
+import tomllib
 from pathlib import Path
 
 import pytest
+import tomli_w
 from pydantic import ValidationError
 
 from casecoord.config.args import endpoint_problem
@@ -27,7 +29,9 @@ from casecoord.config.network import BusConfig
 from casecoord.domain.percepts import Perception, encode_perception
 from casecoord.net.bus import Bus, Keys
 from casecoord.net.team import load_team
-from lab.launch.processes import Processes, Router, daemon_commands, unix_endpoint, write_team
+from lab.launch.processes import Processes, unix_endpoint
+from lab.launch.router import Router
+from lab.launch.teamfile import LabTeam, daemon_commands, write_team
 from lab.ops.security import init
 from tests.test_crashes import free_port, listening
 from tests.test_daemons import short_dir
@@ -61,7 +65,7 @@ async def logged(procs: Processes, names: list[str], needle: str, timeout: float
 def test_daemons_started_before_the_router_join_it_and_play(tmp_path: Path, mode: str) -> None:
     base = short_dir(tmp_path)
     endpoint = unix_endpoint(base)
-    path = write_team(base / "team", endpoint, peer=mode == "peer", minutes=1.0, connect_timeout=60)
+    path = write_team(base / "team", LabTeam(endpoint, peer=mode == "peer", minutes=1.0, connect_timeout=60))
     key = load_team(path).key
     procs = Processes(base / "logs")
     procs.finite.add("fieldsim")  # it ends its game by itself
@@ -114,7 +118,7 @@ def client_commands(path: Path) -> dict[str, list[str]]:
 @pytest.mark.parametrize("who", ["fieldsim", "retrieverd", "robotd.1", "intrude", "up --no-router"])
 def test_without_its_router_each_gives_up_after_connect_timeout_with_exit_3(tmp_path: Path, who: str) -> None:
     endpoint = f"tcp/127.0.0.1:{free_port()}"  # nobody listens there
-    path = write_team(tmp_path / "team", endpoint, connect_timeout=1.5)
+    path = write_team(tmp_path / "team", LabTeam(endpoint, connect_timeout=1.5))
     r = run(client_commands(path)[who])
     assert r.returncode == 3, r.stdout + r.stderr
     assert "Traceback" not in r.stderr, r.stderr
@@ -127,7 +131,7 @@ def test_without_its_router_each_gives_up_after_connect_timeout_with_exit_3(tmp_
 def test_a_peer_without_its_rendezvous_gives_up_with_exit_3(tmp_path: Path) -> None:
     base = short_dir(tmp_path)
     endpoint = unix_endpoint(base)
-    path = write_team(base / "team", endpoint, peer=True, connect_timeout=1.5)
+    path = write_team(base / "team", LabTeam(endpoint, peer=True, connect_timeout=1.5))
     r = run(daemon_commands(path, ("1",))["robotd.1"])
     assert r.returncode == 3 and "Traceback" not in r.stderr, r.stderr
     reason = lines_with(r.stderr, "cannot join the Zenoh network")
@@ -135,7 +139,7 @@ def test_a_peer_without_its_rendezvous_gives_up_with_exit_3(tmp_path: Path) -> N
 
 
 def test_sigterm_while_waiting_for_the_router_exits_0(tmp_path: Path) -> None:
-    path = write_team(tmp_path / "team", f"tcp/127.0.0.1:{free_port()}", connect_timeout=60)
+    path = write_team(tmp_path / "team", LabTeam(f"tcp/127.0.0.1:{free_port()}", connect_timeout=60))
     p = subprocess.Popen(daemon_commands(path, ("1",))["robotd.1"], stderr=subprocess.PIPE, text=True, cwd=ROOT)
     try:
         lines = []
@@ -157,7 +161,7 @@ def test_sigterm_while_waiting_for_the_router_exits_0(tmp_path: Path) -> None:
     ("tcp/127.0.0.1:0", "port 0 is not one to connect to"),
 ])
 def test_a_malformed_endpoint_is_a_config_error(tmp_path: Path, endpoint: str, problem: str) -> None:
-    path = write_team(tmp_path / "team", "tcp/127.0.0.1:7447")
+    path = write_team(tmp_path / "team", LabTeam("tcp/127.0.0.1:7447"))
     path.write_text(path.read_text().replace('"tcp/127.0.0.1:7447"', f'"{endpoint}"'))
     for who, cmd in client_commands(path).items():
         r = run(cmd)
@@ -181,8 +185,10 @@ def test_the_router_refuses_a_bad_endpoint_and_exits_3_when_it_cannot_listen() -
 
 
 def test_a_client_without_connect_endpoints_is_a_config_error(tmp_path: Path) -> None:
-    path = write_team(tmp_path / "team", "tcp/127.0.0.1:7447")
-    path.write_text(path.read_text().replace('connect = ["tcp/127.0.0.1:7447"]', "connect = []"))
+    path = write_team(tmp_path / "team", LabTeam("tcp/127.0.0.1:7447"))
+    table = tomllib.loads(path.read_text())
+    table["bus"]["connect"] = []
+    path.write_text(tomli_w.dumps(table))
     r = run(daemon_commands(path, ("1",))["robotd.1"])
     assert r.returncode == 2 and "bus.connect: a client needs the router's endpoint" in r.stderr, r.stderr
 
@@ -191,7 +197,7 @@ def test_a_tls_client_without_its_certificate_is_a_config_error(tmp_path: Path) 
     sec = tmp_path / "sec"
     init(sec)
     (sec / "robot-1.key").unlink()
-    path = write_team(tmp_path / "team", f"tls/127.0.0.1:{free_port()}", tls=sec)
+    path = write_team(tmp_path / "team", LabTeam(f"tls/127.0.0.1:{free_port()}", tls=sec))
     r = run(daemon_commands(path, ("1",))["robotd.1"])
     assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
     assert f"bus.tls: no {sec}/robot-1.key" in r.stderr, r.stderr
@@ -207,7 +213,7 @@ def up(path: Path, logs: Path, *extra: str) -> subprocess.CompletedProcess:
 def test_up_with_a_tls_team_and_its_own_router(tmp_path: Path) -> None:
     base = short_dir(tmp_path)
     init(base / "sec")
-    path = write_team(base / "team", f"tls/127.0.0.1:{free_port()}", tls=base / "sec")
+    path = write_team(base / "team", LabTeam(f"tls/127.0.0.1:{free_port()}", tls=base / "sec"))
     r = up(path, base / "logs")
     assert r.returncode == 0, r.stdout + r.stderr
     assert "finished: 15.0 s simulated" in r.stdout
@@ -220,7 +226,7 @@ def test_up_with_a_tls_team_joins_a_tls_router_started_after_it(tmp_path: Path) 
     init(sec)
     port = free_port()
     endpoint = f"tls/127.0.0.1:{port}"
-    path = write_team(base / "team", endpoint, tls=sec, connect_timeout=60)
+    path = write_team(base / "team", LabTeam(endpoint, tls=sec, connect_timeout=60))
     infra = Processes(base / "infra")
     launcher = subprocess.Popen([PY, "-m", "lab.cli", "up", "--config", str(path), "--no-router", "--lockstep",
                                  "--minutes", "0.25", "--logs", str(base / "logs")],
@@ -243,7 +249,7 @@ def test_up_with_a_tls_team_joins_a_tls_router_started_after_it(tmp_path: Path) 
 def test_fieldsim_exits_0_once_its_game_is_over(tmp_path: Path) -> None:
     base = short_dir(tmp_path)
     endpoint = unix_endpoint(base)
-    path = write_team(base / "team", endpoint)
+    path = write_team(base / "team", LabTeam(endpoint))
     key = load_team(path).key
     procs = Processes(base / "logs")
     procs.finite.add("fieldsim")
@@ -272,7 +278,7 @@ def test_fieldsim_exits_0_once_its_game_is_over(tmp_path: Path) -> None:
 def test_up_no_fieldsim_says_it_waits_for_a_real_field_and_shows_what_arrives(tmp_path: Path) -> None:
     base = short_dir(tmp_path)
     endpoint = unix_endpoint(base)
-    path = write_team(base / "team", endpoint)
+    path = write_team(base / "team", LabTeam(endpoint))
 
     async def scenario() -> tuple[int, str, str, set[str]]:
         launcher = await asyncio.create_subprocess_exec(
@@ -325,7 +331,7 @@ def test_up_no_fieldsim_says_it_waits_for_a_real_field_and_shows_what_arrives(tm
 
 
 def test_up_no_fieldsim_refuses_minutes(tmp_path: Path) -> None:
-    path = write_team(tmp_path / "team", "tcp/127.0.0.1:7447")
+    path = write_team(tmp_path / "team", LabTeam("tcp/127.0.0.1:7447"))
     r = run([PY, "-m", "lab.cli", "up", "--config", str(path), "--no-fieldsim", "--minutes", "1"])
     assert r.returncode == 2 and "--minutes" in r.stderr and "Traceback" not in r.stderr, r.stderr
 

@@ -18,7 +18,8 @@ from casecoord.config.network import BusConfig
 from casecoord.net.bus import Bus, Keys, Unreachable
 from casecoord.net.team import load_team
 from casecoord.protocol.messages import Status
-from lab.launch.processes import Processes, daemon_commands, write_team
+from lab.launch.processes import Processes
+from lab.launch.teamfile import LabTeam, daemon_commands, write_team
 from lab.ops.security import init
 from tests.test_crashes import free_port, listening
 from tests.test_daemons import next_message, short_dir
@@ -47,7 +48,7 @@ def test_a_team_over_mutual_tls_and_nobody_publishes_as_another(tmp_path: Path) 
     init(base / "other")  # another team's CA
     port = free_port()
     endpoint = f"tls/127.0.0.1:{port}"
-    path = write_team(base / "team", endpoint, tls=sec)
+    path = write_team(base / "team", LabTeam(endpoint, tls=sec))
     key = load_team(path).key
     infra, procs = Processes(base / "logs"), Processes(base / "logs")
 

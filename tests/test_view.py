@@ -24,7 +24,8 @@ from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 from casecoord.config.field import FieldConfig
 from casecoord.net.bus import Keys
 from casecoord.protocol.messages import TeamState, encode
-from lab.launch.processes import Processes, daemon_commands, write_team
+from lab.launch.processes import Processes
+from lab.launch.teamfile import LabTeam, daemon_commands, write_team
 from lab.watch import foxglove as fx
 from lab.watch.scene import SceneRecorder, ZenohFeed
 from tests.test_crashes import free_port, listening
@@ -142,7 +143,7 @@ def test_the_view_serves_a_lockstep_game_through_restarts_and_slow_clients(tmp_p
     base = short_dir(tmp_path)
     zport, wport = free_port(), free_port()
     endpoint = f"tcp/127.0.0.1:{zport}"
-    path = write_team(base / "team", endpoint)
+    path = write_team(base / "team", LabTeam(endpoint))
     procs = Processes(base / "logs")
 
     async def scenario() -> dict[str, Any]:

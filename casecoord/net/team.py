@@ -24,7 +24,7 @@ from casecoord.config.network import SPL, MessagingConfig, budget_settings, prot
 from casecoord.config.retrieval import RetrievalConfig, load_retrieval_config
 from casecoord.config.teamfile import GameControllerSection, TeamFile, kickoff_poses
 from casecoord.protocol.auth import KEY_ENV, AuthKeyError, load_key
-from casecoord.protocol.budget import Budget
+from casecoord.protocol.setup import TeamSetup
 
 
 class TeamError(Exception):
@@ -65,11 +65,12 @@ class Team:
         return kickoff_poses(self.file.team.robots.index(robot), self.field.field, k.own.get(robot),
                              k.opponent.get(robot))
 
-    def budget(self, local: str | None, coordinator: bool = False) -> Budget | None:
-        """A sender's share of the team's message budget (None without one)."""
-        if self.file.play.budget == "off":
-            return None
-        return Budget(SPL, len(self.file.team.robots), local, coordinator)
+    def setup(self, library: Library | None = None) -> TeamSetup:
+        """What its robots' brains and coordinators are built from (``library``: another one, a trial's)."""
+        tf = self.file
+        return TeamSetup(library or self.library, self.field, self.coord, tf.team.robots, tf.team.candidates,
+                         {r: self.kickoff(r) for r in tf.team.robots}, SPL if tf.play.budget == "spl" else None,
+                         tf.gamecontroller.enabled, tf.team.goalkeeper or None)
 
 
 def _resolve(base: Path, p: str) -> Path:

@@ -78,7 +78,7 @@ def cmd_trials(args: argparse.Namespace) -> int:
     bar = TrialsProgress(args.n, wanted(args.progress))
     try:
         if args.engine == "zenoh":
-            from lab.launch.processes import run_trials_zenoh
+            from lab.launch.daemon_runs import run_trials_zenoh
 
             cases = tuple(str(Path(f).resolve()) for f in lib.files)
             report = run_trials_zenoh(lib, config, args.n, messaging, channel, args.seed, coord,
@@ -128,7 +128,7 @@ def cmd_game(args: argparse.Namespace) -> int:
         bar = GameProgress(f"{mode} ({args.engine})", args.minutes, wanted(args.progress))
         try:
             if args.engine == "zenoh":
-                from lab.launch.processes import play_zenoh
+                from lab.launch.daemon_runs import play_zenoh
 
                 cases = tuple(str(Path(f).resolve()) for f in lib.files)
                 result = play_zenoh(config, mode, args.minutes, args.seed, messaging, channel, coord, cases,

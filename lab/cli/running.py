@@ -18,7 +18,7 @@ from lab.cli.common import (
 
 
 def cmd_router(args: argparse.Namespace) -> int:
-    from lab.launch.processes import router
+    from lab.launch.router import router
 
     if args.tls:
         missing = [n for n in ("ca.pem", "router.pem", "router.key", "acl.json5") if not (args.tls / n).is_file()]
@@ -30,7 +30,7 @@ def cmd_router(args: argparse.Namespace) -> int:
 
 
 def cmd_up(args: argparse.Namespace) -> int:
-    from lab.launch.processes import up
+    from lab.launch.up import up
 
     return up(args)
 

@@ -27,14 +27,14 @@ from casecoord.config.network import BudgetConfig, ChannelConfig, MessagingConfi
 from casecoord.config.teamfile import COORDINATOR, kickoff_poses
 from casecoord.domain.gamecontroller import GameState
 from casecoord.domain.percepts import Command
-from casecoord.protocol.budget import Budget
 from casecoord.protocol.channel import Channel
 from casecoord.protocol.messages import Message, encode
 from casecoord.protocol.messenger import Messenger, Outgoing
+from casecoord.protocol.setup import TeamSetup
 from fieldsim.field import Simulation
 from fieldsim.world import OWN, Event, RobotSpec
-from retrieverd.core import Coordinator
-from robotd.core import RobotBrain
+from retrieverd.core import Coordinator, new_coordinator
+from robotd.core import RobotBrain, new_brain
 
 
 @contextmanager
@@ -102,6 +102,9 @@ class Engine:
         self.wire = [*self.team, COORDINATOR]  # the endpoints as the messages name them
         self.cnodes = {h: f"{COORDINATOR}@{h}" if self.multi else COORDINATOR for h in self.candidates}
         self.host = {**{r: r for r in self.team}, **{n: h for h, n in self.cnodes.items()}}
+        self.setup = TeamSetup(self.library, self.config, self.coord, tuple(self.team), tuple(self.candidates),
+                               {rid: kickoff_poses(i, self.config.field) for i, rid in enumerate(self.team)},
+                               self.budget, self.gamecontroller, self.goalkeeper)
         self.brains = {rid: self._brain(rid) for rid in self.team}
         self.coords = {h: self._coordinator(h) for h in self.candidates}
         self.coordinator = self.coords[self.candidates[0]]
@@ -122,23 +125,13 @@ class Engine:
         self._claims: list[tuple[float, str, int]] = []
         self.last_events: list[Event] = []  # the latest frame's
 
-    def _budget(self, local: str | None, coordinator: bool = False) -> Budget | None:
-        return Budget(self.budget, len(self.team), local, coordinator) if self.budget is not None else None
-
     def _brain(self, rid: str) -> RobotBrain:
-        local = COORDINATOR if rid in self.candidates else None
-        return RobotBrain(rid, self.library, self.config, self.coord, Messenger(rid, self.wire, self.messaging),
-                          COORDINATOR, behaviours=self.behaviours, budget=self._budget(local),
-                          candidates=tuple(self.candidates) if self.multi else (), on_event=self.on_event,
-                          kickoff=kickoff_poses(self.team.index(rid), self.config.field),
-                          gamecontroller=self.gamecontroller, goalkeeper=self.goalkeeper)
+        return new_brain(self.setup, rid, Messenger(rid, self.wire, self.messaging), COORDINATOR,
+                         behaviours=self.behaviours, on_event=self.on_event)
 
     def _coordinator(self, host: str) -> Coordinator:
-        return Coordinator(host, self.team, self.library, self.config, self.coord,
-                           Messenger(COORDINATOR, self.wire, self.messaging), active=self.cbr,
-                           max_executions=self.max_executions, budget=self._budget(host, coordinator=True),
-                           candidates=tuple(self.candidates), on_event=self.on_event,
-                           gamecontroller=self.gamecontroller, goalkeeper=self.goalkeeper)
+        return new_coordinator(self.setup, host, Messenger(COORDINATOR, self.wire, self.messaging), active=self.cbr,
+                               max_executions=self.max_executions, on_event=self.on_event)
 
     @property
     def t(self) -> float:

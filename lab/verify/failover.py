@@ -33,7 +33,9 @@ from casecoord.net.team import load_team
 from casecoord.net.transport import decode_signed
 from casecoord.protocol.messages import Lead, Rejected, TeamState
 from fieldsim.world import OWN, RobotSpec
-from lab.launch.processes import Processes, Router, daemon_commands, unix_endpoint, write_team
+from lab.launch.processes import Processes, unix_endpoint
+from lab.launch.router import Router
+from lab.launch.teamfile import LabTeam, daemon_commands, write_team
 from lab.ops.netns import PORT, Fabric, wait_listening
 from lab.sim.engine import Engine
 from lab.sim.trials import trial_setup
@@ -128,8 +130,8 @@ class Run:
         else:  # clients of a router, as deploy/ runs a team (a restarted peer may wait seconds for its links)
             endpoint = unix_endpoint(self.base)
             peer = False
-        path = write_team(self.base / "team", endpoint, robots=self.robots, coordinators=self.candidates,
-                          lockstep=not self.realtime, peer=peer, seed=self.seed)
+        path = write_team(self.base / "team", LabTeam(endpoint, robots=self.robots, coordinators=self.candidates,
+                          lockstep=not self.realtime, peer=peer, seed=self.seed))
         self.key = load_team(path).key
         fs_args = ("--realtime",) if self.realtime else ()
         self.commands = daemon_commands(path, self.robots, fieldsim_args=fs_args, coordinators=self.candidates,

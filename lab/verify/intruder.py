@@ -12,7 +12,7 @@ seconds), puts under the team's own keys:
 
 It prints (and with ``--json FILE`` writes) what it put, per key, so that a test can check that every one of
 them was refused. Once it listens it declares the liveliness token ``alive/tool/intruder``, so that a lab that
-starts it before the team (``lab.launch.processes.play_zenoh``'s ``extra``) knows when the game may begin.
+starts it before the team (``lab.launch.daemon_runs.play_zenoh``'s ``extra``) knows when the game may begin.
 """
 
 from __future__ import annotations

@@ -6,15 +6,22 @@ object (docs/gamecontroller.md)."""
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import json
 import sys
 import time
+from collections import Counter
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
 from typing import Any
 
 from casecoord.domain.gamecontroller import GameView, SharedStates
+from casecoord.domain.percepts import ContractError, decode_perception
 from casecoord.net.bus import Bus, Keys
 from casecoord.net.node import join_bus, team_or_say
+from casecoord.net.transport import decode_signed
 from casecoord.protocol.auth import ControlAuth
+from casecoord.protocol.messages import Rejected, Status, TeamState
 
 
 def summary(team: Any, reports: dict[str, dict], game: dict | None) -> dict[str, Any]:
@@ -133,3 +140,86 @@ def status(args: Any) -> int:
     if args.json:
         print(json.dumps(s, separators=(",", ":")))
     return 1 if missing else 0
+
+
+@dataclass
+class Arrivals:
+    """What a real field sends (``casecoord up --no-fieldsim``): perceptions per robot, the newest one's field
+    time, when it came, and how many could not be decoded."""
+
+    robots: tuple[str, ...]
+    count: Counter[str] = field(default_factory=Counter)
+    came: dict[str, float] = field(default_factory=dict)  # monotonic
+    t: float | None = None
+    bad: int = 0
+
+    def take(self, key: str, data: bytes, now: float) -> str | None:
+        """One sample of ``perception/<id>``; the robot id when it is that robot's first perception."""
+        rid = key.rsplit("/", 1)[-1]
+        try:
+            p = decode_perception(data)
+        except ContractError:
+            self.bad += 1
+            return None
+        if p.robot != rid or rid not in self.robots:
+            self.bad += 1
+            return None
+        self.count[rid] += 1
+        self.came[rid] = now
+        self.t = p.t if self.t is None else max(self.t, p.t)
+        return rid if self.count[rid] == 1 else None
+
+    def line(self, now: float) -> str:
+        parts = [f"{r}: {self.count[r]} ({now - self.came[r]:.1f} s ago)" if self.count[r] else f"{r}: none yet"
+                 for r in self.robots]
+        return "perceptions " + "  ".join(parts) + (f"  undecodable {self.bad}" if self.bad else "")
+
+
+def status_line(t: float | None, robots: Mapping[str, str | None], *parts: str) -> str:
+    """A live line of what a team does (``casecoord up``, ``casecoord view``): the game's time, each robot's
+    state, then what the command adds."""
+    head = "t=      -" if t is None else f"t={t:7.1f}s"
+    return "  ".join([head, " ".join(f"{rid}:{s or '-'}" for rid, s in sorted(robots.items())), *parts])
+
+
+def up_line(state: dict[str, Any], arrivals: Arrivals | None = None, now: float | None = None) -> str:
+    """The launcher's live line: the case, and the kicks (fieldsim's clock) or, with a real field
+    (``arrivals``), what perceptions came."""
+    case = f"case={state.get('case') or '-'}"
+    if arrivals is not None:
+        return status_line(arrivals.t, state.get("robots", {}), case,
+                           arrivals.line(time.monotonic() if now is None else now))
+    kicks = state.get("kicks", {})
+    return status_line(state.get("t", 0.0), state.get("robots", {}), case,
+                       f"pass={kicks.get('pass', 0)} to_goal={kicks.get('to_goal', 0)} free={kicks.get('free', 0)}")
+
+
+async def watch_status(bus: Bus, keys: Keys, state: dict[str, Any], key: bytes | None = None,
+                       arrivals: Arrivals | None = None, first: Callable[[str], None] | None = None) -> None:
+    """Keep ``state`` current from the clock, the team states and the coordinator's status announcements
+    (``key``: the team key, when messages are signed); with ``arrivals``, the perceptions too (``first(rid)``
+    at each robot's first)."""
+    clock = bus.subscribe(keys.clock)
+    msgs = bus.subscribe(keys.team_state("*"))
+    bus.subscribe(keys.coord("*", "*"), inbox=msgs)  # with a [channel], team states go per receiver here
+    perceptions = bus.subscribe(keys.perception("*")) if arrivals is not None else None
+    while True:
+        for _, data in clock.drain():
+            with contextlib.suppress(ValueError):
+                c = json.loads(data)
+                state.update(t=c.get("t", 0.0), kicks=c.get("kicks", {}))
+        if perceptions is not None:
+            now = time.monotonic()
+            for key_expr, data in perceptions.drain():
+                rid = arrivals.take(key_expr, data, now)
+                if rid is not None and first is not None:
+                    first(rid)
+        for key_expr, data in await msgs.get(timeout=0.2):
+            m = decode_signed(key, key_expr, data)
+            if isinstance(m, Rejected):
+                continue
+            if isinstance(m, TeamState):
+                state.setdefault("robots", {})[m.sender] = m.state
+            elif isinstance(m, Status):
+                state["case"] = m.case if m.phase in ("assigned", "executing") else None
+                state.setdefault("executions", set()).add(m.exec_id)

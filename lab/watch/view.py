@@ -35,6 +35,7 @@ from casecoord.net.bus import Bus, Keys, leave_process
 from casecoord.net.node import join_bus, team_or_say
 from lab.watch import foxglove as fx
 from lab.watch.scene import SceneRecorder, ZenohFeed, execution_record, subscribe_scene
+from lab.watch.status import status_line
 
 SCENE_HZ = 10.0
 STATUS_EVERY = 1.0  # s between two /status messages
@@ -102,11 +103,11 @@ def status(rec: Any, feed: Any, inbox: Any, sdk: SdkLog, bus: Bus) -> dict[str, 
             "client_queue_overflows": sdk.outbox_full, "connected": bus.connected()}
 
 
-def status_line(s: Mapping[str, Any]) -> str:
-    robots = " ".join(f"{r}:{st or '-'}" for r, st in s["robots"].items())
-    return (f"view: t={s['t']:8.1f} s  {robots}  from {s['source']}  taken {s['taken']}  dropped {s['dropped']}  "
-            f"bad {s['bad']}  clients {s['clients']} (queue overflows {s['client_queue_overflows']})"
-            + ("" if s["connected"] else "  (no link to the router)"))
+def view_line(s: Mapping[str, Any]) -> str:
+    return "view: " + status_line(s["t"], s["robots"], f"from {s['source']}", f"taken {s['taken']}",
+                                  f"dropped {s['dropped']}", f"bad {s['bad']}",
+                                  f"clients {s['clients']} (queue overflows {s['client_queue_overflows']})",
+                                  *(() if s["connected"] else ("(no link to the router)",)))
 
 
 def execution_row(ex: Mapping[str, Any]) -> dict[str, Any]:
@@ -222,9 +223,9 @@ def view(args: Any) -> int:
                     status_channel.log(s, log_time=wall)
                     if now >= next_print:
                         next_print = now + PRINT_EVERY
-                        print(status_line(s), flush=True)
+                        print(view_line(s), flush=True)
         finally:
-            last = status_line(status(rec, feed, inbox, sdk, bus)).removeprefix("view: ")
+            last = view_line(status(rec, feed, inbox, sdk, bus)).removeprefix("view: ")
             with contextlib.suppress(Exception):
                 server.stop()
             await bus.close()
