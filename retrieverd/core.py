@@ -25,6 +25,7 @@ ranks higher waits as a standby (no flapping).
 from __future__ import annotations
 
 import math
+from collections import Counter
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from enum import StrEnum
@@ -130,7 +131,7 @@ class Coordinator:
     messenger: Messenger
     state: str = STANDBY
     records: list[Record] = field(default_factory=list)
-    ignored: dict[str, int] = field(default_factory=dict)  # messages that did not concern an execution, by reason
+    ignored: Counter[str] = field(default_factory=Counter)  # messages that did not concern an execution, by reason
     transitions: list[Transition] = field(default_factory=list)
     active: bool = True  # False: never retrieves (the implicit-only team)
     max_executions: int | None = None  # stop retrieving after this many (the trials run exactly one)
@@ -143,7 +144,7 @@ class Coordinator:
     started: int = 0  # executions started
     gamecontroller: bool = False  # a GameController rules the game: no case before its first state
     goalkeeper: str | None = None  # the team's goalkeeper ([team] goalkeeper): never assigned to a case
-    totals: dict[str, int] = field(default_factory=dict)  # executions ended, by outcome
+    totals: Counter[str] = field(default_factory=Counter)  # executions ended, by outcome
 
     def __post_init__(self) -> None:
         self.candidates = tuple(self.candidates) or (self.me,)
@@ -242,7 +243,7 @@ class Coordinator:
     # --- terms ----------------------------------------------------------------------------------------
 
     def _count(self, why: str) -> None:
-        self.ignored[why] = self.ignored.get(why, 0) + 1
+        self.ignored[why] += 1
 
     def _heard(self, t: float, m: Message) -> bool:
         """The term of a message: a higher one makes it step down; a coordinator's of the current term is a
@@ -625,10 +626,10 @@ class Coordinator:
         rec = self.record
         if rec is None or rec.outcome or getattr(m, "exec_id", None) != rec.exec_id:
             if rec is None or getattr(m, "exec_id", None) != rec.exec_id:  # late ones of the last are expected
-                self.ignored["another execution"] = self.ignored.get("another execution", 0) + 1
+                self.ignored["another execution"] += 1
             return
         if m.sender not in rec.robots:
-            self.ignored["not a robot of the execution"] = self.ignored.get("not a robot of the execution", 0) + 1
+            self.ignored["not a robot of the execution"] += 1
             return
         if isinstance(m, Abort):
             self._fire(t, C.ABORTED, m)
@@ -691,7 +692,7 @@ class Coordinator:
     def _finish(self, t: float, outcome: str, origin: str, why: str) -> None:
         rec = self.record
         rec.outcome, rec.origin, rec.detail, rec.ended = outcome, origin, why, t
-        self.totals[outcome] = self.totals.get(outcome, 0) + 1
+        self.totals[outcome] += 1
         self._status(t, "ended" if outcome == "success" else outcome)  # the robots that missed it learn why
         self.status_until = t + 2.0
         self.settle_until = t + 1.0

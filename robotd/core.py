@@ -27,7 +27,7 @@ plays (``network``, the detail names the failover) and its messages carry the ne
 from __future__ import annotations
 
 import math
-from collections import deque
+from collections import Counter, deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from enum import StrEnum
@@ -207,10 +207,10 @@ class RobotBrain:
     execution: Execution | None = None
     outcomes: list[Outcome] = field(default_factory=list)
     transitions: list[Transition] = field(default_factory=list)
-    rejected: dict[str, int] = field(default_factory=dict)  # refused assignments, by reason
-    ignored: dict[str, int] = field(default_factory=dict)  # messages that did not concern us, by reason
+    rejected: Counter[str] = field(default_factory=Counter)  # refused assignments, by reason
+    ignored: Counter[str] = field(default_factory=Counter)  # messages that did not concern us, by reason
     candidates: tuple[str, ...] = ()  # the robots that may coordinate, in order (the term's owner: term % n)
-    refused_terms: dict[str, int] = field(default_factory=dict)  # coordinator messages of an older term, by type
+    refused_terms: Counter[str] = field(default_factory=Counter)  # coordinator messages of an older term, by type
     on_event: Callable[[tuple[Any, ...]], None] | None = None  # terms, starts and ends, for lab.verify.invariants
     keep: int | None = None  # the newest outcomes and transitions kept (None: all); ended counts all
     ended: int = 0  # executions this robot ended (outcomes ever recorded)
@@ -345,7 +345,7 @@ class RobotBrain:
     # --- messages ---------------------------------------------------------------------------------------
 
     def _ignore(self, why: str) -> None:
-        self.ignored[why] = self.ignored.get(why, 0) + 1
+        self.ignored[why] += 1
 
     def _adopt(self, t: float, m: Message) -> None:
         """A higher term: its coordinator leads from now on; the execution of the older term ends."""
@@ -376,7 +376,7 @@ class RobotBrain:
         if m.sender == self.coordinator:
             if m.term < self.term:
                 kind = type(m).__name__
-                self.refused_terms[kind] = self.refused_terms.get(kind, 0) + 1
+                self.refused_terms[kind] += 1
                 return
             if m.term > self.term:
                 self._adopt(t, m)
@@ -428,7 +428,7 @@ class RobotBrain:
         return self.execution is None or self.execution.exec_id != m.exec_id
 
     def _refuse(self, t: float, m: Assign, why: str) -> None:
-        self.rejected[why] = self.rejected.get(why, 0) + 1
+        self.rejected[why] += 1
         self.finished.add(m.exec_id)
         self._send(t, Abort, self.coordinator, exec_id=m.exec_id, reason="refused", origin=self.me)
 

@@ -16,6 +16,7 @@ list (an operator's correction) is still followed, and counted in :attr:`GameMac
 from __future__ import annotations
 
 import math
+from collections import Counter
 from dataclasses import dataclass, field
 
 from casecoord.domain.gamecontroller import GameState
@@ -69,7 +70,7 @@ class GameMachine:
     state: GamePhase = PLAYING
     game: GameState | None = None
     transitions: list[Transition] = field(default_factory=list)
-    unexpected: dict[str, int] = field(default_factory=dict)  # changes outside TRANSITIONS, "A -> B": count
+    unexpected: Counter[str] = field(default_factory=Counter)  # changes outside RULES, "A -> B": count
 
     def __post_init__(self) -> None:
         self._walk: skills.GoTo | None = None
@@ -94,7 +95,7 @@ class GameMachine:
             rule = RULES.get((old, new))
             if rule is None:  # the GameController's word is final: followed, and counted
                 edge = f"{old} -> {new}"
-                self.unexpected[edge] = self.unexpected.get(edge, 0) + 1
+                self.unexpected[edge] += 1
                 rule, why = _enter(new, ""), "the GameController's correction"
             else:
                 why = rule.to[new]

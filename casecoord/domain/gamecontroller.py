@@ -13,6 +13,7 @@ from __future__ import annotations
 import json
 import math
 import struct
+from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, Literal
@@ -258,7 +259,7 @@ class Listener:
     team_number: int
     robots: tuple[str, ...]
     packets: int = 0  # accepted
-    rejected: dict[str, int] = field(default_factory=dict)
+    rejected: Counter[str] = field(default_factory=Counter)
     state: GameState | None = None
     last_t: float | None = None  # when the newest accepted packet came
 
@@ -278,7 +279,7 @@ class Listener:
         return self.state
 
     def _reject(self, why: str) -> None:
-        self.rejected[why] = self.rejected.get(why, 0) + 1
+        self.rejected[why] += 1
 
 
 # --- the game's state on the team's keys (``casecoord/<team>/game/<robot>``, JSON) ---------------------------
@@ -379,7 +380,7 @@ class SharedStates:
     auth: Any = None  # a casecoord.protocol.auth.ControlAuth with a team key
     on_reject: Callable[[str, str], None] | None = None
     states: int = 0
-    rejected: dict[str, int] = field(default_factory=dict)
+    rejected: Counter[str] = field(default_factory=Counter)
 
     def heard(self, key: str, data: bytes, now: float, wall: float) -> bool:
         if self.auth is not None:
@@ -398,7 +399,7 @@ class SharedStates:
 
     def _refuse(self, why: str, key: str) -> bool:
         reason = why.split(":")[0][:60]
-        self.rejected[reason] = self.rejected.get(reason, 0) + 1
+        self.rejected[reason] += 1
         if self.on_reject is not None:
             self.on_reject(why[:160], key)
         return False

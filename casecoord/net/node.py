@@ -79,11 +79,11 @@ class Throttle:
     def __init__(self, log: Log, period: float = 5.0) -> None:
         self.log, self.period = log, period
         self._last: dict[str, float] = {}
-        self._count: dict[str, int] = {}
+        self._count: Counter[str] = Counter()
 
     def warn(self, what: str, **fields: Any) -> None:
         now = time.monotonic()
-        self._count[what] = self._count.get(what, 0) + 1
+        self._count[what] += 1
         if now - self._last.get(what, -1e9) >= self.period:
             self.log.warning(what, count=self._count[what], **fields)
             self._last[what] = now

@@ -28,10 +28,8 @@ from casecoord.config.network import ChannelConfig
 from casecoord.net.bus import Bus, Keys
 from casecoord.protocol.auth import OVERHEAD, Signer, Verifier, epoch_at
 from casecoord.protocol.channel import Channel
-from casecoord.protocol.messages import Ack, Message, Rejected, Status, TeamState, decode, encode
+from casecoord.protocol.messages import UNACKED, Message, Rejected, TeamState, decode, encode
 from casecoord.protocol.messenger import Outgoing
-
-_UNACKED = (TeamState, Status, Ack)  # never acked, so a duplicate of one is only ever a replay
 
 
 class Transport:
@@ -163,7 +161,7 @@ class Transport:
             if verifier is not None:
                 fresh = verifier.fresh(sender if sender != self.shared else f"{sender}#{msg.term}", epoch, msg.seq,
                                        now)
-                if fresh == "duplicate" and (not self.reliable or isinstance(msg, _UNACKED)):
+                if fresh == "duplicate" and (not self.reliable or isinstance(msg, UNACKED)):
                     fresh = "replay: a duplicate"
                 if fresh.startswith("replay"):
                     self._reject(fresh, key)

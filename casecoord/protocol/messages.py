@@ -155,6 +155,9 @@ class Lead:
 
 
 Message = TeamState | Assign | Ready | Go | Done | Abort | Ack | Status | Lead
+# the messages never acknowledged (periodic or self-healing): the reliable protocol neither acks nor re-sends them,
+# so a duplicate of one is only ever a replay
+UNACKED = (TeamState, Ack, Status, Lead)
 
 
 @dataclass(frozen=True, slots=True)

@@ -8,9 +8,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from casecoord.config.network import MessagingConfig
-from casecoord.protocol.messages import Ack, Lead, Message, Status, TeamState
-
-_UNACKED = (TeamState, Ack, Status, Lead)
+from casecoord.protocol.messages import UNACKED, Ack, Message
 
 
 @dataclass(slots=True)
@@ -49,7 +47,7 @@ class Messenger:
         self.seq += 1
         msg = kind(self.me, self.seq, **fields, term=self.term)
         self.counts["sent"] += 1
-        if self.reliable and not isinstance(msg, _UNACKED):
+        if self.reliable and not isinstance(msg, UNACKED):
             c = self.config
             for d in ([dst] if dst is not None else self.peers):
                 self.pending[(d, msg.seq)] = _Pending(msg, d, now + c.rto, c.rto, now + c.deadline)
@@ -61,7 +59,7 @@ class Messenger:
             if msg.of == self.me:
                 self.pending.pop((msg.sender, msg.acked), None)
             return None, []
-        if not self.reliable or isinstance(msg, _UNACKED):
+        if not self.reliable or isinstance(msg, UNACKED):
             return msg, []
         self.seq += 1
         self.counts["acks"] += 1

@@ -78,9 +78,6 @@ class Candidate(NamedTuple):
     offset: XY
     opponent_match: tuple[int, ...] = ()  # index of the problem opponent matched to each case opponent
 
-    def robot_for(self, role: str) -> str:
-        return dict(self.assignment)[role]
-
     def sort_key(self) -> tuple[int, float, float, str]:
         return (-self.n_roles, self.cost, self.q, self.case_id)
 

@@ -11,6 +11,7 @@ import signal
 import socket
 import sys
 import time
+from collections import Counter
 from collections.abc import Callable
 from typing import Any
 
@@ -34,8 +35,8 @@ async def run(timeline: Timeline, to: tuple[str, int], returns: tuple[str, int] 
     listen for return packets on ``returns``; the figures at the end."""
     loop = asyncio.get_running_loop()
     script = ScriptedGameController(timeline)
-    got: dict[str, int] = {}
-    bad: dict[str, int] = {}
+    got: Counter[str] = Counter()
+    bad: Counter[str] = Counter()
     last: dict[str, gc.ReturnData] = {}
     t0 = time.monotonic()
 
@@ -43,7 +44,7 @@ async def run(timeline: Timeline, to: tuple[str, int], returns: tuple[str, int] 
         try:
             r = gc.decode_return(data)
         except gc.PacketError as exc:
-            bad[str(exc)] = bad.get(str(exc), 0) + 1
+            bad[str(exc)] += 1
             return
         who = f"{r.team_num}/{r.player_num}"
         if who not in got or verbose:
@@ -51,7 +52,7 @@ async def run(timeline: Timeline, to: tuple[str, int], returns: tuple[str, int] 
             say(f"t={(time.monotonic() - t0) * speed:7.1f} s  return from team {r.team_num} player {r.player_num} "
                 f"at {addr[0]}: pose ({x:.0f}, {y:.0f}, {th:.2f}), ball {r.ball_age:.1f} s old, "
                 f"{'fallen' if r.fallen else 'up'}")
-        got[who] = got.get(who, 0) + 1
+        got[who] += 1
         last[who] = r
 
     sender = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -85,7 +86,7 @@ async def run(timeline: Timeline, to: tuple[str, int], returns: tuple[str, int] 
         sender.close()
         if listener is not None:
             listener.close()
-    return {"packets_sent": sent, "returns": dict(sorted(got.items())), "bad_returns": bad,
+    return {"packets_sent": sent, "returns": dict(sorted(got.items())), "bad_returns": dict(bad),
             "last": {k: {"pose": list(r.pose), "ball_age": r.ball_age, "ball": list(r.ball), "fallen": r.fallen}
                      for k, r in sorted(last.items())},
             "score": dict(script.score), "state": script.state}

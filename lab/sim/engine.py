@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import gc
 import heapq
+from collections import Counter
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -56,17 +57,17 @@ def long_run() -> Iterator[None]:
 class Traffic:
     """What went over the network, per sender."""
 
-    sent: dict[str, int] = field(default_factory=dict)  # transmissions (a broadcast counts once per receiver)
-    bytes: dict[str, int] = field(default_factory=dict)
+    sent: Counter[str] = field(default_factory=Counter)  # transmissions (a broadcast counts once per receiver)
+    bytes: Counter[str] = field(default_factory=Counter)
     delivered: int = 0
     dropped: int = 0
-    by_type: dict[str, int] = field(default_factory=dict)
+    by_type: Counter[str] = field(default_factory=Counter)
     packets: int = 0  # messages on the air: a broadcast once, the robot <-> its own coordinator not at all (SPL)
 
     def add(self, sender: str, kind: str, size: int) -> None:
-        self.sent[sender] = self.sent.get(sender, 0) + 1
-        self.bytes[sender] = self.bytes.get(sender, 0) + size
-        self.by_type[kind] = self.by_type.get(kind, 0) + 1
+        self.sent[sender] += 1
+        self.bytes[sender] += size
+        self.by_type[kind] += 1
 
 
 @dataclass

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from casecoord.cases.library import CaseEntry, Library
-from casecoord.cases.trialset import TRIAL_LIMIT, trial_cases, trial_library  # noqa: F401 (re-exported)
+from casecoord.cases.trialset import TRIAL_LIMIT, trial_library
 from casecoord.config.coordination import CoordinationConfig
 from casecoord.config.field import FieldConfig
 from casecoord.config.network import ChannelConfig, MessagingConfig

@@ -10,7 +10,6 @@ seed replays exactly (``casecoord dst --seed N``), so a failing seed is a reprod
 
 from __future__ import annotations
 
-import math
 import multiprocessing
 import random
 import signal
@@ -235,10 +234,3 @@ def describe(r: SeedResult) -> str:
     lines += [f"  fault {f}" for f in r.faults]
     lines += [f"  VIOLATION {v}" for v in r.violations]
     return "\n".join(lines)
-
-
-def percentile(values: list[float], q: float) -> float:
-    if not values:
-        return math.nan
-    v = sorted(values)
-    return v[min(len(v) - 1, max(0, math.ceil(q / 100 * len(v)) - 1))]
