@@ -195,7 +195,6 @@ def test_a_scripted_hour_is_plausible(tmp_path):
     assert own["to_goal"] > 0.2 * kicks and own["free"] > 0.1 * kicks and own["pass"] >= 1
     assert result.referee.totals["resets"] >= own["to_goal"]
     assert 30 <= sum(result.drift_episodes.values()) <= 200
-    assert result.recorder is not None and len(result.recorder.frames) == 108000 // 6
+    assert result.scene is not None and len(result.scene.frames) == 60 * 60 * 5  # 5 a second
     log = write_log(result, tmp_path / "log.jsonl").read_text().splitlines()
     assert len(log) == len(result.referee.log) > 1000
-    assert result.recorder.write_html(tmp_path / "replay.html").stat().st_size > 200_000

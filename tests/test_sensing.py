@@ -23,7 +23,8 @@ from fieldsim.field import Simulation, paper_lineup
 from fieldsim.sensing import Senses
 from fieldsim.world import RobotSpec, World
 from lab.cli.main import main
-from lab.watch.fieldreplay import Recorder, render_state
+from lab.watch.replay import write_replay
+from lab.watch.scene import FieldFeed, SceneRecorder, scene_json
 
 CFG = FieldConfig()
 
@@ -146,23 +147,23 @@ def test_paper_lineup_and_scripted_opponents():
     assert sim.world.x[g] > CFG.field.half_length - 400  # the goalie stays on its line
 
 
-def test_recorder_html_and_png(tmp_path):
-    sim = Simulation(CFG, paper_lineup(2, 0), seed=1)
-    rec = Recorder(sim.world, every=3)
+def test_a_field_alone_is_recorded_as_a_scene_and_replayed(tmp_path):
+    """A field without brains (scripted robots) feeds the same scene as a game: its poses, ball and kicks."""
     from fieldsim.scripted import ScriptedTeam
 
+    sim = Simulation(CFG, paper_lineup(2, 0), seed=1)
+    scene = SceneRecorder("sim", "scripted", [], None, CFG)
+    feed = FieldFeed(sim, scene)
     team = ScriptedTeam(sim.world)
     for _ in range(30 * 40):
         team.act()
-        rec.record(sim.step())
-    data = rec.data("t", {"x": 1})
-    assert len(data["frames"]) == 400 and len(data["frames"][0]) == 4 + 3 * 2
+        feed.step(sim.step())
+    data = scene.data()
+    assert [r["id"] for r in data["robots"]] == ["1", "2"] and len(data["frames"]) == 200
+    assert len(data["frames"][0]) == 3 + 3 * 2  # t, the ball, each robot's pose
     assert any(k["class"] for k in data["kicks"])
-    page = rec.write_html(tmp_path / "r.html", "a <title>").read_text()
-    assert "a &lt;title&gt;" in page and '"frames":[[' in page and "__DATA__" not in page
-    assert page.count("<script>") == 1 and "</script>" in page.split("const D = ")[1]
-    png = render_state(sim.world, tmp_path / "s.png", "state")
-    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    page = write_replay(scene_json("a <title>", CFG.field, [data]), tmp_path / "r.html").read_text()
+    assert "a <title>" not in page and '"frames":[[' in page
 
 
 def test_casecoord_sim_cli(tmp_path, capsys):

@@ -39,23 +39,23 @@ def cmd_sim(args: argparse.Namespace) -> int:
     from lab.sim.demo import print_summary, run_scripted_game, write_log
 
     config = field_config(args)
-    want_trace = bool(args.replay or args.gif)
     result = run_scripted_game(config, args.minutes, args.robots, args.opponents, args.seed,
-                               reset_on_out=not args.no_reset, record_every=6 if want_trace else None)
+                               reset_on_out=not args.no_reset, record=bool(args.replay or args.gif))
     print_summary(result)
     if args.json:
         print(f"summary: {written('--json', args.json, lambda: json_file(args.json, result.summary()))}")
     if args.log:
         path = written("--log", args.log, lambda: write_log(result, args.log))
         print(f"event log: {path} ({len(result.referee.log)} events)")
-    if args.replay and result.recorder:
+    if args.replay and result.scene:
+        result.scene.summary = result.summary()["totals"]
         title = f"scripted game: {args.robots} robots, {args.opponents} opponents, seed {args.seed}"
-        path = written("--replay", args.replay,
-                        lambda: result.recorder.write_html(args.replay, title, result.summary()["totals"]))
-        print(f"replay: {path}")
-    if args.gif and result.recorder:
-        path = written("--gif", args.gif, lambda: result.recorder.write_gif(args.gif, args.gif_start,
-                                                                               args.gif_seconds))
+        _write_replay(args.replay, title, config, [result.scene])
+    if args.gif and result.scene:
+        from lab.watch.render import render_gif  # on demand: the option asked for
+
+        path = written("--gif", args.gif, lambda: render_gif(result.scene.data(), config.field, args.gif,
+                                                             args.gif_start, args.gif_seconds))
         print(f"gif: {path}")
     return 0
 

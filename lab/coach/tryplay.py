@@ -29,7 +29,8 @@ from fieldsim.world import OPPONENT, RobotSpec
 from lab.sim.casetable import ABORTS, engine_rows, reason
 from lab.sim.engine import Engine, long_run
 from lab.sim.trials import finished, place, trial_engine
-from lab.watch.fieldreplay import Recorder, concatenate
+from lab.watch.replay import write_replay
+from lab.watch.scene import EngineFeed, SceneRecorder, scene_json
 
 RETRIEVE_LIMIT = 10.0  # simulated seconds: a run whose case was not retrieved by then is stopped
 OUTCOMES = ("success", *ABORTS, "refused", "not_retrieved", "unfinished")
@@ -55,7 +56,8 @@ class TryReport:
     opponents: str
     runs: list[Run]
     digest: str
-    replay: Recorder | None = field(default=None, repr=False)
+    replay: SceneRecorder | None = field(default=None, repr=False)  # the runs one after the other
+    geometry: FieldGeometry | None = field(default=None, repr=False)
 
     def counts(self) -> Counter[str]:
         return Counter(r.outcome for r in self.runs)
@@ -91,9 +93,9 @@ class TryReport:
         j = self.as_json()
         title = (f"casecoord cases try {self.case_id}: {j['succeeded']}/{j['runs']} succeeded "
                  f"(seed {self.seed}, protocol {self.protocol})")
-        summary = {"case": self.case_id, "runs": j["runs"], "succeeded": j["succeeded"], "outcomes": j["outcomes"],
-                   "find a run": "click its 'run' line in the list below"}
-        return self.replay.write_html(path, title, summary)
+        self.replay.summary = {"case": self.case_id, "runs": j["runs"], "succeeded": j["succeeded"],
+                               **{f"failed: {k}": v for k, v in j["outcomes"].items() if k != "success"}}
+        return write_replay(scene_json(title, self.geometry, [self.replay.data()]), path)
 
 
 def wilson(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
@@ -161,8 +163,8 @@ def run_try(
     if opponents == "still":  # statues contest no ball and win no race (docs/experiments.md): the play itself
         coord = (coord or CoordinationConfig()).model_copy(update={"contest_radius": 0.0, "opponent_speed": 0.0})
     runs: list[Run] = []
-    recorders: list[Recorder] = []
-    labels: list[str] = []
+    scene = SceneRecorder("try", f"cases try {entry.id}", [], lib, config, coord) if record else None
+    offset = 0.0
     frames = round(TRIAL_LIMIT / config.sim.dt)
     with long_run():
         for k in range(n):
@@ -171,23 +173,26 @@ def run_try(
             specs += place_opponents(entry, ball, rng, config.field)
             eng = trial_engine(lib, config, specs, ball, seed * 100_003 + k, messaging, channel, coord)
             _script_opponents(eng, opponents)
-            rec = Recorder(eng.sim.world, 3) if record else None
+            feed = None
+            if scene is not None:
+                scene.note(offset, "run", f"run {k}")
+                label = scene.events[-1]  # its outcome is known at the end of the run
+                feed = EngineFeed(eng, scene, offset)
             for _ in range(frames):
-                events = eng.step()
-                if rec is not None:
-                    rec.record(events)
+                eng.step()
+                if feed is not None:
+                    feed.step()
                 if _done(eng):
                     break
             run = _judge(eng, k, ball)
             runs.append(run)
-            if rec is not None:
-                for tr in eng.transitions():
-                    rec.note(tr.t, "state", f"{tr.old} -> {tr.new}: {tr.why}", [tr.robot])
-                recorders.append(rec)
-                labels.append(f"run {k}: {run.outcome}" + (f" ({run.reason})" if run.reason else ""))
-    replay = concatenate(recorders, labels) if recorders else None
+            if scene is not None:
+                label["why"] = f"run {k}: {run.outcome}" + (f" ({run.reason})" if run.reason else "")
+                scene.next_sample = -math.inf
+                feed.step()
+                offset += eng.t + 2.0
     return TryReport(entry.id, len(entry.case.roles), seed, messaging.mode, channel, opponents, runs,
-                     library.digest, replay)
+                     library.digest, scene, config.field)
 
 
 def _judge(eng: Engine, k: int, ball: tuple[float, float]) -> Run:

@@ -12,7 +12,7 @@ from casecoord.config.field import FieldConfig
 from fieldsim.field import Simulation, paper_lineup
 from fieldsim.referee import CLASS_NAMES, CLASSES, Referee
 from fieldsim.scripted import ScriptedTeam
-from lab.watch.fieldreplay import Recorder
+from lab.watch.scene import FieldFeed, SceneRecorder
 
 
 @dataclass
@@ -21,7 +21,7 @@ class SimResult:
     frames: int
     wall_s: float
     referee: Referee
-    recorder: Recorder | None
+    scene: SceneRecorder | None  # the run, for the HTML replay and the GIF (lab.watch)
     drift_episodes: dict[str, int] = field(default_factory=dict)
 
     @property
@@ -51,11 +51,14 @@ class SimResult:
 
 
 def run_scripted_game(config: FieldConfig, minutes: float = 60.0, robots: int = 2, opponents: int = 0,
-                      seed: int = 0, reset_on_out: bool = True, record_every: int | None = 6) -> SimResult:
-    """Scripted own robots (walk to the ball, kick; on the true state) against scripted opponents."""
+                      seed: int = 0, reset_on_out: bool = True, record: bool = True) -> SimResult:
+    """Scripted own robots (walk to the ball, kick; on the true state) against scripted opponents; ``record``: the
+    run as a scene (the replay's)."""
     sim = Simulation(config, paper_lineup(robots, opponents), seed=seed, reset_on_out=reset_on_out)
     team = ScriptedTeam(sim.world)
-    recorder = Recorder(sim.world, record_every) if record_every else None
+    scene = SceneRecorder("sim", f"scripted: {robots} robots, {opponents} opponents", [], None, config) \
+        if record else None
+    feed = FieldFeed(sim, scene) if scene is not None else None
     frames = round(minutes * 60 / config.sim.dt)
     senses = sim.senses
     own = [i for i, t in enumerate(sim.world.team) if t == 0]
@@ -65,11 +68,11 @@ def run_scripted_game(config: FieldConfig, minutes: float = 60.0, robots: int = 
             senses.perceive(i)
         team.act()
         events = sim.step()
-        if recorder:
-            recorder.record(events)
+        if feed is not None:
+            feed.step(events)
     wall = time.perf_counter() - t0
     drift = {sim.world.ids[i]: senses.localisers[i].episodes for i in own}
-    return SimResult(minutes, frames, wall, sim.referee, recorder, drift)
+    return SimResult(minutes, frames, wall, sim.referee, scene, drift)
 
 
 def print_summary(result: SimResult) -> None:

@@ -7,6 +7,7 @@ import textwrap
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from matplotlib.animation import FuncAnimation, PillowWriter
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
@@ -14,6 +15,7 @@ from matplotlib.patches import Circle, Ellipse, Polygon, Rectangle
 
 from casecoord.cases.model import Dribble, GetBall, GoTo, Kick, Pass, Shoot
 from casecoord.config.field import FieldGeometry
+from lab.watch.scene import Timeline
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -125,4 +127,38 @@ def render_case(entry: CaseEntry, geometry: FieldGeometry, path: str | Path, dpi
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=dpi)
+    return path
+
+
+def render_gif(team: dict[str, Any], geometry: FieldGeometry, path: str | Path, start: float = 0.0,
+               seconds: float = 30.0, fps: int = 5) -> Path:
+    """An animated GIF (matplotlib and Pillow) of a window of a recorded team's scene (``SceneRecorder.data()``):
+    the field, every robot and the ball with its trail, ``fps`` pictures a second of play."""
+    timeline = Timeline(team)
+    first = max(start, timeline.start)
+    last = min(first + seconds, timeline.end)
+    times = [first + k / fps for k in range(max(1, int((last - first) * fps) + 1))]
+    fig = Figure(figsize=(7.2, 5.0))
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot(1, 1, 1)
+    fig.subplots_adjust(left=0.02, right=0.98, bottom=0.02, top=0.93)
+
+    def draw(k: int) -> list:
+        snap = timeline.at(times[k])
+        ax.clear()
+        draw_field(ax, geometry)
+        if len(snap.trail) > 1:
+            ax.plot([p[0] for p in snap.trail], [p[1] for p in snap.trail], color=BALL, alpha=0.5, linewidth=1.5,
+                    zorder=4)
+        for r in snap.robots:
+            draw_robot(ax, r.x, r.y, math.degrees(r.theta), r.id, TEAM if r.side == "own" else OPPONENT)
+        if snap.ball is not None:
+            ax.plot(*snap.ball, marker="o", markersize=8, color=BALL, markeredgecolor="black", zorder=8)
+        ax.set_title(f"t = {snap.t:.1f} s", fontsize=9)
+        return []
+
+    anim = FuncAnimation(fig, draw, frames=len(times), blit=False)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    anim.save(str(path), writer=PillowWriter(fps=fps))
     return path

@@ -16,7 +16,7 @@ import bisect
 import json
 import math
 from collections import Counter, deque
-from collections.abc import Callable, Iterable, Mapping, MutableSequence
+from collections.abc import Callable, Iterable, Mapping, MutableSequence, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -372,9 +372,41 @@ def scene_json(title: str, geometry: FieldGeometry, teams: list[dict[str, Any]],
 # --- feeds ------------------------------------------------------------------------------------------------
 
 
+class FieldFeed:
+    """Feeds a recorder from a simulated field (:class:`fieldsim.field.Simulation`): its events, every robot's
+    pose and the ball; call :meth:`step` after each of its frames. ``offset``: added to every time (runs one after
+    the other)."""
+
+    def __init__(self, sim: Any, recorder: SceneRecorder, offset: float = 0.0) -> None:
+        self.sim, self.rec, self.offset = sim, recorder, offset
+        world = sim.world
+        self._who = list(enumerate(world.ids))
+        sides = ["own" if s == 0 else "opponent" for s in world.team]
+        for i, rid in self._who:
+            recorder.pose(offset, rid, world.x[i], world.y[i], world.th[i], sides[i])
+
+    def step(self, events: Sequence[Any]) -> None:
+        """The field's new events (``fieldsim.world.Event``) since the last step."""
+        rec, off = self.rec, self.offset
+        for e in events:
+            d = e.as_dict()
+            d["t"] = d["t"] + off
+            if "kicked_at" in d:
+                d["kicked_at"] = round(d["kicked_at"] + off, 4)
+            rec.field_event(d)
+        t = self.sim.t + off
+        if t >= rec.next_sample:
+            w = self.sim.world
+            for i, rid in self._who:
+                rec.pose(t, rid, w.x[i], w.y[i], w.th[i])
+            rec.ball(t, w.bx, w.by)
+            rec.sample(t)
+
+
 class EngineFeed:
-    """Feeds a recorder from an in-process engine (:class:`lab.sim.engine.Engine`): call :meth:`step` after each of
-    its frames. ``offset``: added to every time (trials one after the other)."""
+    """Feeds a recorder from an in-process engine (:class:`lab.sim.engine.Engine`): its machines' transitions, the
+    executions and aborts, the messages of the barriers, and the field (:class:`FieldFeed`); call :meth:`step`
+    after each of its frames. ``offset``: added to every time (trials one after the other)."""
 
     def __init__(self, engine: Any, recorder: SceneRecorder, offset: float = 0.0) -> None:
         self.eng, self.rec, self.offset = engine, recorder, offset
@@ -383,12 +415,8 @@ class EngineFeed:
         self._outcomes = {rid: 0 for rid in engine.brains}
         self._records = 0
         self._events = 0
-        world = engine.sim.world
-        self._who = list(enumerate(world.ids))
-        self._sides = ["own" if s == 0 else "opponent" for s in world.team]
+        self.field = FieldFeed(engine.sim, recorder, offset)
         engine.watch = self.message
-        for i, rid in self._who:
-            recorder.pose(offset, rid, world.x[i], world.y[i], world.th[i], self._sides[i])
 
     def message(self, t: float, src: str, msg: Message) -> None:
         t += self.offset
@@ -411,7 +439,6 @@ class EngineFeed:
 
     def step(self) -> None:
         eng, rec, off = self.eng, self.rec, self.offset
-        t = eng.sim.t + off
         for k, m in enumerate(self._machines):
             trs = m.transitions
             if len(trs) > self._seen[k]:
@@ -425,20 +452,8 @@ class EngineFeed:
                         rec.abort(o.t + off, rid, o.exec_id, o.outcome, o.detail)
                 self._outcomes[rid] = len(b.outcomes)
         self._ends()
-        if len(eng.events) > self._events:
-            for e in eng.events[self._events:]:
-                d = e.as_dict()
-                d["t"] = d["t"] + off
-                if "kicked_at" in d:
-                    d["kicked_at"] = round(d["kicked_at"] + off, 4)
-                rec.field_event(d)
-            self._events = len(eng.events)
-        if t >= rec.next_sample:
-            w = eng.sim.world
-            for i, rid in self._who:
-                rec.pose(t, rid, w.x[i], w.y[i], w.th[i])
-            rec.ball(t, w.bx, w.by)
-            rec.sample(t)
+        self.field.step(eng.events[self._events:])
+        self._events = len(eng.events)
 
 
 def keys_to_subscribe(keys: Any) -> list[str]:
