@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: run test lint chromium accel bench lock wheelhouse deploy-test clean
+.PHONY: run test test-quick lint chromium accel bench lock wheelhouse deploy-test clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -40,7 +40,12 @@ lint: $(STAMP)
 test: $(STAMP) lint chromium accel
 	$(BIN)/python -m pytest -q
 
-# The replay page's test (tests/test_replay_browser.py) drives Debian's chromium with Playwright, which never
+# The quick tier, after every change (under 90 s): the pure cores, the command line's parsing, the docs' parse
+# checks; not the daemons, the browser or the long runs (docs/development.md)
+test-quick: $(STAMP) accel
+	$(BIN)/python -m pytest -q -m "not daemons and not browser and not slow"
+
+# The replay page's test (tests/watch/test_replay_browser.py) drives Debian's chromium with Playwright, which never
 # downloads a browser of its own. Installs it as root when it is missing; otherwise says how.
 chromium:
 	@if [ -x /usr/bin/chromium ]; then :; \

@@ -10,7 +10,7 @@ Nothing happens on import. A program asks for them, first thing, with :func:`ena
 line, the daemons' programs ``python -m robotd`` and the like, the benchmarks, the tests): it puts a finder for
 the compiled modules first on ``sys.meta_path`` only when every listed source still hashes as it did when it was
 compiled, for this Python; otherwise (a source edited since, another Python, no build, ``CASECOORD_PURE=1``) the
-pure Python modules run. Both compute the same games bit for bit (tests/test_accel.py plays them both ways).
+pure Python modules run. Both compute the same games bit for bit (tests/programs/test_accel.py plays them both ways).
 ``casecoord accel status`` says which modules run compiled and why the others do not. An installed casecoord (a
 wheel, the deploy images) has no build and runs pure Python. Imports nothing of casecoord.
 """

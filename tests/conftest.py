@@ -1,3 +1,8 @@
+"""The tests' fixtures and tiers. Every test runs what make test built (the compiled modules, when their build
+matches). The tiers are markers (pyproject.toml): ``daemons`` (real processes or Zenoh sessions: every test under
+tests/net and tests/daemons, and those marked elsewhere), ``browser`` (Debian's chromium) and ``slow`` (a long run
+in one process); ``make test-quick`` runs the rest, ``make test`` everything (docs/development.md)."""
+
 from __future__ import annotations
 
 import textwrap
@@ -10,31 +15,7 @@ from casecoord import accel
 accel.enable()  # the tests run what make test built (make accel), before any test imports a hot module
 
 from casecoord.cases.library import Library, load_library  # noqa: E402
-
-ROOT = Path(__file__).resolve().parent.parent
-CASES = ROOT / "cases"
-CONFIG = ROOT / "config"
-
-GOOD_CASE = """\
-- id: demo-pass
-  description: Pass forward and shoot.
-  roles: [tm1, tm2]
-  problem:
-    ball: {x: 0, y: 300}
-    teammates:
-      tm1: {x: -200, y: 300, theta: 0}
-      tm2: {x: 900, y: 900, theta: 180}
-  scope:
-    ball: {tau_x: 500, tau_y: 400}
-  solution:
-    tm1:
-      - get_ball
-      - pass: {to: tm2}
-    tm2:
-      - go_to: {x: 1000, y: 800, theta: -30}
-      - receive: {from: tm1}
-      - shoot: {target: left}
-"""
+from tests.support import CASES  # noqa: E402
 
 
 @pytest.fixture(scope="session")
@@ -52,3 +33,10 @@ def write(tmp_path: Path):
         return path
 
     return _write
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """The tests of the packages that run processes are the daemons tier, wherever a marker was not written."""
+    for item in items:
+        if Path(item.path).parent.name in ("net", "daemons"):
+            item.add_marker(pytest.mark.daemons)

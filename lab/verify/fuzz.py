@@ -4,7 +4,7 @@ from unknown robots or under another robot's key, forged and replayed ones, bad 
 
 :class:`Fuzzer` runs the real daemon objects (robotd, retrieverd, fieldsim) on a stand-in bus: their receive
 paths are what the Zenoh callbacks feed, nothing is mocked below them. Each input goes through one target; an
-exception escaping a target is a crash (recorded with its input). Everything is seeded. ``tests/test_fuzz.py``
+exception escaping a target is a crash (recorded with its input). Everything is seeded. ``tests/verify/test_fuzz.py``
 drives it with hypothesis and a short seeded run; ``bench/fuzz.py`` runs 100,000 inputs and prints the counts.
 """
 
@@ -17,6 +17,7 @@ import re
 import time
 import traceback
 from collections import Counter
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -313,6 +314,29 @@ class Fuzzer:
     def run(self, n: int) -> None:
         for _ in range(n):
             self.one()
+
+    def feed(self, batch: list[tuple[str, bytes]]) -> list[Crash]:
+        """``batch``, samples (key, payload) of any content, through every daemon's receive path as its bus gives
+        them: robotd's messages and perceptions, the coordinator's messages (with its next perception, the
+        batch's first payload), fieldsim's commands, robotd's control ops. The crashes (none, when all is well)."""
+        paths: tuple[tuple[str, Callable[[], Any]], ...] = (
+            ("robotd", lambda: self.robot._handle(batch)),
+            ("retrieverd", lambda: (setattr(self.retriever_inbox, "items", list(batch)),
+                                    self.retriever._handle(batch[0][1] if batch else b""))),
+            ("fieldsim", lambda: self.field._commands(batch, None)),
+            ("control", lambda: self.robot._control(batch)),
+        )
+        crashes = []
+        for target, deliver in paths:
+            self.inputs[target] += 1
+            try:
+                deliver()
+            except Exception as exc:  # a crash: the thing this fuzzer looks for
+                crash = Crash(target, batch[0][0] if batch else "", batch[0][1] if batch else b"",
+                              "".join(traceback.format_exception_only(exc)).strip())
+                self.crashes.append(crash)
+                crashes.append(crash)
+        return crashes
 
     def report(self) -> dict[str, Any]:
         """Counts per target: inputs, crashes, and each daemon's rejections and ignored messages by reason."""

@@ -1,0 +1,1 @@
+"""The pieces of the benchmarks that decide their results."""

@@ -1,0 +1,1 @@
+"""The coach's tools: trying a play, the per-case table, coverage."""

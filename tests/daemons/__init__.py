@@ -1,0 +1,1 @@
+"""The daemons as processes: lockstep games, bounds, crashes, reloads, failover, the GameController."""

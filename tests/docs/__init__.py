@@ -1,0 +1,1 @@
+"""The docs: every command runs as written, every link resolves."""

@@ -1,0 +1,1 @@
+"""The simulated field: physics, the referee, the senses, the frames fieldsim sends."""

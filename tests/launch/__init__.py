@@ -1,0 +1,1 @@
+"""The launcher: where the daemons run and how they are scheduled."""

@@ -1,0 +1,1 @@
+"""How the programs start: the compiled modules, OpenSSL left out of the daemons."""

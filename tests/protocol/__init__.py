@@ -1,0 +1,1 @@
+"""The protocol, sans-IO: the wire format, the messenger, authentication, the budget, presence."""

@@ -1,0 +1,1 @@
+"""Retrieval: the reference and the vectorised implementation, and that they agree."""

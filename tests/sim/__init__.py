@@ -1,0 +1,1 @@
+"""The in-process experiments: trials, games, the scenarios, sweeps, large teams."""

@@ -1,0 +1,1 @@
+"""The checks of the team: the failover's deterministic simulation, fuzzing, the intruder."""
