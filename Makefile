@@ -37,13 +37,15 @@ lint: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/lint-imports --no-cache
 
+# The whole suite, one worker per CPU (pytest-xdist); the tests that use the shipped configs' fixed ports (the docs'
+# commands, the SPL team's `casecoord up`) share one worker (their xdist_group), so they never run at once.
 test: $(STAMP) lint chromium accel
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n auto --dist loadgroup
 
 # The quick tier, after every change (under 90 s): the pure cores, the command line's parsing, the docs' parse
 # checks; not the daemons, the browser or the long runs (docs/development.md)
 test-quick: $(STAMP) accel
-	$(BIN)/python -m pytest -q -m "not daemons and not browser and not slow"
+	$(BIN)/python -m pytest -q -n auto -m "not daemons and not browser and not slow"
 
 # The replay page's test (tests/watch/test_replay_browser.py) drives Debian's chromium with Playwright, which never
 # downloads a browser of its own. Installs it as root when it is missing; otherwise says how.

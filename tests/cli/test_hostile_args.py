@@ -177,6 +177,7 @@ SCRIPTS = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("script", sorted(SCRIPTS))
 def test_hostile_arguments_end_in_exit_1_or_2_never_a_traceback(script, files, tmp_path, monkeypatch):
     FILES.update(files)

@@ -13,6 +13,7 @@ def last_json(capsys):
     return json.loads(out.strip().splitlines()[-1]), out
 
 
+@pytest.mark.slow
 def test_game_cases_by_id_adds_up_and_stats_on_its_log_gives_the_same_table(tmp_path, capsys):
     out, log = tmp_path / "g.json", tmp_path / "g.mcap"
     assert main(["game", "--minutes", "6", "--mode", "both", "--seed", "4", "--json", str(out),

@@ -206,6 +206,8 @@ def run_block(block: Block, here: Path) -> list[tuple[str, list[str], int, str]]
 
 
 @pytest.mark.parametrize("page", PAGES, ids=lambda p: str(p.relative_to(ROOT)))
+@pytest.mark.slow
+@pytest.mark.xdist_group("shipped-ports")  # the shipped configs' router (7447) and GameController (3838)
 def test_every_command_of_the_page_works_as_written(page, pages):
     here = pages[page]
     bad = []

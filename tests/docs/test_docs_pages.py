@@ -141,3 +141,15 @@ def test_the_readme_counts_the_shipped_plays(shipped) -> None:
     said = re.search(r"One of the (\d+) shipped plays", (ROOT / "README.md").read_text(encoding="utf-8"))
     assert said, "the README's picture caption no longer counts the shipped plays"
     assert int(said.group(1)) == sum(not e.mirrored for e in shipped.entries)
+
+
+def test_the_package_map_is_drawn_from_the_packages_imports(tmp_path) -> None:
+    """docs/images/packages.png is what `python -m lab.watch.packagemap` draws from the imports today (redraw it
+    when a package or an import between packages changes)."""
+    from lab.watch.packagemap import draw, edges, layers
+
+    rows = layers()
+    assert rows[0] == ["casecoord.config"] and rows[-1] == ["lab.cli"] and ["robotd", "retrieverd", "fieldsim"] in rows
+    found = edges({p for row in rows for p in row})
+    assert ("lab.sim", "robotd") in found and ("casecoord.domain", "casecoord.net") not in found
+    assert draw(tmp_path / "p.png").read_bytes() == (ROOT / "docs" / "images" / "packages.png").read_bytes()

@@ -184,6 +184,7 @@ def test_a_bad_timeline_names_its_file_and_field(tmp_path, capsys, text, problem
     assert str(path) in err and problem in err, err
 
 
+@pytest.mark.daemons
 def test_gc_sends_the_layout_over_udp_and_counts_return_packets(tmp_path):
     """The packets on the wire, read at the header's offsets; return packets, built at theirs, counted."""
     import asyncio

@@ -182,6 +182,7 @@ def test_same_seed_same_event_log(opponents):
     assert sum(ref.counts["own"][k] for k in ("pass", "to_goal", "free")) >= 5
 
 
+@pytest.mark.slow
 def test_a_scripted_hour_is_plausible(tmp_path):
     """The fieldsim 'done' run: 60 simulated minutes of two scripted robots, with counts and a replay."""
     from lab.sim.demo import run_scripted_game, write_log

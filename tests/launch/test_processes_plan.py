@@ -13,6 +13,8 @@ import pytest
 
 from lab.launch.processes import Processes, batched, cpu_plan, set_batch
 
+pytestmark = pytest.mark.daemons
+
 TEAM = ["fieldsim", "retrieverd", "robotd.1", "robotd.2"]
 
 

@@ -47,6 +47,7 @@ def _games(pure: bool) -> dict:
     return json.loads(run.stdout.strip().splitlines()[-1])
 
 
+@pytest.mark.slow
 def test_compiled_modules_play_the_same_games_as_pure_python() -> None:
     fresh, why = accel._check()
     if not fresh:

@@ -12,6 +12,8 @@ import pytest
 
 from tests.support import ROOT
 
+pytestmark = pytest.mark.daemons
+
 # Run at the interpreter's start (PYTHONPATH): at exit, what the process had of OpenSSL
 REPORT = """
 import atexit, json, sys

@@ -42,6 +42,7 @@ def test_the_bucket_pays_for_what_is_on_the_air_only() -> None:
     assert b.team_state_due(1.0 + 1.0 / b.rate, state(5.0, x=3000.0))  # refilled at its share's rate
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("loss", [0.0, 0.2])
 def test_a_20_minute_game_stays_within_1200_messages_and_plays_cases(loss: float) -> None:
     lib = load_library([ROOT / "cases"])

@@ -93,6 +93,8 @@ def test_seven_opponents_line_up_and_the_extra_defenders_mark_our_robots():
     assert sorted(marked.values()) == ["2", "3"]  # the other two mark robots 2 and 3, one each
 
 
+@pytest.mark.daemons
+@pytest.mark.xdist_group("shipped-ports")  # config/spl.toml's router, 7447, as the docs' commands
 def test_casecoord_up_runs_the_shipped_spl_team(tmp_path):
     """``casecoord up --config config/spl.toml``: ten daemons (seven robots, a coordinator candidate beside robots 1
     and 2, fieldsim) through `up`'s router, a lockstep game to its end, every daemon stopped cleanly."""

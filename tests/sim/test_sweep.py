@@ -25,6 +25,7 @@ def test_a_cell_s_seed_comes_from_its_settings_not_its_place():
     assert [c["protocol"] for c in S.cells(GRID)] == ["simple", "reliable", "simple", "reliable"]
 
 
+@pytest.mark.slow
 def test_one_process_two_workers_and_a_cluster_give_the_same_rows():
     from dask.distributed import LocalCluster
 
@@ -93,6 +94,7 @@ def test_a_grid_file_names_its_problems(tmp_path):
     assert S.grid_file(good) == {"loss": [0.0, 0.2]}
 
 
+@pytest.mark.slow
 def test_the_teams_size_is_a_setting_of_both_experiments(tmp_path):
     rows = S.run("trials", {"robots": [2, 4]}, 6, seed=3)["rows"]
     assert [r["robots"] for r in rows] == [2, 4] and all(r["trials"] == 6 for r in rows)

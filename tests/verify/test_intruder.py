@@ -21,7 +21,7 @@ from lab.sim.game import play
 from lab.verify.intruder import FORGED_SEQ
 from tests.support import ROOT, short_dir
 
-pytestmark = pytest.mark.timeout(240)
+pytestmark = [pytest.mark.timeout(240), pytest.mark.daemons]
 NAMES = {"1": "robot/1", "2": "robot/2", COORDINATOR: "retriever/1"}
 
 

@@ -26,6 +26,8 @@ from lab.watch.replay import write_replay
 from lab.watch.scene import Timeline
 from tests.support.scene_sample import HOSTILE, synthetic_scene
 
+pytestmark = pytest.mark.browser
+
 CHROMIUM = Path("/usr/bin/chromium")
 ARGS = ["--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run", "--disable-background-networking",
         "--disable-component-update", "--disable-sync"]

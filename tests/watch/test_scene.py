@@ -184,6 +184,7 @@ def test_a_live_recorder_is_bounded(shipped) -> None:
     assert len(data["frames"]) == 50 and len(data["states"]) == 50 and data["frames"][-1][3] == 999
 
 
+@pytest.mark.daemons
 def test_a_game_over_the_daemons_is_recorded_from_zenoh(shipped) -> None:
     from lab.launch.daemon_runs import play_zenoh
 

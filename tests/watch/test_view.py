@@ -32,7 +32,7 @@ from tests.support import free_port, listening, short_dir
 
 PY = sys.executable
 SUBPROTOCOL = "foxglove.sdk.v1"
-pytestmark = pytest.mark.timeout(150)
+pytestmark = [pytest.mark.timeout(150), pytest.mark.daemons]
 
 
 def decoder(channel: dict[str, Any]) -> Any:
