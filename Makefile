@@ -35,7 +35,7 @@ run: $(STAMP) accel
 # ruff, and the layers of docs/architecture.md as import-linter contracts (pyproject.toml's [tool.importlinter])
 lint: $(STAMP)
 	$(BIN)/ruff check .
-	$(BIN)/lint-imports --no-cache
+	$(BIN)/lint-imports --no-cache --no-logo
 
 # The whole suite, one worker per CPU (pytest-xdist); the tests that use the shipped configs' fixed ports (the docs'
 # commands, the SPL team's `casecoord up`) share one worker (their xdist_group), so they never run at once.

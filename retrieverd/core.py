@@ -129,10 +129,6 @@ class Coordinator:
     config: FieldConfig
     coord: CoordinationConfig
     messenger: Messenger
-    state: str = STANDBY
-    records: list[Record] = field(default_factory=list)
-    ignored: Counter[str] = field(default_factory=Counter)  # messages that did not concern an execution, by reason
-    transitions: list[Transition] = field(default_factory=list)
     active: bool = True  # False: never retrieves (the implicit-only team)
     max_executions: int | None = None  # stop retrieving after this many (the trials run exactly one)
     budget: Budget | None = None  # a message budget (casecoord.protocol.budget): a case starts only when affordable
@@ -141,10 +137,15 @@ class Coordinator:
     # the candidates' tokens are all known (a daemon sets it once its liveliness query had time to answer)
     tokens_known: bool = True
     keep: int | None = None  # the newest records and transitions kept (None: all); started and totals count all
-    started: int = 0  # executions started
     gamecontroller: bool = False  # a GameController rules the game: no case before its first state
     goalkeeper: str | None = None  # the team's goalkeeper ([team] goalkeeper): never assigned to a case
-    totals: Counter[str] = field(default_factory=Counter)  # executions ended, by outcome
+    # its state, not settings: where the machine is, the executions it ran, what it ignored
+    state: CoordinatorState = field(default=STANDBY, init=False)
+    records: list[Record] = field(default_factory=list, init=False)
+    ignored: Counter[str] = field(default_factory=Counter, init=False)  # not of an execution, by reason
+    transitions: list[Transition] = field(default_factory=list, init=False)
+    started: int = field(default=0, init=False)  # executions started
+    totals: Counter[str] = field(default_factory=Counter, init=False)  # executions ended, by outcome
 
     def __post_init__(self) -> None:
         self.candidates = tuple(self.candidates) or (self.me,)

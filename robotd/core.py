@@ -203,21 +203,22 @@ class RobotBrain:
     coordinator: str
     behaviours: bool = True  # run the implicit behaviours in WAIT_INFO (False: stand still, as in the trials)
     budget: Budget | None = None  # a message budget (casecoord.protocol.budget): team states only on significant change
-    state: RobotState = WAIT_INFO
-    execution: Execution | None = None
-    outcomes: list[Outcome] = field(default_factory=list)
-    transitions: list[Transition] = field(default_factory=list)
-    rejected: Counter[str] = field(default_factory=Counter)  # refused assignments, by reason
-    ignored: Counter[str] = field(default_factory=Counter)  # messages that did not concern us, by reason
     candidates: tuple[str, ...] = ()  # the robots that may coordinate, in order (the term's owner: term % n)
-    refused_terms: Counter[str] = field(default_factory=Counter)  # coordinator messages of an older term, by type
     on_event: Callable[[tuple[Any, ...]], None] | None = None  # terms, starts and ends, for lab.verify.invariants
     keep: int | None = None  # the newest outcomes and transitions kept (None: all); ended counts all
-    ended: int = 0  # executions this robot ended (outcomes ever recorded)
     # its kick-off poses (own kick-off, the other team's): x, y mm, theta rad; the GameController's READY
     kickoff: tuple[tuple[float, float, float], tuple[float, float, float]] = ((-600.0, 0.0, 0.0), (-900.0, 0.0, 0.0))
     gamecontroller: bool = False  # a GameController rules the game: INITIAL until it says otherwise
     goalkeeper: str | None = None  # the team's goalkeeper ([team] goalkeeper): it keeps goal, never in a case
+    # its state, not settings: where the machine is, what it played, what it refused
+    state: RobotState = field(default=WAIT_INFO, init=False)
+    execution: Execution | None = field(default=None, init=False)
+    outcomes: list[Outcome] = field(default_factory=list, init=False)
+    transitions: list[Transition] = field(default_factory=list, init=False)
+    rejected: Counter[str] = field(default_factory=Counter, init=False)  # refused assignments, by reason
+    ignored: Counter[str] = field(default_factory=Counter, init=False)  # messages that did not concern us, by reason
+    refused_terms: Counter[str] = field(default_factory=Counter, init=False)  # an older term's messages, by type
+    ended: int = field(default=0, init=False)  # executions this robot ended (outcomes ever recorded)
 
     def __post_init__(self) -> None:
         # the outer machine (robotd.gamestate): always PLAYING without a GameController

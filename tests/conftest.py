@@ -36,7 +36,10 @@ def write(tmp_path: Path):
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
-    """The tests of the packages that run processes are the daemons tier, wherever a marker was not written."""
+    """The tests of the packages that run processes are the daemons tier, wherever a marker was not written; the
+    long ones (slow, then daemons) go first, so that the workers of ``-n auto`` finish together."""
     for item in items:
         if Path(item.path).parent.name in ("net", "daemons"):
             item.add_marker(pytest.mark.daemons)
+    items.sort(key=lambda item: 0 if item.get_closest_marker("slow") else 1 if item.get_closest_marker("daemons")
+               else 2)

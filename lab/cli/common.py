@@ -17,7 +17,8 @@ from casecoord.config.args import UsageError
 from casecoord.config.base import config_dir
 
 if TYPE_CHECKING:
-    from casecoord.cases.library import Library
+    from casecoord.cases.library import CaseEntry, Library
+    from casecoord.config.field import FieldConfig
 
 DEFAULT_LIBRARY = "cases"
 IMAGE = (".png", ".svg", ".pdf")
@@ -50,13 +51,13 @@ def config_file(args: argparse.Namespace, name: str) -> Path | None:
     return path if path.exists() else None
 
 
-def field_config(args: argparse.Namespace) -> Any:
+def field_config(args: argparse.Namespace) -> FieldConfig:
     from casecoord.config.field import load_field_config  # on demand: the commands that need a field
 
     return load_field_config(config_file(args, "field.toml"))
 
 
-def load(args: argparse.Namespace, paths: Sequence[str] | None = None) -> Any:
+def load(args: argparse.Namespace, paths: Sequence[str] | None = None) -> Library:
     """The case library of the command line (``--library`` before and after the command, else ``cases/``)."""
     from casecoord.cases.library import load_library  # on demand: the commands that read the library
     from casecoord.config.retrieval import load_retrieval_config
@@ -124,7 +125,7 @@ def summary(lib: Library) -> str:
     )
 
 
-def get_case(lib: Library, case_id: str) -> Any:
+def get_case(lib: Library, case_id: str) -> CaseEntry:
     try:
         return lib.get(case_id)
     except KeyError as exc:

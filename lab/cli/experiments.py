@@ -19,6 +19,9 @@ from casecoord.config.base import MAX_OPPONENTS, MAX_TEAM
 
 if TYPE_CHECKING:
     from casecoord.cases.library import Library
+    from casecoord.config.coordination import CoordinationConfig
+    from casecoord.config.field import FieldConfig
+    from lab.watch.scene import SceneRecorder
 from lab.cli.common import (
     IMAGE,
     CliError,
@@ -167,7 +170,8 @@ def cmd_game(args: argparse.Namespace) -> int:
     return 0
 
 
-def _recorder(name: str, label: str, lib: Library, config: Any, coord: Any, robots: int) -> Any:
+def _recorder(name: str, label: str, lib: Library, config: FieldConfig, coord: CoordinationConfig,
+              robots: int) -> SceneRecorder:
     from lab.watch.scene import SceneRecorder
 
     return SceneRecorder(name, label, [(str(i), "own") for i in range(1, robots + 1)], lib, config, coord)

@@ -29,6 +29,7 @@ from lab.sim.casetable import cases_by_id, execution_rows, outcome_rows
 from lab.sim.game import ModeResult, case_counts, mode_summary
 from lab.sim.trials import TrialsReport, judge, trial_setup
 from lab.watch.scene import (
+    SceneRecorder,
     ZenohFeed,
     drain_scene,
     reconcile_scene,
@@ -44,7 +45,7 @@ def play_zenoh(config: FieldConfig, mode: str, minutes: float, seed: int, messag
                extra: Callable[[Path], dict[str, list[str]]] | None = None, budget: str = "off",
                low_latency: bool = True, progress: Callable[[float, int, int], None] | None = None,
                scene: Any = None, robots: tuple[str, ...] = ("1", "2"), goalkeeper: str | None = None,
-               batch: bool = True) -> Any:
+               batch: bool = True) -> ModeResult:
     """One game in one mode over the daemons in lockstep (``robots``: the team's ids, 1 to 7); a
     :class:`lab.sim.game.ModeResult` like the in-process engine's.
 
@@ -169,7 +170,7 @@ async def _report_progress(bus: Bus, keys: Keys, key: bytes | None, progress: Ca
 def run_trials_zenoh(library: Any, config: FieldConfig, n: int, messaging: MessagingConfig, channel: ChannelConfig,
                      seed: int, coord: CoordinationConfig | None = None, progress: Any = None,
                      cases: tuple[str, ...] = (str(ROOT / "cases"),), workdir: Path | None = None,
-                     scene: Any = None, robots: int = 2) -> Any:
+                     scene: SceneRecorder | None = None, robots: int = 2) -> TrialsReport:
     """Experiment 1 over the daemons in lockstep: the same seeded trials as :func:`lab.sim.trials.run_trials` (a team
     of ``robots``), each set up in fieldsim and in fresh brains by a ``trial`` control message, run until the
     coordinator's execution ended and every robot is back in WAIT_INFO (or the trial limit), and judged the same

@@ -27,7 +27,7 @@ from casecoord.config.field import FieldConfig, FieldGeometry
 from casecoord.config.teamfile import COORDINATOR
 from casecoord.domain.machines import CoordinatorState
 from casecoord.domain.percepts import ContractError, decode_perception
-from casecoord.net.bus import Bus
+from casecoord.net.bus import Bus, Inbox
 from casecoord.net.transport import decode_signed
 from casecoord.protocol.messages import (
     ENDED_PHASES,
@@ -648,7 +648,7 @@ def scene_rows(data: dict[str, Any], tag: bool = False) -> list[dict[str, Any]]:
     return sorted(rows, key=lambda r: r["t"])
 
 
-def subscribe_scene(bus: Bus, feed: Any, perceptions: bool = False, maxlen: int = 4096) -> Any:
+def subscribe_scene(bus: Bus, feed: ZenohFeed, perceptions: bool = False, maxlen: int = 4096) -> Inbox:
     """Subscribe the keys a :class:`lab.watch.scene.ZenohFeed` takes into one bounded inbox (kept as ``feed.inbox``;
     its overflow counts the samples dropped); ``perceptions``: also every robot's perception, for a field
     without fieldsim (a few hundred samples a second)."""

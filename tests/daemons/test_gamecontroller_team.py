@@ -29,6 +29,7 @@ ROBOTS = ("1", "2")
 TEAM_NUMBER = 5
 INITIAL, READY, SET, PLAYING = 0, 1, 2, 3
 PLAYER_PUSHING = 2
+SPEED = 3  # field seconds per wall second
 pytestmark = pytest.mark.timeout(240)
 
 
@@ -121,13 +122,14 @@ def test_the_team_follows_the_gamecontroller_and_a_penalised_robot_leaves_and_re
         async with Router((endpoint,), "blue", key=key) as router:
             coord = router.bus.subscribe(KEYS.coord("c", "*"))
             field = router.bus.subscribe(KEYS.field)
-            procs.start(daemon_commands(path, ROBOTS, fieldsim_args=("--realtime", "--speed", "1")))
+            # the field three times faster than the wall's clock: the GameController's packets keep wall time
+            procs.start(daemon_commands(path, ROBOTS, fieldsim_args=("--realtime", "--speed", str(SPEED))))
             sender = asyncio.create_task(referee.run())
             try:
                 got = await until(router, lambda r: all(r[f"robot/{i}"]["game_state"] == "INITIAL" for i in ROBOTS)
                                   and r["retriever/1"]["game"] is not None, 60)
                 out["initial"] = got
-                await asyncio.sleep(3.0)
+                await asyncio.sleep(3.0 / SPEED)  # 3 s of play
                 out["assigned_in_initial"] = [m for k, d in coord.drain()
                                               if isinstance(m := decode_signed(key, k, d), Assign)]
                 referee.state = PLAYING
@@ -145,7 +147,7 @@ def test_the_team_follows_the_gamecontroller_and_a_penalised_robot_leaves_and_re
                                                and r["robot/2"]["execution"] is None, 20)
                 coord.drain()
                 field.drain()
-                await asyncio.sleep(6.0)  # the team plays on without it
+                await asyncio.sleep(6.0 / SPEED)  # 6 s of play: the team plays on without it
                 out["field_while_penalised"] = [json.loads(d) for _, d in field.drain()]
                 out["assigned_while_penalised"] = [m for k, d in coord.drain()
                                                    if isinstance(m := decode_signed(key, k, d), Assign)]

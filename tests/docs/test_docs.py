@@ -205,9 +205,17 @@ def run_block(block: Block, here: Path) -> list[tuple[str, list[str], int, str]]
     return out
 
 
-@pytest.mark.parametrize("page", PAGES, ids=lambda p: str(p.relative_to(ROOT)))
+def uses_fixed_ports(page: Path) -> bool:
+    """A page whose commands start a team, a router or a GameController on the shipped configs' fixed ports
+    (7447, 3838): it runs on the one worker of the tests that do (xdist_group), never beside another."""
+    return any(re.search(r"\bcasecoord (up|router|gc)\b|^\s*(robotd|retrieverd|fieldsim)\b", b.text, re.M)
+               for b in blocks(page) if not b.parse_only)
+
+
+@pytest.mark.parametrize("page", [pytest.param(p, marks=pytest.mark.xdist_group("shipped-ports"))
+                                  if uses_fixed_ports(p) else p for p in PAGES],
+                         ids=lambda p: str(p.relative_to(ROOT)))
 @pytest.mark.slow
-@pytest.mark.xdist_group("shipped-ports")  # the shipped configs' router (7447) and GameController (3838)
 def test_every_command_of_the_page_works_as_written(page, pages):
     here = pages[page]
     bad = []

@@ -132,10 +132,6 @@ def rewrite_cli_md() -> None:
     page.write_text(HELP_BLOCK.sub(current, page.read_text()))
 
 
-if __name__ == "__main__":  # python -m tests.test_docs_pages
-    rewrite_cli_md()
-
-
 def test_the_readme_counts_the_shipped_plays(shipped) -> None:
     """The README's caption says how many plays ship: the cases defined under cases/ (mirrored twins aside)."""
     said = re.search(r"One of the (\d+) shipped plays", (ROOT / "README.md").read_text(encoding="utf-8"))
@@ -153,3 +149,7 @@ def test_the_package_map_is_drawn_from_the_packages_imports(tmp_path) -> None:
     found = edges({p for row in rows for p in row})
     assert ("lab.sim", "robotd") in found and ("casecoord.domain", "casecoord.net") not in found
     assert draw(tmp_path / "p.png").read_bytes() == (ROOT / "docs" / "images" / "packages.png").read_bytes()
+
+
+if __name__ == "__main__":  # python -m tests.docs.test_docs_pages
+    rewrite_cli_md()

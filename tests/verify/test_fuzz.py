@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import contextlib
 import functools
+import tempfile
 import time
 from pathlib import Path
 
@@ -26,8 +27,10 @@ ANY_KEY = st.sampled_from([KEYS.coord("c", "2"), KEYS.coord("c", "all"), KEYS.co
 
 
 @functools.cache
-def fuzzer(tmp: str = "/tmp/casecoord-fuzz-team") -> Fuzzer:
-    return Fuzzer(load_team(write_team(Path(tmp), LabTeam("unixsock-stream//tmp/casecoord-fuzz.sock"))))
+def fuzzer() -> Fuzzer:
+    """One fuzzer per test process (each xdist worker its own team folder)."""
+    tmp = Path(tempfile.mkdtemp(prefix="casecoord-fuzz-"))
+    return Fuzzer(load_team(write_team(tmp, LabTeam(f"unixsock-stream/{tmp}/none.sock"))))
 
 
 @settings(max_examples=400, deadline=None)
