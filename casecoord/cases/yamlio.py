@@ -29,7 +29,7 @@ _MAP = "tag:yaml.org,2002:map"
 _SEQ = "tag:yaml.org,2002:seq"
 _MERGE = "tag:yaml.org,2002:merge"
 
-MAX_VALUES = 200_000  # the default of [library] max_values (casecoord.config.LibraryLimits)
+MAX_VALUES = 200_000  # the default of [library] max_values (casecoord.config.field.LibraryLimits)
 _SCALAR_CACHE = 4096
 MAX_DEPTH = 32  # a case is 7 levels deep (solution.tm1[0].dribble.to[0] in a list of cases)
 

@@ -1,5 +1,5 @@
 """The team's wireless network as a seeded model, per link (sender, receiver): when, and how often, a frame sent
-on it arrives. Its settings are :class:`casecoord.config.ChannelConfig`. Sans-IO."""
+on it arrives. Its settings are :class:`casecoord.config.network.ChannelConfig`. Sans-IO."""
 
 from __future__ import annotations
 
