@@ -153,3 +153,36 @@ def test_the_package_map_is_drawn_from_the_packages_imports(tmp_path) -> None:
 
 if __name__ == "__main__":  # python -m tests.docs.test_docs_pages
     rewrite_cli_md()
+
+
+PACKAGES = ("casecoord", "robotd", "retrieverd", "fieldsim", "lab", "bench")
+CODE_NAME = re.compile(r"`((?:" + "|".join(PACKAGES) + r")(?:\.[A-Za-z_][A-Za-z0-9_]*)+)")
+
+
+def resolves(dotted: str) -> bool:
+    """A dotted name is a module, or an attribute chain starting at the longest module prefix."""
+    parts = dotted.split(".")
+    for cut in range(len(parts), 0, -1):
+        try:
+            found: object = importlib.import_module(".".join(parts[:cut]))
+        except ImportError:
+            continue
+        for attribute in parts[cut:]:
+            if not hasattr(found, attribute):
+                return False
+            found = getattr(found, attribute)
+        return True
+    return False
+
+
+def test_every_module_and_name_the_docs_cite_exists() -> None:
+    pages = [ROOT / "README.md", *sorted(DOCS.glob("*.md"))]
+    wrong = []
+    for page in pages:
+        for number, line in enumerate(page.read_text().splitlines(), 1):
+            for dotted in CODE_NAME.findall(line):
+                if dotted.endswith((".md", ".py", ".toml", ".yaml", ".service", ".pem")) or "/" in dotted:
+                    continue
+                if not resolves(dotted.rstrip(".")):
+                    wrong.append(f"{page.relative_to(ROOT)}:{number}: `{dotted}`")
+    assert not wrong, "the docs cite names the code does not have:\n" + "\n".join(wrong)
