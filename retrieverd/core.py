@@ -27,7 +27,7 @@ from __future__ import annotations
 import math
 from collections import Counter
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from enum import StrEnum
 from typing import Any
 
@@ -139,15 +139,16 @@ class Coordinator:
     keep: int | None = None  # the newest records and transitions kept (None: all); started and totals count all
     gamecontroller: bool = False  # a GameController rules the game: no case before its first state
     goalkeeper: str | None = None  # the team's goalkeeper ([team] goalkeeper): never assigned to a case
-    # its state, not settings: where the machine is, the executions it ran, what it ignored
-    state: CoordinatorState = field(default=STANDBY, init=False)
-    records: list[Record] = field(default_factory=list, init=False)
-    ignored: Counter[str] = field(default_factory=Counter, init=False)  # not of an execution, by reason
-    transitions: list[Transition] = field(default_factory=list, init=False)
-    started: int = field(default=0, init=False)  # executions started
-    totals: Counter[str] = field(default_factory=Counter, init=False)  # executions ended, by outcome
 
     def __post_init__(self) -> None:
+        # its state, not settings (set here, not as fields: mypyc's dataclasses have no init=False): where the
+        # machine is, the executions it ran, what it ignored
+        self.state: CoordinatorState = STANDBY
+        self.records: list[Record] = []
+        self.ignored: Counter[str] = Counter()  # not of an execution, by reason
+        self.transitions: list[Transition] = []
+        self.started = 0  # executions started
+        self.totals: Counter[str] = Counter()  # executions ended, by outcome
         self.candidates = tuple(self.candidates) or (self.me,)
         if self.me not in self.candidates:
             raise ValueError(f"robot {self.me!r} is not one of the coordinator candidates {list(self.candidates)}")
@@ -543,6 +544,7 @@ class Coordinator:
     def _send_info(self, t: float, p: Perception) -> None:
         """The case retrieved (:attr:`chosen`) to its robots: the execution's record, the Assign, the deadline of
         the first barrier from the walks, the case's scope; then it waits for the robots."""
+        assert self.chosen is not None, "SEND_INFO is entered with a case retrieved"
         c, ball, poses = self.chosen
         self.chosen = None
         entry = self.library.get(c.case_id)
@@ -729,7 +731,7 @@ class Coordinator:
         return any((m := self.mates.get(r)) is not None and m.exec_id == s.exec_id and m.state != RobotState.WAIT_INFO
                    and t - m.t < 1.0 for r in s.robots if r != self.me)
 
-    def _goto(self, t: float, state: str, why: str) -> None:
+    def _goto(self, t: float, state: CoordinatorState, why: str) -> None:
         if state != self.state:
             check_transition(TRANSITIONS, "coordinator", self.state, state)
             self.transitions.append(Transition(t, self.messenger.me, self.state, state, why))

@@ -210,17 +210,18 @@ class RobotBrain:
     kickoff: tuple[tuple[float, float, float], tuple[float, float, float]] = ((-600.0, 0.0, 0.0), (-900.0, 0.0, 0.0))
     gamecontroller: bool = False  # a GameController rules the game: INITIAL until it says otherwise
     goalkeeper: str | None = None  # the team's goalkeeper ([team] goalkeeper): it keeps goal, never in a case
-    # its state, not settings: where the machine is, what it played, what it refused
-    state: RobotState = field(default=WAIT_INFO, init=False)
-    execution: Execution | None = field(default=None, init=False)
-    outcomes: list[Outcome] = field(default_factory=list, init=False)
-    transitions: list[Transition] = field(default_factory=list, init=False)
-    rejected: Counter[str] = field(default_factory=Counter, init=False)  # refused assignments, by reason
-    ignored: Counter[str] = field(default_factory=Counter, init=False)  # messages that did not concern us, by reason
-    refused_terms: Counter[str] = field(default_factory=Counter, init=False)  # an older term's messages, by type
-    ended: int = field(default=0, init=False)  # executions this robot ended (outcomes ever recorded)
 
     def __post_init__(self) -> None:
+        # its state, not settings (set here, not as fields: mypyc's dataclasses have no init=False): where the
+        # machine is, what it played, what it refused
+        self.state: RobotState = WAIT_INFO
+        self.execution: Execution | None = None
+        self.outcomes: list[Outcome] = []
+        self.transitions: list[Transition] = []
+        self.rejected: Counter[str] = Counter()  # refused assignments, by reason
+        self.ignored: Counter[str] = Counter()  # messages that did not concern us, by reason
+        self.refused_terms: Counter[str] = Counter()  # an older term's messages, by type
+        self.ended = 0  # executions this robot ended (outcomes ever recorded)
         # the outer machine (robotd.gamestate): always PLAYING without a GameController
         self.game = GameMachine(self.me, *self.kickoff, state=GamePhase.INITIAL if self.gamecontroller else
                                 GamePhase.PLAYING)
@@ -790,7 +791,7 @@ class RobotBrain:
         self.execution = None
         self._goto(t, WAIT_INFO, f"{outcome}: {why}")
 
-    def _goto(self, t: float, state: str, why: str) -> None:
+    def _goto(self, t: float, state: RobotState, why: str) -> None:
         if state != self.state:
             check_transition(TRANSITIONS, "robot", self.state, state)
             self.transitions.append(Transition(t, self.me, self.state, state, why))

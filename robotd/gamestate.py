@@ -101,7 +101,8 @@ class GameMachine:
                 why = rule.to[new]
             if game is not None and new == PENALIZED:
                 why = f"penalised: {game.penalties[self.me][0]}"
-            getattr(self, rule.handler)(t, new, why)
+            if rule.handler is not None:
+                getattr(self, rule.handler)(t, new, why)
         if old == PLAYING and new != PLAYING:
             return "penalized" if new == PENALIZED else "game_stopped"
         if self.their_set_play and not was_theirs:

@@ -5,8 +5,10 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import subprocess
 import sys
+import sysconfig
 
 import pytest
 
@@ -50,8 +52,10 @@ def _games(pure: bool) -> dict:
 @pytest.mark.slow
 def test_compiled_modules_play_the_same_games_as_pure_python() -> None:
     fresh, why = accel._check()
-    if not fresh:
-        pytest.skip(f"no usable build: {why}")  # make test builds it (make accel) where a C compiler is
+    compiler = (sysconfig.get_config_var("CC") or "cc").split()[0]
+    if not fresh and shutil.which(compiler) is None:
+        pytest.skip(f"no C compiler ({compiler}): the pure modules run")
+    assert fresh, f"make accel did not build the hot modules, though {compiler} is here: {why}"
     compiled, pure = _games(pure=False), _games(pure=True)
     assert compiled.pop("active") is True and compiled.pop("core").endswith(".so")
     assert pure.pop("active") is False and pure.pop("core").endswith("core.py")
