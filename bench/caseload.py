@@ -7,9 +7,9 @@ limits accept, then loads each, as `casecoord cases validate FILE` does, in its 
 seconds of load_library (wall and CPU), the wall time and peak RSS of that process (and its RSS after the
 imports, before loading) and the first error of the report.
 
-    .venv/bin/python bench/caseload.py                 # 5 MB and 50 MB files, the bomb, the largest accepted,
+    .venv/bin/python -m bench.caseload                 # 5 MB and 50 MB files, the bomb, the largest accepted,
                                                        # and cases/single.yaml for comparison
-    .venv/bin/python bench/caseload.py --sizes 5 --timeout 120 --json out/caseload.json
+    .venv/bin/python -m bench.caseload --sizes 5 --timeout 120 --json out/caseload.json
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """A client cut off the router: do the others still get their samples, and does its token vanish?
 
-``.venv/bin/python bench/router_cut.py [--json]``, as root (iproute2 network namespaces, lab.ops.netns). A
+``.venv/bin/python -m bench.router_cut [--json]``, as root (iproute2 network namespaces, lab.ops.netns). A
 Zenoh router set up as ``casecoord router`` sets it up, in a namespace with a bridge; clients set up as the
 daemons set them up (``[bus]`` defaults), each in a namespace of its own: ``pub`` streams 2,000 samples/s to
 each of ``x/b`` and ``x/c``; ``b`` and ``b2`` (one namespace, as a robot's robotd and retrieverd) and ``c``

@@ -5,6 +5,7 @@ it, and the README counts the shipped plays right."""
 from __future__ import annotations
 
 import importlib
+import importlib.util
 import re
 import unicodedata
 from pathlib import Path
@@ -175,11 +176,24 @@ def resolves(dotted: str) -> bool:
     return False
 
 
+RUN_MODULE = re.compile(r"python3? -m ([A-Za-z_][\w.]*)")
+RUN_SCRIPT = re.compile(r"python3? ((?:bench|lab|tests)/\S+\.py)")
+
+
 def test_every_module_and_name_the_docs_cite_exists() -> None:
+    """Each `casecoord.x.y` the pages name is there, each `python -m x.y` they run is a module, and no page runs a
+    file of a package as a script (its folder would shadow the packages: bench/fieldsim.py hides fieldsim)."""
     pages = [ROOT / "README.md", *sorted(DOCS.glob("*.md"))]
     wrong = []
     for page in pages:
         for number, line in enumerate(page.read_text().splitlines(), 1):
+            for module in RUN_MODULE.findall(line):
+                placeholder = module.rsplit(".", 1)[-1].isupper()  # bench.NAME
+                if not placeholder and module not in ("pip", "venv", "pytest") and \
+                        importlib.util.find_spec(module.rstrip(".")) is None:
+                    wrong.append(f"{page.relative_to(ROOT)}:{number}: `python -m {module}`: no such module")
+            for script in RUN_SCRIPT.findall(line):
+                wrong.append(f"{page.relative_to(ROOT)}:{number}: `python {script}`: run it as `python -m`")
             for dotted in CODE_NAME.findall(line):
                 if dotted.endswith((".md", ".py", ".toml", ".yaml", ".service", ".pem")) or "/" in dotted:
                     continue
