@@ -12,6 +12,7 @@ import asyncio
 import contextlib
 import math
 import os
+import re
 import signal
 import socket
 import subprocess
@@ -38,6 +39,7 @@ from tests.support import ROOT, free_port, listening, short_dir
 KEYS = Keys("blue")
 PY = sys.executable
 EVERYONE = {"robot/1", "robot/2", "retriever/1", "fieldsim/field"}
+PERCEIVED = re.compile(r"perceptions 1: [1-9][0-9]* ")  # the status line once robot 1's perceptions are counted
 pytestmark = pytest.mark.timeout(180)
 
 
@@ -304,7 +306,7 @@ def test_up_no_fieldsim_says_it_waits_for_a_real_field_and_shows_what_arrives(tm
                 for k, change in tokens.drain():
                     (alive.add if change == b"+" else alive.discard)("/".join(k.split("/")[-2:]))
                 answered |= {k.rsplit("/", 1)[-1] for k, _ in commands.drain()}
-                shown = any("perceptions 1: " in line and "1: 0 " not in line for line in out)
+                shown = any(PERCEIVED.search(line) for line in out)
                 if shown and "1" in answered and {"robot/1", "robot/2", "retriever/1"} <= alive:
                     break
         finally:
@@ -322,9 +324,8 @@ def test_up_no_fieldsim_says_it_waits_for_a_real_field_and_shows_what_arrives(tm
     assert "casecoord/blue/perception/<id> for robots 1, 2" in said[0] and "casecoord/blue/command/<id>" in said[0]
     assert len(lines_with(out, "the first perception from robot 1 came")) == 1, out
     assert not lines_with(out, "the first perception from robot 2"), out
-    status = [line for line in lines_with(out, "perceptions 1: ") if "1: 0 " not in line]
-    assert status and "2: none yet" in status[-1], out
-    assert int(status[-1].split("perceptions 1: ")[1].split()[0]) > 0
+    status = [line for line in out.splitlines() if PERCEIVED.search(line)]
+    assert status and "2: none yet" in status[-1], out  # robot 1's perceptions counted, robot 2 has none
     assert "stopped: retrieverd 0, robotd.1 0, robotd.2 0" in out, out
 
 
