@@ -5,6 +5,7 @@ from __future__ import annotations
 import difflib
 import hashlib
 import json
+import os
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -81,16 +82,26 @@ def library_digest(cases: Iterable[Case]) -> str:
     return hashlib.sha256(blob.encode()).hexdigest()
 
 
-def case_files(paths: Iterable[str | Path]) -> tuple[list[Path], list[CaseError]]:
-    """The case files named by ``paths`` (directories are searched recursively), sorted."""
+def case_files(paths: Iterable[str | Path], max_files: int = 1000) -> tuple[list[Path], list[CaseError]]:
+    """The case files named by ``paths`` (directories are searched recursively, for at most ``max_files`` case
+    files each), sorted."""
     files: list[Path] = []
     errors: list[CaseError] = []
     for p in map(Path, paths):
         if p.is_dir():
-            found = sorted(q for q in p.rglob("*") if q.suffix in CASE_SUFFIXES and q.is_file())
+            found: list[Path] = []
+            for root, _, names in os.walk(p):
+                found += (q for q in (Path(root, n) for n in names) if q.suffix in CASE_SUFFIXES and q.is_file())
+                if len(found) > max_files:
+                    break
+            if len(found) > max_files:
+                errors.append(CaseError(str(p), 1, 1, "(directory)", f"more than {max_files} case files (*.yaml, "
+                                        "*.yml) under it, the limit for a library folder ([library] max_files in "
+                                        "field.toml): is it the library's folder? Name it, or raise the limit"))
+                continue
             if not found:
                 errors.append(CaseError(str(p), 1, 1, "(directory)", "no case files (*.yaml, *.yml) found"))
-            files.extend(found)
+            files.extend(sorted(found))
         elif p.is_file():
             files.append(p)
         elif p.exists():
@@ -308,7 +319,7 @@ def load_library(
         paths = [paths]
     config = config or FieldConfig()
     retrieval = retrieval or RetrievalConfig()
-    files, errors = case_files(paths)
+    files, errors = case_files(paths, config.library.max_files)
     loaded: list[_Loaded] = []
     for path in files:
         file_loaded, file_errors = _read_file(path, config, retrieval)

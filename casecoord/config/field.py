@@ -55,10 +55,12 @@ class PlayLimits(Strict):
 
 
 class LibraryLimits(Strict):
-    """What one case file may hold; a file over a limit is refused before it is read or parsed in full."""
+    """What one case file may hold, and how many files a library folder may; a file over a limit is refused before
+    it is read or parsed in full."""
 
     max_file_bytes: int = Field(1_048_576, gt=0)
     max_values: int = Field(200_000, gt=0)  # every scalar, list and mapping, aliases counted as what they stand for
+    max_files: int = Field(1000, gt=0)  # case files under one folder (a wrong folder is refused, not walked through)
 
 
 class RobotConfig(Strict):

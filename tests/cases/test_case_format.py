@@ -245,6 +245,22 @@ def small(max_file_bytes=1_048_576, max_values=200_000):
     return FieldConfig(library=LibraryLimits(max_file_bytes=max_file_bytes, max_values=max_values))
 
 
+def test_a_folder_of_more_case_files_than_the_limit_is_refused_without_reading_them(tmp_path):
+    import yaml as pyyaml
+
+    case = pyyaml.safe_load(GOOD_CASE)[0]
+    for k in range(3):
+        (tmp_path / "deep" / str(k)).mkdir(parents=True)
+        (tmp_path / "deep" / str(k) / "c.yaml").write_text(pyyaml.safe_dump([{**case, "id": f"c{k}"}]))
+    (tmp_path / "deep" / "notes.txt").write_text("not a case file")
+    limited = FieldConfig(library=LibraryLimits(max_files=2))
+    err, = errors_of(tmp_path / "deep", limited)
+    assert (err.file, err.path) == (str(tmp_path / "deep"), "(directory)")
+    assert err.message.startswith("more than 2 case files (*.yaml, *.yml) under it, the limit for a library folder "
+                                  "([library] max_files in field.toml)")
+    assert len(load_library([tmp_path / "deep"], FieldConfig(library=LibraryLimits(max_files=3))).files) == 3
+
+
 def test_a_file_over_the_byte_limit_is_refused_by_its_size(write, tmp_path):
     path = write(GOOD_CASE)
     size = path.stat().st_size
