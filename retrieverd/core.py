@@ -54,7 +54,7 @@ from casecoord.protocol.messenger import Messenger, Outgoing
 from casecoord.protocol.setup import TeamSetup
 from casecoord.retrieval.common import Candidate, Query, Robot
 from casecoord.retrieval.plan import plan_case, walk_time, within_scope
-from casecoord.retrieval.vector import Retriever
+from casecoord.retrieval.vector import Retriever, shared_retriever
 
 STANDBY, INIT, SEARCH, RETRIEVE, SEND_INFO, WAIT_SYNC, EXECUTE = CoordinatorState
 STATES = tuple(CoordinatorState)
@@ -171,9 +171,7 @@ class Coordinator:
         self._wall: float | None = None
         self.last_lead_wall: float | None = None
         self.claim_why = ""
-        self.retriever = Retriever(self.library)
         self.game: GameState | None = None  # the GameController's state (None: none, the game is always on)
-        self._retrievers: dict[str | None, Retriever | None] = {}  # by set play (None: open play), made on demand
         self.mates: dict[str, TeamState] = {}
         self.exec_id = 0
         self.record: Record | None = None
@@ -368,8 +366,7 @@ class Coordinator:
         """Take a new case library (a reload), between executions only; False while one is running."""
         if self.record is not None and not self.record.outcome:
             return False
-        self.library, self.retriever = library, Retriever(library)
-        self._retrievers = {}
+        self.library = library
         self.digest = bytes.fromhex(library.digest[:16])
         return True
 
@@ -414,15 +411,7 @@ class Coordinator:
 
     def _retriever_for(self, set_play: str | None) -> Retriever | None:
         """The retriever over the cases for ``set_play`` (None: the open-play cases); None when there are none."""
-        if set_play not in self._retrievers:
-            entries = tuple(e for e in self.library.entries if e.case.set_play == set_play)
-            if len(entries) == len(self.library.entries):
-                self._retrievers[set_play] = self.retriever
-            else:
-                lib = self.library
-                self._retrievers[set_play] = Retriever(Library(entries, lib.files, lib.config, lib.retrieval)) \
-                    if entries else None
-        return self._retrievers[set_play]
+        return shared_retriever(self.library, set_play)
 
     def robot_lost(self, t: float, robot: str) -> list[Outgoing]:
         """A teammate is gone (its daemon's liveliness token vanished): forget its team state, and abort at once

@@ -44,7 +44,7 @@ class CaseEntry:
         return self.case.id.removesuffix(MIRROR_SUFFIX) if self.mirrored else self.case.id
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # a library is itself (its digest says whether two hold the same cases)
 class Library:
     entries: tuple[CaseEntry, ...]
     files: tuple[str, ...]

@@ -12,6 +12,7 @@ and its mirrored twin whose roles are symmetric, say) get bit-equal costs and fa
 from __future__ import annotations
 
 import itertools
+import weakref
 from dataclasses import dataclass
 from functools import cache
 
@@ -415,3 +416,20 @@ class Retriever:
     def retrieve(self, query: Query, top: int | None = None) -> list[Candidate]:
         """The ranked candidates (all, or the first ``top``); same answer as the reference implementation."""
         return self.rank(query, top).candidates(top)
+
+
+_SHARED: weakref.WeakKeyDictionary[Library, dict[str | None, Retriever | None]] = weakref.WeakKeyDictionary()
+
+
+def shared_retriever(library: Library, set_play: str | None = None) -> Retriever | None:
+    """The retriever over ``library``'s cases for ``set_play`` (a case's ``set_play`` name; None: the open-play
+    cases), or None when there are none. Built once per library and shared by every coordinator of the process (a
+    game's candidates, each trial's and each seed's team): a Retriever never changes its answers once built, and the
+    library's entry goes with the library."""
+    by_play = _SHARED.setdefault(library, {})
+    if set_play not in by_play:
+        entries = tuple(e for e in library.entries if e.case.set_play == set_play)
+        by_play[set_play] = (Retriever(library) if len(entries) == len(library.entries) else
+                             Retriever(Library(entries, library.files, library.config, library.retrieval))
+                             if entries else None)
+    return by_play[set_play]
