@@ -6,16 +6,17 @@ STAMP  := $(VENV)/.installed
 
 .PHONY: run test test-quick lint chromium accel bench lock wheelhouse deploy-test clean
 
+# A venv with uv in it (requirements-bootstrap.lock: pinned, hash-checked), which installs the locked versions in a
+# few seconds where pip takes half a minute. Quiet: errors only.
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install -qq --upgrade pip
+	$(BIN)/python -m pip install -qq --require-hashes -r requirements-bootstrap.lock
 
-# The exact, hashed versions of requirements-dev.lock, then casecoord itself (editable) on top of them. Quiet: pip's
-# errors only (-qq), and not setuptools' notice that an editable install follows the working tree (PYTHONWARNINGS).
-PIP := PYTHONWARNINGS=ignore $(BIN)/python -m pip install -qq
-$(STAMP): pyproject.toml requirements-dev.lock | $(BIN)/python
-	$(PIP) -r requirements-dev.lock
-	$(PIP) --no-deps -e .
+# The exact, hashed versions of requirements-dev.lock, then casecoord itself (editable) on top of them.
+UV = $(1)/bin/uv pip install -q --python $(1)/bin/python
+$(STAMP): pyproject.toml requirements-dev.lock requirements-bootstrap.lock | $(BIN)/python
+	$(call UV,$(VENV)) --require-hashes -r requirements-dev.lock
+	$(call UV,$(VENV)) --no-deps -e .
 	touch $(STAMP)
 
 # The lab's hot modules (perception, physics, the robots' skills and state machine, the engine) compiled with
@@ -71,12 +72,12 @@ deploy-test: $(STAMP)
 # Benchmarks run in their own environment, which also holds the peer library they compare against (cbrkit); the
 # dev lock brings Dask, which bench/reliability.py's sweep runs on.
 BENCH_VENV := .venv-bench
-$(BENCH_VENV)/.installed: pyproject.toml requirements-dev.lock
+$(BENCH_VENV)/.installed: pyproject.toml requirements-dev.lock requirements-bootstrap.lock
 	$(PYTHON) -m venv $(BENCH_VENV)
-	PYTHONWARNINGS=ignore $(BENCH_VENV)/bin/python -m pip install -qq --upgrade pip
-	PYTHONWARNINGS=ignore $(BENCH_VENV)/bin/python -m pip install -qq -r requirements-dev.lock
-	PYTHONWARNINGS=ignore $(BENCH_VENV)/bin/python -m pip install -qq --no-deps -e .
-	PYTHONWARNINGS=ignore $(BENCH_VENV)/bin/python -m pip install -qq cbrkit==0.14.2
+	$(BENCH_VENV)/bin/python -m pip install -qq --require-hashes -r requirements-bootstrap.lock
+	$(call UV,$(BENCH_VENV)) --require-hashes -r requirements-dev.lock
+	$(call UV,$(BENCH_VENV)) --no-deps -e .
+	$(call UV,$(BENCH_VENV)) cbrkit==0.14.2
 	touch $@
 
 bench: $(BENCH_VENV)/.installed
@@ -92,7 +93,9 @@ bench: $(BENCH_VENV)/.installed
 
 # requirements.lock (run time) and requirements-dev.lock (with the dev tools) from pyproject.toml's ranges, with
 # pip-tools in a venv of its own; the versions already locked are kept while pyproject allows them. Upgrade one:
-# make lock UPGRADE="--upgrade-package numpy".
+# make lock UPGRADE="--upgrade-package numpy". requirements-bootstrap.lock is uv at UV_VERSION, with its hashes.
+UV_VERSION := 0.13.15
+BOOT_HEAD := \# uv, which make installs the locked versions with (seconds where pip takes half a minute), pinned with its\n\# hashes. Regenerate with `make lock` (the version: UV_VERSION in the Makefile).\n\n
 LOCK_VENV := .venv-lock
 LOCK_HEAD := \# The exact versions casecoord is tested and shipped with, with their hashes. make, CI and the deploy images\n\# install these; pyproject.toml holds the compatible ranges. Regenerate with `make lock` (pip-tools, from\n\# pyproject.toml; versions already here are kept unless pyproject rules them out).\n\n
 LOCK_ARGS = --quiet --strip-extras --generate-hashes --allow-unsafe --no-header --no-emit-index-url \
@@ -103,6 +106,9 @@ lock:
 	$(LOCK_VENV)/bin/pip-compile $(LOCK_ARGS) -o requirements.lock pyproject.toml
 	$(LOCK_VENV)/bin/pip-compile $(LOCK_ARGS) --extra dev -o requirements-dev.lock pyproject.toml
 	for f in requirements.lock requirements-dev.lock; do printf '$(LOCK_HEAD)' | cat - $$f > $$f.new && mv $$f.new $$f; done
+	echo uv==$(UV_VERSION) | $(LOCK_VENV)/bin/pip-compile $(LOCK_ARGS) -o requirements-bootstrap.lock -
+	printf '$(BOOT_HEAD)' | cat - requirements-bootstrap.lock > requirements-bootstrap.lock.new && \
+		mv requirements-bootstrap.lock.new requirements-bootstrap.lock
 
 clean:
 	rm -rf $(VENV) $(BENCH_VENV) $(LOCK_VENV) out build deploy/wheelhouse .pytest_cache .ruff_cache .hypothesis

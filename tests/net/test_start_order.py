@@ -19,6 +19,7 @@ import subprocess
 import sys
 import time
 import tomllib
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
@@ -163,8 +164,9 @@ def test_sigterm_while_waiting_for_the_router_exits_0(tmp_path: Path) -> None:
 def test_a_malformed_endpoint_is_a_config_error(tmp_path: Path, endpoint: str, problem: str) -> None:
     path = write_team(tmp_path / "team", LabTeam("tcp/127.0.0.1:7447"))
     path.write_text(path.read_text().replace('"tcp/127.0.0.1:7447"', f'"{endpoint}"'))
-    for who, cmd in client_commands(path).items():
-        r = run(cmd)
+    with ThreadPoolExecutor() as pool:  # each starts, reads its config and exits: all at once
+        results = dict(zip(commands := client_commands(path), pool.map(run, commands.values()), strict=True))
+    for who, r in results.items():
         assert r.returncode == 2, (who, r.stdout + r.stderr)
         assert "Traceback" not in r.stderr, (who, r.stderr)
         assert f"bus.connect: endpoint '{endpoint}': {problem}" in r.stderr, (who, r.stderr)
