@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: run test test-quick lint chromium accel bench lock wheelhouse deploy-test clean
+.PHONY: run test test-quick lint chromium accel bytecode bench lock wheelhouse deploy-test clean
 
 # A venv with uv in it (requirements-bootstrap.lock: pinned, hash-checked), which installs the locked versions in a
 # few seconds where pip takes half a minute. Quiet: errors only.
@@ -13,7 +13,7 @@ $(BIN)/python:
 	$(BIN)/python -m pip install -qq --require-hashes -r requirements-bootstrap.lock
 
 # The exact, hashed versions of requirements-dev.lock, then casecoord itself (editable) on top of them.
-UV = $(1)/bin/uv pip install -q --python $(1)/bin/python
+UV = $(1)/bin/uv pip install -q --compile-bytecode --python $(1)/bin/python
 $(STAMP): pyproject.toml requirements-dev.lock requirements-bootstrap.lock | $(BIN)/python
 	$(call UV,$(VENV)) --require-hashes -r requirements-dev.lock
 	$(call UV,$(VENV)) --no-deps -e .
@@ -25,10 +25,16 @@ $(STAMP): pyproject.toml requirements-dev.lock requirements-bootstrap.lock | $(B
 accel: $(STAMP)
 	-$(BIN)/casecoord accel build
 
+# The checkout's modules compiled to bytecode (__pycache__, what changed since the last time; under a second). Python
+# writes it itself on import, unless PYTHONDONTWRITEBYTECODE is set, as on this project's machines: then every
+# daemon and command compiles casecoord anew at each start (a robotd starts in 0.6 s instead of 0.45 s).
+bytecode: $(STAMP)
+	$(BIN)/python -m compileall -q -j0 casecoord robotd retrieverd fieldsim lab bench tests > /dev/null
+
 # The main job: the paper's experiment 2, an hour of play with case-based coordination and with the implicit
 # team alone, compared as in the paper's Figure 3 (game.png), played by the daemons over Zenoh (fieldsim,
 # retrieverd, two robotd) in lockstep, with a replay to watch (out/game.html). The library is checked first.
-run: $(STAMP) accel
+run: $(STAMP) accel bytecode
 	$(BIN)/casecoord cases validate
 	$(BIN)/casecoord game --minutes 60 --mode both --engine zenoh --plot game.png --json out/game.json \
 		--replay out/game.html
@@ -40,12 +46,12 @@ lint: $(STAMP)
 
 # The whole suite, one worker per CPU (pytest-xdist); the tests that use the shipped configs' fixed ports (the docs'
 # commands, the SPL team's `casecoord up`) share one worker (their xdist_group), so they never run at once.
-test: $(STAMP) lint chromium accel
+test: $(STAMP) lint chromium accel bytecode
 	$(BIN)/python -m pytest -q -n auto --dist loadgroup
 
 # The quick tier, after every change (under 90 s): the pure cores, the command line's parsing, the docs' parse
 # checks; not the daemons, the browser or the long runs (docs/development.md)
-test-quick: $(STAMP) accel
+test-quick: $(STAMP) accel bytecode
 	$(BIN)/python -m pytest -q -n auto -m "not daemons and not browser and not slow"
 
 # The replay page's test (tests/watch/test_replay_browser.py) drives Debian's chromium with Playwright, which never
