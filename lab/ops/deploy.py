@@ -59,7 +59,7 @@ PROJECT = "casecoord-deploytest"
 SYSTEMD_CONTAINER = "casecoord-deploytest-systemd"
 ROUTER = ("127.0.0.1", 7447)
 UNITS = ("casecoord-router", "fieldsim", "retrieverd@1", "retrieverd@2", "robotd@1", "robotd@2")
-COMPOSE_MINUTES = 30  # simulated minutes of the compose game (lockstep: under a minute)
+COMPOSE_MINUTES = 10  # simulated: the kill at 2 minutes, the failover after it, and 6 minutes of play to end on
 SPL_MINUTES = 5  # simulated minutes of the 7-robot compose game
 
 
