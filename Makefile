@@ -10,11 +10,13 @@ STAMP  := $(VENV)/.installed
 # few seconds where pip takes half a minute. Quiet: errors only.
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
+$(BIN)/uv: requirements-bootstrap.lock | $(BIN)/python
 	$(BIN)/python -m pip install -qq --require-hashes -r requirements-bootstrap.lock
+	touch $@
 
 # The exact, hashed versions of requirements-dev.lock, then casecoord itself (editable) on top of them.
 UV = $(1)/bin/uv pip install -q --compile-bytecode --python $(1)/bin/python
-$(STAMP): pyproject.toml requirements-dev.lock requirements-bootstrap.lock | $(BIN)/python
+$(STAMP): pyproject.toml requirements-dev.lock $(BIN)/uv
 	$(call UV,$(VENV)) --require-hashes -r requirements-dev.lock
 	$(call UV,$(VENV)) --no-deps -e .
 	touch $(STAMP)
@@ -28,8 +30,9 @@ accel: $(STAMP)
 # The checkout's modules compiled to bytecode (__pycache__, what changed since the last time; under a second). Python
 # writes it itself on import, unless PYTHONDONTWRITEBYTECODE is set, as on this project's machines: then every
 # daemon and command compiles casecoord anew at each start (a robotd starts in 0.6 s instead of 0.45 s).
+COMPILE := -m compileall -q -j0 casecoord robotd retrieverd fieldsim lab bench tests
 bytecode: $(STAMP)
-	$(BIN)/python -m compileall -q -j0 casecoord robotd retrieverd fieldsim lab bench tests > /dev/null
+	$(BIN)/python $(COMPILE) > /dev/null
 
 # The main job: the paper's experiment 2, an hour of play with case-based coordination and with the implicit
 # team alone, compared as in the paper's Figure 3 (game.png), played by the daemons over Zenoh (fieldsim,
@@ -88,6 +91,8 @@ $(BENCH_VENV)/.installed: pyproject.toml requirements-dev.lock requirements-boot
 
 bench: $(BENCH_VENV)/.installed
 	-$(BENCH_VENV)/bin/casecoord accel build
+	$(BENCH_VENV)/bin/python $(COMPILE) > /dev/null
+	$(BENCH_VENV)/bin/python -m bench.cli
 	$(BENCH_VENV)/bin/python -m bench.retrieval
 	$(BENCH_VENV)/bin/python -m bench.fieldsim
 	$(BENCH_VENV)/bin/python -m bench.game

@@ -5,9 +5,9 @@ and checks them after::
     python -m lab.verify.figures record before.json      # on the old commit
     python -m lab.verify.figures check before.json       # on the new one: "N of N the same", exit 0
 
-``--quick`` runs fewer seeds and shorter games (a few minutes instead of about 10); ``--daemons`` adds the hour
-over Zenoh of ``make run``, whose result depends on the processes' timing (docs/development.md), so it is a check
-of a run, not of a digest.
+``--quick`` runs fewer seeds and shorter games (30 s instead of about 2 minutes, compiled); ``--daemons`` adds
+the hour over Zenoh of ``make run``, whose result depends on the processes' timing (docs/development.md), so it
+is a check of a run, not of a digest.
 """
 
 from __future__ import annotations
