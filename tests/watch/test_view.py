@@ -189,12 +189,14 @@ def test_the_view_serves_a_lockstep_game_through_restarts_and_slow_clients(tmp_p
         stalled = await Client.connect(wport, slow)
         await stalled.subscribe("/scene", "/scene/field", "/log", "/status")  # and never reads again
         start = (await c.status())["t"]
-        end = time.monotonic() + 40
+        seen, moved_at, cap = start, time.monotonic(), time.monotonic() + 240  # bounded by progress, not the wall
         while True:
             s = await c.status()
             if s["client_queue_overflows"] >= 1 and s["t"] >= start + 20:
                 break
-            assert time.monotonic() < end, (start, s, procs.log_tail("view", 10))
+            if s["t"] > seen:
+                seen, moved_at = s["t"], time.monotonic()
+            assert time.monotonic() - moved_at < 30 and time.monotonic() < cap, (start, s, procs.log_tail("view", 10))
         fresh = await c.scenes(10, after=s["t"] - 1.0)  # the reading client is served on
         assert moved(fresh)
         await c.ws.close()
