@@ -23,29 +23,18 @@ import time
 from pathlib import Path
 
 WALL = frozenset({"wall_s", "realtime_factor", "compiled", "elapsed_s", "seconds", "wall", "speed"})
-# the README's tutorial play (docs: README.md, "Your first play")
-TUTORIAL = """\
-- id: my-wing-cutback
-  description: Carry the ball down the right wing, cut it back to the teammate arriving at the penalty spot.
-  tags: [pass, shot, attack]
-  roles: [tm1, tm2]
-  problem:
-    ball: {x: 1500, y: -1200}
-    teammates:
-      tm1: {x: 1300, y: -1200, theta: 0}
-      tm2: {x: 1000, y: -300, theta: 0}
-  scope:
-    ball: {tau_x: 500, tau_y: 400}
-  solution:
-    tm1:
-      - get_ball
-      - dribble: {to: [2200, -1000]}
-      - pass: {to: tm2}
-    tm2:
-      - go_to: {x: 1900, y: -200, theta: 0}
-      - receive: {from: tm1}
-      - shoot: {target: left}
-"""
+README = Path(__file__).resolve().parents[2] / "README.md"
+PLAY_FILE = "cat > my-plays/first.yaml <<'EOF'\n"  # where the README's tutorial writes its first play
+
+
+def tutorial_play() -> str:
+    """The README's tutorial play, as its first ``cat > my-plays/first.yaml`` writes it."""
+    text = README.read_text()
+    start = text.find(PLAY_FILE)
+    end = text.find("\nEOF\n", start)
+    if start < 0 or end < 0:
+        raise SystemExit(f"lab.verify.figures: {README} has no `{PLAY_FILE.strip()}` block ending in EOF")
+    return text[start + len(PLAY_FILE):end + 1]
 
 
 def commands(quick: bool = False, daemons: bool = False) -> list[list[str]]:
@@ -78,11 +67,9 @@ def scrub(x: object) -> object:
 
 
 def digest(cmd: list[str], tmp: Path) -> dict[str, object]:
-    """Run one command (``{plays}`` is a folder holding the tutorial's play) and digest its JSON result:
-    ``{"digest", "wall"}``, or ``{"error", "wall"}`` when it failed."""
+    """Run one command (``{plays}`` is ``tmp/plays``, the folder :func:`main` wrote the tutorial's play into)
+    and digest its JSON result: ``{"digest", "wall"}``, or ``{"error", "wall"}`` when it failed."""
     plays = tmp / "plays"
-    plays.mkdir(exist_ok=True)
-    (plays / "first.yaml").write_text(TUTORIAL)
     out = tmp / "out.json"
     out.unlink(missing_ok=True)
     argv = [a.replace("{plays}", str(plays)) for a in cmd]
@@ -122,6 +109,8 @@ def main(argv: list[str] | None = None) -> int:
         cmds = commands(a.quick, a.daemons)
     results, differ = {}, 0
     with tempfile.TemporaryDirectory() as d:
+        (Path(d) / "plays").mkdir()
+        (Path(d) / "plays" / "first.yaml").write_text(tutorial_play())
         for cmd in cmds:
             key = json.dumps(cmd)
             r = results[key] = digest(cmd, Path(d))

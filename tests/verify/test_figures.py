@@ -44,3 +44,9 @@ def test_the_record_holds_the_readme_s_figures_and_make_run_on_demand() -> None:
     assert "game --minutes 60 --opponents 2 --mode both --seed 1" in commands
     assert not any("zenoh" in c for c in commands)
     assert any("zenoh" in " ".join(c) for c in figures.commands(daemons=True))
+
+
+def test_the_tutorial_play_is_the_readme_s() -> None:
+    play = figures.tutorial_play()
+    assert play.startswith("- id: my-wing-cutback\n") and "      - dribble: {to: [2200, -1000]}\n" in play
+    assert play.endswith("      - shoot: {target: left}\n") and "EOF" not in play
