@@ -19,26 +19,10 @@ import time
 from pathlib import Path
 
 from casecoord.config.args import integer
-from lab.cli.main import build_parser
+from lab.cli.main import build_parser, command_parsers
 
 ROOT = Path(__file__).resolve().parent.parent
 HELP_TARGET, VALIDATE_TARGET = 0.3, 0.6
-
-
-def commands() -> list[list[str]]:
-    """Every command of the parser, as the words that name it (``["cases", "validate"]``, ``["game"]``)."""
-    out: list[list[str]] = []
-
-    def walk(parser: argparse.ArgumentParser, words: list[str]) -> None:
-        subs = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
-        if not subs:
-            out.append(words)
-            return
-        for name, sub in subs[0].choices.items():
-            walk(sub, [*words, name])
-
-    walk(build_parser(), [])
-    return out
 
 
 def timed(argv: list[str], runs: int) -> list[float]:
@@ -61,7 +45,7 @@ def main() -> int:
     casecoord = [str(exe)] if exe.exists() else [sys.executable, "-m", "lab.cli"]
     base = statistics.median(timed([sys.executable, "-c", "pass"], args.runs))
     rows: dict[str, list[float]] = {"casecoord --help": timed([*casecoord, "--help"], args.runs)}
-    for words in commands():
+    for words, _ in command_parsers(build_parser()):
         rows[f"casecoord {' '.join(words)} --help"] = timed([*casecoord, *words, "--help"], args.runs)
     rows["casecoord cases validate"] = timed([*casecoord, "cases", "validate"], args.runs)
     print(f"{'command':<42} {'median':>8} {'min':>7} {'max':>7}  x python -c pass ({base * 1000:.0f} ms)")

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import argparse
 import sys
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 
 from casecoord import accel
 from casecoord.cases.errors import LibraryError
@@ -62,6 +62,18 @@ def build_parser() -> argparse.ArgumentParser:
     for add in COMMANDS:
         add(sub, parents)
     return parser
+
+
+def command_parsers(parser: argparse.ArgumentParser, path: tuple[str, ...] = ()
+                    ) -> Iterator[tuple[tuple[str, ...], argparse.ArgumentParser]]:
+    """Every command of ``parser`` (one without sub-commands), as the words that name it (``("cases",
+    "validate")``) and its own parser."""
+    subs = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+    if not subs:
+        yield path, parser
+    for sub in subs:
+        for name, p in sub.choices.items():
+            yield from command_parsers(p, (*path, name))
 
 
 def main(argv: Sequence[str] | None = None) -> int:

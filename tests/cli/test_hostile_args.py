@@ -113,16 +113,6 @@ SHORT = {("game",): ["--minutes", "0.02", "--mode", "cbr"], ("sim",): ["--minute
          ("dst",): ["--seeds", "1", "--seconds", "1"], ("scenarios",): ["--n", "1", "--mode", "cbr"]}
 
 
-def commands(parser: argparse.ArgumentParser, path: tuple[str, ...] = ()) -> Iterator[tuple[tuple[str, ...],
-                                                                                          argparse.ArgumentParser]]:
-    subs = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
-    if not subs:
-        yield path, parser
-    for sub in subs:
-        for name, p in sub.choices.items():
-            yield from commands(p, (*path, name))
-
-
 def argv_for(path: tuple[str, ...], parser: argparse.ArgumentParser, tmp: Path) -> Iterator[tuple[list[str], str]]:
     """(argv, what) with one hostile value, the rest valid."""
     acts = [a for a in parser._actions if not isinstance(a, argparse._HelpAction | argparse._SubParsersAction)]
@@ -196,7 +186,7 @@ def test_hostile_arguments_end_in_exit_1_or_2_never_a_traceback(script, files, t
     monkeypatch.setattr(asyncio, "run", started)
     build, main = SCRIPTS[script]
     bad, runs = [], 0
-    for path, parser in commands(build()):
+    for path, parser in cli.command_parsers(build()):
         for argv, what in argv_for(path, parser, tmp_path):
             code, err = run_main(main, argv)
             runs += 1
