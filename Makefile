@@ -10,8 +10,9 @@ STAMP  := $(VENV)/.installed
 # few seconds where pip takes half a minute. Quiet: errors only.
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
+BOOTSTRAP = $(1)/bin/python -m pip install -qq --require-hashes -r requirements-bootstrap.lock
 $(BIN)/uv: requirements-bootstrap.lock | $(BIN)/python
-	$(BIN)/python -m pip install -qq --require-hashes -r requirements-bootstrap.lock
+	$(call BOOTSTRAP,$(VENV))
 	touch $@
 
 # The exact, hashed versions of requirements-dev.lock, then casecoord itself (editable) on top of them.
@@ -83,7 +84,7 @@ deploy-test: $(STAMP)
 BENCH_VENV := .venv-bench
 $(BENCH_VENV)/.installed: pyproject.toml requirements-dev.lock requirements-bootstrap.lock
 	$(PYTHON) -m venv $(BENCH_VENV)
-	$(BENCH_VENV)/bin/python -m pip install -qq --require-hashes -r requirements-bootstrap.lock
+	$(call BOOTSTRAP,$(BENCH_VENV))
 	$(call UV,$(BENCH_VENV)) --require-hashes -r requirements-dev.lock
 	$(call UV,$(BENCH_VENV)) --no-deps -e .
 	$(call UV,$(BENCH_VENV)) cbrkit==0.14.2
